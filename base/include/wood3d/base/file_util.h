@@ -1,0 +1,31 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+
+// Durable file writes: nothing half-written is ever visible under a final
+// name. errno is translated into a Status here and nowhere else.
+
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <string>
+
+#include "wood3d/base/status.h"
+
+namespace wood3d {
+
+// Status for a failed system call on `path` (ENOSPC -> kNoSpace, ENOENT ->
+// kNotFound, the rest kIo), with the path and strerror in the message.
+Status errno_status(const std::string& what, const std::filesystem::path& path, int err);
+
+// Writes `bytes` to `path` by way of a temporary file in the same directory:
+// write, fsync, rename, fsync the directory. On any failure the temporary is
+// removed and `path` is untouched.
+Status write_file_atomically(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
+Status write_file_atomically(const std::filesystem::path& path, const std::string& text);
+
+// fsync a directory so that renames inside it survive a power cut.
+Status fsync_directory(const std::filesystem::path& dir);
+
+Result<std::string> read_file(const std::filesystem::path& path);
+
+}  // namespace wood3d

@@ -1,0 +1,50 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// How long the simulated camera takes to render one 1280x1024 section, with
+// every disturbance on, on one core (target: <= 30 ms), and what writing it
+// as a PNG costs on top.
+
+#include <benchmark/benchmark.h>
+
+#include "wood3d/pipeline/image_io.h"
+#include "wood3d/sim/section_plan.h"
+#include "wood3d/sim/section_renderer.h"
+#include "wood3d/sim/specimen.h"
+
+namespace {
+
+using namespace wood3d;
+
+void BM_RenderSection(benchmark::State& state) {
+  const auto species = static_cast<sim::Species>(state.range(0));
+  const auto specimen = sim::make_specimen(species, 1);
+  sim::SectionPlanner planner(1, sim::Disturbances{}, 1280, 1024);
+  const sim::SectionRenderer renderer(*specimen);
+  const hal::CameraSettings settings;
+  sim::RenderOptions options;
+  sim::RenderedSection out;
+  int slide = 0;
+  for (auto _ : state) {
+    options.noise_seed = static_cast<std::uint64_t>(slide);
+    renderer.render(planner.at(slide % 64), settings, options, &out);
+    benchmark::DoNotOptimize(out.rgb.pixels.data());
+    ++slide;
+  }
+  state.SetLabel(sim::species_name(species));
+}
+BENCHMARK(BM_RenderSection)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(3.0);
+
+void BM_EncodePng(benchmark::State& state) {
+  const auto specimen = sim::make_specimen(sim::Species::kSpruce, 1);
+  sim::SectionPlanner planner(1, sim::Disturbances{}, 1280, 1024);
+  sim::RenderedSection out;
+  sim::SectionRenderer(*specimen).render(planner.at(0), hal::CameraSettings{}, {}, &out);
+  for (auto _ : state) {
+    auto bytes = pipeline::encode_png(out.rgb);
+    benchmark::DoNotOptimize(bytes);
+  }
+}
+BENCHMARK(BM_EncodePng)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();

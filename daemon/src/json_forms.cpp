@@ -1,0 +1,69 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "json_forms.h"
+
+namespace wood3d::cli {
+
+using nlohmann::ordered_json;
+
+ordered_json affine_json(const Affine2& a) {
+  return ordered_json::array({ordered_json::array({a.m[0][0], a.m[0][1], a.m[0][2]}),
+                              ordered_json::array({a.m[1][0], a.m[1][1], a.m[1][2]})});
+}
+
+ordered_json camera_settings_json(const hal::CameraSettings& s) {
+  ordered_json j;
+  j["width"] = s.width;
+  j["height"] = s.height;
+  j["exposure_us"] = s.exposure_us;
+  j["analogue_gain"] = s.analogue_gain;
+  j["gamma"] = s.gamma;
+  j["saturation"] = s.saturation;
+  j["brightness_percent"] = s.brightness_percent;
+  j["black_level_percent"] = s.black_level_percent;
+  j["white_level_percent"] = s.white_level_percent;
+  j["auto_exposure"] = s.auto_exposure;
+  j["auto_white_balance"] = s.auto_white_balance;
+  j["colour_gains"] = {{"red", s.colour_gains.red}, {"blue", s.colour_gains.blue}};
+  return j;
+}
+
+ordered_json disturbances_json(const sim::Disturbances& d) {
+  ordered_json j;
+  j["motion"] = {{"on", d.motion}, {"max_shift_px", d.max_shift_px}, {"max_rotation_deg", d.max_rotation_deg},
+                 {"min_scale", d.min_scale}, {"max_scale", d.max_scale}};
+  j["illumination"] = {{"on", d.illumination}, {"range", d.illumination_range}};
+  j["stain"] = {{"on", d.stain}, {"range", d.stain_range}};
+  j["white_balance"] = {{"on", d.white_balance}, {"range", d.white_balance_range}};
+  j["vignetting"] = {{"on", d.vignetting}, {"corner_loss", d.vignetting_corner_loss}};
+  j["noise"] = {{"on", d.noise}};
+  j["defocus"] = {{"on", d.defocus}, {"min_sigma_px", d.min_defocus_px}, {"max_sigma_px", d.max_defocus_px}};
+  j["defects"] = {{"on", d.defects},         {"torn_rate", d.torn_rate},       {"fold_rate", d.fold_rate},
+                  {"dust_rate", d.dust_rate}, {"bubble_rate", d.bubble_rate},   {"missing_rate", d.missing_rate},
+                  {"repeated_rate", d.repeated_rate}};
+  return j;
+}
+
+ordered_json conditions_json(const sim::SectionConditions& c) {
+  ordered_json j;
+  j["slide"] = c.slide;
+  j["physical_section"] = c.physical;
+  j["z_um"] = c.z_um;
+  j["repeated"] = c.repeated;
+  j["previous_section_lost"] = c.skipped_one;
+  j["pose"] = {{"shift_x_px", c.pose.shift_x_px}, {"shift_y_px", c.pose.shift_y_px},
+               {"rotation_deg", c.pose.rotation_deg}, {"scale", c.pose.scale}};
+  j["illumination_gain"] = c.illumination_gain;
+  j["stain_intensity"] = c.stain_intensity;
+  j["white_balance"] = ordered_json::array({c.white_balance[0], c.white_balance[1], c.white_balance[2]});
+  j["defocus_sigma_px"] = c.defocus_sigma_px;
+  j["vignetting_corner_loss"] = c.vignetting_corner_loss;
+  ordered_json defects = ordered_json::array();
+  for (const sim::Defect& d : c.defects) {
+    defects.push_back({{"kind", sim::defect_name(d.kind)}, {"cx", d.cx}, {"cy", d.cy}, {"radius", d.radius},
+                       {"angle_rad", d.angle_rad}});
+  }
+  j["defects"] = defects;
+  return j;
+}
+
+}  // namespace wood3d::cli

@@ -1,0 +1,21 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+
+// JSON forms of the station's value types, for manifests and sidecars.
+// Internal to the command-line tool: nlohmann/json is compiled here only.
+
+#include <nlohmann/json.hpp>
+
+#include "wood3d/base/affine2.h"
+#include "wood3d/hal/camera_settings.h"
+#include "wood3d/sim/disturbances.h"
+#include "wood3d/sim/section_plan.h"
+
+namespace wood3d::cli {
+
+nlohmann::ordered_json affine_json(const Affine2& a);  // [[a, b, tx], [c, d, ty]]
+nlohmann::ordered_json camera_settings_json(const hal::CameraSettings& s);
+nlohmann::ordered_json disturbances_json(const sim::Disturbances& d);
+nlohmann::ordered_json conditions_json(const sim::SectionConditions& c);
+
+}  // namespace wood3d::cli

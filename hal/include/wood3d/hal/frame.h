@@ -1,0 +1,28 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+
+#include <cstdint>
+
+#include "wood3d/base/image.h"
+#include "wood3d/hal/camera_settings.h"
+#include "wood3d/hal/clock.h"
+
+namespace wood3d::hal {
+
+struct FrameMetadata {
+  std::uint64_t sequence = 0;  // the device's own counter; a gap means a lost frame
+  Nanos timestamp{0};          // start of exposure, on the station's Clock
+  CameraSettings applied;      // what the device reports it actually used
+  // Settings the device could not apply itself. Either the backend applied
+  // them in software (then they are also in `applied_in_software`) or whoever
+  // consumes the frame must.
+  SettingSet not_applied_by_device;
+  SettingSet applied_in_software;
+};
+
+struct Frame {
+  ImageU8 rgb;  // 3 channels, R G B, width x height of the configured settings
+  FrameMetadata metadata;
+};
+
+}  // namespace wood3d::hal

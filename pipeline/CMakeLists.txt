@@ -1,0 +1,9 @@
+# pipeline: pure computation on images and volumes (OpenCV, later TetGen).
+# Never includes hal or sim: it is fed plain images and can be tested from PNGs.
+add_library(wood3d_pipeline
+  src/image_io.cpp
+)
+target_include_directories(wood3d_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(wood3d_pipeline
+  PUBLIC wood3d_base opencv_core
+  PRIVATE opencv_imgproc opencv_imgcodecs wood3d_warnings)

@@ -1,0 +1,33 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+
+// Reading and writing images: the adapter around OpenCV's codecs. OpenCV
+// exceptions stop here and come back as a Status naming the file.
+
+#include <cstdint>
+#include <filesystem>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "wood3d/base/image.h"
+#include "wood3d/base/status.h"
+
+namespace wood3d::pipeline {
+
+// A cv::Mat header over the image's pixels (no copy). Channel order stays R,G,B.
+cv::Mat as_mat(ImageU8& image);
+cv::Mat as_mat(const ImageU8& image);  // do not write through it
+
+// Lossless PNG bytes (grey or RGB). Deterministic: the same image gives the
+// same bytes.
+Result<std::vector<std::uint8_t>> encode_png(const ImageU8& image);
+
+// Writes a PNG durably (temporary name, fsync, rename).
+Status write_png(const std::filesystem::path& path, const ImageU8& image);
+
+// Reads PNG, TIFF, JPEG or BMP; 8 or 16 bit (16 is scaled to 8); grey or
+// colour. `channels` 3 -> RGB, 1 -> grey.
+Result<ImageU8> read_image(const std::filesystem::path& path, int channels);
+
+}  // namespace wood3d::pipeline

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages wood3d builds and tests with. Idempotent:
+# when everything is present it only checks, without touching apt.
+set -euo pipefail
+
+packages=(
+  cmake ninja-build g++ pkg-config python3
+  libopencv-dev            # image processing (core, imgproc, imgcodecs)
+  libtet1.5-dev            # TetGen 1.5, AGPL-3.0: tetrahedral meshes
+  libcamera-dev            # libcamera 0.0.3 camera backend
+  libv4l-dev               # V4L2 headers for the raw-ioctl backend
+  libgpiod-dev             # libgpiod 1.6 (v1 API): pedal and microtome lines
+  libsystemd-dev           # sd_notify for the daemon
+  libgtest-dev libbenchmark-dev
+  libcli11-dev nlohmann-json3-dev libtomlplusplus-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+echo "install-deps: installing ${missing[*]}"
+if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; else SUDO=; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "install-deps: done"

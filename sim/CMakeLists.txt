@@ -1,0 +1,29 @@
+# sim: complete, deterministic (seeded) implementations of the hal interfaces —
+# a procedural wood specimen with exact ground truth, a camera that renders its
+# sections, a foot pedal, a microtome, and fault injection by wrappers.
+# Depends on hal only: rendering is plain C++, fast enough without OpenCV.
+add_library(wood3d_sim
+  src/virtual_clock.cpp
+  src/stage.cpp
+  # -- gpio side: pedal, microtome, step sensor
+  src/sim_pedal.cpp
+  src/sim_microtome.cpp
+  src/sim_step_sensor.cpp
+  # -- fault injection wrappers
+  src/faults.cpp
+  # -- specimen and rendering
+  src/specimen.cpp
+  src/file_lattice.cpp
+  src/lattice_builder.cpp
+  src/spruce.cpp
+  src/walnut.cpp
+  src/honeycomb.cpp
+  src/section_plan.cpp
+  src/section_renderer.cpp
+  src/defects.cpp
+  src/sensor.cpp
+  src/sim_camera.cpp
+  src/sim_station.cpp
+)
+target_include_directories(wood3d_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(wood3d_sim PUBLIC wood3d_hal PRIVATE wood3d_warnings)

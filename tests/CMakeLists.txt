@@ -1,0 +1,52 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test binary per layer keeps link times short on a 2-core machine.
+function(wood3d_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main wood3d_warnings)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "WOOD3D_LOG=warning")
+endfunction()
+
+wood3d_test(base_hal_tests
+  SOURCES
+    base/status_test.cpp
+    hal/camera_settings_test.cpp
+    hal/output_line_test.cpp
+  LIBS wood3d_hal)
+
+wood3d_test(sim_tests
+  SOURCES
+    sim/virtual_clock_test.cpp
+    sim/stage_test.cpp
+    # -- gpio side
+    sim/sim_pedal_test.cpp
+    sim/sim_microtome_test.cpp
+    # -- faults
+    sim/faults_test.cpp
+    # -- specimen and rendering
+    support/render_helpers.cpp
+    sim/specimen_test.cpp
+    sim/renderer_test.cpp
+    sim/sim_camera_test.cpp
+  LIBS wood3d_sim opencv_imgproc)
+
+wood3d_test(acquisition_tests
+  SOURCES
+    # -- press detector
+    acquisition/press_detector_test.cpp
+    acquisition/capture_cycle_test.cpp
+  LIBS wood3d_acquisition wood3d_sim)
+
+wood3d_test(cli_tests
+  SOURCES
+    base/file_util_test.cpp
+    cli/simulate_command_test.cpp
+  LIBS wood3d_cli)
+
+# The installed command, end to end: exit codes, messages, byte-identical
+# output for the same seed, nothing left behind on bad input.
+add_test(NAME cli.simulate_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/simulate_end_to_end.sh $<TARGET_FILE:wood3d>)

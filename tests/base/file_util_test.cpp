@@ -1,0 +1,80 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/base/file_util.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "wood3d/base/staged_directory.h"
+
+namespace wood3d {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("wood3d-test-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+std::size_t entries(const fs::path& dir) {
+  return static_cast<std::size_t>(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
+}
+
+TEST(FileUtil, AtomicWriteReplacesAndLeavesNoTemporary) {
+  const fs::path dir = fresh_dir("atomic");
+  ASSERT_TRUE(write_file_atomically(dir / "a.json", std::string("{\"v\": 1}\n")).is_ok());
+  ASSERT_TRUE(write_file_atomically(dir / "a.json", std::string("{\"v\": 2}\n")).is_ok());
+  EXPECT_EQ(*read_file(dir / "a.json"), "{\"v\": 2}\n");
+  EXPECT_EQ(entries(dir), 1u);
+  fs::remove_all(dir);
+}
+
+TEST(FileUtil, WriteIntoAMissingDirectoryNamesThePath) {
+  const Status s = write_file_atomically("/nonexistent-wood3d/x.png", std::string("x"));
+  EXPECT_EQ(s.code(), ErrorCode::kNotFound);
+  EXPECT_NE(s.message().find("/nonexistent-wood3d"), std::string::npos) << s.message();
+}
+
+TEST(StagedDirectory, NothingAppearsUntilCommitAndAbandonLeavesNothing) {
+  const fs::path dir = fresh_dir("staged");
+  {
+    Result<StagedDirectory> staged = StagedDirectory::create(dir / "out", false);
+    ASSERT_TRUE(staged.is_ok()) << staged.status().to_string();
+    ASSERT_TRUE(write_file_atomically(staged->path() / "f", std::string("x")).is_ok());
+    EXPECT_FALSE(fs::exists(dir / "out"));
+  }  // dropped without commit
+  EXPECT_EQ(entries(dir), 0u);
+
+  Result<StagedDirectory> staged = StagedDirectory::create(dir / "out", false);
+  ASSERT_TRUE(staged.is_ok());
+  ASSERT_TRUE(write_file_atomically(staged->path() / "f", std::string("x")).is_ok());
+  ASSERT_TRUE(staged->commit().is_ok());
+  EXPECT_TRUE(fs::exists(dir / "out" / "f"));
+  EXPECT_EQ(entries(dir), 1u);
+  fs::remove_all(dir);
+}
+
+TEST(StagedDirectory, AnExistingOutputNeedsForceAndIsThenReplacedWhole) {
+  const fs::path dir = fresh_dir("force");
+  fs::create_directories(dir / "out");
+  ASSERT_TRUE(write_file_atomically(dir / "out" / "old", std::string("x")).is_ok());
+  Result<StagedDirectory> refused = StagedDirectory::create(dir / "out", false);
+  ASSERT_FALSE(refused.is_ok());
+  EXPECT_NE(refused.status().message().find("--force"), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir / "out" / "old"));
+
+  Result<StagedDirectory> staged = StagedDirectory::create(dir / "out", true);
+  ASSERT_TRUE(staged.is_ok());
+  ASSERT_TRUE(write_file_atomically(staged->path() / "new", std::string("y")).is_ok());
+  ASSERT_TRUE(staged->commit().is_ok());
+  EXPECT_FALSE(fs::exists(dir / "out" / "old"));
+  EXPECT_TRUE(fs::exists(dir / "out" / "new"));
+  EXPECT_EQ(entries(dir), 1u);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace wood3d

@@ -27,3 +27,4 @@ add_library(wood3d_sim
 )
 target_include_directories(wood3d_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wood3d_sim PUBLIC wood3d_hal PRIVATE wood3d_warnings)
+

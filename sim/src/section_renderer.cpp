@@ -30,14 +30,17 @@ void SectionRenderer::render(const SectionConditions& conditions, const hal::Cam
   const Affine2 to_specimen = out->specimen_to_image.inverse();
   const double px_per_um = conditions.pose.scale / kPixelSizeUm;
 
-  OpticalImage optical;
+  // Scratch planes are kept per thread: a fresh 10 MB a section would cost
+  // more in page faults than some of the rendering.
+  thread_local OpticalImage optical;
   optical.width = w;
   optical.height = h;
   const auto count = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
   optical.coverage.assign(count, 0.0f);
   optical.tissue.assign(count, options.tissue ? 1 : 0);
-  out->labels = ImageU8(w, h, 1, 0);
-  out->defect_mask = ImageU8(w, h, 1, 0);
+  optical.factor.clear();
+  out->labels.reset(w, h, 1, 0);
+  out->defect_mask.reset(w, h, 1, 0);
 
   if (options.tissue) {
     const std::unique_ptr<SpecimenSlice> slice = specimen_.slice(conditions.z_um);

@@ -5,7 +5,6 @@
 // Everything the camera settings name is honoured here.
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <vector>
 
@@ -15,48 +14,30 @@
 namespace wood3d::sim {
 namespace {
 
-// 4096 equally likely values of a standard normal (the quantiles of their
-// cell centres): one table look-up per noise sample instead of a log, a sqrt
-// and a cosine. The tails are cut at about 3.5 sigma, which no test of the
-// pipeline can tell from a real sensor.
-const std::array<float, 4096>& normal_table() {
-  static const std::array<float, 4096> table = [] {
-    std::array<float, 4096> t{};
-    for (std::size_t i = 0; i < t.size(); ++i) {
-      const double p = (static_cast<double>(i) + 0.5) / static_cast<double>(t.size());
-      // Inverse normal CDF by bisection on erfc: built once, precision is free.
-      double lo = -10, hi = 10;
-      for (int it = 0; it < 80; ++it) {
-        const double mid = 0.5 * (lo + hi);
-        (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
-      }
-      t[i] = static_cast<float>(0.5 * (lo + hi));
-    }
-    return t;
-  }();
-  return table;
-}
-
-// Five 12-bit table indices from every 64-bit draw.
-class NormalStream {
+// Noise samples come from a fixed table of 2^20 standard normal values, read
+// sequentially from a random offset for every row and channel: one load per
+// sample instead of a generator step and a transform, which is most of what
+// a 1280x1024 section would otherwise cost. The table itself is drawn once
+// from sim::Rng (seed fixed), so it is the same on every machine; 1 M values
+// read from 3000 random offsets a section leave no pattern a pipeline could
+// lock onto.
+class NormalTable {
  public:
-  explicit NormalStream(std::uint64_t seed) : rng_(seed), table_(normal_table()) {}
-  float next() {
-    if (left_ == 0) {
-      bits_ = rng_.next();
-      left_ = 5;
-    }
-    const auto i = static_cast<std::size_t>(bits_ & 0xFFF);
-    bits_ >>= 12;
-    --left_;
-    return table_[i];
+  static constexpr std::size_t kSize = std::size_t{1} << 20;
+  static const NormalTable& instance() {
+    static const NormalTable table;
+    return table;
   }
+  // `count` consecutive samples; valid for count <= kSlack.
+  const float* at(std::uint64_t random) const { return values_.data() + (random & (kSize - 1)); }
+  static constexpr std::size_t kSlack = 16384;
 
  private:
-  Rng rng_;
-  const std::array<float, 4096>& table_;
-  std::uint64_t bits_ = 0;
-  int left_ = 0;
+  NormalTable() : values_(kSize + kSlack) {
+    Rng rng(0x4E4F524D414Cull);  // "NORMAL"
+    for (float& v : values_) v = static_cast<float>(rng.normal());
+  }
+  std::vector<float> values_;
 };
 
 std::vector<float> falloff(int n, double centre, double half_diagonal, double k) {
@@ -73,7 +54,7 @@ std::vector<float> falloff(int n, double centre, double half_diagonal, double k)
 void expose(const OpticalImage& o, const SectionConditions& c, const hal::CameraSettings& s,
             const SensorModel& sensor, bool noise, std::uint64_t noise_seed, ImageU8& rgb) {
   const int w = o.width, h = o.height;
-  rgb = ImageU8(w, h, 3);
+  rgb.reset(w, h, 3, 0);
 
   float tw[3], tl[3], tg[3], light[3], digital[3];
   const double exposure_ratio = static_cast<double>(s.exposure_us) / sensor.reference_exposure_us;
@@ -95,37 +76,77 @@ void expose(const OpticalImage& o, const SectionConditions& c, const hal::Camera
   const std::vector<float> vx = falloff(w, 0.5 * (w - 1), half_diag, k);
   const std::vector<float> vy = falloff(h, 0.5 * (h - 1), half_diag, k);
 
-  // Black and white levels, then gamma, through one table over [0, 1].
+  // The well's saturation, the gains, black and white levels and gamma,
+  // through one table per channel indexed by the electron count: the only
+  // per-pixel work left after the noise is a clamp and a look-up.
   constexpr int kLevels = 4096;
-  std::vector<float> tone(kLevels + 1);
   const double black = s.black_level_percent / 100.0, white = s.white_level_percent / 100.0;
-  for (int i = 0; i <= kLevels; ++i) {
-    const double v = std::clamp((static_cast<double>(i) / kLevels - black) / (white - black), 0.0, 1.0);
-    tone[static_cast<std::size_t>(i)] = static_cast<float>(std::pow(v, s.gamma));
+  const float electrons_per_step = full_well / kLevels;
+  std::vector<float> tone[3];
+  for (int ch = 0; ch < 3; ++ch) {
+    tone[ch].resize(kLevels + 1);
+    for (int i = 0; i <= kLevels; ++i) {
+      const double level = std::min(1.0, i * static_cast<double>(electrons_per_step) * digital[ch]);
+      const double v = std::clamp((level - black) / (white - black), 0.0, 1.0);
+      tone[ch][static_cast<std::size_t>(i)] = static_cast<float>(std::pow(v, s.gamma));
+    }
   }
   const float sat = static_cast<float>(s.saturation);
 
-  NormalStream normals(noise_seed);
+  // Photon noise has sigma = sqrt(electrons + read^2); a table over the
+  // electron count (1/1024 of the full well per step) replaces the sqrt.
+  constexpr int kSigmaSteps = 1024;
+  const float sigma_scale = kSigmaSteps / full_well;
+  std::vector<float> sigma(kSigmaSteps + 2);
+  for (int i = 0; i <= kSigmaSteps + 1; ++i)
+    sigma[static_cast<std::size_t>(i)] = std::sqrt(static_cast<float>(i) / sigma_scale + read2);
+
+  // One row at a time, one plane per channel, so the arithmetic vectorises;
+  // only the table look-ups (noise, tone) stay scalar.
+  std::vector<float> plane[3];
+  for (auto& p : plane) p.resize(static_cast<std::size_t>(w));
+  const NormalTable& normals = NormalTable::instance();
+  Rng offsets(noise_seed);
   for (int y = 0; y < h; ++y) {
     const std::size_t row = static_cast<std::size_t>(y) * static_cast<std::size_t>(w);
-    std::uint8_t* out = rgb.row(y);
-    for (int x = 0; x < w; ++x) {
-      const std::size_t i = row + static_cast<std::size_t>(x);
-      const float cov = o.coverage[i];
-      const bool tissue = o.tissue[i] != 0;
-      const float vig = vx[static_cast<std::size_t>(x)] * vy[static_cast<std::size_t>(y)];
-      float v[3];
-      for (int ch = 0; ch < 3; ++ch) {
-        float t = tissue ? tl[ch] + cov * (tw[ch] - tl[ch]) : tg[ch];
-        if (!o.factor.empty()) t *= o.factor[i * 3 + static_cast<std::size_t>(ch)];
-        float electrons = t * light[ch] * vig;
-        if (noise) electrons += std::sqrt(electrons + read2) * normals.next();
-        electrons = std::clamp(electrons, 0.0f, full_well);  // the well saturates
-        const float level = std::min(electrons * digital[ch], 1.0f);
-        v[ch] = tone[static_cast<std::size_t>(level * kLevels + 0.5f)];
+    const float* cov = o.coverage.data() + row;
+    const std::uint8_t* tissue = o.tissue.data() + row;
+    const float vrow = vy[static_cast<std::size_t>(y)];
+    for (int ch = 0; ch < 3; ++ch) {
+      float* e = plane[ch].data();
+      const float dt = tw[ch] - tl[ch];
+      const float l = light[ch] * vrow;
+      for (int x = 0; x < w; ++x) {
+        const float t = tissue[x] ? tl[ch] + cov[x] * dt : tg[ch];
+        e[x] = t * l * vx[static_cast<std::size_t>(x)];
       }
-      // Saturation about the luma (Rec. 601 weights), as an ISP does.
-      const float luma = 0.299f * v[0] + 0.587f * v[1] + 0.114f * v[2];
+      if (!o.factor.empty()) {
+        const float* f = o.factor.data() + row * 3 + static_cast<std::size_t>(ch);
+        for (int x = 0; x < w; ++x) e[x] *= f[static_cast<std::size_t>(x) * 3];
+      }
+      if (noise) {
+        const float* n = normals.at(offsets.next());
+        for (int x = 0; x < w; ++x) {
+          const int i = std::min(static_cast<int>(e[x] * sigma_scale), kSigmaSteps + 1);
+          e[x] += sigma[static_cast<std::size_t>(i)] * n[x];
+        }
+      }
+      const float* t = tone[ch].data();
+      constexpr float kTop = static_cast<float>(kLevels);
+      const float steps_per_electron = 1.0f / electrons_per_step;
+      for (int x = 0; x < w; ++x) {
+        const float step = std::min(std::max(e[x] * steps_per_electron, 0.0f), kTop);
+        e[x] = t[static_cast<std::size_t>(step + 0.5f)];
+      }
+    }
+    // Saturation about the luma (Rec. 601 weights), as an ISP does.
+    std::uint8_t* out = rgb.row(y);
+    const float* r = plane[0].data();
+    const float* g = plane[1].data();
+    const float* b = plane[2].data();
+    for (int x = 0; x < w; ++x) {
+      const float luma = 0.299f * r[x] + 0.587f * g[x] + 0.114f * b[x];
+      const float v[3] = {r[x], g[x], b[x]};
       for (int ch = 0; ch < 3; ++ch) {
         const float sv = std::clamp(luma + sat * (v[ch] - luma), 0.0f, 1.0f);
         out[x * 3 + ch] = static_cast<std::uint8_t>(sv * 255.0f + 0.5f);

@@ -28,16 +28,18 @@ struct Vessel {
 };
 
 // Approximate signed distance to an ellipse (good near its boundary, which is
-// all that rendering needs), positive outside.
-float ellipse_distance(double px, double py, double ax, double ay) {
-  const double k0 = std::sqrt((px * px) / (ax * ax) + (py * py) / (ay * ay));
-  const double k1 = std::sqrt((px * px) / (ax * ax * ax * ax) + (py * py) / (ay * ay * ay * ay));
-  if (k1 < 1e-12) return static_cast<float>(-std::min(ax, ay));
-  return static_cast<float>(k0 * (k0 - 1.0) / k1);
+// all that rendering needs), positive outside. inv2 = 1/a^2, inv4 = 1/a^4.
+float ellipse_distance(float px, float py, float inv2x, float inv2y, float inv4x, float inv4y) {
+  const float k0 = std::sqrt(px * px * inv2x + py * py * inv2y);
+  const float k1 = std::sqrt(px * px * inv4x + py * py * inv4y);
+  if (k1 < 1e-12f) return -1e3f;  // at the centre: deep in the lumen
+  return k0 * (k0 - 1.0f) / k1;
 }
 
 struct PlacedVessel {
-  float cx, cy, ax, ay, wall;
+  float cx, cy, wall;
+  float inv2x, inv2y, inv4x, inv4y;
+  float reach2;  // squared radius beyond which the vessel does not matter
 };
 
 class WalnutSlice final : public SpecimenSlice {
@@ -50,15 +52,19 @@ class WalnutSlice final : public SpecimenSlice {
       PlacedVessel p;
       p.cx = static_cast<float>(v.cx + v.drift_amp * std::sin(v.drift_k * z + v.drift_phase_x));
       p.cy = static_cast<float>(v.cy + v.drift_amp * std::sin(v.drift_k * z + v.drift_phase_y));
-      p.ax = static_cast<float>(v.ax);
-      p.ay = static_cast<float>(v.ay);
+      p.inv2x = static_cast<float>(1.0 / (v.ax * v.ax));
+      p.inv2y = static_cast<float>(1.0 / (v.ay * v.ay));
+      p.inv4x = p.inv2x * p.inv2x;
+      p.inv4y = p.inv2y * p.inv2y;
       p.wall = static_cast<float>(v.wall);
+      const double reach = std::max(v.ax, v.ay) + v.wall + kFibreWallMax + 1;
+      p.reach2 = static_cast<float>(reach * reach);
       const auto index = static_cast<std::uint32_t>(placed_.size());
       placed_.push_back(p);
-      const double reach_x = v.ax + v.wall + kFibreWallMax + 1;
-      const double reach_y = v.ay + v.wall + kFibreWallMax + 1;
-      const int gx0 = bin(p.cx - reach_x), gx1 = bin(p.cx + reach_x);
-      const int gy0 = bin(p.cy - reach_y), gy1 = bin(p.cy + reach_y);
+      // The grid lists every vessel whose reach (a circle) covers a bin, so a
+      // point look-up and a row look-up find the same vessels.
+      const int gx0 = bin(p.cx - reach), gx1 = bin(p.cx + reach);
+      const int gy0 = bin(p.cy - reach), gy1 = bin(p.cy + reach);
       for (int gy = gy0; gy <= gy1; ++gy)
         for (int gx = gx0; gx <= gx1; ++gx) grid_[static_cast<std::size_t>(gy * cells_ + gx)].push_back(index);
     }
@@ -67,30 +73,66 @@ class WalnutSlice final : public SpecimenSlice {
   float wall_distance(double x, double y) const override {
     return combine(fibres_.distance(x, y), x, y);
   }
+  // Along a row only the few vessels whose reach the row crosses matter, and
+  // only over the stretch where it does: solve |p0 + i d - c|^2 <= reach^2
+  // for i, then apply exactly the per-point rule inside that stretch.
   void wall_distance_row(double x0, double y0, double dx, double dy, int n, float* out) const override {
     fibres_.distance_row(x0, y0, dx, dy, n, out);
-    for (int i = 0; i < n; ++i) out[i] = combine(out[i], x0 + i * dx, y0 + i * dy);
+    thread_local std::vector<float> lumen, outer;
+    lumen.assign(static_cast<std::size_t>(n), 1e9f);
+    outer.assign(static_cast<std::size_t>(n), 1e9f);
+    int touched_lo = n, touched_hi = -1;
+    const double a = dx * dx + dy * dy;
+    for (const PlacedVessel& v : placed_) {
+      const double ox = x0 - v.cx, oy = y0 - v.cy;
+      const double b = 2 * (ox * dx + oy * dy);
+      const double c = ox * ox + oy * oy - static_cast<double>(v.reach2);
+      const double disc = b * b - 4 * a * c;
+      if (disc < 0) continue;
+      const double root = std::sqrt(disc);
+      const int lo = std::max(0, static_cast<int>(std::floor((-b - root) / (2 * a))) - 1);
+      const int hi = std::min(n - 1, static_cast<int>(std::ceil((-b + root) / (2 * a))) + 1);
+      for (int i = lo; i <= hi; ++i) {
+        const float px = static_cast<float>(x0 + i * dx) - v.cx, py = static_cast<float>(y0 + i * dy) - v.cy;
+        if (px * px + py * py > v.reach2) continue;
+        const float d = ellipse_distance(px, py, v.inv2x, v.inv2y, v.inv4x, v.inv4y);
+        lumen[static_cast<std::size_t>(i)] = std::min(lumen[static_cast<std::size_t>(i)], d);
+        outer[static_cast<std::size_t>(i)] = std::min(outer[static_cast<std::size_t>(i)], d - v.wall);
+        touched_lo = std::min(touched_lo, i);
+        touched_hi = std::max(touched_hi, i);
+      }
+    }
+    for (int i = touched_lo; i <= touched_hi; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      if (lumen[k] < 1e8f) out[i] = merge(out[i], lumen[k], outer[k]);
+    }
   }
 
  private:
   int bin(double v) const {
-    return std::clamp(static_cast<int>((v + kSpecimenHalfExtentUm) / kGridUm), 0, cells_ - 1);
+    return std::clamp(static_cast<int>((v + kSpecimenHalfExtentUm) * (1.0 / kGridUm)), 0, cells_ - 1);
   }
 
   // Lumen = vessel lumens, plus fibre lumens that keep a fibre wall's
   // distance from every vessel's outer surface.
+  static float merge(float fibre, float lumen, float outer) {
+    const float fibre_kept = std::max(fibre, static_cast<float>(kFibreWallMax * 0.7) - outer);
+    return std::min(lumen, fibre_kept);
+  }
+
   float combine(float fibre, double x, double y) const {
     const auto& near = grid_[static_cast<std::size_t>(bin(y) * cells_ + bin(x))];
-    if (near.empty()) return fibre;
     float lumen = 1e9f, outer = 1e9f;
     for (std::uint32_t k : near) {
       const PlacedVessel& v = placed_[k];
-      const float d = ellipse_distance(x - v.cx, y - v.cy, v.ax, v.ay);
+      const float px = static_cast<float>(x) - v.cx, py = static_cast<float>(y) - v.cy;
+      // Beyond the reach of its wall and a fibre wall the vessel changes nothing.
+      if (px * px + py * py > v.reach2) continue;
+      const float d = ellipse_distance(px, py, v.inv2x, v.inv2y, v.inv4x, v.inv4y);
       lumen = std::min(lumen, d);
       outer = std::min(outer, d - v.wall);
     }
-    const float fibre_kept = std::max(fibre, static_cast<float>(kFibreWallMax * 0.7) - outer);
-    return std::min(lumen, fibre_kept);
+    return lumen < 1e8f ? merge(fibre, lumen, outer) : fibre;
   }
 
   LatticeSlice fibres_;

@@ -23,6 +23,13 @@ struct ImageU8 {
       : width(w), height(h), channels(c),
         pixels(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * static_cast<std::size_t>(c), fill) {}
 
+  // Re-shapes in place, reusing the buffer when it is large enough (a station
+  // renders or captures thousands of same-sized frames).
+  void reset(int w, int h, int c, std::uint8_t fill) {
+    width = w, height = h, channels = c;
+    pixels.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * static_cast<std::size_t>(c), fill);
+  }
+
   bool empty() const { return pixels.empty(); }
   std::size_t row_bytes() const { return static_cast<std::size_t>(width) * static_cast<std::size_t>(channels); }
   std::uint8_t* row(int y) { return pixels.data() + static_cast<std::size_t>(y) * row_bytes(); }

@@ -35,6 +35,8 @@ struct LatticeCell {
   float wall = 2.5f;         // single wall thickness, µm
   float taper_z = 0;         // centre of a tapered end (if tapers)
   float taper_half_length = 0;  // 0: does not taper
+  float roundness = 0.55f;   // lumen corner radius as a fraction of its smaller half-size
+  float offset_x = 0, offset_y = 0;  // lumen off the box centre (uneven wall), µm
 };
 
 struct LatticeFile {

@@ -31,6 +31,13 @@ void add_taper(LatticeCell& cell, const LatticeRecipe& r, Rng& rng) {
   cell.taper_half_length = static_cast<float>(rng.uniform(r.taper_half_min_um, r.taper_half_max_um));
 }
 
+// No two cells are alike: rounder or squarer lumens, set a little off centre.
+void add_irregularity(LatticeCell& cell, const LatticeRecipe& r, Rng& rng) {
+  cell.roundness = static_cast<float>(rng.uniform(r.roundness_min, r.roundness_max));
+  cell.offset_x = static_cast<float>(rng.uniform(-1, 1) * r.lumen_offset_fraction * cell.wall);
+  cell.offset_y = static_cast<float>(rng.uniform(-1, 1) * r.lumen_offset_fraction * cell.wall);
+}
+
 // Ordinary cells along one file, following the radial profile and stopping
 // exactly at every hard (ring) boundary.
 void grow_ordinary_file(LatticeFile& file, const LatticeRecipe& r, Rng& rng) {
@@ -58,6 +65,7 @@ void grow_ordinary_file(LatticeFile& file, const LatticeRecipe& r, Rng& rng) {
     const CellShape at_centre = r.cell_at(x + 0.5 * size);
     cell.wall = static_cast<float>(clamp_sd(rng, at_centre.wall_um, r.wall_jitter, r.min_wall_um));
     add_taper(cell, r, rng);
+    add_irregularity(cell, r, rng);
     file.cells.push_back(cell);
     x = end;
     DriftingLine line = drifting(x, r, rng);

@@ -31,6 +31,10 @@ struct LatticeRecipe {
   std::function<CellShape(double x)> cell_at;
   double size_jitter = 0.07, wall_jitter = 0.08;
   double min_radial_um = 8, min_wall_um = 1.0;
+  // Lumen shape: corner radius as a fraction of the smaller half-size, and
+  // how far off centre a lumen may sit, as a fraction of the wall.
+  double roundness_min = 0.35, roundness_max = 0.95;
+  double lumen_offset_fraction = 0.3;
   // Cells end exactly at these x (annual-ring boundaries), increasing.
   std::vector<double> hard_boundaries;
   // Lateral drift of every boundary along z.

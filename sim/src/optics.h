@@ -18,7 +18,7 @@ namespace wood3d::sim {
 // Optical densities (log10 would be customary; these are natural-log
 // absorbances) of a safranin-stained lignified wall, of the lumen (mountant,
 // out-of-focus material) and of bare glass, per R, G, B.
-inline constexpr float kWallAbsorbance[3] = {0.20f, 1.75f, 1.20f};
+inline constexpr float kWallAbsorbance[3] = {0.45f, 1.80f, 1.35f};
 inline constexpr float kLumenAbsorbance[3] = {0.03f, 0.03f, 0.03f};
 inline constexpr float kGlassAbsorbance[3] = {0.01f, 0.01f, 0.01f};
 

@@ -101,8 +101,9 @@ void expose(const OpticalImage& o, const SectionConditions& c, const hal::Camera
   for (int i = 0; i <= kSigmaSteps + 1; ++i)
     sigma[static_cast<std::size_t>(i)] = std::sqrt(static_cast<float>(i) / sigma_scale + read2);
 
-  // One row at a time, one plane per channel, so the arithmetic vectorises;
-  // only the table look-ups (noise, tone) stay scalar.
+  // One row at a time, one plane per channel; saturation then mixes the three.
+  constexpr float kTop = static_cast<float>(kLevels);
+  const float steps_per_electron = 1.0f / electrons_per_step;
   std::vector<float> plane[3];
   for (auto& p : plane) p.resize(static_cast<std::size_t>(w));
   const NormalTable& normals = NormalTable::instance();
@@ -113,29 +114,21 @@ void expose(const OpticalImage& o, const SectionConditions& c, const hal::Camera
     const std::uint8_t* tissue = o.tissue.data() + row;
     const float vrow = vy[static_cast<std::size_t>(y)];
     for (int ch = 0; ch < 3; ++ch) {
+      // Light -> electrons -> noise -> tone, fused into one pass per channel.
       float* e = plane[ch].data();
       const float dt = tw[ch] - tl[ch];
       const float l = light[ch] * vrow;
-      for (int x = 0; x < w; ++x) {
-        const float t = tissue[x] ? tl[ch] + cov[x] * dt : tg[ch];
-        e[x] = t * l * vx[static_cast<std::size_t>(x)];
-      }
-      if (!o.factor.empty()) {
-        const float* f = o.factor.data() + row * 3 + static_cast<std::size_t>(ch);
-        for (int x = 0; x < w; ++x) e[x] *= f[static_cast<std::size_t>(x) * 3];
-      }
-      if (noise) {
-        const float* n = normals.at(offsets.next());
-        for (int x = 0; x < w; ++x) {
-          const int i = std::min(static_cast<int>(e[x] * sigma_scale), kSigmaSteps + 1);
-          e[x] += sigma[static_cast<std::size_t>(i)] * n[x];
-        }
-      }
+      const float* f = o.factor.empty() ? nullptr : o.factor.data() + row * 3 + static_cast<std::size_t>(ch);
+      const float* n = noise ? normals.at(offsets.next()) : nullptr;
       const float* t = tone[ch].data();
-      constexpr float kTop = static_cast<float>(kLevels);
-      const float steps_per_electron = 1.0f / electrons_per_step;
       for (int x = 0; x < w; ++x) {
-        const float step = std::min(std::max(e[x] * steps_per_electron, 0.0f), kTop);
+        float electrons = (tissue[x] ? tl[ch] + cov[x] * dt : tg[ch]) * l * vx[static_cast<std::size_t>(x)];
+        if (f != nullptr) electrons *= f[static_cast<std::size_t>(x) * 3];
+        if (n != nullptr) {
+          const int i = std::min(static_cast<int>(electrons * sigma_scale), kSigmaSteps + 1);
+          electrons += sigma[static_cast<std::size_t>(i)] * n[x];
+        }
+        const float step = std::min(std::max(electrons * steps_per_electron, 0.0f), kTop);
         e[x] = t[static_cast<std::size_t>(step + 0.5f)];
       }
     }

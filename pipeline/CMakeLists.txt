@@ -2,6 +2,15 @@
 # Never includes hal or sim: it is fed plain images and can be tested from PNGs.
 add_library(wood3d_pipeline
   src/image_io.cpp
+  src/colour.cpp
+  src/threshold.cpp
+  src/phase_correlation.cpp
+  src/lk_refiner.cpp
+  src/registration.cpp
+  src/lumens.cpp
+  src/section_pipeline.cpp
+  src/volume.cpp
+  src/nrrd.cpp
 )
 target_include_directories(wood3d_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wood3d_pipeline

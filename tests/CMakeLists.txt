@@ -44,9 +44,20 @@ wood3d_test(cli_tests
   SOURCES
     base/file_util_test.cpp
     cli/simulate_command_test.cpp
-  LIBS wood3d_cli)
+    cli/process_command_test.cpp
+  LIBS wood3d_cli opencv_imgcodecs opencv_imgproc)
+
+wood3d_test(pipeline_tests
+  SOURCES
+    pipeline/volume_nrrd_test.cpp
+    pipeline/threshold_test.cpp
+    pipeline/registration_test.cpp
+    pipeline/section_pipeline_test.cpp
+  LIBS wood3d_pipeline wood3d_sim opencv_imgproc)
 
 # The installed command, end to end: exit codes, messages, byte-identical
 # output for the same seed, nothing left behind on bad input.
 add_test(NAME cli.simulate_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/simulate_end_to_end.sh $<TARGET_FILE:wood3d>)
+add_test(NAME cli.process_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/process_end_to_end.sh $<TARGET_FILE:wood3d>)

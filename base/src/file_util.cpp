@@ -61,7 +61,7 @@ Status fsync_directory(const fs::path& dir) {
   return Status::ok();
 }
 
-Status write_file_atomically(const fs::path& path, std::span<const std::uint8_t> bytes) {
+Status write_parts_atomically(const fs::path& path, std::span<const std::span<const std::uint8_t>> parts) {
   const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
   const fs::path temp = dir / temp_name_for(path);
   Fd fd(::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644));
@@ -71,14 +71,16 @@ Status write_file_atomically(const fs::path& path, std::span<const std::uint8_t>
     ::unlink(temp.c_str());
     return errno_status(what, path, err);
   };
-  std::size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t n = ::write(fd.get(), bytes.data() + done, bytes.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return fail("write", errno);
+  for (std::span<const std::uint8_t> bytes : parts) {
+    std::size_t done = 0;
+    while (done < bytes.size()) {
+      const ssize_t n = ::write(fd.get(), bytes.data() + done, bytes.size() - done);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        return fail("write", errno);
+      }
+      done += static_cast<std::size_t>(n);
     }
-    done += static_cast<std::size_t>(n);
   }
   if (::fsync(fd.get()) != 0) return fail("fsync", errno);
   if (fd.close_now() != 0) {
@@ -92,6 +94,10 @@ Status write_file_atomically(const fs::path& path, std::span<const std::uint8_t>
     return errno_status("rename", path, err);
   }
   return fsync_directory(dir);
+}
+
+Status write_file_atomically(const fs::path& path, std::span<const std::uint8_t> bytes) {
+  return write_parts_atomically(path, std::span<const std::span<const std::uint8_t>>(&bytes, 1));
 }
 
 Status write_file_atomically(const fs::path& path, const std::string& text) {

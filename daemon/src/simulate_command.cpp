@@ -3,11 +3,10 @@
 
 #include <unistd.h>
 
-#include <atomic>
-#include <csignal>
 #include <cstdio>
 #include <sstream>
 
+#include "interrupt_guard.h"
 #include "json_forms.h"
 #include "wood3d/acquisition/capture_cycle.h"
 #include "wood3d/acquisition/press_detector.h"
@@ -24,33 +23,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::ordered_json;
-
-std::atomic<bool> g_interrupted{false};
-extern "C" void on_signal(int) { g_interrupted.store(true); }
-
-// SIGINT/SIGTERM stop the run between sections; the staged output is then
-// removed by its owner instead of being left half-written.
-class InterruptGuard {
- public:
-  InterruptGuard() {
-    g_interrupted.store(false);
-    struct sigaction sa {};
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, &old_int_);
-    sigaction(SIGTERM, &sa, &old_term_);
-  }
-  ~InterruptGuard() {
-    sigaction(SIGINT, &old_int_, nullptr);
-    sigaction(SIGTERM, &old_term_, nullptr);
-  }
-  InterruptGuard(const InterruptGuard&) = delete;
-  InterruptGuard& operator=(const InterruptGuard&) = delete;
-
- private:
-  struct sigaction old_int_ {};
-  struct sigaction old_term_ {};
-};
 
 std::string section_name(int index) {
   char buf[16];
@@ -157,7 +129,7 @@ Status run_simulate(const SimulateOptions& o) {
   Affine2 reference_to_image;
   const hal::Nanos press_wait = std::chrono::milliseconds(o.press_interval_ms) * 2 + std::chrono::seconds(1);
   for (int k = 0; k < o.sections; ++k) {
-    if (g_interrupted.load()) return Status(ErrorCode::kCancelled, "interrupted; nothing was written to " + o.output.string());
+    if (interrupts.interrupted()) return Status(ErrorCode::kCancelled, "interrupted; nothing was written to " + o.output.string());
     Result<acquisition::CycleOutcome> outcome = cycle.run_once(press_wait);
     if (!outcome.is_ok()) return outcome.status().with_context("section " + std::to_string(k));
     const sim::FrameTruth& truth = *station.camera().last_truth();
@@ -194,7 +166,7 @@ Status run_simulate(const SimulateOptions& o) {
                        {"microtome_pulses", station.microtome().pulse_count()}};
   manifest["sections"] = std::move(sections);
   WOOD3D_RETURN_IF_ERROR(write_file_atomically(dir / "manifest.json", manifest.dump(2) + "\n"));
-  if (g_interrupted.load()) return Status(ErrorCode::kCancelled, "interrupted; nothing was written to " + o.output.string());
+  if (interrupts.interrupted()) return Status(ErrorCode::kCancelled, "interrupted; nothing was written to " + o.output.string());
   return staged->commit();
 }
 

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <string>
 
+#include "wood3d/daemon/process_command.h"
 #include "wood3d/daemon/simulate_command.h"
 
 namespace {
@@ -44,6 +45,32 @@ int main(int argc, char** argv) {
   simulate->add_option("--press-interval-ms", sim.press_interval_ms, "Virtual time between pedal presses")
       ->default_val(2000);
 
+  wood3d::cli::ProcessOptions proc;
+  std::string colour = "stain", threshold = "otsu", motion = "similarity", roi, spacing;
+  double th1 = 0, th2 = 0;
+  bool no_prefilter = false;
+  CLI::App* process = app.add_subcommand("process", "Register and segment a directory of sections into a volume");
+  process->add_option("--input", proc.input, "Directory of section images (png, tif, jpg, bmp; natural order)")
+      ->required();
+  process->add_option("--output", proc.output, "Output directory (created; must not exist unless --force)")->required();
+  process->add_flag("--force", proc.force, "Replace an existing output directory");
+  process->add_flag("--skip-bad", proc.skip_bad, "Skip unreadable images and size mismatches (listed in report.json)");
+  process->add_option("--colour", colour, "stain | grey: stain density (default) or the plain grey conversion")
+      ->capture_default_str();
+  process->add_option("--threshold", threshold, "otsu | binary | sauvola")->capture_default_str();
+  CLI::Option* th1_opt = process->add_option("--th1", th1, "Binary filter: lower limit (default 0)");
+  CLI::Option* th2_opt = process->add_option("--th2", th2, "Binary filter: upper limit (default mean + k sigma)");
+  CLI::Option* k_opt = process->add_option("--k", proc.pipeline.threshold.k, "Binary filter: k of th2 = mean + k sigma")
+                           ->capture_default_str();
+  process->add_flag("--no-prefilter", no_prefilter, "Register the density image instead of the thresholded one");
+  process->add_option("--motion", motion, "translation | rigid | similarity | affine")->capture_default_str();
+  process->add_option("--roi", roi, "x,y,w,h: region of the reference frame in the volume (default: all)");
+  process->add_option("--bin", proc.pipeline.bin, "In-plane binning of the volume")->capture_default_str();
+  process->add_option("--spacing", spacing, "sx,sy,sz: pixel size and section thickness in um (default 0.47,0.47,15)");
+  process->add_option("--keyframe-interval", proc.pipeline.keyframe_interval,
+                      "Sections between registration keyframes")
+      ->capture_default_str();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -59,6 +86,42 @@ int main(int argc, char** argv) {
     sim.progress = ::isatty(STDERR_FILENO) != 0;
     const wood3d::Status s = wood3d::cli::run_simulate(sim);
     if (s.is_ok()) std::printf("wrote %d sections of %s to %s\n", sim.sections, specimen.c_str(), sim.output.c_str());
+    return report(s);
+  }
+  if (process->parsed()) {
+    wood3d::pipeline::PipelineConfig& c = proc.pipeline;
+    wood3d::Result<wood3d::pipeline::ColourMode> cm = wood3d::pipeline::parse_colour_mode(colour);
+    if (!cm.is_ok()) return report(cm.status().with_context("--colour"));
+    c.colour = *cm;
+    wood3d::Result<wood3d::pipeline::ThresholdMethod> tm = wood3d::pipeline::parse_threshold_method(threshold);
+    if (!tm.is_ok()) return report(tm.status().with_context("--threshold"));
+    c.threshold.method = *tm;
+    if ((th1_opt->count() > 0 || th2_opt->count() > 0 || k_opt->count() > 0) &&
+        c.threshold.method != wood3d::pipeline::ThresholdMethod::kBinary)
+      return report(wood3d::invalid_argument("--th1, --th2 and --k set the binary filter: use them with --threshold binary"));
+    if (th1_opt->count() > 0) c.threshold.th1 = th1;
+    if (th2_opt->count() > 0) c.threshold.th2 = th2;
+    wood3d::Result<wood3d::pipeline::MotionModel> mm = wood3d::pipeline::parse_motion_model(motion);
+    if (!mm.is_ok()) return report(mm.status().with_context("--motion"));
+    c.motion = *mm;
+    c.prefilter = !no_prefilter;
+    if (!roi.empty()) {
+      wood3d::Result<wood3d::pipeline::Roi> r = wood3d::cli::parse_roi(roi);
+      if (!r.is_ok()) return report(r.status());
+      c.roi = *r;
+    }
+    if (!spacing.empty()) {
+      wood3d::Result<wood3d::pipeline::Spacing> sp = wood3d::cli::parse_spacing(spacing);
+      if (!sp.is_ok()) return report(sp.status());
+      c.spacing = *sp;
+    }
+    proc.progress = ::isatty(STDERR_FILENO) != 0;
+    wood3d::cli::ProcessSummary done;
+    const wood3d::Status s = wood3d::cli::run_process(proc, &done);
+    if (s.is_ok())
+      std::printf("processed %d sections (%d ok, %d low confidence, %d failed; %zu files skipped) into %s: volume %dx%dx%d\n",
+                  done.sections, done.ok, done.low_confidence, done.failed, done.skipped.size(),
+                  proc.output.c_str(), done.volume_width, done.volume_height, done.volume_depth);
     return report(s);
   }
   return 0;

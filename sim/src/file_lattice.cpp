@@ -29,16 +29,22 @@ LatticeSlice::LatticeSlice(const FileLattice& lattice, double z) {
       Cell c;
       c.x0 = static_cast<float>(xs[lc.boundary]);
       c.x1 = static_cast<float>(xs[lc.boundary + 1]);
-      c.cx = 0.5f * (c.x0 + c.x1) + lc.offset_x;
-      c.cy = 0.5f * (f.y0 + f.y1) + lc.offset_y;
+      float ox = lc.offset_x, oy = lc.offset_y;
+      if (lc.drift_amp > 0) {
+        const float zf = static_cast<float>(z);
+        ox += lc.drift_amp * std::sin(lc.drift_k * zf + lc.drift_phase_x);
+        oy += lc.drift_amp * std::sin(lc.drift_k * zf + lc.drift_phase_y);
+      }
+      c.cx = 0.5f * (c.x0 + c.x1) + ox;
+      c.cy = 0.5f * (f.y0 + f.y1) + oy;
       float scale = 1.0f;
       if (lc.taper_half_length > 0) {
         scale = std::min(1.0f, std::fabs(static_cast<float>(z) - lc.taper_z) / lc.taper_half_length);
       }
       // The offset takes from one wall what it gives the other; the lumen
       // shrinks so that the thinner wall keeps 60 % of its thickness.
-      const float keep_x = std::max(0.0f, std::fabs(lc.offset_x) - 0.4f * lc.wall);
-      const float keep_y = std::max(0.0f, std::fabs(lc.offset_y) - 0.4f * lc.wall);
+      const float keep_x = std::max(0.0f, std::fabs(ox) - 0.4f * lc.wall);
+      const float keep_y = std::max(0.0f, std::fabs(oy) - 0.4f * lc.wall);
       c.hx = (0.5f * (c.x1 - c.x0) - lc.wall - keep_x) * scale;
       c.hy = (half_h - lc.wall - keep_y) * scale;
       c.radius = c.hx > 0 && c.hy > 0 ? lc.roundness * std::min(c.hx, c.hy) : 0.0f;

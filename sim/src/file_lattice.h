@@ -7,9 +7,9 @@
 // Spruce tracheids and walnut fibres are both such lattices; rays are narrow
 // files of long, thin-walled cells.
 //
-// Along z every file boundary and every cell boundary drifts on its own
-// random sinusoid (zero mean, so the block as a whole does not move), and a
-// few cells taper: their lumen shrinks to nothing and opens again, the
+// Along z every lumen drifts within its cell on its own random sinusoid, and
+// every file and cell boundary a little (zero mean, so the block as a whole
+// does not move), and a few cells taper: their lumen shrinks to nothing and opens again, the
 // overlapping tapered end of a tracheid.
 
 #include <cstdint>
@@ -37,6 +37,10 @@ struct LatticeCell {
   float taper_half_length = 0;  // 0: does not taper
   float roundness = 0.55f;   // lumen corner radius as a fraction of its smaller half-size
   float offset_x = 0, offset_y = 0;  // lumen off the box centre (uneven wall), µm
+  // The lumen's own lateral drift along z: amplitude, wavenumber, phases.
+  // Hundreds of cells drift independently in a field of view, so their mean
+  // (what registration sees) stays near zero.
+  float drift_amp = 0, drift_k = 0, drift_phase_x = 0, drift_phase_y = 0;
 };
 
 struct LatticeFile {

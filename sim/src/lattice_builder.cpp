@@ -36,6 +36,10 @@ void add_irregularity(LatticeCell& cell, const LatticeRecipe& r, Rng& rng) {
   cell.roundness = static_cast<float>(rng.uniform(r.roundness_min, r.roundness_max));
   cell.offset_x = static_cast<float>(rng.uniform(-1, 1) * r.lumen_offset_fraction * cell.wall);
   cell.offset_y = static_cast<float>(rng.uniform(-1, 1) * r.lumen_offset_fraction * cell.wall);
+  cell.drift_amp = static_cast<float>(r.lumen_drift_um * rng.uniform(0.5, 1.0));
+  cell.drift_k = static_cast<float>(kTwoPi / rng.uniform(r.drift_wavelength_min_um, r.drift_wavelength_max_um));
+  cell.drift_phase_x = static_cast<float>(rng.uniform(0, kTwoPi));
+  cell.drift_phase_y = static_cast<float>(rng.uniform(0, kTwoPi));
 }
 
 // Ordinary cells along one file, following the radial profile and stopping
@@ -66,6 +70,16 @@ void grow_ordinary_file(LatticeFile& file, const LatticeRecipe& r, Rng& rng) {
     cell.wall = static_cast<float>(clamp_sd(rng, at_centre.wall_um, r.wall_jitter, r.min_wall_um));
     add_taper(cell, r, rng);
     add_irregularity(cell, r, rng);
+    // Neighbouring cells drift in opposite directions (the second of each
+    // pair mirrors the first), so the drift of any field of view averages
+    // out to nearly nothing: the block as a whole does not move.
+    if (file.cells.size() % 2 == 1) {
+      const LatticeCell& partner = file.cells.back();
+      cell.drift_amp = partner.drift_amp;
+      cell.drift_k = partner.drift_k;
+      cell.drift_phase_x = partner.drift_phase_x + static_cast<float>(0.5 * kTwoPi);
+      cell.drift_phase_y = partner.drift_phase_y + static_cast<float>(0.5 * kTwoPi);
+    }
     file.cells.push_back(cell);
     x = end;
     DriftingLine line = drifting(x, r, rng);

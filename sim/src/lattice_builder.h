@@ -34,11 +34,13 @@ struct LatticeRecipe {
   // Lumen shape: corner radius as a fraction of the smaller half-size, and
   // how far off centre a lumen may sit, as a fraction of the wall.
   double roundness_min = 0.35, roundness_max = 0.95;
-  double lumen_offset_fraction = 0.3;
+  double lumen_offset_fraction = 0.2;
   // Cells end exactly at these x (annual-ring boundaries), increasing.
   std::vector<double> hard_boundaries;
-  // Lateral drift of every boundary along z.
-  double drift_amplitude_um = 0.6;
+  // Lateral drift along z: of every lumen within its cell, and (smaller) of
+  // every boundary.
+  double lumen_drift_um = 0.4;
+  double drift_amplitude_um = 0.15;
   double drift_wavelength_min_um = 500, drift_wavelength_max_um = 2000;
   // Tapered ends: probability per cell within the first stack_length_um of z.
   double taper_probability = 0.3;

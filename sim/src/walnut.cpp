@@ -191,7 +191,7 @@ class Walnut final : public Specimen {
     v.ay = 0.5 * diameter / elongation;
     v.cx = cx, v.cy = cy;
     v.wall = rng.uniform(3.0, 4.0);
-    v.drift_amp = rng.uniform(0.5, 1.5);
+    v.drift_amp = rng.uniform(0.2, 0.5);  // a few vessels carry much of the registration: keep them steady
     v.drift_k = kTwoPi / rng.uniform(800, 3000);
     v.drift_phase_x = rng.uniform(0, kTwoPi);
     v.drift_phase_y = rng.uniform(0, kTwoPi);

@@ -3,7 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <filesystem>
+#include <vector>
 
 #include "wood3d/base/staged_directory.h"
 
@@ -28,6 +30,19 @@ TEST(FileUtil, AtomicWriteReplacesAndLeavesNoTemporary) {
   ASSERT_TRUE(write_file_atomically(dir / "a.json", std::string("{\"v\": 1}\n")).is_ok());
   ASSERT_TRUE(write_file_atomically(dir / "a.json", std::string("{\"v\": 2}\n")).is_ok());
   EXPECT_EQ(*read_file(dir / "a.json"), "{\"v\": 2}\n");
+  EXPECT_EQ(entries(dir), 1u);
+  fs::remove_all(dir);
+}
+
+TEST(FileUtil, PartsAreWrittenInOrderAsOneFile) {
+  const fs::path dir = fresh_dir("parts");
+  const std::string head = "head\n";
+  const std::vector<std::uint8_t> body = {0, 1, 2, 255};
+  const std::array<std::span<const std::uint8_t>, 3> parts = {
+      std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(head.data()), head.size()),
+      std::span<const std::uint8_t>(), std::span<const std::uint8_t>(body)};
+  ASSERT_TRUE(write_parts_atomically(dir / "f", parts).is_ok());
+  EXPECT_EQ(*read_file(dir / "f"), std::string("head\n\0\1\2\xff", 9));
   EXPECT_EQ(entries(dir), 1u);
   fs::remove_all(dir);
 }

@@ -22,6 +22,9 @@ Status errno_status(const std::string& what, const std::filesystem::path& path, 
 // removed and `path` is untouched.
 Status write_file_atomically(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
 Status write_file_atomically(const std::filesystem::path& path, const std::string& text);
+// The same for a file made of several pieces (a header and a large body),
+// written one after the other without first joining them in memory.
+Status write_parts_atomically(const std::filesystem::path& path, std::span<const std::span<const std::uint8_t>> parts);
 
 // fsync a directory so that renames inside it survive a power cut.
 Status fsync_directory(const std::filesystem::path& dir);

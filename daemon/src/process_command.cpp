@@ -1,0 +1,366 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/daemon/process_command.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <optional>
+#include <sstream>
+
+#include "interrupt_guard.h"
+#include "previews.h"
+#include "report_json.h"
+#include "wood3d/base/file_util.h"
+#include "wood3d/base/staged_directory.h"
+#include "wood3d/daemon/input_listing.h"
+#include "wood3d/hal/clock.h"
+#include "wood3d/pipeline/image_io.h"
+#include "wood3d/pipeline/volume.h"
+
+namespace wood3d::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string index_name(int index) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "%04d", index);
+  return buf;
+}
+
+std::string fixed(double v, int digits = 3) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+std::string shortest(double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+std::optional<std::vector<double>> numbers(const std::string& text, std::size_t count) {
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    double v = 0;
+    const char* end = item.data() + item.size();
+    const auto r = std::from_chars(item.data(), end, v);
+    if (item.empty() || r.ec != std::errc() || r.ptr != end || !std::isfinite(v)) return std::nullopt;
+    out.push_back(v);
+  }
+  if (out.size() != count || (!text.empty() && text.back() == ',')) return std::nullopt;
+  return out;
+}
+
+Status validate(const ProcessOptions& o) {
+  const pipeline::PipelineConfig& c = o.pipeline;
+  if (o.input.empty()) return invalid_argument("--input: a directory is required");
+  if (o.output.empty()) return invalid_argument("--output: a directory is required");
+  if (c.bin < 1 || c.bin > 64) return invalid_argument("--bin = " + std::to_string(c.bin) + ": must be in 1..64");
+  if (c.keyframe_interval < 1 || c.keyframe_interval > 100000)
+    return invalid_argument("--keyframe-interval = " + std::to_string(c.keyframe_interval) + ": must be in 1..100000");
+  for (double v : {c.spacing.x_um, c.spacing.y_um, c.spacing.z_um})
+    if (!std::isfinite(v) || v <= 0) return invalid_argument("--spacing: every spacing must be a positive number of um");
+  if (!c.roi.whole() && (c.roi.x < 0 || c.roi.y < 0))
+    return invalid_argument("--roi: x and y must not be negative");
+  if (!c.roi.whole() && (c.roi.width < c.bin || c.roi.height < c.bin))
+    return invalid_argument("--roi: " + std::to_string(c.roi.width) + "x" + std::to_string(c.roi.height) +
+                            " is smaller than one bin of " + std::to_string(c.bin) + " px");
+  if (c.threshold.th1 && !std::isfinite(*c.threshold.th1)) return invalid_argument("--th1: must be a finite number");
+  if (c.threshold.th2 && !std::isfinite(*c.threshold.th2)) return invalid_argument("--th2: must be a finite number");
+  if (c.threshold.th1 && c.threshold.th2 && *c.threshold.th1 >= *c.threshold.th2)
+    return invalid_argument("--th1 = " + shortest(*c.threshold.th1) + " must be below --th2 = " +
+                            shortest(*c.threshold.th2));
+  if (!std::isfinite(c.threshold.k)) return invalid_argument("--k: must be a finite number");
+  return Status::ok();
+}
+
+// Refuse an OUT that is the input or holds it: --force would replace the input.
+Status check_separate(const fs::path& input, const fs::path& output) {
+  std::error_code ec;
+  fs::path in = fs::weakly_canonical(input, ec);
+  if (ec) return Status::ok();  // the listing has already shown that the input exists
+  fs::path out = fs::weakly_canonical(output, ec);
+  if (ec) return Status::ok();
+  if (in.filename().empty()) in = in.parent_path();
+  if (out.filename().empty()) out = out.parent_path();
+  const auto [o, i] = std::mismatch(out.begin(), out.end(), in.begin(), in.end());
+  if (o == out.end())
+    return invalid_argument("--output " + output.string() + (i == in.end() ? " is" : " contains") +
+                            " the input directory; choose another output");
+  return Status::ok();
+}
+
+Status cancelled(const fs::path& output) {
+  return Status(ErrorCode::kCancelled, "interrupted; nothing was written to " + output.string());
+}
+
+double ms_between(hal::Nanos a, hal::Nanos b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+
+void draw_progress(int done, int total, const std::string& last, double seconds) {
+  constexpr int kWidth = 30;
+  const int filled = total > 0 ? done * kWidth / total : kWidth;
+  std::string bar(static_cast<std::size_t>(filled), '#');
+  bar.resize(kWidth, '.');
+  const double left = done > 0 ? seconds / done * (total - done) : 0;
+  std::fprintf(stderr, "\rprocess [%s] %d/%d %s, %.0f s left   ", bar.c_str(), done, total, last.c_str(), left);
+  std::fflush(stderr);
+}
+
+// The first section of a preview pair, kept until its successor arrives.
+struct HeldSection {
+  int index = -1;
+  ImageU8 raw;
+  cv::Mat mask;
+  double threshold = 0;
+  std::string file;
+  Affine2 to_reference;
+};
+
+Status write_preview(const fs::path& path, const Result<ImageU8>& image) {
+  if (!image.is_ok()) return image.status().with_context(path.filename().string());
+  return pipeline::write_png(path, *image);
+}
+
+Status write_pair_previews(const fs::path& dir, const HeldSection& first, const ImageU8& raw_second,
+                           const pipeline::SectionResult& second, const std::string& second_file,
+                           const pipeline::PipelineConfig& config, const cv::Rect& roi) {
+  const std::string a = std::to_string(first.index), b = std::to_string(second.index);
+  const std::string tag = index_name(first.index);
+  Result<WallPair> raw = as_captured_walls(pipeline::as_mat(first.raw), first.threshold, pipeline::as_mat(raw_second),
+                                           second.threshold, config);
+  if (!raw.is_ok()) return raw.status();
+  WOOD3D_RETURN_IF_ERROR(write_preview(
+      dir / ("overlay_before_" + tag + ".png"),
+      overlay_image(raw->first, raw->second, cv::Mat(),
+                    {"sections " + a + " (magenta) and " + b + " (green) as captured: " + first.file + ", " +
+                         second_file,
+                     "walls by the pipeline's colour normalisation and each section's threshold; white = both wall",
+                     "wall IoU " + fixed(wall_iou(raw->first, raw->second)) + ", lumen continuity " +
+                         fixed(second.continuity_unregistered)})));
+  Result<cv::Mat> covered = common_coverage(cv::Size(raw_second.width, raw_second.height), first.to_reference,
+                                            second.to_reference, roi);
+  if (!covered.is_ok()) return covered.status();
+  if (covered->size() != second.mask.size()) *covered = cv::Mat();  // a mask at another scale: no shading
+  return write_preview(
+      dir / ("overlay_after_" + tag + ".png"),
+      overlay_image(first.mask, second.mask, *covered,
+                    {"sections " + a + " (magenta) and " + b + " (green) registered: the pipeline's masks in the ROI",
+                     "grey: not covered by both sections; wall IoU " +
+                         fixed(wall_iou(first.mask, second.mask, *covered)) + " where both are, lumen continuity " +
+                         fixed(second.continuity_registered) + ", confidence " + fixed(second.confidence) + " (" +
+                         pipeline::verdict_name(second.verdict) + ")"}));
+}
+
+pipeline::NrrdProvenance provenance(const ProcessOptions& o, const pipeline::Volume& v,
+                                    const std::vector<SectionRecord>& records, std::size_t skipped) {
+  const pipeline::PipelineConfig& c = o.pipeline;
+  int ok = 0, low = 0, failed = 0;
+  double threshold_sum = 0;
+  for (const SectionRecord& r : records) {
+    threshold_sum += r.threshold;
+    (r.verdict == pipeline::Verdict::kOk ? ok : r.verdict == pipeline::Verdict::kLowConfidence ? low : failed)++;
+  }
+  pipeline::NrrdProvenance p;
+  p.fields = {
+      {"software", "wood3d process"},
+      {"input", o.input.string()},
+      {"sections", std::to_string(records.size())},
+      {"skipped files", std::to_string(skipped)},
+      {"voxel spacing um (x y z)",
+       shortest(v.spacing().x_um) + " " + shortest(v.spacing().y_um) + " " + shortest(v.spacing().z_um)},
+      {"pixel spacing um (x y z, before binning)",
+       shortest(c.spacing.x_um) + " " + shortest(c.spacing.y_um) + " " + shortest(c.spacing.z_um)},
+      {"roi (x y w h, reference pixels)",
+       c.roi.whole() ? std::string("whole image")
+                     : std::to_string(c.roi.x) + " " + std::to_string(c.roi.y) + " " + std::to_string(c.roi.width) +
+                           " " + std::to_string(c.roi.height)},
+      {"bin", std::to_string(c.bin)},
+      {"colour", colour_mode_name(c.colour)},
+      {"threshold method", threshold_method_name(c.threshold.method)},
+      {"mean threshold", records.empty() ? "none" : shortest(threshold_sum / static_cast<double>(records.size()))},
+      {"prefilter", c.prefilter ? "on" : "off"},
+      {"motion model", pipeline::motion_model_name(c.motion)},
+      {"keyframe interval", std::to_string(c.keyframe_interval)},
+      {"verdicts", "ok " + std::to_string(ok) + ", low_confidence " + std::to_string(low) + ", failed " +
+                       std::to_string(failed)},
+  };
+  return p;
+}
+
+}  // namespace
+
+Result<pipeline::Roi> parse_roi(const std::string& text) {
+  const std::optional<std::vector<double>> v = numbers(text, 4);
+  if (!v) return invalid_argument("--roi '" + text + "': expected x,y,w,h (four integers)");
+  for (double x : *v)
+    if (x != std::floor(x) || std::fabs(x) > 1e6) return invalid_argument("--roi '" + text + "': expected integers");
+  pipeline::Roi r{static_cast<int>((*v)[0]), static_cast<int>((*v)[1]), static_cast<int>((*v)[2]),
+                  static_cast<int>((*v)[3])};
+  if (r.x < 0 || r.y < 0) return invalid_argument("--roi '" + text + "': x and y must not be negative");
+  if (r.width <= 0 || r.height <= 0) return invalid_argument("--roi '" + text + "': width and height must be positive");
+  return r;
+}
+
+Result<pipeline::Spacing> parse_spacing(const std::string& text) {
+  const std::optional<std::vector<double>> v = numbers(text, 3);
+  if (!v) return invalid_argument("--spacing '" + text + "': expected sx,sy,sz in um (three numbers)");
+  for (double x : *v)
+    if (x <= 0) return invalid_argument("--spacing '" + text + "': spacings must be positive");
+  return pipeline::Spacing{(*v)[0], (*v)[1], (*v)[2]};
+}
+
+Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
+  WOOD3D_RETURN_IF_ERROR(validate(o));
+  Result<std::vector<fs::path>> listed = list_section_images(o.input);
+  if (!listed.is_ok()) return listed.status().with_context("--input");
+  const std::vector<fs::path>& files = *listed;
+  WOOD3D_RETURN_IF_ERROR(check_separate(o.input, o.output));
+  Result<StagedDirectory> staged = StagedDirectory::create(o.output, o.force);
+  if (!staged.is_ok()) return staged.status().with_context("--output");
+  const fs::path dir = staged->path();
+  for (const char* sub : {"registered", "masks", "preview"}) {
+    std::error_code ec;
+    if (!fs::create_directory(dir / sub, ec)) return errno_status("create directory", dir / sub, ec.value());
+  }
+  InterruptGuard interrupts;
+  hal::SteadyClock clock;
+  const hal::Nanos started = clock.now();
+
+  pipeline::PipelineConfig config = o.pipeline;
+  config.keep_registered_rgb = true;
+  pipeline::SectionPipeline pipe(config);
+
+  // Previews: the first pair and the middle one (by listed file: skipped
+  // files shift them a little), the first and the middle section.
+  const int total = static_cast<int>(files.size());
+  const int middle = (total - 1) / 2;
+  auto starts_pair = [&](int k) { return (k == 0 || k == middle) && k + 1 < total; };
+
+  std::vector<SectionRecord> records;
+  std::vector<SkippedFile> skipped;
+  std::vector<StackPoint> plot;
+  std::optional<cv::Size> size;
+  std::string first_file;
+  cv::Rect roi;
+  HeldSection held;
+  for (const fs::path& path : files) {
+    if (interrupts.interrupted()) return cancelled(o.output);
+    const std::string file = path.filename().string();
+    const hal::Nanos t0 = clock.now();
+    Result<ImageU8> image = pipeline::read_image(path, 3);
+    Status bad = image.is_ok() ? Status::ok() : image.status();
+    if (image.is_ok() && size && (image->width != size->width || image->height != size->height))
+      bad = invalid_argument(path.string() + ": image is " + std::to_string(image->width) + "x" +
+                             std::to_string(image->height) + ", but the first section (" + first_file + ") is " +
+                             std::to_string(size->width) + "x" + std::to_string(size->height));
+    if (!bad.is_ok()) {
+      if (!o.skip_bad) return Status(bad.code(), bad.message() + " (--skip-bad skips such files)");
+      skipped.push_back({file, bad.message()});
+      continue;
+    }
+    if (!size) size = cv::Size(image->width, image->height), first_file = file;
+    const hal::Nanos t1 = clock.now();
+
+    Result<pipeline::SectionResult> pushed = pipe.push(pipeline::as_mat(*image), file);
+    if (!pushed.is_ok()) return pushed.status();
+    const pipeline::SectionResult& r = *pushed;
+    const int k = r.index;
+    if (k == 0)
+      roi = config.roi.whole() ? cv::Rect(0, 0, size->width, size->height)
+                               : cv::Rect(config.roi.x, config.roi.y, config.roi.width, config.roi.height);
+
+    const hal::Nanos t2 = clock.now();
+    const std::string name = index_name(k) + ".png";
+    WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "registered" / name, image_from_mat(r.registered_rgb)));
+    WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "masks" / name, image_from_mat(r.mask)));
+    const hal::Nanos t3 = clock.now();
+
+    if (held.index >= 0 && held.index + 1 == k) {
+      WOOD3D_RETURN_IF_ERROR(write_pair_previews(dir / "preview", held, *image, r, file, config, roi));
+      held = HeldSection{};
+    }
+    if (k == 0 || k == middle)
+      WOOD3D_RETURN_IF_ERROR(write_preview(
+          dir / "preview" / ("segmentation_" + index_name(k) + ".png"),
+          segmentation_image(r.registered_rgb, roi, r.mask.size(), r.contours,
+                             {"section " + std::to_string(k) + " (" + file +
+                                  ") registered; lumen contours coloured by tracked id; ROI in yellow",
+                              std::to_string(r.contours.size()) + " lumens, porosity " + fixed(r.porosity) +
+                                  ", threshold " + fixed(r.threshold) + ", confidence " + fixed(r.confidence) + " (" +
+                                  pipeline::verdict_name(r.verdict) + ")"})));
+    if (starts_pair(k)) held = HeldSection{k, std::move(*image), r.mask, r.threshold, file, r.to_reference};
+
+    SectionRecord rec;
+    rec.index = k;
+    rec.file = file;
+    rec.to_reference = r.to_reference;
+    rec.confidence = r.confidence;
+    rec.verdict = r.verdict;
+    rec.note = r.note;
+    rec.threshold = r.threshold;
+    rec.raw_threshold = r.raw_threshold;
+    rec.porosity = r.porosity;
+    rec.continuity_registered = r.continuity_registered;
+    rec.continuity_unregistered = r.continuity_unregistered;
+    rec.lumens = static_cast<int>(r.contours.size());
+    rec.timings = r.timings;
+    rec.read_ms = ms_between(t0, t1);
+    rec.write_ms = ms_between(t2, t3);
+    records.push_back(std::move(rec));
+    plot.push_back({r.confidence, r.threshold, r.raw_threshold, r.verdict});
+
+    if (o.progress)
+      draw_progress(static_cast<int>(records.size() + skipped.size()), total,
+                    file + " " + pipeline::verdict_name(r.verdict),
+                    std::chrono::duration<double>(clock.now() - started).count());
+    if (o.on_section) o.on_section(static_cast<int>(records.size()), total);
+  }
+  if (o.progress) std::fprintf(stderr, "\n");
+  if (records.empty())
+    return not_found(o.input.string() + ": none of the " + std::to_string(total) +
+                     " section images could be used; the first: " + skipped.front().reason);
+  if (interrupts.interrupted()) return cancelled(o.output);
+
+  const pipeline::Volume* volume = pipe.volume();
+  if (volume == nullptr) return internal_error("the pipeline took sections but has no volume");
+  WOOD3D_RETURN_IF_ERROR(write_file_atomically(dir / "transforms.json", transforms_json(records).dump(2) + "\n"));
+  WOOD3D_RETURN_IF_ERROR(pipeline::write_nrrd(dir / "volume.nrrd", *volume, provenance(o, *volume, records, skipped.size())));
+  const std::string threshold_label = std::string("threshold (") + threshold_method_name(config.threshold.method) + ")";
+  WOOD3D_RETURN_IF_ERROR(write_preview(dir / "preview" / "stack_plot.png",
+                                       stack_plot_image(plot, config.low_confidence, config.failed_confidence,
+                                                        threshold_label)));
+  std::error_code ec;
+  RunFacts run;
+  run.input = o.input;
+  run.output = staged->final_path();
+  run.config = &config;
+  run.sections = &records;
+  run.skipped = &skipped;
+  run.volume = {volume->width(), volume->height(), volume->depth(), volume->bytes(),
+                static_cast<std::size_t>(fs::file_size(dir / "volume.nrrd", ec)), volume->spacing()};
+  run.wall_time_s = std::chrono::duration<double>(clock.now() - started).count();
+  WOOD3D_RETURN_IF_ERROR(write_file_atomically(dir / "report.json", report_json(run).dump(2) + "\n"));
+
+  if (interrupts.interrupted()) return cancelled(o.output);
+  WOOD3D_RETURN_IF_ERROR(staged->commit());
+  if (summary != nullptr) {
+    *summary = ProcessSummary{};
+    summary->sections = static_cast<int>(records.size());
+    for (const SectionRecord& r : records)
+      (r.verdict == pipeline::Verdict::kOk                ? summary->ok
+       : r.verdict == pipeline::Verdict::kLowConfidence ? summary->low_confidence
+                                                        : summary->failed)++;
+    summary->skipped = std::move(skipped);
+    summary->volume_width = volume->width();
+    summary->volume_height = volume->height();
+    summary->volume_depth = volume->depth();
+  }
+  return Status::ok();
+}
+
+}  // namespace wood3d::cli

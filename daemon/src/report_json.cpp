@@ -1,0 +1,168 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "report_json.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "json_forms.h"
+
+namespace wood3d::cli {
+
+using nlohmann::ordered_json;
+
+const char* threshold_method_name(pipeline::ThresholdMethod m) {
+  switch (m) {
+    case pipeline::ThresholdMethod::kOtsu: return "otsu";
+    case pipeline::ThresholdMethod::kBinary: return "binary";
+    case pipeline::ThresholdMethod::kSauvola: return "sauvola";
+  }
+  return "unknown";
+}
+
+const char* colour_mode_name(pipeline::ColourMode m) {
+  switch (m) {
+    case pipeline::ColourMode::kStainDensity: return "stain";
+    case pipeline::ColourMode::kGrey: return "grey";
+  }
+  return "unknown";
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double percentile_nearest_rank(std::vector<double> v, double p) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const double rank = std::ceil(p / 100.0 * static_cast<double>(v.size()));
+  const std::size_t r = static_cast<std::size_t>(std::clamp(rank, 1.0, static_cast<double>(v.size())));
+  return v[r - 1];
+}
+
+namespace {
+
+double mean(const std::vector<double>& v) {
+  if (v.empty()) return std::nan("");
+  double s = 0;
+  for (double x : v) s += x;
+  return s / static_cast<double>(v.size());
+}
+
+ordered_json number_or_null(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); }
+
+ordered_json config_json(const pipeline::PipelineConfig& c) {
+  ordered_json j;
+  j["colour"] = colour_mode_name(c.colour);
+  ordered_json t;
+  t["method"] = threshold_method_name(c.threshold.method);
+  t["th1"] = c.threshold.th1 ? ordered_json(*c.threshold.th1) : ordered_json(nullptr);
+  t["th2"] = c.threshold.th2 ? ordered_json(*c.threshold.th2) : ordered_json(nullptr);
+  t["k"] = c.threshold.k;
+  t["smoothing_sections"] = c.threshold.smoothing_sections;
+  t["cleanup_radius_px"] = c.threshold.cleanup_radius_px;
+  j["threshold"] = std::move(t);
+  j["prefilter"] = c.prefilter;
+  j["motion"] = pipeline::motion_model_name(c.motion);
+  j["keyframe_interval"] = c.keyframe_interval;
+  j["confidence_limits"] = {{"low", c.low_confidence}, {"failed", c.failed_confidence}};
+  j["roi"] = c.roi.whole() ? ordered_json(nullptr)
+                           : ordered_json::array({c.roi.x, c.roi.y, c.roi.width, c.roi.height});
+  j["bin"] = c.bin;
+  j["pixel_spacing_um"] = {{"x", c.spacing.x_um}, {"y", c.spacing.y_um}, {"z", c.spacing.z_um}};
+  return j;
+}
+
+}  // namespace
+
+ordered_json transforms_json(const std::vector<SectionRecord>& sections) {
+  ordered_json j;
+  j["reference"] = 0;
+  ordered_json list = ordered_json::array();
+  for (const SectionRecord& s : sections) {
+    ordered_json e;
+    e["index"] = s.index;
+    e["file"] = s.file;
+    e["matrix"] = affine_json(s.to_reference);
+    e["confidence"] = s.confidence;
+    e["verdict"] = pipeline::verdict_name(s.verdict);
+    list.push_back(std::move(e));
+  }
+  j["sections"] = std::move(list);
+  return j;
+}
+
+ordered_json report_json(const RunFacts& run) {
+  const std::vector<SectionRecord>& sections = *run.sections;
+  ordered_json j;
+  j["format"] = "wood3d-process-report";
+  j["version"] = 1;
+  j["input"] = run.input.string();
+  j["output"] = run.output.string();
+  j["config"] = config_json(*run.config);
+
+  ordered_json list = ordered_json::array();
+  std::vector<double> pipeline_ms, section_ms, cont_reg, cont_unreg, thresholds;
+  int ok = 0, low = 0, failed = 0;
+  for (const SectionRecord& s : sections) {
+    ordered_json e;
+    e["index"] = s.index;
+    e["file"] = s.file;
+    e["verdict"] = pipeline::verdict_name(s.verdict);
+    e["note"] = s.note;
+    e["confidence"] = s.confidence;
+    e["threshold"] = {{"raw", s.raw_threshold}, {"smoothed", s.threshold}};
+    e["porosity"] = s.porosity;
+    e["lumens"] = s.lumens;
+    // The first section has no previous one to be continuous with.
+    e["continuity"] = s.index == 0 ? ordered_json{{"registered", nullptr}, {"unregistered", nullptr}}
+                                   : ordered_json{{"registered", s.continuity_registered},
+                                                  {"unregistered", s.continuity_unregistered}};
+    const pipeline::StageTimings& t = s.timings;
+    e["timings_ms"] = {{"read", s.read_ms},         {"normalise", t.normalise_ms}, {"threshold", t.threshold_ms},
+                       {"register", t.register_ms}, {"segment", t.segment_ms},     {"label", t.label_ms},
+                       {"append", t.append_ms},     {"pipeline", t.total_ms()},    {"write", s.write_ms}};
+    list.push_back(std::move(e));
+    pipeline_ms.push_back(t.total_ms());
+    section_ms.push_back(s.read_ms + t.total_ms() + s.write_ms);
+    thresholds.push_back(s.threshold);
+    if (s.index > 0) cont_reg.push_back(s.continuity_registered), cont_unreg.push_back(s.continuity_unregistered);
+    if (s.verdict == pipeline::Verdict::kOk) ++ok;
+    else if (s.verdict == pipeline::Verdict::kLowConfidence) ++low;
+    else ++failed;
+  }
+  j["sections"] = std::move(list);
+
+  ordered_json skipped = ordered_json::array();
+  for (const SkippedFile& f : *run.skipped) skipped.push_back({{"file", f.file}, {"reason", f.reason}});
+  j["skipped"] = std::move(skipped);
+
+  ordered_json s;
+  s["sections"] = sections.size();
+  s["skipped_files"] = run.skipped->size();
+  s["verdicts"] = {{"ok", ok}, {"low_confidence", low}, {"failed", failed}};
+  s["pipeline_ms_per_section"] = {{"median", number_or_null(median(pipeline_ms))},
+                                  {"p95", number_or_null(percentile_nearest_rank(pipeline_ms, 95))}};
+  s["total_ms_per_section"] = {{"median", number_or_null(median(section_ms))},
+                               {"p95", number_or_null(percentile_nearest_rank(section_ms, 95))},
+                               {"includes", "read + pipeline + write of registered and mask PNGs"}};
+  s["continuity_mean"] = {{"registered", number_or_null(mean(cont_reg))},
+                          {"unregistered", number_or_null(mean(cont_unreg))},
+                          {"pairs", cont_reg.size()}};
+  s["threshold_mean"] = number_or_null(mean(thresholds));
+  const VolumeFacts& v = run.volume;
+  s["volume"] = {{"file", "volume.nrrd"},
+                 {"sizes", {v.width, v.height, v.depth}},
+                 {"voxels", static_cast<std::size_t>(v.width) * static_cast<std::size_t>(v.height) *
+                                static_cast<std::size_t>(v.depth)},
+                 {"bytes", v.bytes},
+                 {"file_bytes", v.file_bytes},
+                 {"spacing_um", {v.spacing.x_um, v.spacing.y_um, v.spacing.z_um}}};
+  s["wall_time_s"] = run.wall_time_s;
+  j["summary"] = std::move(s);
+  return j;
+}
+
+}  // namespace wood3d::cli

@@ -1,0 +1,123 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+
+// The incremental section pipeline: each raw section becomes a registered,
+// segmented slice of a growing volume, one push() at a time. State is bounded:
+// the previous section and a keyframe for registration, the threshold history,
+// the lumen tracker, and the volume itself.
+//
+//   normalise colour -> threshold (prefilter) -> register to previous/keyframe
+//   -> warp into the reference frame -> segment walls and lumens -> label
+//   lumens through the stack -> append to the volume
+//
+// Thread-safety: one thread pushes; nothing is shared.
+
+#include <chrono>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "wood3d/base/affine2.h"
+#include "wood3d/base/status.h"
+#include "wood3d/pipeline/volume.h"
+
+namespace wood3d::pipeline {
+
+enum class ColourMode { kStainDensity, kGrey };      // kGrey: the paper's plain conversion
+enum class ThresholdMethod { kOtsu, kBinary, kSauvola };
+enum class MotionModel { kTranslation, kRigid, kSimilarity, kAffine };
+enum class Verdict { kOk, kLowConfidence, kFailed };
+
+const char* verdict_name(Verdict v);
+const char* motion_model_name(MotionModel m);
+Result<MotionModel> parse_motion_model(const std::string& name);
+Result<ThresholdMethod> parse_threshold_method(const std::string& name);
+Result<ColourMode> parse_colour_mode(const std::string& name);
+
+struct ThresholdConfig {
+  ThresholdMethod method = ThresholdMethod::kOtsu;
+  // Binary filter (paper Eqs. 7-9): wall where th1 < value < th2. Unset
+  // limits are automatic: th1 = 0, th2 = mean + k * sigma (sigma with 1/N).
+  std::optional<double> th1, th2;
+  double k = 1.0;
+  int sauvola_window = 51;
+  double sauvola_k = 0.2;
+  // Thresholds follow a running mean over this many sections so they do not flicker.
+  int smoothing_sections = 5;
+  int cleanup_radius_px = 1;  // morphological opening/closing of the mask
+};
+
+struct PipelineConfig {
+  ColourMode colour = ColourMode::kStainDensity;
+  // The gamma the camera encoded the images with (Table I: 0.6; 1 for linear
+  // images). Walls and lumens mix linearly in light, not in encoded values,
+  // so the wall/lumen boundary is found in linear transmission.
+  double input_gamma = 0.6;
+  ThresholdConfig threshold{};
+  bool prefilter = true;  // threshold each section before registration (the paper's prefiltering)
+  MotionModel motion = MotionModel::kSimilarity;
+  int keyframe_interval = 8;  // also match the latest keyframe, so errors do not accumulate
+  double low_confidence = 0.5, failed_confidence = 0.25;
+  Roi roi{};
+  int bin = 1;  // in-plane binning of the volume
+  Spacing spacing{};
+  bool keep_registered_rgb = true;  // fill SectionResult::registered_rgb
+};
+
+struct StageTimings {
+  double normalise_ms = 0, threshold_ms = 0, register_ms = 0, segment_ms = 0, label_ms = 0, append_ms = 0;
+  double total_ms() const { return normalise_ms + threshold_ms + register_ms + segment_ms + label_ms + append_ms; }
+};
+
+struct LumenContour {
+  int label = 0;                     // tracked id, stable through the stack
+  std::vector<cv::Point> points;     // boundary in output (ROI) pixels
+  double area_px = 0;
+};
+
+struct SectionResult {
+  int index = 0;                     // push order
+  std::string name;                  // what the caller called it (file name)
+  Affine2 to_reference;              // input pixels -> reference-frame pixels
+  double confidence = 0;             // 0..1
+  Verdict verdict = Verdict::kOk;
+  std::string note;                  // why it is not ok, when it is not
+  double threshold = 0;              // the (smoothed) threshold used
+  double raw_threshold = 0;          // before smoothing
+  cv::Mat registered_rgb;            // CV_8UC3 RGB in the reference frame (full reference size)
+  cv::Mat mask;                      // CV_8UC1, 255 wall / 0 lumen, reference frame, ROI
+  cv::Mat lumen_labels;              // CV_32SC1, tracked lumen ids, 0 = wall
+  std::vector<LumenContour> contours;
+  double porosity = 0;               // lumen fraction of the ROI
+  // Continuity with the previous section (mean IoU of lumen masks): in the
+  // reference frame (registered) and as captured (overlaid, unregistered).
+  double continuity_registered = 0, continuity_unregistered = 0;
+  StageTimings timings;
+};
+
+class SectionPipeline {
+ public:
+  explicit SectionPipeline(PipelineConfig config);
+  ~SectionPipeline();
+  SectionPipeline(const SectionPipeline&) = delete;
+  SectionPipeline& operator=(const SectionPipeline&) = delete;
+
+  // One section: CV_8UC3 in R,G,B order. Every section must be the size of
+  // the first. A section that cannot be registered is kept (verdict failed,
+  // transform of the last good one) and the chain continues from the last
+  // good section.
+  Result<SectionResult> push(const cv::Mat& rgb, const std::string& name);
+
+  const Volume* volume() const;  // null before the first section
+  const PipelineConfig& config() const { return config_; }
+
+ private:
+  struct State;
+  PipelineConfig config_;
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace wood3d::pipeline

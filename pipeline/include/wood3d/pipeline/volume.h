@@ -1,0 +1,70 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+
+// The growing 3-D label volume: one 8-bit slice per section (0 lumen or
+// void, 1 cell wall), with its voxel spacing in µm so that everything
+// downstream is in metric units. Slices are appended as sections arrive; the
+// volume is the only state that grows with the stack.
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "wood3d/base/status.h"
+
+namespace wood3d::pipeline {
+
+struct Spacing {
+  double x_um = 0.47;
+  double y_um = 0.47;
+  double z_um = 15.0;
+};
+
+// A region of interest in reference-frame pixels (before binning).
+struct Roi {
+  int x = 0, y = 0, width = 0, height = 0;  // width 0: the whole reference image
+  bool whole() const { return width <= 0 || height <= 0; }
+};
+
+class Volume {
+ public:
+  // Slices must be width x height (after ROI and binning); spacing already
+  // includes the binning.
+  Volume(int width, int height, Spacing spacing);
+
+  // Appends one slice: a CV_8UC1 mask, 255 (or any non-zero) = wall.
+  Status append(const cv::Mat& mask);
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+  int depth() const { return depth_; }
+  const Spacing& spacing() const { return spacing_; }
+  std::size_t bytes() const { return labels_.size(); }
+  // Label of voxel (x, y, z): 0 or 1.
+  std::uint8_t at(int x, int y, int z) const {
+    return labels_[(static_cast<std::size_t>(z) * static_cast<std::size_t>(height_) + static_cast<std::size_t>(y)) *
+                       static_cast<std::size_t>(width_) + static_cast<std::size_t>(x)];
+  }
+  const std::vector<std::uint8_t>& labels() const { return labels_; }
+
+ private:
+  int width_, height_, depth_ = 0;
+  Spacing spacing_;
+  std::vector<std::uint8_t> labels_;  // x fastest, then y, then z
+};
+
+// Key/value lines written into the NRRD header as comments (provenance).
+struct NrrdProvenance {
+  std::vector<std::pair<std::string, std::string>> fields;
+};
+
+// Writes a raw-encoded NRRD 0004 (readable by 3D Slicer, ParaView, ITK):
+// type uint8, dimension 3, sizes x y z, spacings in µm ("space units"), durably.
+Status write_nrrd(const std::filesystem::path& path, const Volume& volume, const NrrdProvenance& provenance = {});
+// Reads what write_nrrd wrote (and other raw or gzip-free uint8 3-D NRRDs).
+Result<Volume> read_nrrd(const std::filesystem::path& path);
+
+}  // namespace wood3d::pipeline

@@ -1,0 +1,145 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/pipeline/colour.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "wood3d/pipeline/threshold.h"
+
+namespace wood3d::pipeline {
+namespace {
+
+constexpr int kShrink = 4;  // the flat field is estimated at 1/4 resolution
+constexpr int kSampleStep = 4;
+
+// -log(v) per 8-bit value, with 0 treated as half a count (the log of 0 is
+// not a density any camera measured).
+const std::array<float, 256>& neg_log_table() {
+  static const std::array<float, 256> t = [] {
+    std::array<float, 256> a{};
+    for (int v = 0; v < 256; ++v) a[static_cast<std::size_t>(v)] = -std::log(std::max(0.5f, static_cast<float>(v)));
+    return a;
+  }();
+  return t;
+}
+
+}  // namespace
+
+// The unstained light per channel: lumens are where the section is clear, and
+// there is one within a few tens of µm of every pixel, so a local maximum
+// over a window wider than a wall, smoothed, is the light field (lamp,
+// white balance and vignetting together). Returned as log I0, CV_32FC3, at
+// 1/kShrink resolution.
+void ColourNormaliser::flat_field(const cv::Mat& rgb, cv::Mat* log_background) const {
+  cv::Mat small, bright, smooth;
+  cv::resize(rgb, small, cv::Size(rgb.cols / kShrink, rgb.rows / kShrink), 0, 0, cv::INTER_AREA);
+  cv::dilate(small, bright, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(15, 15)));
+  cv::GaussianBlur(bright, smooth, cv::Size(0, 0), 6.0);
+  smooth.convertTo(*log_background, CV_32FC3);
+  cv::max(*log_background, 1.0, *log_background);
+  cv::log(*log_background, *log_background);
+}
+
+DensityImage ColourNormaliser::apply(const cv::Mat& rgb) {
+  DensityImage out;
+  if (mode_ == ColourMode::kGrey) {
+    // The paper's conversion: plain grey, inverted so that walls read high.
+    cv::Mat grey;
+    cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+    grey.convertTo(out.density, CV_32F, -1.0 / 255.0, 1.0);
+    out.wall_level = 1.0;
+    return out;
+  }
+
+  cv::Mat log_i0;
+  flat_field(rgb, &log_i0);
+  const auto& nlog = neg_log_table();
+
+  // Optical densities on a sparse grid: enough to find the stain direction
+  // and the wall level, at 1/16 of the cost.
+  std::vector<std::array<float, 3>> od;
+  od.reserve(static_cast<std::size_t>(rgb.rows / kSampleStep + 1) * static_cast<std::size_t>(rgb.cols / kSampleStep + 1));
+  for (int y = 0; y < rgb.rows; y += kSampleStep) {
+    const auto* p = rgb.ptr<cv::Vec3b>(y);
+    const auto* b = log_i0.ptr<cv::Vec3f>(std::min(y / kShrink, log_i0.rows - 1));
+    for (int x = 0; x < rgb.cols; x += kSampleStep) {
+      const cv::Vec3f& l0 = b[std::min(x / kShrink, log_i0.cols - 1)];
+      od.push_back({l0[0] + nlog[p[x][0]], l0[1] + nlog[p[x][1]], l0[2] + nlog[p[x][2]]});
+    }
+  }
+
+  // The stain direction: the mean OD of the most absorbing quarter of the
+  // samples (walls), normalised; tracked across sections so that one bad
+  // section cannot swing it.
+  std::vector<float> total(od.size());
+  for (std::size_t i = 0; i < od.size(); ++i) total[i] = od[i][0] + od[i][1] + od[i][2];
+  std::vector<float> sorted = total;
+  const std::size_t q = sorted.size() * 3 / 4;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(q), sorted.end());
+  const float cut = sorted[q];
+  double sum[3] = {0, 0, 0};
+  for (std::size_t i = 0; i < od.size(); ++i)
+    if (total[i] >= cut)
+      for (int c = 0; c < 3; ++c) sum[c] += std::max(0.0f, od[i][static_cast<std::size_t>(c)]);
+  const double norm = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+  if (norm > 0) {
+    const double alpha = have_stain_ ? 0.2 : 1.0;
+    double s[3];
+    double n2 = 0;
+    for (int c = 0; c < 3; ++c) {
+      s[c] = (1 - alpha) * stain_[static_cast<std::size_t>(c)] + alpha * sum[c] / norm;
+      n2 += s[c] * s[c];
+    }
+    for (int c = 0; c < 3; ++c) stain_[static_cast<std::size_t>(c)] = static_cast<float>(s[c] / std::sqrt(n2));
+    have_stain_ = true;
+  }
+
+  // Density = stain . OD = stain . log I0 (smooth, computed small and
+  // upsampled) + sum_c stain_c * -log(I_c) (three table look-ups).
+  cv::Mat background_small(log_i0.size(), CV_32F);
+  for (int y = 0; y < log_i0.rows; ++y) {
+    const auto* l = log_i0.ptr<cv::Vec3f>(y);
+    auto* o = background_small.ptr<float>(y);
+    for (int x = 0; x < log_i0.cols; ++x) o[x] = stain_[0] * l[x][0] + stain_[1] * l[x][1] + stain_[2] * l[x][2];
+  }
+  cv::Mat background;
+  cv::resize(background_small, background, rgb.size(), 0, 0, cv::INTER_LINEAR);
+  std::array<std::array<float, 256>, 3> lut{};
+  for (int c = 0; c < 3; ++c)
+    for (int v = 0; v < 256; ++v)
+      lut[static_cast<std::size_t>(c)][static_cast<std::size_t>(v)] = stain_[static_cast<std::size_t>(c)] * nlog[static_cast<std::size_t>(v)];
+
+  // The wall level: the median stain density of the samples Otsu calls wall.
+  std::vector<float> dens(od.size());
+  for (std::size_t i = 0; i < od.size(); ++i) dens[i] = stain_[0] * od[i][0] + stain_[1] * od[i][1] + stain_[2] * od[i][2];
+  const double split = otsu_threshold(dens, 0.0, 3.0, 256);
+  std::vector<float> walls;
+  walls.reserve(dens.size());
+  for (float d : dens)
+    if (d > split) walls.push_back(d);
+  double level = 1.0;
+  if (!walls.empty()) {
+    std::nth_element(walls.begin(), walls.begin() + static_cast<std::ptrdiff_t>(walls.size() / 2), walls.end());
+    level = std::max(1e-3f, walls[walls.size() / 2]);
+  }
+  out.wall_level = level;
+  out.wall_od = level / std::max(0.05, gamma_);
+
+  const float inv = static_cast<float>(1.0 / level);
+  out.density.create(rgb.size(), CV_32F);
+  for (int y = 0; y < rgb.rows; ++y) {
+    const auto* p = rgb.ptr<std::uint8_t>(y);
+    const auto* b = background.ptr<float>(y);
+    auto* d = out.density.ptr<float>(y);
+    for (int x = 0; x < rgb.cols; ++x) {
+      const float v = b[x] + lut[0][p[3 * x]] + lut[1][p[3 * x + 1]] + lut[2][p[3 * x + 2]];
+      d[x] = std::max(0.0f, v) * inv;
+    }
+  }
+  return out;
+}
+
+}  // namespace wood3d::pipeline

@@ -1,0 +1,195 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "lk_refiner.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace wood3d::pipeline {
+namespace {
+
+constexpr int kBlock = 32;    // samples are chosen per block so they cover the image
+constexpr int kMargin = 4;
+
+int parameter_count(MotionModel m) {
+  switch (m) {
+    case MotionModel::kTranslation: return 2;
+    case MotionModel::kRigid: return 3;
+    case MotionModel::kSimilarity: return 4;
+    case MotionModel::kAffine: return 6;
+  }
+  return 2;
+}
+
+// Jacobian of the warp at the identity, for a point (u, v) relative to the centre:
+// row x in jx, row y in jy.
+void jacobian(MotionModel m, float u, float v, float* jx, float* jy) {
+  switch (m) {
+    case MotionModel::kTranslation:
+      jx[0] = 1, jx[1] = 0;
+      jy[0] = 0, jy[1] = 1;
+      return;
+    case MotionModel::kRigid:  // (theta, tx, ty)
+      jx[0] = -v, jx[1] = 1, jx[2] = 0;
+      jy[0] = u, jy[1] = 0, jy[2] = 1;
+      return;
+    case MotionModel::kSimilarity:  // (a, b, tx, ty): [[1+a, -b], [b, 1+a]]
+      jx[0] = u, jx[1] = -v, jx[2] = 1, jx[3] = 0;
+      jy[0] = v, jy[1] = u, jy[2] = 0, jy[3] = 1;
+      return;
+    case MotionModel::kAffine:  // (a11, a12, a21, a22, tx, ty)
+      jx[0] = u, jx[1] = v, jx[2] = 0, jx[3] = 0, jx[4] = 1, jx[5] = 0;
+      jy[0] = 0, jy[1] = 0, jy[2] = u, jy[3] = v, jy[4] = 0, jy[5] = 1;
+      return;
+  }
+}
+
+// The incremental warp for parameters p, about the centre (cx, cy).
+Affine2 increment(MotionModel m, const double* p, double cx, double cy) {
+  double a = 1, b = 0, c = 0, d = 1, tx = 0, ty = 0;
+  switch (m) {
+    case MotionModel::kTranslation: tx = p[0], ty = p[1]; break;
+    case MotionModel::kRigid:
+      a = std::cos(p[0]), b = -std::sin(p[0]), c = std::sin(p[0]), d = std::cos(p[0]);
+      tx = p[1], ty = p[2];
+      break;
+    case MotionModel::kSimilarity: a = 1 + p[0], b = -p[1], c = p[1], d = 1 + p[0], tx = p[2], ty = p[3]; break;
+    case MotionModel::kAffine: a = 1 + p[0], b = p[1], c = p[2], d = 1 + p[3], tx = p[4], ty = p[5]; break;
+  }
+  // x' = c + M (x - c) + t
+  return {{{{a, b, cx + tx - a * cx - b * cy}, {c, d, cy + ty - c * cx - d * cy}}}};
+}
+
+inline bool sample_bilinear(const cv::Mat& img, double x, double y, float* out) {
+  if (x < 0 || y < 0 || x > img.cols - 1.001 || y > img.rows - 1.001) return false;
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+  const float* r0 = img.ptr<float>(y0) + x0;
+  const float* r1 = img.ptr<float>(y0 + 1) + x0;
+  *out = (r0[0] * (1 - fx) + r0[1] * fx) * (1 - fy) + (r1[0] * (1 - fx) + r1[1] * fx) * fy;
+  return true;
+}
+
+}  // namespace
+
+LkRefiner::LkRefiner(const cv::Mat& fixed, MotionModel model, int max_samples)
+    : model_(model), params_(parameter_count(model)), cx_(0.5 * (fixed.cols - 1)), cy_(0.5 * (fixed.rows - 1)) {
+  cv::Mat gx, gy;
+  cv::Sobel(fixed, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  cv::Sobel(fixed, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  const int bx = (fixed.cols + kBlock - 1) / kBlock, by = (fixed.rows + kBlock - 1) / kBlock;
+  const int per_block = std::max(1, max_samples / (bx * by));
+  struct Candidate {
+    float magnitude;
+    int x, y;
+  };
+  std::vector<Candidate> block;
+  std::vector<float> jx(static_cast<std::size_t>(params_)), jy(static_cast<std::size_t>(params_));
+  for (int j = 0; j < by; ++j)
+    for (int i = 0; i < bx; ++i) {
+      block.clear();
+      const int x0 = std::max(kMargin, i * kBlock), x1 = std::min(fixed.cols - kMargin, (i + 1) * kBlock);
+      const int y0 = std::max(kMargin, j * kBlock), y1 = std::min(fixed.rows - kMargin, (j + 1) * kBlock);
+      // Every other pixel is candidate enough; neighbours carry the same information.
+      for (int y = y0; y < y1; y += 2) {
+        const float* rx = gx.ptr<float>(y);
+        const float* ry = gy.ptr<float>(y);
+        for (int x = x0; x < x1; x += 2) {
+          const float m = rx[x] * rx[x] + ry[x] * ry[x];
+          if (m > 1e-6f) block.push_back({m, x, y});
+        }
+      }
+      const std::size_t keep = std::min(block.size(), static_cast<std::size_t>(per_block));
+      std::partial_sort(block.begin(), block.begin() + static_cast<std::ptrdiff_t>(keep), block.end(),
+                        [](const Candidate& a, const Candidate& b) { return a.magnitude > b.magnitude; });
+      for (std::size_t k = 0; k < keep; ++k) {
+        const Candidate& c = block[k];
+        xs_.push_back(static_cast<float>(c.x));
+        ys_.push_back(static_cast<float>(c.y));
+        values_.push_back(fixed.at<float>(c.y, c.x));
+        jacobian(model_, static_cast<float>(c.x - cx_), static_cast<float>(c.y - cy_), jx.data(), jy.data());
+        const float g_x = gx.at<float>(c.y, c.x), g_y = gy.at<float>(c.y, c.x);
+        for (int p = 0; p < params_; ++p) sd_.push_back(g_x * jx[static_cast<std::size_t>(p)] + g_y * jy[static_cast<std::size_t>(p)]);
+      }
+    }
+}
+
+Registration LkRefiner::refine(const cv::Mat& moving, const Affine2& initial, int max_iterations) const {
+  Registration out;
+  Affine2 warp = initial.inverse();  // fixed -> moving, what inverse composition updates
+  const std::size_t n = xs_.size();
+  std::vector<float> residual(n), abs_residual;
+  std::vector<unsigned char> valid(n);
+  const int np = params_;
+  for (int it = 0; it < max_iterations; ++it) {
+    out.iterations = it + 1;
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Point2 q = warp.apply({xs_[i], ys_[i]});
+      float v;
+      valid[i] = sample_bilinear(moving, q.x, q.y, &v) ? 1 : 0;
+      if (valid[i]) residual[i] = v - values_[i], ++count;
+    }
+    if (count < static_cast<std::size_t>(10 * np)) return out;  // the images hardly overlap
+    // Robust scale from the median absolute residual; Huber weights.
+    abs_residual.clear();
+    for (std::size_t i = 0; i < n; ++i)
+      if (valid[i]) abs_residual.push_back(std::fabs(residual[i]));
+    std::nth_element(abs_residual.begin(), abs_residual.begin() + static_cast<std::ptrdiff_t>(abs_residual.size() / 2),
+                     abs_residual.end());
+    const float huber = std::max(1e-4f, 1.4826f * 1.345f * abs_residual[abs_residual.size() / 2]);
+    cv::Matx66d h = cv::Matx66d::zeros();
+    cv::Vec6d b = cv::Vec6d::all(0);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!valid[i]) continue;
+      const float r = residual[i];
+      const float w = std::fabs(r) <= huber ? 1.0f : huber / std::fabs(r);
+      const float* sd = &sd_[i * static_cast<std::size_t>(np)];
+      for (int p = 0; p < np; ++p) {
+        b[p] += static_cast<double>(w * sd[p] * r);
+        for (int q = p; q < np; ++q) h(p, q) += static_cast<double>(w * sd[p] * sd[q]);
+      }
+    }
+    for (int p = 0; p < np; ++p)
+      for (int q = 0; q < p; ++q) h(p, q) = h(q, p);
+    for (int p = np; p < 6; ++p) h(p, p) = 1;  // unused parameters
+    cv::Vec6d dp;
+    if (!cv::solve(h, b, dp, cv::DECOMP_CHOLESKY)) return out;
+    // W <- W o dW^-1
+    warp = warp * increment(model_, dp.val, cx_, cy_).inverse();
+    double shift = 0;  // the largest displacement the step causes at the image corners
+    const Affine2 step = increment(model_, dp.val, cx_, cy_);
+    for (const Point2 corner : {Point2{0, 0}, Point2{2 * cx_, 0}, Point2{0, 2 * cy_}, Point2{2 * cx_, 2 * cy_}}) {
+      const Point2 moved = step.apply(corner);
+      shift = std::max(shift, std::hypot(moved.x - corner.x, moved.y - corner.y));
+    }
+    if (shift < 2e-3) {
+      out.converged = true;
+      break;
+    }
+  }
+  // Confidence: normalised cross-correlation of the template samples and the
+  // moving image where the final warp puts them.
+  double st = 0, sm = 0, stt = 0, smm = 0, stm = 0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Point2 q = warp.apply({xs_[i], ys_[i]});
+    float v;
+    if (!sample_bilinear(moving, q.x, q.y, &v)) continue;
+    const double t = values_[i];
+    st += t, sm += v, stt += t * t, smm += static_cast<double>(v) * v, stm += t * v;
+    ++count;
+  }
+  if (count > 10) {
+    const double c = static_cast<double>(count);
+    const double cov = stm / c - (st / c) * (sm / c);
+    const double vt = stt / c - (st / c) * (st / c), vm = smm / c - (sm / c) * (sm / c);
+    out.confidence = (vt > 0 && vm > 0) ? std::clamp(cov / std::sqrt(vt * vm), 0.0, 1.0) : 0.0;
+  }
+  out.moving_to_fixed = warp.inverse();
+  return out;
+}
+
+}  // namespace wood3d::pipeline

@@ -1,0 +1,302 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/pipeline/section_pipeline.h"
+
+#include <chrono>
+#include <cmath>
+#include <optional>
+
+#include <opencv2/imgproc.hpp>
+
+#include "wood3d/pipeline/colour.h"
+#include "wood3d/pipeline/lumens.h"
+#include "wood3d/pipeline/registration.h"
+#include "wood3d/pipeline/threshold.h"
+
+namespace wood3d::pipeline {
+
+const char* verdict_name(Verdict v) {
+  switch (v) {
+    case Verdict::kOk: return "ok";
+    case Verdict::kLowConfidence: return "low_confidence";
+    case Verdict::kFailed: return "failed";
+  }
+  return "unknown";
+}
+
+const char* motion_model_name(MotionModel m) {
+  switch (m) {
+    case MotionModel::kTranslation: return "translation";
+    case MotionModel::kRigid: return "rigid";
+    case MotionModel::kSimilarity: return "similarity";
+    case MotionModel::kAffine: return "affine";
+  }
+  return "unknown";
+}
+
+Result<MotionModel> parse_motion_model(const std::string& name) {
+  for (MotionModel m : {MotionModel::kTranslation, MotionModel::kRigid, MotionModel::kSimilarity, MotionModel::kAffine})
+    if (name == motion_model_name(m)) return m;
+  return invalid_argument("unknown motion model '" + name + "' (expected translation, rigid, similarity or affine)");
+}
+
+Result<ThresholdMethod> parse_threshold_method(const std::string& name) {
+  if (name == "otsu") return ThresholdMethod::kOtsu;
+  if (name == "binary") return ThresholdMethod::kBinary;
+  if (name == "sauvola") return ThresholdMethod::kSauvola;
+  return invalid_argument("unknown threshold method '" + name + "' (expected otsu, binary or sauvola)");
+}
+
+Result<ColourMode> parse_colour_mode(const std::string& name) {
+  if (name == "stain") return ColourMode::kStainDensity;
+  if (name == "grey" || name == "gray") return ColourMode::kGrey;
+  return invalid_argument("unknown colour mode '" + name + "' (expected stain or grey)");
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point& t) {
+  const auto now = Clock::now();
+  const double ms = std::chrono::duration<double, std::milli>(now - t).count();
+  t = now;
+  return ms;
+}
+
+cv::Matx23d to_cv(const Affine2& a) {
+  return {a.m[0][0], a.m[0][1], a.m[0][2], a.m[1][0], a.m[1][1], a.m[1][2]};
+}
+
+// Global IoU of the lumen phase (mask == 0) of two masks of the same size,
+// within `where` (all pixels when empty).
+double lumen_iou(const cv::Mat& a, const cv::Mat& b, const cv::Mat& where) {
+  cv::Mat la = a == 0, lb = b == 0, both, either;
+  cv::bitwise_and(la, lb, both);
+  cv::bitwise_or(la, lb, either);
+  if (!where.empty()) {
+    cv::bitwise_and(both, where, both);
+    cv::bitwise_and(either, where, either);
+  }
+  const int u = cv::countNonZero(either);
+  return u == 0 ? 1.0 : static_cast<double>(cv::countNonZero(both)) / u;
+}
+
+// Mean distance between where two maps send the image corners.
+double corner_distance(const Affine2& a, const Affine2& b, cv::Size size) {
+  double sum = 0;
+  const double w = size.width - 1.0, h = size.height - 1.0;
+  for (const Point2 c : {Point2{0, 0}, Point2{w, 0}, Point2{0, h}, Point2{w, h}}) {
+    const Point2 p = a.apply(c), q = b.apply(c);
+    sum += std::hypot(p.x - q.x, p.y - q.y);
+  }
+  return sum / 4;
+}
+
+// A plausible section-to-section motion: anything else is a failed fit.
+bool plausible(const Affine2& a, cv::Size size) {
+  const double sx = std::hypot(a.m[0][0], a.m[1][0]), sy = std::hypot(a.m[0][1], a.m[1][1]);
+  const double angle = std::atan2(a.m[1][0], a.m[0][0]) * 180.0 / 3.141592653589793;
+  return sx > 0.9 && sx < 1.1 && sy > 0.9 && sy < 1.1 && std::fabs(angle) < 10 &&
+         std::fabs(a.m[0][2]) < 0.5 * size.width + 200 && std::fabs(a.m[1][2]) < 0.5 * size.height + 200;
+}
+
+}  // namespace
+
+struct SectionPipeline::State {
+  explicit State(const PipelineConfig& c) : colour(c.colour, c.input_gamma), thresholder(c.threshold) {}
+  ColourNormaliser colour;
+  Thresholder thresholder;
+  LumenTracker lumens;
+  cv::Size size;
+  cv::Rect roi;
+  int pushed = 0;
+  // Registration: the last good section and the keyframe, with their maps
+  // into the reference frame.
+  std::shared_ptr<RegistrationTemplate> previous, keyframe;
+  Affine2 previous_to_ref, keyframe_to_ref;
+  int keyframe_index = 0;
+  cv::Mat previous_raw_mask;   // as captured, for the unregistered continuity
+  cv::Mat previous_ref_mask;   // last good section in the reference frame (ROI)
+  cv::Mat previous_coverage;   // where that section's image lies in the reference frame (ROI)
+  std::optional<Volume> volume;
+};
+
+SectionPipeline::SectionPipeline(PipelineConfig config)
+    : config_(config), state_(std::make_unique<State>(config_)) {}
+SectionPipeline::~SectionPipeline() = default;
+
+const Volume* SectionPipeline::volume() const { return state_->volume ? &*state_->volume : nullptr; }
+
+Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::string& name) {
+  State& s = *state_;
+  if (rgb.empty() || rgb.type() != CV_8UC3) return invalid_argument(name + ": expected an 8-bit RGB image");
+  if (s.pushed == 0) {
+    s.size = rgb.size();
+    const Roi& r = config_.roi;
+    s.roi = r.whole() ? cv::Rect(0, 0, rgb.cols, rgb.rows) : cv::Rect(r.x, r.y, r.width, r.height);
+    if ((s.roi & cv::Rect(0, 0, rgb.cols, rgb.rows)) != s.roi)
+      return invalid_argument(name + ": ROI " + std::to_string(r.x) + "," + std::to_string(r.y) + "," +
+                              std::to_string(r.width) + "," + std::to_string(r.height) + " lies outside the " +
+                              std::to_string(rgb.cols) + "x" + std::to_string(rgb.rows) + " reference image");
+    if (config_.bin < 1 || config_.bin > 64) return invalid_argument("bin = " + std::to_string(config_.bin) + ": must be in 1..64");
+    Spacing sp = config_.spacing;
+    sp.x_um *= config_.bin;
+    sp.y_um *= config_.bin;
+    s.volume.emplace(s.roi.width / config_.bin, s.roi.height / config_.bin, sp);
+  } else if (rgb.size() != s.size) {
+    return invalid_argument(name + ": image is " + std::to_string(rgb.cols) + "x" + std::to_string(rgb.rows) +
+                            ", the first section was " + std::to_string(s.size.width) + "x" + std::to_string(s.size.height));
+  }
+
+  SectionResult out;
+  out.index = s.pushed;
+  out.name = name;
+  try {
+    auto t = Clock::now();
+    const DensityImage density = s.colour.apply(rgb);
+    out.timings.normalise_ms = ms_since(t);
+
+    const Thresholder::Outcome pre = s.thresholder.apply(density.density, density.wall_od);
+    out.raw_threshold = pre.raw;
+    out.threshold = pre.smoothed;
+    out.timings.threshold_ms = ms_since(t);
+
+    const cv::Mat reg = registration_image(config_.prefilter ? pre.mask : density.density, config_.prefilter);
+    std::shared_ptr<RegistrationTemplate> self;
+    if (s.pushed == 0) {
+      out.to_reference = Affine2::identity();
+      out.confidence = 1.0;
+      self = std::make_shared<RegistrationTemplate>(reg, config_.motion);
+    } else {
+      const Registration to_prev = s.previous->align(reg);
+      const Affine2 chained = s.previous_to_ref * to_prev.moving_to_fixed;
+      // Match the keyframe too, starting from the chained estimate: the
+      // keyframe path has no error accumulated since the keyframe.
+      const Registration to_key = s.keyframe->refine(reg, s.keyframe_to_ref.inverse() * chained);
+      // The keyframe's match is taken whenever it is trustworthy and agrees
+      // with the chain to within a couple of pixels; its correlation is
+      // naturally lower (the wood changes along the fibre), so it is not
+      // compared with the previous section's.
+      const Affine2 via_key = s.keyframe_to_ref * to_key.moving_to_fixed;
+      if (to_key.confidence >= config_.failed_confidence && corner_distance(via_key, chained, s.size) < 2.0) {
+        out.to_reference = via_key;
+        out.confidence = std::max(to_key.confidence, to_prev.confidence);
+      } else {
+        out.to_reference = chained;
+        out.confidence = to_prev.confidence;
+        out.note = "matched the previous section only";
+      }
+      if (!plausible(out.to_reference.inverse() * s.previous_to_ref, s.size) || out.confidence < config_.failed_confidence) {
+        out.verdict = Verdict::kFailed;
+        out.note = "no reliable match with section " + std::string(to_prev.converged ? "(converged)" : "(did not converge)") +
+                   "; kept with the transform of the last good section";
+        out.to_reference = s.previous_to_ref;
+      } else if (out.confidence < config_.low_confidence) {
+        out.verdict = Verdict::kLowConfidence;
+        out.note = "weak match";
+      }
+    }
+    out.timings.register_ms = ms_since(t);
+
+    // Segment in the reference frame, with the section's own threshold.
+    cv::Mat density_ref;
+    cv::warpAffine(density.density, density_ref, to_cv(out.to_reference), s.size, cv::INTER_LINEAR,
+                   cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::Mat mask_full = s.thresholder.apply_fixed(density_ref, out.threshold);
+    out.mask = mask_full(s.roi).clone();
+    // Where this section's image covers the reference frame (what is outside
+    // it is void in the volume, and left out of every comparison).
+    cv::Mat coverage_full(s.size, CV_8U, cv::Scalar(0));
+    {
+      const double w = s.size.width - 1.0, h = s.size.height - 1.0;
+      std::vector<cv::Point> corners;
+      for (const Point2 c : {Point2{0, 0}, Point2{w, 0}, Point2{w, h}, Point2{0, h}}) {
+        const Point2 p = out.to_reference.apply(c);
+        corners.emplace_back(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
+      }
+      cv::fillConvexPoly(coverage_full, corners, cv::Scalar(255));
+    }
+    const cv::Mat coverage = coverage_full(s.roi);
+    // Porosity of what the section shows: the void outside its image is not lumen.
+    {
+      cv::Mat shown_wall;
+      cv::bitwise_and(out.mask, coverage, shown_wall);
+      const int shown = cv::countNonZero(coverage);
+      out.porosity = shown > 0 ? 1.0 - static_cast<double>(cv::countNonZero(shown_wall)) / shown : 0.0;
+    }
+
+    out.timings.segment_ms = ms_since(t);
+
+    LumenTracker::Outcome lumens = s.lumens.track(out.mask);
+    out.lumen_labels = std::move(lumens.labels);
+    out.contours = std::move(lumens.contours);
+    out.timings.label_ms = ms_since(t);
+
+    // Continuity with the previous section, registered and as captured; and
+    // a local disagreement large enough to be a tear, a fold or a bubble.
+    if (s.pushed > 0) {
+      cv::Mat common;
+      cv::bitwise_and(coverage, s.previous_coverage, common);
+      out.continuity_registered = lumen_iou(out.mask, s.previous_ref_mask, common);
+      out.continuity_unregistered = lumen_iou(pre.mask, s.previous_raw_mask, cv::Mat());
+      if (out.verdict == Verdict::kOk) {
+        // At 1/4 resolution: a 9 px opening there removes the thin slivers
+        // that every wall edge contributes, and costs 1/16 of full size.
+        cv::Mat differ, small;
+        cv::bitwise_xor(out.mask, s.previous_ref_mask, differ);
+        cv::bitwise_and(differ, common, differ);
+        cv::resize(differ, small, cv::Size(differ.cols / 4, differ.rows / 4), 0, 0, cv::INTER_AREA);
+        small = small > 127;
+        cv::morphologyEx(small, small, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(3, 3)));
+        cv::Mat cc, stats, centroids;
+        const int n = cv::connectedComponentsWithStats(small, cc, stats, centroids, 8, CV_32S);
+        int largest = 0;
+        for (int c = 1; c < n; ++c) largest = std::max(largest, 16 * stats.at<int>(c, cv::CC_STAT_AREA));
+        // A tapering tracheid closing its lumen changes ~4000 px; tears,
+        // folds and bubbles are larger.
+        if (largest > 9000) {
+          out.verdict = Verdict::kLowConfidence;
+          out.note = "a region of " + std::to_string(largest) +
+                     " px disagrees with the previous section (tear, fold or bubble?)";
+        }
+      }
+    }
+
+    cv::Mat slice = out.mask;
+    if (config_.bin > 1) {
+      cv::Mat f;
+      out.mask.convertTo(f, CV_32F, 1.0 / 255.0);
+      cv::resize(f, f, cv::Size(s.volume->width(), s.volume->height()), 0, 0, cv::INTER_AREA);
+      slice = f > 0.5;
+    }
+    WOOD3D_RETURN_IF_ERROR(s.volume->append(slice));
+    out.timings.append_ms = ms_since(t);
+
+    // Only good sections become templates; a failed or doubtful one is kept
+    // but the chain continues from the last good section.
+    if (s.pushed == 0 || out.verdict == Verdict::kOk) {
+      if (!self) self = std::make_shared<RegistrationTemplate>(reg, config_.motion);
+      s.previous = self;
+      s.previous_to_ref = out.to_reference;
+      s.previous_ref_mask = out.mask;
+      s.previous_coverage = coverage.clone();
+      if (s.pushed == 0 || out.index - s.keyframe_index >= config_.keyframe_interval) {
+        s.keyframe = self;
+        s.keyframe_to_ref = out.to_reference;
+        s.keyframe_index = out.index;
+      }
+    }
+    s.previous_raw_mask = pre.mask;
+    out.timings.register_ms += ms_since(t);  // preparing the next template is registration work
+
+    if (config_.keep_registered_rgb) {
+      cv::warpAffine(rgb, out.registered_rgb, to_cv(out.to_reference), s.size, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                     cv::Scalar(0, 0, 0));
+    }
+  } catch (const cv::Exception& e) {
+    return internal_error(name + ": OpenCV: " + e.what());
+  }
+  ++s.pushed;
+  return out;
+}
+
+}  // namespace wood3d::pipeline

@@ -1,0 +1,503 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/daemon/process_command.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <csignal>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "wood3d/base/file_util.h"
+#include "wood3d/daemon/input_listing.h"
+#include "wood3d/daemon/simulate_command.h"
+#include "wood3d/pipeline/image_io.h"
+#include "wood3d/pipeline/volume.h"
+
+namespace wood3d::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::ordered_json;  // keeps the key order of the file
+
+constexpr int kSections = 6, kWidth = 320, kHeight = 256;
+
+fs::path scratch(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("wood3d-proc-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(p);
+  return p;
+}
+
+// Entries of a directory whose name contains `part` (partial output left behind?).
+int entries_containing(const fs::path& dir, const std::string& part) {
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().filename().string().find(part) != std::string::npos) ++n;
+  return n;
+}
+
+json load(const fs::path& p) { return json::parse(*read_file(p)); }
+
+// One small simulated session with ground truth, made once for the suite.
+class Process : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    session_ = new fs::path(scratch("session"));
+    SimulateOptions s;
+    s.species = sim::Species::kSpruce;
+    s.sections = kSections;
+    s.seed = 5;
+    s.output = *session_;
+    s.width = kWidth;
+    s.height = kHeight;
+    const Status st = run_simulate(s);
+    ASSERT_TRUE(st.is_ok()) << st.to_string();
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*session_);
+    delete session_;
+  }
+  void TearDown() override {
+    for (const fs::path& p : cleanup_) fs::remove_all(p);
+  }
+
+  // A copy of the session's section images (no truth, no manifest) to break.
+  fs::path copy_of_session(const std::string& name) {
+    const fs::path dir = scratch(name);
+    fs::create_directories(dir);
+    for (int k = 0; k < kSections; ++k) {
+      const std::string f = "000" + std::to_string(k) + ".png";
+      fs::copy_file(*session_ / f, dir / f);
+    }
+    cleanup_.push_back(dir);
+    return dir;
+  }
+  ProcessOptions options(const fs::path& input, const std::string& out_name) {
+    ProcessOptions o;
+    o.input = input;
+    o.output = scratch(out_name);
+    cleanup_.push_back(o.output);
+    return o;
+  }
+
+  static fs::path* session_;
+  std::vector<fs::path> cleanup_;
+};
+fs::path* Process::session_ = nullptr;
+
+TEST(NaturalOrder, NumbersCompareByValueAndTheOrderIsTotal) {
+  std::vector<std::string> names = {"10.png", "2.png", "1.png", "img10.tif", "img2.tif", "IMG3.tif", "a.png",
+                                    "007.png", "7.png", "b1c10.png", "b1c9.png", "100.png", "9.png"};
+  std::sort(names.begin(), names.end(), [](const std::string& a, const std::string& b) { return natural_less(a, b); });
+  const std::vector<std::string> want = {"1.png",   "2.png",    "007.png",   "7.png",    "9.png",
+                                         "10.png",  "100.png",  "a.png",     "b1c9.png", "b1c10.png",
+                                         "img2.tif", "IMG3.tif", "img10.tif"};
+  EXPECT_EQ(names, want);
+  for (const std::string& a : want) {
+    EXPECT_FALSE(natural_less(a, a)) << a;
+    for (const std::string& b : want)
+      if (a != b) {
+        EXPECT_NE(natural_less(a, b), natural_less(b, a)) << a << " vs " << b;
+      }
+  }
+  EXPECT_TRUE(natural_less("s2", "s10"));
+  EXPECT_TRUE(natural_less("s", "s0"));
+  EXPECT_TRUE(natural_less("section_99_b.png", "section_100_a.png"));
+  EXPECT_TRUE(natural_less("99999999999999999999998.png", "99999999999999999999999.png")) << "beyond 64 bits";
+}
+
+TEST(NaturalOrder, OnlyImageFilesInTheDirectoryAreSections) {
+  for (const char* yes : {"a.png", "b.PNG", "c.tif", "d.TIFF", "e.jpg", "f.JPEG", "g.bmp", "1.2.png"})
+    EXPECT_TRUE(is_section_image_name(yes)) << yes;
+  for (const char* no : {"manifest.json", "notes.txt", ".hidden.png", "._0001.png", "png", "a.png.bak", "a.gif", ""})
+    EXPECT_FALSE(is_section_image_name(no)) << no;
+
+  const fs::path dir = scratch("listing");
+  fs::create_directories(dir / "truth");
+  fs::create_directories(dir / "dir.png");
+  for (const char* f : {"10.png", "2.png", "1.PNG", "x.TIFF", "y.jpeg", "manifest.json", "notes.txt", ".hidden.png",
+                        "truth/0.png"})
+    ASSERT_TRUE(write_file_atomically(dir / f, std::string("x")).is_ok());
+  Result<std::vector<fs::path>> files = list_section_images(dir);
+  ASSERT_TRUE(files.is_ok()) << files.status().to_string();
+  std::vector<std::string> names;
+  for (const fs::path& p : *files) names.push_back(p.filename().string());
+  EXPECT_EQ(names, (std::vector<std::string>{"1.PNG", "2.png", "10.png", "x.TIFF", "y.jpeg"}));
+  fs::remove_all(dir);
+}
+
+TEST_F(Process, MissingOrEmptyInputFailsNamingItAndCreatesNothing) {
+  const fs::path missing = scratch("missing");
+  ProcessOptions o = options(missing, "out-missing");
+  Status s = run_process(o);
+  EXPECT_EQ(s.code(), ErrorCode::kNotFound);
+  EXPECT_NE(s.message().find(missing.string() + ": no such directory"), std::string::npos) << s.message();
+  EXPECT_FALSE(fs::exists(o.output));
+
+  const fs::path empty = scratch("empty");
+  fs::create_directories(empty / "sub");
+  cleanup_.push_back(empty);
+  ASSERT_TRUE(write_file_atomically(empty / "manifest.json", std::string("{}")).is_ok());
+  o.input = empty;
+  s = run_process(o);
+  EXPECT_EQ(s.code(), ErrorCode::kNotFound);
+  EXPECT_NE(s.message().find(empty.string() + ": no section images"), std::string::npos) << s.message();
+  EXPECT_FALSE(fs::exists(o.output));
+  EXPECT_EQ(entries_containing(o.output.parent_path(), o.output.filename().string()), 0) << "no partial directory";
+}
+
+TEST_F(Process, ACorruptFileIsNamedOrSkippedAndRecorded) {
+  const fs::path in = copy_of_session("corrupt");
+  ASSERT_TRUE(write_file_atomically(in / "0002.png", std::string("\x89PNG\r\n\x1a\n this is not a PNG")).is_ok());
+  ProcessOptions o = options(in, "out-corrupt");
+  const Status s = run_process(o);
+  EXPECT_EQ(s.code(), ErrorCode::kCorrupt);
+  EXPECT_NE(s.message().find((in / "0002.png").string()), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("--skip-bad"), std::string::npos) << s.message();
+  EXPECT_FALSE(fs::exists(o.output));
+
+  o.skip_bad = true;
+  ProcessSummary summary;
+  ASSERT_TRUE(run_process(o, &summary).is_ok());
+  EXPECT_EQ(summary.sections, kSections - 1);
+  ASSERT_EQ(summary.skipped.size(), 1u);
+  EXPECT_EQ(summary.skipped[0].file, "0002.png");
+  const json report = load(o.output / "report.json");
+  ASSERT_EQ(report["skipped"].size(), 1u);
+  EXPECT_EQ(report["skipped"][0]["file"], "0002.png");
+  EXPECT_NE(report["skipped"][0]["reason"].get<std::string>().find("not a readable image"), std::string::npos);
+  EXPECT_EQ(report["summary"]["skipped_files"], 1);
+  // Push indices close the gap; the file names say which input each one is.
+  const json t = load(o.output / "transforms.json");
+  ASSERT_EQ(t["sections"].size(), static_cast<std::size_t>(kSections - 1));
+  const std::vector<std::string> files = {"0000.png", "0001.png", "0003.png", "0004.png", "0005.png"};
+  for (std::size_t k = 0; k < files.size(); ++k) {
+    EXPECT_EQ(t["sections"][k]["index"], k);
+    EXPECT_EQ(t["sections"][k]["file"], files[k]);
+  }
+  EXPECT_TRUE(fs::exists(o.output / "masks" / "0004.png"));
+  EXPECT_FALSE(fs::exists(o.output / "masks" / "0005.png"));
+}
+
+TEST_F(Process, ASizeMismatchIsNamedOrSkipped) {
+  const fs::path in = copy_of_session("size");
+  ASSERT_TRUE(pipeline::write_png(in / "0003.png", ImageU8(100, 80, 3, 128)).is_ok());
+  ProcessOptions o = options(in, "out-size");
+  const Status s = run_process(o);
+  EXPECT_EQ(s.code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("0003.png: image is 100x80, but the first section (0000.png) is 320x256"),
+            std::string::npos)
+      << s.message();
+  EXPECT_FALSE(fs::exists(o.output));
+  o.skip_bad = true;
+  ProcessSummary summary;
+  ASSERT_TRUE(run_process(o, &summary).is_ok());
+  ASSERT_EQ(summary.skipped.size(), 1u);
+  EXPECT_EQ(summary.skipped[0].file, "0003.png");
+  EXPECT_NE(summary.skipped[0].reason.find("100x80"), std::string::npos);
+  EXPECT_EQ(summary.volume_depth, kSections - 1);
+}
+
+TEST_F(Process, AnExistingOutputIsUntouchedWithoutForce) {
+  ProcessOptions o = options(*session_, "out-exists");
+  fs::create_directories(o.output);
+  ASSERT_TRUE(write_file_atomically(o.output / "mine.txt", std::string("keep me")).is_ok());
+  const Status s = run_process(o);
+  EXPECT_EQ(s.code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("already exists"), std::string::npos) << s.message();
+  EXPECT_EQ(*read_file(o.output / "mine.txt"), "keep me");
+  EXPECT_FALSE(fs::exists(o.output / "transforms.json"));
+
+  o.force = true;
+  ASSERT_TRUE(run_process(o).is_ok());
+  EXPECT_FALSE(fs::exists(o.output / "mine.txt")) << "--force replaces the directory as a whole";
+  EXPECT_TRUE(fs::exists(o.output / "transforms.json"));
+}
+
+TEST_F(Process, TheInputIsNeverTheOutput) {
+  // Nested so that even a broken guard could only ever replace `parent`.
+  const fs::path parent = scratch("self");
+  cleanup_.push_back(parent);
+  fs::create_directories(parent / "in");
+  for (int k = 0; k < 2; ++k) {
+    const std::string f = "000" + std::to_string(k) + ".png";
+    fs::copy_file(*session_ / f, parent / "in" / f);
+  }
+  ProcessOptions o = options(parent / "in", "unused");
+  o.force = true;
+  o.output = parent / "in";
+  Status s = run_process(o);
+  EXPECT_EQ(s.code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("is the input directory"), std::string::npos) << s.message();
+  o.output = parent / "in" / "..";
+  s = run_process(o);
+  EXPECT_EQ(s.code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("contains the input directory"), std::string::npos) << s.message();
+  EXPECT_TRUE(fs::exists(parent / "in" / "0001.png"));
+  // An output inside the input is fine: subdirectories are not sections.
+  o.output = parent / "in" / "out";
+  ASSERT_TRUE(run_process(o).is_ok());
+  EXPECT_EQ(load(o.output / "transforms.json")["sections"].size(), 2u);
+}
+
+TEST_F(Process, AnInterruptedRunLeavesNothing) {
+  ProcessOptions o = options(*session_, "out-interrupted");
+  int seen = 0;
+  o.on_section = [&](int done, int total) {
+    seen = done;
+    EXPECT_EQ(total, kSections);
+    if (done == 2) std::raise(SIGINT);  // our handler is installed: it only sets the flag
+  };
+  const Status s = run_process(o);
+  EXPECT_EQ(s.code(), ErrorCode::kCancelled);
+  EXPECT_EQ(seen, 2) << "the run stops at the next section";
+  EXPECT_FALSE(fs::exists(o.output));
+  EXPECT_EQ(entries_containing(o.output.parent_path(), "out-interrupted"), 0) << "no partial directory";
+}
+
+TEST_F(Process, TransformsFollowTheSchemaAndMatchTheGroundTruth) {
+  ProcessOptions o = options(*session_, "out-schema");
+  ProcessSummary summary;
+  ASSERT_TRUE(run_process(o, &summary).is_ok());
+  EXPECT_EQ(summary.sections, kSections);
+  const json t = load(o.output / "transforms.json");
+  const json truth = load(*session_ / "manifest.json");
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_EQ(t["reference"], 0);
+  ASSERT_EQ(t["sections"].size(), static_cast<std::size_t>(kSections));
+  for (int k = 0; k < kSections; ++k) {
+    const json& s = t["sections"][static_cast<std::size_t>(k)];
+    std::vector<std::string> keys;
+    for (auto it = s.begin(); it != s.end(); ++it) keys.push_back(it.key());
+    EXPECT_EQ(keys, (std::vector<std::string>{"index", "file", "matrix", "confidence", "verdict"}));
+    EXPECT_EQ(s["index"], k);
+    EXPECT_EQ(s["file"], truth["sections"][static_cast<std::size_t>(k)]["file"]);
+    const double c = s["confidence"].get<double>();
+    EXPECT_GE(c, 0.0);
+    EXPECT_LE(c, 1.0);
+    const std::string v = s["verdict"].get<std::string>();
+    EXPECT_TRUE(v == "ok" || v == "low_confidence" || v == "failed") << v;
+    ASSERT_EQ(s["matrix"].size(), 2u);
+    ASSERT_EQ(s["matrix"][0].size(), 3u);
+    ASSERT_EQ(s["matrix"][1].size(), 3u);
+    if (v != "ok") continue;
+    // Where the image corners and centre land in the reference frame, against
+    // the simulator's exact image_to_reference.
+    const json& m = s["matrix"];
+    const json& g = truth["sections"][static_cast<std::size_t>(k)]["image_to_reference"];
+    double worst = 0;
+    for (const auto& [x, y] : {std::pair{0.0, 0.0}, {kWidth - 1.0, 0.0}, {0.0, kHeight - 1.0},
+                              {kWidth - 1.0, kHeight - 1.0}, {kWidth / 2.0, kHeight / 2.0}}) {
+      auto apply = [&](const json& a, int row) {
+        return a[row][0].get<double>() * x + a[row][1].get<double>() * y + a[row][2].get<double>();
+      };
+      worst = std::max(worst, std::hypot(apply(m, 0) - apply(g, 0), apply(m, 1) - apply(g, 1)));
+    }
+    EXPECT_LT(worst, 3.0) << "section " << k << ": registration off by " << worst << " px";
+  }
+  const json& m0 = t["sections"][0]["matrix"];
+  EXPECT_EQ(m0, json::parse("[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]"));
+  EXPECT_EQ(t["sections"][0]["confidence"], 1.0);
+}
+
+TEST_F(Process, TheReportAddsUp) {
+  ProcessOptions o = options(*session_, "out-report");
+  ASSERT_TRUE(run_process(o).is_ok());
+  const json r = load(o.output / "report.json");
+  const json& sections = r["sections"];
+  ASSERT_EQ(sections.size(), static_cast<std::size_t>(kSections));
+  std::vector<double> totals;
+  int ok = 0, low = 0, failed = 0;
+  double reg = 0, unreg = 0;
+  for (const json& s : sections) {
+    const json& t = s["timings_ms"];
+    const double sum = t["normalise"].get<double>() + t["threshold"].get<double>() + t["register"].get<double>() +
+                       t["segment"].get<double>() + t["label"].get<double>() + t["append"].get<double>();
+    EXPECT_NEAR(t["pipeline"].get<double>(), sum, 1e-9);
+    EXPECT_GT(t["read"].get<double>(), 0);
+    EXPECT_GT(t["write"].get<double>(), 0);
+    totals.push_back(t["pipeline"].get<double>());
+    const double p = s["porosity"].get<double>();
+    EXPECT_GT(p, 0.05);
+    EXPECT_LT(p, 0.95);
+    EXPECT_GT(s["lumens"].get<int>(), 0);
+    EXPECT_GE(s["threshold"]["smoothed"].get<double>(), 0);
+    const std::string v = s["verdict"];
+    (v == "ok" ? ok : v == "low_confidence" ? low : failed)++;
+    if (s["index"] == 0) {
+      EXPECT_TRUE(s["continuity"]["registered"].is_null());
+    } else {
+      reg += s["continuity"]["registered"].get<double>();
+      unreg += s["continuity"]["unregistered"].get<double>();
+    }
+  }
+  const json& sum = r["summary"];
+  EXPECT_EQ(sum["sections"], kSections);
+  EXPECT_EQ(sum["verdicts"]["ok"], ok);
+  EXPECT_EQ(sum["verdicts"]["low_confidence"], low);
+  EXPECT_EQ(sum["verdicts"]["failed"], failed);
+  std::sort(totals.begin(), totals.end());
+  EXPECT_DOUBLE_EQ(sum["pipeline_ms_per_section"]["median"].get<double>(), 0.5 * (totals[2] + totals[3]));
+  EXPECT_DOUBLE_EQ(sum["pipeline_ms_per_section"]["p95"].get<double>(), totals[5]) << "nearest rank of 6";
+  EXPECT_NEAR(sum["continuity_mean"]["registered"].get<double>(), reg / (kSections - 1), 1e-12);
+  EXPECT_NEAR(sum["continuity_mean"]["unregistered"].get<double>(), unreg / (kSections - 1), 1e-12);
+  EXPECT_GT(reg, unreg) << "the simulated sections move; registration must make consecutive lumens overlap more";
+  EXPECT_EQ(sum["volume"]["sizes"], json::parse("[320, 256, 6]"));
+  EXPECT_EQ(sum["volume"]["voxels"], 320 * 256 * 6);
+  EXPECT_EQ(sum["volume"]["bytes"], 320 * 256 * 6);
+  EXPECT_EQ(sum["volume"]["file_bytes"].get<std::size_t>(), fs::file_size(o.output / "volume.nrrd"));
+  EXPECT_EQ(r["skipped"].size(), 0u);
+}
+
+TEST_F(Process, TheVolumeMatchesTheMasksWithBinningAndRoi) {
+  ProcessOptions o = options(*session_, "out-volume");
+  o.pipeline.roi = {40, 32, 200, 160};
+  o.pipeline.spacing = {0.5, 0.25, 12.0};
+  ASSERT_TRUE(run_process(o).is_ok());
+  Result<pipeline::Volume> v = pipeline::read_nrrd(o.output / "volume.nrrd");
+  ASSERT_TRUE(v.is_ok()) << v.status().to_string();
+  EXPECT_EQ(v->width(), 200);
+  EXPECT_EQ(v->height(), 160);
+  EXPECT_EQ(v->depth(), kSections);
+  EXPECT_DOUBLE_EQ(v->spacing().x_um, 0.5);
+  EXPECT_DOUBLE_EQ(v->spacing().y_um, 0.25);
+  EXPECT_DOUBLE_EQ(v->spacing().z_um, 12.0);
+  // Unbinned, every voxel is its mask pixel.
+  for (int z = 0; z < kSections; ++z) {
+    Result<ImageU8> mask = pipeline::read_image(o.output / "masks" / ("000" + std::to_string(z) + ".png"), 1);
+    ASSERT_TRUE(mask.is_ok());
+    ASSERT_EQ(mask->width, 200);
+    ASSERT_EQ(mask->height, 160);
+    int differ = 0;
+    for (int y = 0; y < 160; ++y)
+      for (int x = 0; x < 200; ++x) differ += (mask->at(x, y) != 0) != (v->at(x, y, z) != 0);
+    EXPECT_EQ(differ, 0) << "slice " << z;
+  }
+
+  ProcessOptions b = options(*session_, "out-volume-bin");
+  b.pipeline.roi = {40, 32, 200, 160};
+  b.pipeline.bin = 2;
+  ASSERT_TRUE(run_process(b).is_ok());
+  Result<pipeline::Volume> vb = pipeline::read_nrrd(b.output / "volume.nrrd");
+  ASSERT_TRUE(vb.is_ok()) << vb.status().to_string();
+  EXPECT_EQ(vb->width(), 100);
+  EXPECT_EQ(vb->height(), 80);
+  EXPECT_EQ(vb->depth(), kSections);
+  EXPECT_DOUBLE_EQ(vb->spacing().x_um, 0.94) << "spacing includes the binning";
+  EXPECT_DOUBLE_EQ(vb->spacing().y_um, 0.94);
+  EXPECT_DOUBLE_EQ(vb->spacing().z_um, 15.0);
+  // The binned wall fraction stays close to the unbinned one.
+  double full = 0, binned = 0;
+  for (std::uint8_t l : v->labels()) full += l;
+  for (std::uint8_t l : vb->labels()) binned += l;
+  EXPECT_NEAR(binned / static_cast<double>(vb->bytes()), full / static_cast<double>(v->bytes()), 0.03);
+  const std::string header = read_file(b.output / "volume.nrrd")->substr(0, 2000);
+  EXPECT_NE(header.find("# roi (x y w h, reference pixels): 40 32 200 160\n"), std::string::npos) << header;
+  EXPECT_NE(header.find("# bin: 2\n"), std::string::npos);
+  EXPECT_NE(header.find("# motion model: similarity\n"), std::string::npos);
+  EXPECT_NE(header.find("# sections: 6\n"), std::string::npos);
+}
+
+TEST_F(Process, PreviewsShowTheRegistrationImproving) {
+  ProcessOptions o = options(*session_, "out-preview");
+  ASSERT_TRUE(run_process(o).is_ok());
+  // Six sections: pairs (0, 1) and the middle (2, 3); sections 0 and 2.
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(o.output / "preview")) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(names, (std::vector<std::string>{"overlay_after_0000.png", "overlay_after_0002.png",
+                                             "overlay_before_0000.png", "overlay_before_0002.png",
+                                             "segmentation_0000.png", "segmentation_0002.png", "stack_plot.png"}));
+  Result<ImageU8> plot = pipeline::read_image(o.output / "preview" / "stack_plot.png", 3);
+  ASSERT_TRUE(plot.is_ok());
+  EXPECT_EQ(plot->width, 960);
+  EXPECT_EQ(plot->height, 480);
+  // Magenta or green = wall in one section only. Counted in the image part
+  // above the caption strip, ignoring grey (not covered).
+  auto one_sided_fraction = [](const ImageU8& img) {
+    int one = 0, counted = 0;
+    for (int y = 0; y < kHeight; ++y)
+      for (int x = 0; x < kWidth; ++x) {
+        const int r = img.at(x, y, 0), g = img.at(x, y, 1);
+        if (r == 90 && g == 90) continue;
+        ++counted;
+        one += (r > 128) != (g > 128);
+      }
+    return static_cast<double>(one) / counted;
+  };
+  for (const char* tag : {"0000", "0002"}) {
+    Result<ImageU8> before = pipeline::read_image(o.output / "preview" / ("overlay_before_" + std::string(tag) + ".png"), 3);
+    Result<ImageU8> after = pipeline::read_image(o.output / "preview" / ("overlay_after_" + std::string(tag) + ".png"), 3);
+    ASSERT_TRUE(before.is_ok() && after.is_ok());
+    EXPECT_EQ(before->width, kWidth);
+    EXPECT_GT(before->height, kHeight) << "caption strip below";
+    const double b = one_sided_fraction(*before), a = one_sided_fraction(*after);
+    EXPECT_GT(b, 0.10) << tag << ": the sections move between cuts";
+    EXPECT_LT(a, 0.05) << tag << ": after registration the walls coincide";
+  }
+}
+
+TEST_F(Process, SixteenBitGreyTiffsAreSectionsToo) {
+  const fs::path in = scratch("tiff16");
+  fs::create_directories(in);
+  cleanup_.push_back(in);
+  for (int k = 0; k < 3; ++k) {
+    const cv::Mat bgr = cv::imread((*session_ / ("000" + std::to_string(k) + ".png")).string(), cv::IMREAD_COLOR);
+    cv::Mat grey, wide;
+    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+    grey.convertTo(wide, CV_16U, 257.0);
+    ASSERT_TRUE(cv::imwrite((in / ("s" + std::to_string(k * 5) + ".TIF")).string(), wide));
+  }
+  ProcessOptions o = options(in, "out-tiff16");
+  o.pipeline.colour = pipeline::ColourMode::kGrey;
+  ProcessSummary summary;
+  const Status s = run_process(o, &summary);
+  ASSERT_TRUE(s.is_ok()) << s.to_string();
+  EXPECT_EQ(summary.sections, 3);
+  const json t = load(o.output / "transforms.json");
+  EXPECT_EQ(t["sections"][1]["file"], "s5.TIF");
+  EXPECT_EQ(t["sections"][2]["file"], "s10.TIF") << "natural order: s5 before s10";
+  Result<ImageU8> reg = pipeline::read_image(o.output / "registered" / "0000.png", 3);
+  ASSERT_TRUE(reg.is_ok());
+  EXPECT_EQ(reg->at(100, 100, 0), reg->at(100, 100, 1)) << "grey input becomes three equal channels";
+}
+
+TEST(ProcessArguments, RoiSpacingAndLimitsAreChecked) {
+  Result<pipeline::Roi> roi = parse_roi("10,20,300,200");
+  ASSERT_TRUE(roi.is_ok());
+  EXPECT_EQ(roi->x, 10);
+  EXPECT_EQ(roi->y, 20);
+  EXPECT_EQ(roi->width, 300);
+  EXPECT_EQ(roi->height, 200);
+  for (const char* bad : {"10,20,300", "10,20,300,200,1", "a,b,c,d", "10,20,0,200", "-1,0,10,10", "1.5,0,10,10", "",
+                          "10,20,300,200,"})
+    EXPECT_EQ(parse_roi(bad).status().code(), ErrorCode::kInvalidArgument) << bad;
+  Result<pipeline::Spacing> sp = parse_spacing("0.47,0.5,15");
+  ASSERT_TRUE(sp.is_ok());
+  EXPECT_EQ(sp->y_um, 0.5);
+  EXPECT_EQ(sp->z_um, 15.0);
+  for (const char* bad : {"0.47,0.47", "0,1,1", "1,1,-15", "1,1,x", "1,1,inf"})
+    EXPECT_EQ(parse_spacing(bad).status().code(), ErrorCode::kInvalidArgument) << bad;
+
+  ProcessOptions o;
+  o.input = "/nonexistent-in";
+  o.output = "/nonexistent-out";
+  o.pipeline.bin = 0;
+  Status s = run_process(o);
+  EXPECT_NE(s.message().find("--bin = 0"), std::string::npos) << s.message();
+  o.pipeline.bin = 1;
+  o.pipeline.threshold.th1 = 0.8;
+  o.pipeline.threshold.th2 = 0.2;
+  s = run_process(o);
+  EXPECT_NE(s.message().find("--th1 = 0.8 must be below --th2 = 0.2"), std::string::npos) << s.message();
+  o.pipeline.threshold = {};
+  o.pipeline.keyframe_interval = 0;
+  s = run_process(o);
+  EXPECT_NE(s.message().find("--keyframe-interval = 0"), std::string::npos) << s.message();
+}
+
+}  // namespace
+}  // namespace wood3d::cli

@@ -1,0 +1,133 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// The whole incremental pipeline on a short simulated stack, against the
+// simulator's ground truth; and the colour stage under light and stain drift.
+
+#include "wood3d/pipeline/section_pipeline.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "wood3d/pipeline/colour.h"
+#include "wood3d/pipeline/image_io.h"
+#include "wood3d/pipeline/lumens.h"
+#include "wood3d/sim/section_plan.h"
+#include "wood3d/sim/section_renderer.h"
+#include "wood3d/sim/specimen.h"
+
+namespace wood3d::pipeline {
+namespace {
+
+constexpr int kW = 1280, kH = 1024;
+
+sim::RenderedSection render(const sim::Specimen& s, const sim::SectionConditions& c, std::uint64_t noise) {
+  sim::RenderedSection r;
+  sim::RenderOptions o;
+  o.noise_seed = noise;
+  sim::SectionRenderer(s).render(c, hal::CameraSettings{}, o, &r);
+  return r;
+}
+
+TEST(SectionPipeline, RegistersAndSegmentsAShortDisturbedStack) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
+  sim::Disturbances d;
+  d.defects = false;  // defects have their own evaluation (bench/eval_pipeline)
+  sim::SectionPlanner planner(4, d, kW, kH);
+  PipelineConfig config;
+  config.keep_registered_rgb = false;
+  SectionPipeline pipe(config);
+  const Affine2 ref = planner.at(0).specimen_to_image(kW, kH);
+  for (int k = 0; k < 6; ++k) {
+    const sim::SectionConditions c = planner.at(k);
+    const sim::RenderedSection shot = render(*spruce, c, 10 + static_cast<std::uint64_t>(k));
+    Result<SectionResult> r = pipe.push(as_mat(shot.rgb), "s" + std::to_string(k));
+    ASSERT_TRUE(r.is_ok()) << r.status().to_string();
+    EXPECT_EQ(r->verdict, Verdict::kOk) << k << " " << r->note;
+    const Affine2 truth = ref * shot.specimen_to_image.inverse();
+    double err = 0;
+    for (const Point2 p : {Point2{0, 0}, Point2{kW - 1.0, kH - 1.0}, Point2{0, kH - 1.0}, Point2{kW - 1.0, 0}}) {
+      const Point2 a = r->to_reference.apply(p), b = truth.apply(p);
+      err += 0.25 * std::hypot(a.x - b.x, a.y - b.y);
+    }
+    EXPECT_LT(err, 0.5) << "section " << k;
+    ASSERT_EQ(r->mask.size(), cv::Size(kW, kH));
+    EXPECT_GT(r->porosity, 0.4);
+    EXPECT_LT(r->porosity, 0.75);
+    if (k > 0) {
+      EXPECT_GT(r->continuity_registered, r->continuity_unregistered + 0.2);
+    }
+  }
+  ASSERT_NE(pipe.volume(), nullptr);
+  EXPECT_EQ(pipe.volume()->depth(), 6);
+  EXPECT_DOUBLE_EQ(pipe.volume()->spacing().z_um, 15.0);
+}
+
+TEST(SectionPipeline, RejectsASectionOfAnotherSizeNamingIt) {
+  SectionPipeline pipe(PipelineConfig{});
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 1);
+  const sim::RenderedSection shot = render(*spruce, sim::SectionConditions{}, 1);
+  ASSERT_TRUE(pipe.push(as_mat(shot.rgb), "0000.png").is_ok());
+  cv::Mat small(100, 100, CV_8UC3, cv::Scalar(200, 200, 200));
+  const Result<SectionResult> r = pipe.push(small, "0001.png");
+  ASSERT_FALSE(r.is_ok());
+  EXPECT_NE(r.status().message().find("0001.png"), std::string::npos);
+  EXPECT_NE(r.status().message().find("100x100"), std::string::npos);
+}
+
+TEST(SectionPipeline, BinsTheVolumeAndKeepsTheRoi) {
+  PipelineConfig config;
+  config.roi = {100, 50, 640, 480};
+  config.bin = 4;
+  SectionPipeline pipe(config);
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 1);
+  const sim::RenderedSection shot = render(*spruce, sim::SectionConditions{}, 1);
+  Result<SectionResult> r = pipe.push(as_mat(shot.rgb), "0000.png");
+  ASSERT_TRUE(r.is_ok());
+  EXPECT_EQ(r->mask.size(), cv::Size(640, 480));
+  EXPECT_EQ(pipe.volume()->width(), 160);
+  EXPECT_EQ(pipe.volume()->height(), 120);
+  EXPECT_NEAR(pipe.volume()->spacing().x_um, 4 * 0.47, 1e-12);
+}
+
+// Same section under different lamp gain, white balance and stain uptake:
+// the stain density barely moves, while the plain grey conversion does.
+TEST(ColourNormaliser, StainDensitySurvivesLightAndStainDrift) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 2);
+  sim::SectionConditions a, b;
+  b.illumination_gain = 0.8;
+  b.white_balance[0] = 1.08, b.white_balance[2] = 0.93;
+  b.stain_intensity = 1.2;
+  a.vignetting_corner_loss = b.vignetting_corner_loss = 0.2;
+  const sim::RenderedSection ra = render(*spruce, a, 1), rb = render(*spruce, b, 2);
+  auto mean_abs_diff = [&](ColourMode mode) {
+    ColourNormaliser na(mode, 0.6), nb(mode, 0.6);
+    const cv::Mat da = na.apply(as_mat(ra.rgb)).density, db = nb.apply(as_mat(rb.rgb)).density;
+    return cv::mean(cv::abs(da - db))[0];
+  };
+  const double stain = mean_abs_diff(ColourMode::kStainDensity);
+  const double grey = mean_abs_diff(ColourMode::kGrey);
+  EXPECT_LT(stain, 0.05);
+  EXPECT_GT(grey, 2 * stain);
+}
+
+TEST(LumenTracker, KeepsIdsOfLumensThatMoveLittle) {
+  cv::Mat mask(200, 200, CV_8U, cv::Scalar(255));
+  for (int i = 0; i < 4; ++i) cv::rectangle(mask, cv::Rect(10 + 45 * i, 20, 30, 30), cv::Scalar(0), cv::FILLED);
+  LumenTracker tracker;
+  const auto first = tracker.track(mask);
+  EXPECT_EQ(first.born, 4);
+  cv::Mat moved;
+  cv::warpAffine(mask, moved, cv::Matx23d(1, 0, 2, 0, 1, 1), mask.size(), cv::INTER_NEAREST, cv::BORDER_REPLICATE);
+  cv::rectangle(moved, cv::Rect(20, 120, 40, 40), cv::Scalar(0), cv::FILLED);  // a new lumen
+  const auto second = tracker.track(moved);
+  EXPECT_EQ(second.kept, 4);
+  EXPECT_EQ(second.born, 1);
+  EXPECT_EQ(second.labels.at<int>(35, 27), first.labels.at<int>(35, 25));
+  EXPECT_EQ(second.contours.size(), 5u);
+}
+
+}  // namespace
+}  // namespace wood3d::pipeline

@@ -40,15 +40,6 @@ double quantile(std::vector<double> v, double q) {
   return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
 }
 
-double corner_error(const Affine2& estimated, const Affine2& truth, int w, int h) {
-  double sum = 0;
-  for (const Point2 c : {Point2{0, 0}, Point2{w - 1.0, 0}, Point2{0, h - 1.0}, Point2{w - 1.0, h - 1.0}}) {
-    const Point2 a = estimated.apply(c), b = truth.apply(c);
-    sum += std::hypot(a.x - b.x, a.y - b.y);
-  }
-  return sum / 4;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -91,7 +82,7 @@ int main(int argc, char** argv) {
       return 1;
     }
     const Affine2 truth = ref_from_specimen * shot.specimen_to_image.inverse();
-    const double err = corner_error(r->to_reference, truth, w, h);
+    const double err = mean_corner_distance(r->to_reference, truth, w, h);
     errors.push_back(err);
     last_error = err;
     switch (r->verdict) {

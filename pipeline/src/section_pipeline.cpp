@@ -80,17 +80,6 @@ double lumen_iou(const cv::Mat& a, const cv::Mat& b, const cv::Mat& where) {
   return u == 0 ? 1.0 : static_cast<double>(cv::countNonZero(both)) / u;
 }
 
-// Mean distance between where two maps send the image corners.
-double corner_distance(const Affine2& a, const Affine2& b, cv::Size size) {
-  double sum = 0;
-  const double w = size.width - 1.0, h = size.height - 1.0;
-  for (const Point2 c : {Point2{0, 0}, Point2{w, 0}, Point2{0, h}, Point2{w, h}}) {
-    const Point2 p = a.apply(c), q = b.apply(c);
-    sum += std::hypot(p.x - q.x, p.y - q.y);
-  }
-  return sum / 4;
-}
-
 // A plausible section-to-section motion: anything else is a failed fit.
 bool plausible(const Affine2& a, cv::Size size) {
   const double sx = std::hypot(a.m[0][0], a.m[1][0]), sy = std::hypot(a.m[0][1], a.m[1][1]);
@@ -177,7 +166,7 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
       // naturally lower (the wood changes along the fibre), so it is not
       // compared with the previous section's.
       const Affine2 via_key = s.keyframe_to_ref * to_key.moving_to_fixed;
-      if (to_key.confidence >= config_.failed_confidence && corner_distance(via_key, chained, s.size) < 2.0) {
+      if (to_key.confidence >= config_.failed_confidence && mean_corner_distance(via_key, chained, s.size.width, s.size.height) < 2.0) {
         out.to_reference = via_key;
         out.confidence = std::max(to_key.confidence, to_prev.confidence);
       } else {

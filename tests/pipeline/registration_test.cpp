@@ -42,12 +42,7 @@ Shot shoot(const sim::Specimen& specimen, sim::SectionPose pose, double z_um, st
 }
 
 double corner_error(const Affine2& estimated, const Affine2& truth) {
-  double sum = 0;
-  for (const Point2 c : {Point2{0, 0}, Point2{kW - 1.0, 0}, Point2{0, kH - 1.0}, Point2{kW - 1.0, kH - 1.0}}) {
-    const Point2 a = estimated.apply(c), b = truth.apply(c);
-    sum += std::hypot(a.x - b.x, a.y - b.y);
-  }
-  return sum / 4;
+  return mean_corner_distance(estimated, truth, kW, kH);
 }
 
 TEST(Registration, RecoversKnownSimilarityTransformsToASmallFractionOfAPixel) {

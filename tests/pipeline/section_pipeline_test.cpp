@@ -47,11 +47,7 @@ TEST(SectionPipeline, RegistersAndSegmentsAShortDisturbedStack) {
     ASSERT_TRUE(r.is_ok()) << r.status().to_string();
     EXPECT_EQ(r->verdict, Verdict::kOk) << k << " " << r->note;
     const Affine2 truth = ref * shot.specimen_to_image.inverse();
-    double err = 0;
-    for (const Point2 p : {Point2{0, 0}, Point2{kW - 1.0, kH - 1.0}, Point2{0, kH - 1.0}, Point2{kW - 1.0, 0}}) {
-      const Point2 a = r->to_reference.apply(p), b = truth.apply(p);
-      err += 0.25 * std::hypot(a.x - b.x, a.y - b.y);
-    }
+    const double err = mean_corner_distance(r->to_reference, truth, kW, kH);
     EXPECT_LT(err, 0.5) << "section " << k;
     ASSERT_EQ(r->mask.size(), cv::Size(kW, kH));
     EXPECT_GT(r->porosity, 0.4);

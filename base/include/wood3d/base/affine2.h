@@ -54,4 +54,16 @@ struct Affine2 {
   }
 };
 
+// Mean distance between where two maps send the four corners of a w x h
+// image: the registration error measure (pixels).
+inline double mean_corner_distance(const Affine2& a, const Affine2& b, int width, int height) {
+  const double w = width - 1.0, h = height - 1.0;
+  double sum = 0;
+  for (const Point2 c : {Point2{0, 0}, Point2{w, 0}, Point2{0, h}, Point2{w, h}}) {
+    const Point2 p = a.apply(c), q = b.apply(c);
+    sum += std::hypot(p.x - q.x, p.y - q.y);
+  }
+  return sum / 4;
+}
+
 }  // namespace wood3d

@@ -30,7 +30,11 @@ struct Vessel {
 // Approximate signed distance to an ellipse (good near its boundary, which is
 // all that rendering needs), positive outside. inv2 = 1/a^2, inv4 = 1/a^4.
 float ellipse_distance(float px, float py, float inv2x, float inv2y, float inv4x, float inv4y) {
-  const float k0 = std::sqrt(px * px * inv2x + py * py * inv2y);
+  const float q = px * px * inv2x + py * py * inv2y;
+  // Deep in the lumen (within 70 % of the semi-axes, so at least 7 µm from
+  // the wall of the smallest vessel) only the sign matters: skip the roots.
+  if (q < 0.49f) return -1e3f;
+  const float k0 = std::sqrt(q);
   const float k1 = std::sqrt(px * px * inv4x + py * py * inv4y);
   if (k1 < 1e-12f) return -1e3f;  // at the centre: deep in the lumen
   return k0 * (k0 - 1.0f) / k1;

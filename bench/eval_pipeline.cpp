@@ -112,7 +112,6 @@ int main(int argc, char** argv) {
     renderer.render(in_ref, settings, quiet, &truth_ref);
     // Where this section's image covered the reference frame, outside defects.
     cv::Mat valid(h, w, CV_8U, cv::Scalar(255)), defects_ref;
-    const Affine2 ref_to_image = truth.inverse();
     cv::Mat covered;
     const cv::Matx23d m(truth.m[0][0], truth.m[0][1], truth.m[0][2], truth.m[1][0], truth.m[1][1], truth.m[1][2]);
     cv::warpAffine(valid, covered, m, cv::Size(w, h), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
@@ -131,7 +130,6 @@ int main(int argc, char** argv) {
       porosity_error.push_back(100.0 * std::fabs(n_t - n_e) / n_use);
       if (std::getenv("EVAL_VERBOSE") != nullptr) std::fprintf(stderr, "  wall fraction true %.4f found %.4f dice %.4f\n", n_t / n_use, n_e / n_use, 2 * n_both / (n_t + n_e));
     }
-    (void)ref_to_image;
     if (k > 0) {
       cont_reg.push_back(r->continuity_registered);
       cont_unreg.push_back(r->continuity_unregistered);

@@ -37,7 +37,10 @@ void ColourNormaliser::flat_field(const cv::Mat& rgb, cv::Mat* log_background) c
   cv::Mat small, bright, smooth;
   cv::resize(rgb, small, cv::Size(rgb.cols / kShrink, rgb.rows / kShrink), 0, 0, cv::INTER_AREA);
   cv::dilate(small, bright, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(15, 15)));
-  cv::GaussianBlur(bright, smooth, cv::Size(0, 0), 6.0);
+  // Two box passes approximate a Gaussian of sigma ~6 at a cost that does
+  // not grow with its width.
+  cv::blur(bright, smooth, cv::Size(15, 15));
+  cv::blur(smooth, smooth, cv::Size(15, 15));
   smooth.convertTo(*log_background, CV_32FC3);
   cv::max(*log_background, 1.0, *log_background);
   cv::log(*log_background, *log_background);

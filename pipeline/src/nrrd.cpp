@@ -173,10 +173,11 @@ Status write_nrrd(const std::filesystem::path& path, const Volume& volume, const
   h += "encoding: raw\n";
   h += "endian: little\n";
   h += "\n";
-  // Header and voxels go out as two pieces: no second copy of the volume.
-  const std::array<std::span<const std::uint8_t>, 2> parts = {
-      std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(h.data()), h.size()),
-      std::span<const std::uint8_t>(volume.labels().data(), volume.labels().size())};
+  // Header and one piece per slice: no second copy of the volume.
+  std::vector<std::span<const std::uint8_t>> parts;
+  parts.reserve(static_cast<std::size_t>(volume.depth()) + 1);
+  parts.emplace_back(reinterpret_cast<const std::uint8_t*>(h.data()), h.size());
+  for (int z = 0; z < volume.depth(); ++z) parts.emplace_back(volume.slice(z).data(), volume.slice(z).size());
   return write_parts_atomically(path, parts);
 }
 

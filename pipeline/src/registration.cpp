@@ -39,8 +39,15 @@ Affine2 rotation_about(double radians, double cx, double cy) {
 
 cv::Mat registration_image(const cv::Mat& density_or_mask, bool is_mask) {
   cv::Mat f;
-  if (is_mask) density_or_mask.convertTo(f, CV_32F, 1.0 / 255.0);
-  else cv::min(density_or_mask, 1.5, f);
+  if (is_mask) {
+    // Blurring the 8-bit mask (fixed point, vectorised) then converting is
+    // three times cheaper than blurring floats, and 1/255 steps are plenty.
+    cv::Mat blurred;
+    cv::GaussianBlur(density_or_mask, blurred, cv::Size(0, 0), 1.5);
+    blurred.convertTo(f, CV_32F, 1.0 / 255.0);
+    return f;
+  }
+  cv::min(density_or_mask, 1.5, f);
   cv::GaussianBlur(f, f, cv::Size(0, 0), 1.5);
   return f;
 }

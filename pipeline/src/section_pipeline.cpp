@@ -55,6 +55,7 @@ Result<ColourMode> parse_colour_mode(const std::string& name) {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+constexpr double kDensityToByte = 100.0;
 double ms_since(Clock::time_point& t) {
   const auto now = Clock::now();
   const double ms = std::chrono::duration<double, std::milli>(now - t).count();
@@ -187,9 +188,14 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
     out.timings.register_ms = ms_since(t);
 
     // Segment in the reference frame, with the section's own threshold.
-    cv::Mat density_ref;
-    cv::warpAffine(density.density, density_ref, to_cv(out.to_reference), s.size, cv::INTER_LINEAR,
-                   cv::BORDER_CONSTANT, cv::Scalar(0));
+    // Warped as 8-bit (density x 100, so 0..2.55): OpenCV's fixed-point
+    // bilinear warp is several times faster than the float one, and a step
+    // of 0.01 of a wall's density is far below the noise.
+    cv::Mat density8, warped8, density_ref;
+    density.density.convertTo(density8, CV_8U, kDensityToByte);
+    cv::warpAffine(density8, warped8, to_cv(out.to_reference), s.size, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                   cv::Scalar(0));
+    warped8.convertTo(density_ref, CV_32F, 1.0 / kDensityToByte);
     cv::Mat mask_full = s.thresholder.apply_fixed(density_ref, out.threshold);
     out.mask = mask_full(s.roi).clone();
     // Where this section's image covers the reference frame (what is outside

@@ -17,9 +17,8 @@ Status Volume::append(const cv::Mat& mask) {
     return invalid_argument("volume: slice is " + std::to_string(mask.cols) + "x" + std::to_string(mask.rows) +
                             ", the volume is " + std::to_string(width_) + "x" + std::to_string(height_));
   const std::size_t w = static_cast<std::size_t>(width_);
-  const std::size_t start = labels_.size();
-  labels_.resize(start + w * static_cast<std::size_t>(height_));
-  std::uint8_t* out = labels_.data() + start;
+  std::vector<std::uint8_t>& slice = slices_.emplace_back(slice_bytes());
+  std::uint8_t* out = slice.data();
   // Row by row: the mask may be a view into a larger image (not continuous).
   for (int y = 0; y < height_; ++y, out += w) {
     const std::uint8_t* in = mask.ptr<std::uint8_t>(y);
@@ -27,6 +26,13 @@ Status Volume::append(const cv::Mat& mask) {
   }
   ++depth_;
   return Status::ok();
+}
+
+std::vector<std::uint8_t> Volume::labels() const {
+  std::vector<std::uint8_t> all;
+  all.reserve(bytes());
+  for (const auto& s : slices_) all.insert(all.end(), s.begin(), s.end());
+  return all;
 }
 
 }  // namespace wood3d::pipeline

@@ -31,7 +31,7 @@ namespace wood3d::pipeline {
 
 struct RegistrationLimits {
   double max_rotation_deg = 3.5;   // the coarse sweep covers +- this
-  double rotation_step_deg = 1.0;
+  double rotation_step_deg = 1.5;  // +-0.75 deg left for the refinement
   int peaks_per_angle = 3;
 };
 

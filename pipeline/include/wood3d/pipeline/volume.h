@@ -42,18 +42,25 @@ class Volume {
   int height() const { return height_; }
   int depth() const { return depth_; }
   const Spacing& spacing() const { return spacing_; }
-  std::size_t bytes() const { return labels_.size(); }
+  std::size_t bytes() const { return slice_bytes() * slices_.size(); }
+  std::size_t slice_bytes() const { return static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_); }
   // Label of voxel (x, y, z): 0 or 1.
   std::uint8_t at(int x, int y, int z) const {
-    return labels_[(static_cast<std::size_t>(z) * static_cast<std::size_t>(height_) + static_cast<std::size_t>(y)) *
-                       static_cast<std::size_t>(width_) + static_cast<std::size_t>(x)];
+    return slices_[static_cast<std::size_t>(z)][static_cast<std::size_t>(y) * static_cast<std::size_t>(width_) +
+                                                static_cast<std::size_t>(x)];
   }
-  const std::vector<std::uint8_t>& labels() const { return labels_; }
+  // Slice z, x fastest then y.
+  const std::vector<std::uint8_t>& slice(int z) const { return slices_[static_cast<std::size_t>(z)]; }
+  // All voxels, x fastest, then y, then z (a copy: for tests and small volumes).
+  std::vector<std::uint8_t> labels() const;
 
  private:
   int width_, height_, depth_ = 0;
   Spacing spacing_;
-  std::vector<std::uint8_t> labels_;  // x fastest, then y, then z
+  // One buffer per slice, so that appending never moves what is there: a
+  // contiguous volume would copy itself at every doubling (100 ms at 32
+  // full-size sections) in the middle of a session.
+  std::vector<std::vector<std::uint8_t>> slices_;
 };
 
 // Key/value lines written into the NRRD header as comments (provenance).

@@ -62,6 +62,7 @@ int main(int argc, char** argv) {
   const hal::CameraSettings settings;
   pipeline::PipelineConfig config;
   config.keep_registered_rgb = false;
+  if (const char* r = std::getenv("EVAL_CLEANUP")) config.threshold.cleanup_radius_px = std::atoi(r);
   pipeline::SectionPipeline pipe(config);
 
   std::vector<double> errors, dice, porosity_error, cont_reg, cont_unreg, total_ms, stage_ms[6];
@@ -98,6 +99,10 @@ int main(int argc, char** argv) {
       ++defect_sections;
       if (r->verdict != pipeline::Verdict::kOk) flagged_with_defect.push_back(k);
       else missed_defect.push_back(k);
+      if (std::getenv("EVAL_VERBOSE") != nullptr)
+        for (const sim::Defect& d : c.defects)
+          std::fprintf(stderr, "  defect %s radius %.0f at %.0f,%.0f: verdict %s\n", sim::defect_name(d.kind), d.radius,
+                       d.cx, d.cy, pipeline::verdict_name(r->verdict));
     } else if (r->verdict != pipeline::Verdict::kOk && !has_defect) {
       flagged_clean.push_back(k);
     }

@@ -100,28 +100,43 @@ DensityImage ColourNormaliser::apply(const cv::Mat& rgb) {
     have_stain_ = true;
   }
 
-  // Density = stain . OD = stain . log I0 (smooth, computed small and
-  // upsampled) + sum_c stain_c * -log(I_c) (three table look-ups).
-  cv::Mat background_small(log_i0.size(), CV_32F);
-  for (int y = 0; y < log_i0.rows; ++y) {
-    const auto* l = log_i0.ptr<cv::Vec3f>(y);
-    auto* o = background_small.ptr<float>(y);
-    for (int x = 0; x < log_i0.cols; ++x) o[x] = stain_[0] * l[x][0] + stain_[1] * l[x][1] + stain_[2] * l[x][2];
-  }
-  cv::Mat background;
-  cv::resize(background_small, background, rgb.size(), 0, 0, cv::INTER_LINEAR);
-  std::array<std::array<float, 256>, 3> lut{};
+  // The wall signal, linear in how much of the pixel is wall: per channel
+  // the linear transmission (I / I0)^(1/gamma) (walls and lumens mix
+  // linearly in light, not in encoded values or in their logarithms),
+  // weighted by the stain vector, then 1 - that, so lumens read 0. The
+  // flat field I0 is smooth, so its 1/4-resolution value serves the 4x4
+  // block: exponent applied there once per channel.
+  const double inv_gamma = 1.0 / std::max(0.05, gamma_);
+  const float weight_sum = stain_[0] + stain_[1] + stain_[2];
+  std::array<std::array<float, 256>, 3> linear{};
   for (int c = 0; c < 3; ++c)
     for (int v = 0; v < 256; ++v)
-      lut[static_cast<std::size_t>(c)][static_cast<std::size_t>(v)] = stain_[static_cast<std::size_t>(c)] * nlog[static_cast<std::size_t>(v)];
+      linear[static_cast<std::size_t>(c)][static_cast<std::size_t>(v)] =
+          stain_[static_cast<std::size_t>(c)] / weight_sum * static_cast<float>(std::pow(v / 255.0, inv_gamma));
+  cv::Mat gain(log_i0.size(), CV_32FC3);  // I0^(-1/gamma) per channel, in 255ths
+  for (int y = 0; y < log_i0.rows; ++y) {
+    const auto* l = log_i0.ptr<cv::Vec3f>(y);
+    auto* g = gain.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < log_i0.cols; ++x)
+      for (int c = 0; c < 3; ++c)
+        g[x][c] = static_cast<float>(std::exp(-(l[x][c] - std::log(255.0)) * inv_gamma));
+  }
+  auto signal_at = [&](const cv::Vec3b& p, const cv::Vec3f& g) {
+    return 1.0f - (linear[0][p[0]] * g[0] + linear[1][p[1]] * g[1] + linear[2][p[2]] * g[2]);
+  };
 
-  // The wall level: the median stain density of the samples Otsu calls wall.
-  std::vector<float> dens(od.size());
-  for (std::size_t i = 0; i < od.size(); ++i) dens[i] = stain_[0] * od[i][0] + stain_[1] * od[i][1] + stain_[2] * od[i][2];
-  const double split = otsu_threshold(dens, 0.0, 3.0, 256);
+  // The wall level: the median signal of the samples Otsu calls wall.
+  std::vector<float> samples;
+  samples.reserve(od.size());
+  for (int y = 0; y < rgb.rows; y += kSampleStep) {
+    const auto* p = rgb.ptr<cv::Vec3b>(y);
+    const auto* g = gain.ptr<cv::Vec3f>(std::min(y / kShrink, gain.rows - 1));
+    for (int x = 0; x < rgb.cols; x += kSampleStep) samples.push_back(signal_at(p[x], g[std::min(x / kShrink, gain.cols - 1)]));
+  }
+  const double split = otsu_threshold(samples, 0.0, 1.0, 256);
   std::vector<float> walls;
-  walls.reserve(dens.size());
-  for (float d : dens)
+  walls.reserve(samples.size());
+  for (float d : samples)
     if (d > split) walls.push_back(d);
   double level = 1.0;
   if (!walls.empty()) {
@@ -129,18 +144,16 @@ DensityImage ColourNormaliser::apply(const cv::Mat& rgb) {
     level = std::max(1e-3f, walls[walls.size() / 2]);
   }
   out.wall_level = level;
-  out.wall_od = level / std::max(0.05, gamma_);
+  out.wall_od = 0;  // the signal is already linear: threshold it as it is
 
   const float inv = static_cast<float>(1.0 / level);
   out.density.create(rgb.size(), CV_32F);
   for (int y = 0; y < rgb.rows; ++y) {
-    const auto* p = rgb.ptr<std::uint8_t>(y);
-    const auto* b = background.ptr<float>(y);
+    const auto* p = rgb.ptr<cv::Vec3b>(y);
+    const auto* g = gain.ptr<cv::Vec3f>(std::min(y / kShrink, gain.rows - 1));
     auto* d = out.density.ptr<float>(y);
-    for (int x = 0; x < rgb.cols; ++x) {
-      const float v = b[x] + lut[0][p[3 * x]] + lut[1][p[3 * x + 1]] + lut[2][p[3 * x + 2]];
-      d[x] = std::max(0.0f, v) * inv;
-    }
+    for (int x = 0; x < rgb.cols; ++x)
+      d[x] = std::max(0.0f, signal_at(p[x], g[std::min(x / kShrink, gain.cols - 1)])) * inv;
   }
   return out;
 }

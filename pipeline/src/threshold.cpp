@@ -78,6 +78,22 @@ std::vector<double> density_histogram(const cv::Mat& density, int bins) {
   return counts;
 }
 
+std::vector<double> bin_index(int bins) {
+  std::vector<double> v(static_cast<std::size_t>(bins));
+  for (int i = 0; i < bins; ++i) v[static_cast<std::size_t>(i)] = i;
+  return v;
+}
+
+// The bin holding the median of bins lo..hi.
+int median_bin(const std::vector<double>& counts, int lo, int hi) {
+  double total = 0;
+  for (int i = lo; i <= hi; ++i) total += counts[static_cast<std::size_t>(i)];
+  double run = 0;
+  for (int i = lo; i <= hi; ++i)
+    if ((run += counts[static_cast<std::size_t>(i)]) >= 0.5 * total) return i;
+  return hi;
+}
+
 }  // namespace
 
 double Thresholder::own_threshold(const cv::Mat& density, double wall_od) const {
@@ -85,12 +101,25 @@ double Thresholder::own_threshold(const cv::Mat& density, double wall_od) const 
     case ThresholdMethod::kOtsu: {
       constexpr int kBins = 512;
       const std::vector<double> counts = density_histogram(density, kBins);
-      if (wall_od <= 0) return otsu_threshold_from_histogram(counts, 0.0, kDensityMax);
+      if (wall_od <= 0) {
+        // The signal is linear in wall coverage: Otsu separates the classes,
+        // and the boundary (a half-covered pixel) lies half way between the
+        // classes' pure levels, their medians (edge pixels are a minority).
+        const int split = otsu_split(counts, bin_index(kBins));
+        const double lumen = (median_bin(counts, 0, split) + 0.5) * kDensityMax / kBins;
+        const double wall = (median_bin(counts, split + 1, kBins - 1) + 0.5) * kDensityMax / kBins;
+        return 0.5 * (lumen + wall);
+      }
       // Bin values in linear transmission, decreasing with density; Otsu
       // only needs them monotone, so negate to keep them increasing.
       std::vector<double> values(kBins);
       for (int i = 0; i < kBins; ++i) values[static_cast<std::size_t>(i)] = -std::exp(-(i + 0.5) * kDensityMax / kBins * wall_od);
-      return kDensityMax * (otsu_split(counts, values) + 1) / kBins;
+      const int split = otsu_split(counts, values);
+      // As above, half way between the classes' pure levels, in transmission.
+      const double lumen_t = -values[static_cast<std::size_t>(median_bin(counts, 0, split))];
+      const double wall_t = -values[static_cast<std::size_t>(median_bin(counts, split + 1, kBins - 1))];
+      const double mid = 0.5 * (lumen_t + wall_t);
+      return -std::log(mid) / wall_od;
     }
     case ThresholdMethod::kBinary: return binary_limits(density, config_.th1, config_.th2, config_.k).th2;
     case ThresholdMethod::kSauvola: return config_.sauvola_k;

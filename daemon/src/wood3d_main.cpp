@@ -57,6 +57,10 @@ int main(int argc, char** argv) {
   process->add_flag("--skip-bad", proc.skip_bad, "Skip unreadable images and size mismatches (listed in report.json)");
   process->add_option("--colour", colour, "stain | grey: stain density (default) or the plain grey conversion")
       ->capture_default_str();
+  process->add_option("--input-gamma", proc.pipeline.input_gamma,
+                      "Gamma the camera encoded the images with (Table I: 0.6; 1 for linear images)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 5.0));
   process->add_option("--threshold", threshold, "otsu | binary | sauvola")->capture_default_str();
   CLI::Option* th1_opt = process->add_option("--th1", th1, "Binary filter: lower limit (default 0)");
   CLI::Option* th2_opt = process->add_option("--th2", th2, "Binary filter: upper limit (default mean + k sigma)");

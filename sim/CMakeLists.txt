@@ -28,3 +28,10 @@ add_library(wood3d_sim
 target_include_directories(wood3d_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wood3d_sim PUBLIC wood3d_hal PRIVATE wood3d_warnings)
 
+
+# The per-pixel loops of rendering and exposure are the station's hot path
+# (docs/benchmarks.md): -O3 lets g++ unswitch and vectorise them, which -O2's
+# "very cheap" vectoriser does not, and without errno a square root is one
+# instruction. Only these files, to keep the build lean.
+set_source_files_properties(src/sensor.cpp src/section_renderer.cpp src/file_lattice.cpp src/walnut.cpp
+  PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3;-fno-math-errno>")

@@ -91,7 +91,7 @@ int LatticeSlice::find_cell(const File& f, double x) const {
   return c;
 }
 
-float LatticeSlice::cell_distance(const Cell& c, float /*y0*/, float /*y1*/, double x, double y) {
+inline float LatticeSlice::cell_distance(const Cell& c, float /*y0*/, float /*y1*/, double x, double y) {
   if (c.hx <= 0 || c.hy <= 0) return kFarInsideWall;  // closed (tapered or latewood) lumen
   // Signed distance to a rounded rectangle (the lumen), positive outside.
   const float qx = std::fabs(static_cast<float>(x) - c.cx) - (c.hx - c.radius);

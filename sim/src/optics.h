@@ -49,7 +49,7 @@ class CoverageTable {
     const float i = (d_px + kRange) * kStepsPerPx;
     if (i <= 0) return 0.0f;
     if (i >= static_cast<float>(table_.size() - 1)) return 1.0f;
-    return table_[static_cast<std::size_t>(i + 0.5f)];
+    return table_[static_cast<std::size_t>(static_cast<int>(i + 0.5f))];  // float to int is one instruction; to size_t it is not
   }
 
  private:

@@ -36,10 +36,16 @@ void SectionRenderer::render(const SectionConditions& conditions, const hal::Cam
   optical.width = w;
   optical.height = h;
   const auto count = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-  optical.coverage.assign(count, 0.0f);
+  // With tissue, every coverage and label pixel is written below: no clearing.
+  if (options.tissue) {
+    optical.coverage.resize(count);
+    out->labels.reshape(w, h, 1);
+  } else {
+    optical.coverage.assign(count, 0.0f);
+    out->labels.reset(w, h, 1, 0);
+  }
   optical.tissue.assign(count, options.tissue ? 1 : 0);
   optical.factor.clear();
-  out->labels.reset(w, h, 1, 0);
   out->defect_mask.reset(w, h, 1, 0);
 
   if (options.tissue) {

@@ -54,7 +54,7 @@ std::vector<float> falloff(int n, double centre, double half_diagonal, double k)
 void expose(const OpticalImage& o, const SectionConditions& c, const hal::CameraSettings& s,
             const SensorModel& sensor, bool noise, std::uint64_t noise_seed, ImageU8& rgb) {
   const int w = o.width, h = o.height;
-  rgb.reset(w, h, 3, 0);
+  rgb.reshape(w, h, 3);  // every pixel is written below
 
   float tw[3], tl[3], tg[3], light[3], digital[3];
   const double exposure_ratio = static_cast<double>(s.exposure_us) / sensor.reference_exposure_us;
@@ -108,31 +108,41 @@ void expose(const OpticalImage& o, const SectionConditions& c, const hal::Camera
   for (auto& p : plane) p.resize(static_cast<std::size_t>(w));
   const NormalTable& normals = NormalTable::instance();
   Rng offsets(noise_seed);
+  std::vector<float> electrons(static_cast<std::size_t>(w));
   for (int y = 0; y < h; ++y) {
     const std::size_t row = static_cast<std::size_t>(y) * static_cast<std::size_t>(w);
     const float* cov = o.coverage.data() + row;
     const std::uint8_t* tissue = o.tissue.data() + row;
     const float vrow = vy[static_cast<std::size_t>(y)];
+    float* el = electrons.data();
     for (int ch = 0; ch < 3; ++ch) {
-      // Light -> electrons -> noise -> tone, fused into one pass per channel.
-      float* e = plane[ch].data();
+      // Light -> electrons in passes the compiler vectorises; then the noise
+      // and the tone, whose table look-ups cannot be.
       const float dt = tw[ch] - tl[ch];
       const float l = light[ch] * vrow;
-      const float* f = o.factor.empty() ? nullptr : o.factor.data() + row * 3 + static_cast<std::size_t>(ch);
-      const float* n = noise ? normals.at(offsets.next()) : nullptr;
+      const float lumen = tl[ch], glass = tg[ch];
+      for (int x = 0; x < w; ++x)
+        el[x] = (tissue[x] != 0 ? lumen + cov[x] * dt : glass) * l * vx[static_cast<std::size_t>(x)];
+      if (!o.factor.empty()) {
+        const float* f = o.factor.data() + row * 3 + static_cast<std::size_t>(ch);
+        for (int x = 0; x < w; ++x) el[x] *= f[static_cast<std::size_t>(x) * 3];
+      }
+      if (noise) {
+        const float* n = normals.at(offsets.next());
+        for (int x = 0; x < w; ++x) {
+          const int i = std::min(static_cast<int>(el[x] * sigma_scale), kSigmaSteps + 1);
+          el[x] += sigma[static_cast<std::size_t>(i)] * n[x];
+        }
+      }
+      float* e = plane[ch].data();
       const float* t = tone[ch].data();
       for (int x = 0; x < w; ++x) {
-        float electrons = (tissue[x] ? tl[ch] + cov[x] * dt : tg[ch]) * l * vx[static_cast<std::size_t>(x)];
-        if (f != nullptr) electrons *= f[static_cast<std::size_t>(x) * 3];
-        if (n != nullptr) {
-          const int i = std::min(static_cast<int>(electrons * sigma_scale), kSigmaSteps + 1);
-          electrons += sigma[static_cast<std::size_t>(i)] * n[x];
-        }
-        const float step = std::min(std::max(electrons * steps_per_electron, 0.0f), kTop);
-        e[x] = t[static_cast<std::size_t>(step + 0.5f)];
+        const float step = std::min(std::max(el[x] * steps_per_electron, 0.0f), kTop);
+        e[x] = t[static_cast<int>(step + 0.5f)];  // via int: float to size_t is a slow branchy sequence on x86-64
       }
     }
-    // Saturation about the luma (Rec. 601 weights), as an ISP does.
+    // Saturation about the luma (Rec. 601 weights), as an ISP does; min and
+    // max rather than std::clamp keep the loop free of branches.
     std::uint8_t* out = rgb.row(y);
     const float* r = plane[0].data();
     const float* g = plane[1].data();
@@ -141,8 +151,8 @@ void expose(const OpticalImage& o, const SectionConditions& c, const hal::Camera
       const float luma = 0.299f * r[x] + 0.587f * g[x] + 0.114f * b[x];
       const float v[3] = {r[x], g[x], b[x]};
       for (int ch = 0; ch < 3; ++ch) {
-        const float sv = std::clamp(luma + sat * (v[ch] - luma), 0.0f, 1.0f);
-        out[x * 3 + ch] = static_cast<std::uint8_t>(sv * 255.0f + 0.5f);
+        const float sv = std::min(std::max(luma + sat * (v[ch] - luma), 0.0f), 1.0f);
+        out[x * 3 + ch] = static_cast<std::uint8_t>(static_cast<int>(sv * 255.0f + 0.5f));
       }
     }
   }

@@ -30,6 +30,12 @@ struct ImageU8 {
     pixels.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * static_cast<std::size_t>(c), fill);
   }
 
+  // The same, leaving the pixels as they are: for a caller that writes every one.
+  void reshape(int w, int h, int c) {
+    width = w, height = h, channels = c;
+    pixels.resize(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * static_cast<std::size_t>(c));
+  }
+
   bool empty() const { return pixels.empty(); }
   std::size_t row_bytes() const { return static_cast<std::size_t>(width) * static_cast<std::size_t>(channels); }
   std::uint8_t* row(int y) { return pixels.data() + static_cast<std::size_t>(y) * row_bytes(); }

@@ -65,7 +65,7 @@ int main(int argc, char** argv) {
   if (const char* r = std::getenv("EVAL_CLEANUP")) config.threshold.cleanup_radius_px = std::atoi(r);
   pipeline::SectionPipeline pipe(config);
 
-  std::vector<double> errors, dice, porosity_error, cont_reg, cont_unreg, total_ms, stage_ms[6];
+  std::vector<double> errors, dice, porosity_error, cont_reg, cont_unreg, total_ms, stage_ms[7];
   std::vector<int> flagged_with_defect, flagged_clean, missed_defect;
   int ok = 0, low = 0, failed = 0, defect_sections = 0;
   const sim::SectionConditions first = planner.at(0);
@@ -141,8 +141,18 @@ int main(int argc, char** argv) {
     }
     const pipeline::StageTimings& st = r->timings;
     total_ms.push_back(st.total_ms());
-    const double parts[6] = {st.normalise_ms, st.threshold_ms, st.register_ms, st.segment_ms, st.label_ms, st.append_ms};
-    for (int i = 0; i < 6; ++i) stage_ms[i].push_back(parts[i]);
+    const double parts[7] = {st.normalise_ms, st.inspect_ms, st.threshold_ms, st.register_ms, st.segment_ms, st.label_ms, st.append_ms};
+    for (int i = 0; i < 7; ++i) stage_ms[i].push_back(parts[i]);
+    if (std::getenv("EVAL_CONTINUITY") != nullptr)
+      std::fprintf(stderr, "continuity %3d %.4f %s%s\n", k, r->continuity_registered, c.repeated ? "repeated" : "",
+                   c.skipped_one ? "skipped" : "");
+    if (std::getenv("EVAL_ANOMALIES") != nullptr && (!r->anomalies.empty() || !c.defects.empty())) {
+      std::string truth;
+      for (const sim::Defect& d : c.defects)
+        truth += std::string(sim::defect_name(d.kind)) + "(r " + std::to_string(static_cast<int>(d.radius)) + ") ";
+      std::fprintf(stderr, "anomalies %3d  truth [%s]  found [%s]  %s\n", k, truth.c_str(),
+                   pipeline::AnomalyDetector::describe(r->anomalies).c_str(), pipeline::verdict_name(r->verdict));
+    }
     if (std::getenv("EVAL_VERBOSE") != nullptr || k % 10 == 0 || err > 2)
       std::fprintf(stderr, "section %3d  error %.3f px  confidence %.3f  %.1f ms (register %.1f)  %s %s\n", k, err,
                    r->confidence, r->timings.total_ms(), r->timings.register_ms, pipeline::verdict_name(r->verdict),
@@ -154,7 +164,7 @@ int main(int argc, char** argv) {
     for (double x : v) s += x;
     return v.empty() ? NAN : s / static_cast<double>(v.size());
   };
-  const char* names[6] = {"normalise", "threshold", "register", "segment", "label", "append"};
+  const char* names[7] = {"normalise", "inspect", "threshold", "register", "segment", "label", "append"};
   char buf[4096];
   int len = std::snprintf(
       buf, sizeof buf,
@@ -175,7 +185,7 @@ int main(int argc, char** argv) {
       porosity_error.empty() ? NAN : *std::max_element(porosity_error.begin(), porosity_error.end()), mean(cont_reg),
       mean(cont_unreg), ok, low, failed, defect_sections, flagged_with_defect.size(), missed_defect.size(),
       flagged_clean.size(), quantile(total_ms, 0.5), quantile(total_ms, 0.95));
-  for (int i = 0; i < 6; ++i)
+  for (int i = 0; i < 7; ++i)
     len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), ", \"%s_median\": %.2f", names[i],
                          quantile(stage_ms[i], 0.5));
   len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), "},\n  \"volume_bytes\": %zu\n}\n",

@@ -8,6 +8,7 @@ add_library(wood3d_pipeline
   src/lk_refiner.cpp
   src/registration.cpp
   src/lumens.cpp
+  src/anomalies.cpp
   src/section_pipeline.cpp
   src/volume.cpp
   src/nrrd.cpp
@@ -16,3 +17,9 @@ target_include_directories(wood3d_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/in
 target_link_libraries(wood3d_pipeline
   PUBLIC wood3d_base opencv_core
   PRIVATE opencv_imgproc opencv_imgcodecs wood3d_warnings)
+
+# The per-pixel loops of the colour, anomaly, lumen and refinement stages
+# dominate a section's processing time (docs/pipeline.md): -O3 for them, as
+# for the simulator's hot files.
+set_source_files_properties(src/colour.cpp src/anomalies.cpp src/lumens.cpp src/lk_refiner.cpp
+  PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3;-fno-math-errno>")

@@ -302,6 +302,7 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
     rec.confidence = r.confidence;
     rec.verdict = r.verdict;
     rec.note = r.note;
+    rec.anomalies = r.anomalies;
     rec.threshold = r.threshold;
     rec.raw_threshold = r.raw_threshold;
     rec.porosity = r.porosity;

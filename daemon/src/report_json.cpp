@@ -112,6 +112,14 @@ ordered_json report_json(const RunFacts& run) {
     e["file"] = s.file;
     e["verdict"] = pipeline::verdict_name(s.verdict);
     e["note"] = s.note;
+    ordered_json anomalies = ordered_json::array();
+    for (const pipeline::Anomaly& a : s.anomalies)
+      anomalies.push_back({{"kind", pipeline::anomaly_name(a.kind)},
+                           {"area_px", a.area_px},
+                           {"pieces", a.parts},
+                           {"box", {a.box.x, a.box.y, a.box.width, a.box.height}},
+                           {"serious", a.serious}});
+    e["anomalies"] = std::move(anomalies);
     e["confidence"] = s.confidence;
     e["threshold"] = {{"raw", s.raw_threshold}, {"smoothed", s.threshold}};
     e["porosity"] = s.porosity;
@@ -121,7 +129,7 @@ ordered_json report_json(const RunFacts& run) {
                                    : ordered_json{{"registered", s.continuity_registered},
                                                   {"unregistered", s.continuity_unregistered}};
     const pipeline::StageTimings& t = s.timings;
-    e["timings_ms"] = {{"read", s.read_ms},         {"normalise", t.normalise_ms}, {"threshold", t.threshold_ms},
+    e["timings_ms"] = {{"read", s.read_ms},         {"normalise", t.normalise_ms}, {"inspect", t.inspect_ms}, {"threshold", t.threshold_ms},
                        {"register", t.register_ms}, {"segment", t.segment_ms},     {"label", t.label_ms},
                        {"append", t.append_ms},     {"pipeline", t.total_ms()},    {"write", s.write_ms}};
     list.push_back(std::move(e));

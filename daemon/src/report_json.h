@@ -25,6 +25,7 @@ struct SectionRecord {
   double confidence = 0;
   pipeline::Verdict verdict = pipeline::Verdict::kOk;
   std::string note;
+  std::vector<pipeline::Anomaly> anomalies;  // in the section's own pixels
   double threshold = 0, raw_threshold = 0;
   double porosity = 0;
   double continuity_registered = 0, continuity_unregistered = 0;

@@ -144,7 +144,8 @@ DensityImage ColourNormaliser::apply(const cv::Mat& rgb) {
     level = std::max(1e-3f, walls[walls.size() / 2]);
   }
   out.wall_level = level;
-  out.wall_od = 0;  // the signal is already linear: threshold it as it is
+  out.wall_od = 0;
+  out.log_background = log_i0;  // the signal is already linear: threshold it as it is
 
   const float inv = static_cast<float>(1.0 / level);
   out.density.create(rgb.size(), CV_32F);
@@ -152,8 +153,12 @@ DensityImage ColourNormaliser::apply(const cv::Mat& rgb) {
     const auto* p = rgb.ptr<cv::Vec3b>(y);
     const auto* g = gain.ptr<cv::Vec3f>(std::min(y / kShrink, gain.rows - 1));
     auto* d = out.density.ptr<float>(y);
-    for (int x = 0; x < rgb.cols; ++x)
-      d[x] = std::max(0.0f, signal_at(p[x], g[std::min(x / kShrink, gain.cols - 1)])) * inv;
+    // A gain serves kShrink pixels: fetched once per block, not per pixel.
+    for (int x0 = 0; x0 < rgb.cols; x0 += kShrink) {
+      const cv::Vec3f gb = g[std::min(x0 / kShrink, gain.cols - 1)];
+      const int x1 = std::min(x0 + kShrink, rgb.cols);
+      for (int x = x0; x < x1; ++x) d[x] = std::max(0.0f, signal_at(p[x], gb)) * inv;
+    }
   }
   return out;
 }

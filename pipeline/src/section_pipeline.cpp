@@ -7,6 +7,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "wood3d/pipeline/anomalies.h"
 #include "wood3d/pipeline/colour.h"
 #include "wood3d/pipeline/lumens.h"
 #include "wood3d/pipeline/registration.h"
@@ -94,6 +95,7 @@ bool plausible(const Affine2& a, cv::Size size) {
 struct SectionPipeline::State {
   explicit State(const PipelineConfig& c) : colour(c.colour, c.input_gamma), thresholder(c.threshold) {}
   ColourNormaliser colour;
+  AnomalyDetector anomalies;
   Thresholder thresholder;
   LumenTracker lumens;
   cv::Size size;
@@ -144,6 +146,9 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
     auto t = Clock::now();
     const DensityImage density = s.colour.apply(rgb);
     out.timings.normalise_ms = ms_since(t);
+    if (!density.log_background.empty())
+      out.anomalies = s.anomalies.find(rgb, density.log_background, s.colour.stain_vector(), config_.input_gamma);
+    out.timings.inspect_ms = ms_since(t);
 
     const Thresholder::Outcome pre = s.thresholder.apply(density.density, density.wall_od);
     out.raw_threshold = pre.raw;
@@ -185,6 +190,17 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
         out.note = "weak match";
       }
     }
+    // Dust, a bubble or a fold on the section: registered and kept, but it
+    // must not become the template the next section is matched against.
+    if (out.verdict == Verdict::kOk) {
+      std::vector<Anomaly> serious;
+      for (const Anomaly& a : out.anomalies)
+        if (a.serious) serious.push_back(a);
+      if (!serious.empty()) {
+        out.verdict = Verdict::kLowConfidence;
+        out.note = "not stained wood: " + AnomalyDetector::describe(serious) + " (a bubble, dust or a fold?)";
+      }
+    }
     out.timings.register_ms = ms_since(t);
 
     // Segment in the reference frame, with the section's own threshold.
@@ -195,8 +211,14 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
     density.density.convertTo(density8, CV_8U, kDensityToByte);
     cv::warpAffine(density8, warped8, to_cv(out.to_reference), s.size, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
                    cv::Scalar(0));
-    warped8.convertTo(density_ref, CV_32F, 1.0 / kDensityToByte);
-    cv::Mat mask_full = s.thresholder.apply_fixed(density_ref, out.threshold);
+    cv::Mat mask_full;
+    if (config_.threshold.method == ThresholdMethod::kOtsu) {
+      // A plain cut compares as well in hundredths: no float image needed.
+      cv::compare(warped8, out.threshold * kDensityToByte, mask_full, cv::CMP_GT);
+    } else {
+      warped8.convertTo(density_ref, CV_32F, 1.0 / kDensityToByte);
+      mask_full = s.thresholder.apply_fixed(density_ref, out.threshold);
+    }
     out.mask = mask_full(s.roi).clone();
     // Where this section's image covers the reference frame (what is outside
     // it is void in the volume, and left out of every comparison).

@@ -314,9 +314,23 @@ TEST_F(Process, TheReportAddsUp) {
   double reg = 0, unreg = 0;
   for (const json& s : sections) {
     const json& t = s["timings_ms"];
-    const double sum = t["normalise"].get<double>() + t["threshold"].get<double>() + t["register"].get<double>() +
+    const double sum = t["normalise"].get<double>() + t["inspect"].get<double>() + t["threshold"].get<double>() + t["register"].get<double>() +
                        t["segment"].get<double>() + t["label"].get<double>() + t["append"].get<double>();
     EXPECT_NEAR(t["pipeline"].get<double>(), sum, 1e-9);
+    ASSERT_TRUE(s["anomalies"].is_array());
+    for (const json& a : s["anomalies"]) {
+      const std::string kind = a["kind"].get<std::string>();
+      EXPECT_TRUE(kind == "opaque" || kind == "double_layer") << kind;
+      EXPECT_GT(a["area_px"].get<int>(), 0);
+      const json& box = a["box"];
+      ASSERT_EQ(box.size(), 4u);
+      EXPECT_GE(box[0].get<int>(), 0);
+      EXPECT_LE(box[0].get<int>() + box[2].get<int>(), kWidth);
+      EXPECT_LE(box[1].get<int>() + box[3].get<int>(), kHeight);
+      if (a["serious"].get<bool>()) {
+        EXPECT_NE(s["verdict"].get<std::string>(), "ok") << s.dump();
+      }
+    }
     EXPECT_GT(t["read"].get<double>(), 0);
     EXPECT_GT(t["write"].get<double>(), 0);
     totals.push_back(t["pipeline"].get<double>());

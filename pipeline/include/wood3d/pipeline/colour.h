@@ -26,6 +26,9 @@ struct DensityImage {
   // Optical density of that typical wall in linear light (wall_level / gamma);
   // 0 when the density is not an optical density (grey mode).
   double wall_od = 0;
+  // log of the unstained light per channel (CV_32FC3, 1/4 resolution), the
+  // flat field the density was computed against; empty in grey mode.
+  cv::Mat log_background;
 };
 
 class ColourNormaliser {

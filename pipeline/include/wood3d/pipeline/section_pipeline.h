@@ -22,6 +22,7 @@
 
 #include "wood3d/base/affine2.h"
 #include "wood3d/base/status.h"
+#include "wood3d/pipeline/anomalies.h"
 #include "wood3d/pipeline/volume.h"
 
 namespace wood3d::pipeline {
@@ -68,8 +69,11 @@ struct PipelineConfig {
 };
 
 struct StageTimings {
-  double normalise_ms = 0, threshold_ms = 0, register_ms = 0, segment_ms = 0, label_ms = 0, append_ms = 0;
-  double total_ms() const { return normalise_ms + threshold_ms + register_ms + segment_ms + label_ms + append_ms; }
+  double normalise_ms = 0, inspect_ms = 0, threshold_ms = 0, register_ms = 0, segment_ms = 0, label_ms = 0,
+         append_ms = 0;
+  double total_ms() const {
+    return normalise_ms + inspect_ms + threshold_ms + register_ms + segment_ms + label_ms + append_ms;
+  }
 };
 
 struct LumenContour {
@@ -85,6 +89,7 @@ struct SectionResult {
   double confidence = 0;             // 0..1
   Verdict verdict = Verdict::kOk;
   std::string note;                  // why it is not ok, when it is not
+  std::vector<Anomaly> anomalies;    // dust, bubbles, folds found on the section (its own pixels)
   double threshold = 0;              // the (smoothed) threshold used
   double raw_threshold = 0;          // before smoothing
   cv::Mat registered_rgb;            // CV_8UC3 RGB in the reference frame (full reference size)

@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
 
   std::vector<double> errors, dice, porosity_error, cont_reg, cont_unreg, total_ms, stage_ms[7];
   std::vector<int> flagged_with_defect, flagged_clean, missed_defect;
-  int ok = 0, low = 0, failed = 0, defect_sections = 0;
+  int ok = 0, low = 0, failed = 0, defect_sections = 0, repeated = 0, repeated_flagged = 0;
   const sim::SectionConditions first = planner.at(0);
   const Affine2 ref_from_specimen = first.specimen_to_image(w, h);
   double last_error = 0;
@@ -95,6 +95,10 @@ int main(int argc, char** argv) {
     const bool big_defect = std::any_of(c.defects.begin(), c.defects.end(), [](const sim::Defect& d) {
       return d.kind == sim::DefectKind::kTorn || d.kind == sim::DefectKind::kFold || d.kind == sim::DefectKind::kBubble;
     });
+    if (c.repeated) {
+      ++repeated;
+      if (r->verdict != pipeline::Verdict::kOk) ++repeated_flagged;
+    }
     if (big_defect) {
       ++defect_sections;
       if (r->verdict != pipeline::Verdict::kOk) flagged_with_defect.push_back(k);
@@ -144,7 +148,7 @@ int main(int argc, char** argv) {
     const double parts[7] = {st.normalise_ms, st.inspect_ms, st.threshold_ms, st.register_ms, st.segment_ms, st.label_ms, st.append_ms};
     for (int i = 0; i < 7; ++i) stage_ms[i].push_back(parts[i]);
     if (std::getenv("EVAL_CONTINUITY") != nullptr)
-      std::fprintf(stderr, "continuity %3d %.4f %s%s\n", k, r->continuity_registered, c.repeated ? "repeated" : "",
+      std::fprintf(stderr, "continuity %3d %.4f %.4f %s%s\n", k, r->continuity_registered, r->confidence, c.repeated ? "repeated" : "",
                    c.skipped_one ? "skipped" : "");
     if (std::getenv("EVAL_ANOMALIES") != nullptr && (!r->anomalies.empty() || !c.defects.empty())) {
       std::string truth;
@@ -176,7 +180,7 @@ int main(int argc, char** argv) {
       "  \"continuity\": {\"registered\": %.4f, \"unregistered\": %.4f},\n"
       "  \"verdicts\": {\"ok\": %d, \"low_confidence\": %d, \"failed\": %d},\n"
       "  \"defects\": {\"sections_with_tear_fold_or_bubble\": %d, \"flagged\": %zu, \"missed\": %zu,"
-      " \"clean_sections_flagged\": %zu},\n"
+      " \"clean_sections_flagged\": %zu, \"repeated\": %d, \"repeated_flagged\": %d},\n"
       "  \"time_ms\": {\"median\": %.2f, \"p95\": %.2f",
       sim::species_name(*species), sections, static_cast<unsigned long long>(seed), quantile(errors, 0.5),
       quantile(errors, 0.99), quantile(errors, 1.0), last_error,
@@ -184,7 +188,7 @@ int main(int argc, char** argv) {
       dice.empty() ? NAN : *std::min_element(dice.begin(), dice.end()), mean(porosity_error),
       porosity_error.empty() ? NAN : *std::max_element(porosity_error.begin(), porosity_error.end()), mean(cont_reg),
       mean(cont_unreg), ok, low, failed, defect_sections, flagged_with_defect.size(), missed_defect.size(),
-      flagged_clean.size(), quantile(total_ms, 0.5), quantile(total_ms, 0.95));
+      flagged_clean.size(), repeated, repeated_flagged, quantile(total_ms, 0.5), quantile(total_ms, 0.95));
   for (int i = 0; i < 7; ++i)
     len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), ", \"%s_median\": %.2f", names[i],
                          quantile(stage_ms[i], 0.5));

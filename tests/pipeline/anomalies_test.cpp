@@ -139,3 +139,4 @@ TEST(SectionPipeline, FlagsABubbleAndTheNextSectionStillRegisters) {
 
 }  // namespace
 }  // namespace wood3d::pipeline
+

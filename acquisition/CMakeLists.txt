@@ -1,9 +1,20 @@
-# acquisition: the capture cycle (pedal -> microtome step -> settle -> capture)
-# and, later, the session state machine, section storage and recovery.
+# acquisition: the capture cycle (pedal -> microtome step -> settle -> capture),
+# the session state machine, and crash-safe section storage with recovery.
+find_package(ZLIB REQUIRED)
+find_package(nlohmann_json REQUIRED)
 add_library(wood3d_acquisition
-  # -- press detector
+  # -- pedal and cycle
   src/press_detector.cpp
   src/capture_cycle.cpp
+  # -- storage
+  src/png_encoder.cpp
+  src/storage.cpp
+  src/session_store.cpp
+  src/settings_json.cpp
+  # -- the session state machine
+  src/session.cpp
 )
 target_include_directories(wood3d_acquisition PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(wood3d_acquisition PUBLIC wood3d_hal PRIVATE wood3d_warnings)
+target_link_libraries(wood3d_acquisition
+  PUBLIC wood3d_hal nlohmann_json::nlohmann_json
+  PRIVATE ZLIB::ZLIB wood3d_warnings)

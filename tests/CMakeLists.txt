@@ -38,7 +38,9 @@ wood3d_test(acquisition_tests
     # -- press detector
     acquisition/press_detector_test.cpp
     acquisition/capture_cycle_test.cpp
-  LIBS wood3d_acquisition wood3d_sim)
+    acquisition/session_store_test.cpp
+    acquisition/session_test.cpp
+  LIBS wood3d_acquisition wood3d_sim opencv_imgcodecs)
 
 wood3d_test(cli_tests
   SOURCES

@@ -42,17 +42,19 @@ Result<hal::Frame> CaptureCycle::capture_with_retries(int* attempts) {
     if (last.code() != ErrorCode::kTimeout) return last;
     log_warning("capture", last.message() + "; restarting the camera (attempt " + std::to_string(*attempts) + " of " +
                                std::to_string(config_.capture_attempts) + ")");
+    ++restarts_;
     WOOD3D_RETURN_IF_ERROR(camera_.restart());
   }
   *attempts = config_.capture_attempts;
   return last;
 }
 
-Result<CycleOutcome> CaptureCycle::run_once(hal::Nanos press_timeout) {
+Result<CycleOutcome> CaptureCycle::run_once(hal::Nanos press_timeout, const BeforeStep& before_step) {
   CycleOutcome out;
   Result<Press> press = pedal_.wait_press(press_timeout);
   if (!press.is_ok()) return press.status();
   out.press = *press;
+  if (before_step) WOOD3D_RETURN_IF_ERROR(before_step(out.press));
 
   out.step_at = clock_.now();
   WOOD3D_RETURN_IF_ERROR(microtome_.pulse(config_.step_pulse).with_context("microtome step"));

@@ -2,6 +2,8 @@
 #include "wood3d/base/file_util.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -59,6 +61,32 @@ Status fsync_directory(const fs::path& dir) {
   if (!fd.valid()) return errno_status("open directory", dir, errno);
   if (::fsync(fd.get()) != 0) return errno_status("fsync directory", dir, errno);
   return Status::ok();
+}
+
+Status append_line_durably(const fs::path& path, const std::string& line) {
+  const bool existed = ::access(path.c_str(), F_OK) == 0;
+  Fd fd(::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644));
+  if (!fd.valid()) return errno_status("open for append", path, errno);
+  struct stat before {};
+  if (::fstat(fd.get(), &before) != 0) return errno_status("stat", path, errno);
+  const std::string bytes = line + "\n";
+  const ssize_t n = ::write(fd.get(), bytes.data(), bytes.size());
+  if (n != static_cast<ssize_t>(bytes.size())) {
+    const int err = n < 0 ? errno : ENOSPC;  // a short append means the disk filled up
+    if (::ftruncate(fd.get(), before.st_size) != 0) {
+      // Nothing more to do: the reader drops a torn last line.
+    }
+    return errno_status("append to", path, err);
+  }
+  if (::fsync(fd.get()) != 0) return errno_status("fsync", path, errno);
+  if (!existed) return fsync_directory(path.has_parent_path() ? path.parent_path() : fs::path("."));
+  return Status::ok();
+}
+
+Result<std::uint64_t> free_bytes(const fs::path& path) {
+  struct statvfs v {};
+  if (::statvfs(path.c_str(), &v) != 0) return errno_status("statvfs", path, errno);
+  return static_cast<std::uint64_t>(v.f_bavail) * static_cast<std::uint64_t>(v.f_frsize);
 }
 
 Status write_parts_atomically(const fs::path& path, std::span<const std::span<const std::uint8_t>> parts) {

@@ -10,23 +10,6 @@ ordered_json affine_json(const Affine2& a) {
                               ordered_json::array({a.m[1][0], a.m[1][1], a.m[1][2]})});
 }
 
-ordered_json camera_settings_json(const hal::CameraSettings& s) {
-  ordered_json j;
-  j["width"] = s.width;
-  j["height"] = s.height;
-  j["exposure_us"] = s.exposure_us;
-  j["analogue_gain"] = s.analogue_gain;
-  j["gamma"] = s.gamma;
-  j["saturation"] = s.saturation;
-  j["brightness_percent"] = s.brightness_percent;
-  j["black_level_percent"] = s.black_level_percent;
-  j["white_level_percent"] = s.white_level_percent;
-  j["auto_exposure"] = s.auto_exposure;
-  j["auto_white_balance"] = s.auto_white_balance;
-  j["colour_gains"] = {{"red", s.colour_gains.red}, {"blue", s.colour_gains.blue}};
-  return j;
-}
-
 ordered_json disturbances_json(const sim::Disturbances& d) {
   ordered_json j;
   j["motion"] = {{"on", d.motion}, {"max_shift_px", d.max_shift_px}, {"max_rotation_deg", d.max_rotation_deg},

@@ -2,10 +2,11 @@
 #pragma once
 
 // JSON forms of the station's value types, for manifests and sidecars.
-// Internal to the command-line tool: nlohmann/json is compiled here only.
+// Internal to the command-line tool (acquisition has the camera settings).
 
 #include <nlohmann/json.hpp>
 
+#include "wood3d/acquisition/settings_json.h"
 #include "wood3d/base/affine2.h"
 #include "wood3d/hal/camera_settings.h"
 #include "wood3d/sim/disturbances.h"
@@ -14,7 +15,7 @@
 namespace wood3d::cli {
 
 nlohmann::ordered_json affine_json(const Affine2& a);  // [[a, b, tx], [c, d, ty]]
-nlohmann::ordered_json camera_settings_json(const hal::CameraSettings& s);
+using acquisition::camera_settings_json;  // shared with the session sidecars
 nlohmann::ordered_json disturbances_json(const sim::Disturbances& d);
 nlohmann::ordered_json conditions_json(const sim::SectionConditions& c);
 

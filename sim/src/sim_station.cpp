@@ -10,7 +10,7 @@ SimStation::SimStation(const SimStationConfig& config, hal::Clock& clock)
       clock_(clock),
       specimen_(make_specimen(config.species, config.seed)),
       planner_(stream_seed(config.seed, 0x534C49444553ull), config.disturbances, config.width, config.height),
-      stage_(clock),
+      stage_(clock, config.already_cut),
       microtome_(stage_, config.microtome),
       step_sensor_(stage_, config.step_sensor),
       pedal_(config.pedal, clock),

@@ -14,7 +14,7 @@ void Stage::schedule_step(hal::Nanos completes_at) {
 int Stage::completed_steps() const {
   const hal::Nanos now = clock_.now();
   const std::lock_guard<std::mutex> lock(mutex_);
-  return static_cast<int>(std::upper_bound(completions_.begin(), completions_.end(), now) - completions_.begin());
+  return already_cut_ + static_cast<int>(std::upper_bound(completions_.begin(), completions_.end(), now) - completions_.begin());
 }
 
 bool Stage::is_stepping() const {

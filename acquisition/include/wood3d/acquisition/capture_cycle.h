@@ -10,6 +10,7 @@
 //
 // Thread-safety: one thread at a time. Ownership: borrows everything.
 
+#include <functional>
 #include <optional>
 
 #include "wood3d/acquisition/press_detector.h"
@@ -47,7 +48,18 @@ class CaptureCycle {
 
   // Waits up to `press_timeout` for a press, then steps and captures.
   // kTimeout: no press. Any other error names the stage that failed.
-  Result<CycleOutcome> run_once(hal::Nanos press_timeout);
+  // `before_step`, when given, runs between the press and the step pulse
+  // (the session records the cut there); its error ends the cycle before
+  // anything moves.
+  using BeforeStep = std::function<Status(const Press&)>;
+  Result<CycleOutcome> run_once(hal::Nanos press_timeout, const BeforeStep& before_step = {});
+
+  // The capture part alone, with the same timeout, restart and retry: for
+  // taking a section again when its first frame failed verification.
+  Result<hal::Frame> capture_again(int* attempts) { return capture_with_retries(attempts); }
+
+  // Camera restarts after timeouts, over the cycle's life.
+  int restarts() const { return restarts_; }
 
  private:
   Result<hal::Nanos> wait_for_step(hal::Nanos pulse_start);
@@ -59,6 +71,7 @@ class CaptureCycle {
   hal::Clock& clock_;
   hal::EdgeInput* step_complete_;
   CaptureCycleConfig config_;
+  int restarts_ = 0;
 };
 
 }  // namespace wood3d::acquisition

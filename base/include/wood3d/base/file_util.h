@@ -26,6 +26,16 @@ Status write_file_atomically(const std::filesystem::path& path, const std::strin
 // written one after the other without first joining them in memory.
 Status write_parts_atomically(const std::filesystem::path& path, std::span<const std::span<const std::uint8_t>> parts);
 
+// Appends one line (a newline is added) to `path` in a single write(2) with
+// O_APPEND, then fsyncs it (and the directory when the file was created). A
+// crash leaves at worst a torn last line, which a reader can recognise
+// (no trailing newline) and drop. kNoSpace when the disk is full; the bytes
+// of a short write are then truncated away again.
+Status append_line_durably(const std::filesystem::path& path, const std::string& line);
+
+// Free bytes for an unprivileged writer on the file system holding `path`.
+Result<std::uint64_t> free_bytes(const std::filesystem::path& path);
+
 // fsync a directory so that renames inside it survive a power cut.
 Status fsync_directory(const std::filesystem::path& dir);
 

@@ -30,6 +30,7 @@ struct SimStationConfig {
   Species species = Species::kSpruce;
   std::uint64_t seed = 1;  // the specimen, the slides and the sensor noise all derive from it
   int width = 1280, height = 1024;
+  int already_cut = 0;     // sections cut before this run (resuming a session)
   Disturbances disturbances{};
   PedalScript pedal{};
   MicrotomeConfig microtome{};

@@ -18,7 +18,9 @@ namespace wood3d::sim {
 
 class Stage {
  public:
-  explicit Stage(hal::Clock& clock) : clock_(clock) {}
+  // `already_cut`: steps made before this run (a resumed session: the block
+  // has been cut that many times and the slide shows the last of them).
+  explicit Stage(hal::Clock& clock, int already_cut = 0) : clock_(clock), already_cut_(already_cut) {}
 
   hal::Clock& clock() const { return clock_; }
 
@@ -36,6 +38,7 @@ class Stage {
 
  private:
   hal::Clock& clock_;
+  const int already_cut_;
   mutable std::mutex mutex_;
   std::vector<hal::Nanos> completions_;  // guarded by mutex_; non-decreasing
 };

@@ -1,0 +1,27 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// A PNG encoder for the one thing the station stores: 8-bit RGB or grey
+// frames, losslessly, fast enough to be persisted within a capture cycle.
+// OpenCV's encoder (libpng with adaptive filtering) takes 77-103 ms for a
+// 1280x1024 section here; this one picks the filter itself (Sub: a section
+// is smooth along its rows) and lets zlib do Huffman coding only, which
+// costs about a third of that and compresses nearly as well on noisy
+// images (docs/benchmarks.md). kStored skips compression entirely.
+//
+// Thread-safety: a free function, reentrant.
+#include <cstdint>
+#include <vector>
+
+#include "wood3d/base/image.h"
+#include "wood3d/base/status.h"
+
+namespace wood3d::acquisition {
+
+enum class PngCompression { kFast, kStored };
+
+Result<std::vector<std::uint8_t>> encode_png_fast(const ImageU8& image, PngCompression compression);
+
+// CRC-32 (the PNG/zlib polynomial) of a buffer: the manifest's checksum.
+std::uint32_t crc32_of(const std::uint8_t* data, std::size_t size);
+
+}  // namespace wood3d::acquisition

@@ -1,0 +1,109 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// The capture session: what happens on every press of the foot pedal.
+//
+//   Armed --press--> Stepping (cut recorded, microtome pulsed, step-complete
+//   or settle) --> Capturing (fixed settings, timeout, restart and retry)
+//   --> Verifying (applied settings = requested; not a frozen frame;
+//   sequence continuous) --> Persisting (SessionStore) --> handed to the
+//   sink (the pipeline's queue) --> Armed.
+//
+// A press whose first edge came before the previous cycle ended (the
+// operator pressing again while the station was busy) is ignored and
+// logged. A cycle that cannot produce a verified frame records the section
+// as "cut, not imaged" with the reason: never a silent gap. A full disk or a
+// write error pauses the session (state Paused, with the error) and retries
+// until the section is stored; presses during the pause are ignored. GPIO
+// errors end the session (the error is returned).
+//
+// Thread-safety: run_turn() on one thread (the acquisition thread);
+// status() and request_stop() from any thread. Ownership: borrows all.
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "wood3d/acquisition/capture_cycle.h"
+#include "wood3d/acquisition/press_detector.h"
+#include "wood3d/acquisition/session_store.h"
+#include "wood3d/base/status.h"
+#include "wood3d/hal/camera.h"
+#include "wood3d/hal/clock.h"
+
+namespace wood3d::acquisition {
+
+enum class SessionState { kArmed, kStepping, kCapturing, kVerifying, kPersisting, kPaused, kFinished, kFailed };
+const char* session_state_name(SessionState s);
+
+// Where stored sections go next (the pipeline's queue). push() must not
+// block for long: acquisition never waits for processing.
+class SectionSink {
+ public:
+  virtual ~SectionSink() = default;
+  virtual void push(const StoredSection& section) = 0;
+  virtual std::size_t backlog() const = 0;
+};
+
+struct SessionConfig {
+  CaptureCycleConfig cycle{};
+  int verify_attempts = 3;                                     // recaptures of a frame that fails verification
+  hal::Nanos retry_persist_every = std::chrono::seconds(1);   // while paused on a storage error
+  hal::Nanos press_poll = std::chrono::milliseconds(200);      // how long one run_turn() waits for a press
+};
+
+struct SessionStatus {
+  SessionState state = SessionState::kArmed;
+  std::string session_id;
+  int sections = 0;        // stored
+  int missing = 0;         // cut, not imaged
+  int ignored_presses = 0;
+  int camera_restarts = 0;
+  std::string paused_reason;  // while Paused
+  std::string last_error;
+  std::vector<std::string> last_verdicts;  // newest last, at most 10
+};
+
+class Session {
+ public:
+  Session(PressDetector& pedal, hal::OutputLine& microtome, hal::Camera& camera, hal::Clock& clock,
+          hal::EdgeInput* step_complete, SessionStore& store, SectionSink* sink, SessionConfig config = {});
+
+  // One turn: wait up to press_poll for a press; if one comes, the whole
+  // cycle. OK when nothing happened or a section was handled (stored or
+  // recorded missing); an error ends the session (state Failed).
+  Status run_turn();
+  void request_stop() { stop_ = true; }
+  bool stop_requested() const { return stop_; }
+
+  SessionStatus status() const;
+
+ private:
+  Status turn_once();
+  Status handle_frame(int index, const CycleOutcome& cycle, hal::Frame frame, int attempts);
+  // Why `frame` cannot be accepted, or empty.
+  std::string verify(const hal::Frame& frame, std::uint32_t crc) const;
+  Status persist(int index, const ImageU8& rgb, const nlohmann::ordered_json& sidecar);
+  void set_state(SessionState s);
+  void note_verdict(const std::string& v);
+
+  PressDetector& pedal_;
+  hal::OutputLine& microtome_;
+  hal::Camera& camera_;
+  hal::Clock& clock_;
+  SessionStore& store_;
+  SectionSink* sink_;
+  SessionConfig config_;
+  CaptureCycle cycle_;
+
+  hal::Nanos busy_until_{0};  // end of the last cycle: earlier presses are stale
+  std::optional<std::uint32_t> last_crc_;
+  std::optional<std::uint64_t> last_sequence_;
+  std::atomic<bool> stop_{false};
+
+  mutable std::mutex mutex_;
+  SessionStatus status_;  // guarded by mutex_
+};
+
+}  // namespace wood3d::acquisition

@@ -1,0 +1,254 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/acquisition/session.h"
+
+#include <cstdio>
+
+#include "wood3d/acquisition/png_encoder.h"
+#include "wood3d/acquisition/settings_json.h"
+#include "wood3d/base/log.h"
+
+namespace wood3d::acquisition {
+namespace {
+
+using ordered_json = nlohmann::ordered_json;
+
+double ms(hal::Nanos t) { return static_cast<double>(t.count()) / 1e6; }
+
+}  // namespace
+
+const char* session_state_name(SessionState s) {
+  switch (s) {
+    case SessionState::kArmed: return "armed";
+    case SessionState::kStepping: return "stepping";
+    case SessionState::kCapturing: return "capturing";
+    case SessionState::kVerifying: return "verifying";
+    case SessionState::kPersisting: return "persisting";
+    case SessionState::kPaused: return "paused";
+    case SessionState::kFinished: return "finished";
+    case SessionState::kFailed: return "failed";
+  }
+  return "?";
+}
+
+Session::Session(PressDetector& pedal, hal::OutputLine& microtome, hal::Camera& camera, hal::Clock& clock,
+                 hal::EdgeInput* step_complete, SessionStore& store, SectionSink* sink, SessionConfig config)
+    : pedal_(pedal), microtome_(microtome), camera_(camera), clock_(clock), store_(store), sink_(sink),
+      config_(config), cycle_(pedal, microtome, camera, clock, step_complete, config.cycle) {
+  status_.session_id = store.id();
+  status_.sections = static_cast<int>(store.sections().size());
+  status_.missing = static_cast<int>(store.missing().size());
+  busy_until_ = clock.now();
+}
+
+SessionStatus Session::status() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return status_;
+}
+
+void Session::set_state(SessionState s) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  status_.state = s;
+  if (s != SessionState::kPaused) status_.paused_reason.clear();
+}
+
+void Session::note_verdict(const std::string& v) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  status_.last_verdicts.push_back(v);
+  if (status_.last_verdicts.size() > 10) status_.last_verdicts.erase(status_.last_verdicts.begin());
+}
+
+Status Session::run_turn() {
+  const Status turn = turn_once();
+  const std::lock_guard<std::mutex> lock(mutex_);
+  status_.camera_restarts = cycle_.restarts();
+  return turn;
+}
+
+Status Session::turn_once() {
+  {
+    // Paused stays paused (with its reason) until something is stored again.
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (status_.state != SessionState::kPaused) status_.state = SessionState::kArmed;
+  }
+  int index = -1;
+  bool stale = false, storage_refused = false;
+  const CaptureCycle::BeforeStep before_step = [&](const Press& press) -> Status {
+    if (press.timestamp < busy_until_) {
+      stale = true;
+      return Status(ErrorCode::kCancelled, "press during the previous cycle");
+    }
+    const Status cut = store_.record_cut(store_.next_index());
+    if (!cut.is_ok()) {
+      if (cut.code() != ErrorCode::kNoSpace && cut.code() != ErrorCode::kIo) return cut;
+      // Nothing is cut that cannot be recorded: paused, and the press is
+      // ignored; the next press tries again.
+      storage_refused = true;
+      const std::lock_guard<std::mutex> lock(mutex_);
+      status_.state = SessionState::kPaused;
+      status_.paused_reason = cut.message();
+      return Status(ErrorCode::kCancelled, "press ignored: " + cut.message());
+    }
+    index = store_.next_index() - 1;
+    set_state(SessionState::kStepping);
+    return Status::ok();
+  };
+  Result<CycleOutcome> cycle = cycle_.run_once(config_.press_poll, before_step);
+  if (!cycle.is_ok()) {
+    const Status& st = cycle.status();
+    if (st.code() == ErrorCode::kTimeout && index < 0) return Status::ok();  // no press
+    if (stale || storage_refused) {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      ++status_.ignored_presses;
+      if (stale) log_info("session", "a press while the station was busy was ignored");
+      else log_error("session", st.message() + " (paused until storage works again)");
+      busy_until_ = clock_.now();
+      return Status::ok();
+    }
+    if (st.code() == ErrorCode::kUnavailable && index < 0) {  // the pedal held down
+      log_warning("session", "foot pedal held down too long: ignored (" + st.message() + ")");
+      note_verdict("pedal held down: ignored");
+      return Status::ok();
+    }
+    if (index < 0) {
+      // Nothing was cut: the pedal input or storage failed before the step.
+      set_state(SessionState::kFailed);
+      const std::lock_guard<std::mutex> lock(mutex_);
+      status_.last_error = st.message();
+      return st;
+    }
+    // Cut but not imaged: the step, the step-complete signal or the camera failed.
+    const bool gpio = st.message().find("microtome step") != std::string::npos;
+    const std::string reason = "cut, not imaged: " + st.message();
+    log_error("session", "section " + std::to_string(index) + ": " + reason);
+    WOOD3D_RETURN_IF_ERROR(store_.put_missing(index, reason));
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      ++status_.missing;
+      status_.last_error = st.message();
+    }
+    note_verdict(SessionStore::section_stem(index) + " missing: " + st.message());
+    busy_until_ = clock_.now();
+    if (gpio) {
+      set_state(SessionState::kFailed);
+      return st;  // a GPIO error ends the session
+    }
+    return Status::ok();
+  }
+  const int attempts = cycle->attempts;
+  const Status handled = handle_frame(index, *cycle, std::move(cycle->frame), attempts);
+  busy_until_ = clock_.now();
+  return handled;
+}
+
+std::string Session::verify(const hal::Frame& frame, std::uint32_t crc) const {
+  const hal::SettingSet differ = hal::differing_settings(frame.metadata.applied, camera_.requested_settings());
+  std::string why;
+  for (const hal::Setting s : differ.to_vector()) {
+    // What the device could not do, software did (or the consumer will): not a mismatch.
+    if (frame.metadata.not_applied_by_device.contains(s)) continue;
+    why += std::string(why.empty() ? "" : ", ") + hal::setting_name(s);
+  }
+  if (!why.empty()) return "applied settings differ from the request (" + why + ")";
+  if (last_crc_ && *last_crc_ == crc) return "frozen frame (identical to the previous one)";
+  return {};
+}
+
+Status Session::handle_frame(int index, const CycleOutcome& cycle, hal::Frame frame, int attempts) {
+  set_state(SessionState::kVerifying);
+  std::string rejected;
+  std::vector<std::string> rejections;
+  for (int round = 0;; ++round) {
+    const std::uint32_t crc = crc32_of(frame.rgb.pixels.data(), frame.rgb.pixels.size());
+    rejected = verify(frame, crc);
+    if (rejected.empty()) {
+      last_crc_ = crc;
+      break;
+    }
+    rejections.push_back(rejected);
+    log_warning("session", "section " + std::to_string(index) + ": " + rejected + "; capturing again");
+    if (round + 1 >= config_.verify_attempts) {
+      const std::string reason = "cut, not imaged: " + rejected + " in " + std::to_string(round + 1) + " captures";
+      WOOD3D_RETURN_IF_ERROR(store_.put_missing(index, reason));
+      const std::lock_guard<std::mutex> lock(mutex_);
+      ++status_.missing;
+      status_.last_verdicts.push_back(SessionStore::section_stem(index) + " missing: " + rejected);
+      return Status::ok();
+    }
+    set_state(SessionState::kCapturing);
+    WOOD3D_RETURN_IF_ERROR(camera_.restart().with_context("camera restart after a rejected frame"));
+    last_sequence_.reset();  // a restarted camera may count afresh
+    int more = 0;
+    Result<hal::Frame> again = cycle_.capture_again(&more);
+    attempts += more;
+    if (!again.is_ok()) {
+      const std::string reason = "cut, not imaged: " + again.status().message();
+      WOOD3D_RETURN_IF_ERROR(store_.put_missing(index, reason));
+      const std::lock_guard<std::mutex> lock(mutex_);
+      ++status_.missing;
+      return Status::ok();
+    }
+    frame = std::move(*again);
+    set_state(SessionState::kVerifying);
+  }
+
+  const hal::FrameMetadata& m = frame.metadata;
+  ordered_json verdicts;
+  verdicts["settings_as_requested"] = true;
+  verdicts["rejected_frames"] = rejections;
+  if (last_sequence_ && m.sequence != *last_sequence_ + 1) {
+    const auto lost = static_cast<long long>(m.sequence) - static_cast<long long>(*last_sequence_) - 1;
+    verdicts["sequence_gap"] = lost;
+    log_warning("session", "section " + std::to_string(index) + ": camera sequence jumped by " + std::to_string(lost + 1) +
+                               " (frames dropped)");
+  } else {
+    verdicts["sequence_gap"] = 0;
+  }
+  last_sequence_ = m.sequence;
+
+  ordered_json sidecar;
+  sidecar["index"] = index;
+  sidecar["session"] = store_.id();
+  sidecar["camera"] = camera_.name();
+  sidecar["requested_settings"] = camera_settings_json(camera_.requested_settings());
+  sidecar["applied_settings"] = camera_settings_json(m.applied);
+  sidecar["not_applied_by_device"] = setting_set_json(m.not_applied_by_device);
+  sidecar["applied_in_software"] = setting_set_json(m.applied_in_software);
+  sidecar["frame"] = {{"sequence", m.sequence}, {"width", frame.rgb.width}, {"height", frame.rgb.height},
+                      {"capture_attempts", attempts}};
+  sidecar["times_ms"] = {{"press", ms(cycle.press.timestamp)},   {"press_confirmed", ms(cycle.press.confirmed_at)},
+                         {"step_pulse", ms(cycle.step_at)},      {"step_done", ms(cycle.step_done_at)},
+                         {"exposure_start", ms(m.timestamp)},    {"clock", "station clock, ms since its epoch"}};
+  sidecar["verdicts"] = verdicts;
+
+  set_state(SessionState::kPersisting);
+  WOOD3D_RETURN_IF_ERROR(persist(index, frame.rgb, sidecar));
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    ++status_.sections;
+    status_.last_verdicts.push_back(SessionStore::section_stem(index) + " stored");
+    if (status_.last_verdicts.size() > 10) status_.last_verdicts.erase(status_.last_verdicts.begin());
+  }
+  if (sink_ != nullptr) sink_->push(store_.sections().back());
+  set_state(SessionState::kArmed);
+  return Status::ok();
+}
+
+Status Session::persist(int index, const ImageU8& rgb, const ordered_json& sidecar) {
+  while (true) {
+    const Status st = store_.put_section(index, rgb, sidecar);
+    if (st.is_ok()) return st;
+    if (st.code() != ErrorCode::kNoSpace && st.code() != ErrorCode::kIo) return st;
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      if (status_.state != SessionState::kPaused)
+        log_error("session", "section " + std::to_string(index) + " not stored: " + st.message() +
+                                 "; paused until it can be (the frame is kept in memory)");
+      status_.state = SessionState::kPaused;
+      status_.paused_reason = st.message();
+    }
+    if (stop_) return st.with_context("stopped while paused");
+    clock_.sleep_for(config_.retry_persist_every);
+  }
+}
+
+}  // namespace wood3d::acquisition

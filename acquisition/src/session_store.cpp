@@ -1,0 +1,283 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/acquisition/session_store.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <map>
+#include <set>
+#include <system_error>
+
+#include "wood3d/base/file_util.h"
+#include "wood3d/base/log.h"
+
+namespace wood3d::acquisition {
+namespace fs = std::filesystem;
+using ordered_json = nlohmann::ordered_json;
+
+namespace {
+
+constexpr const char* kManifest = "manifest.jsonl";
+
+std::string hex32(std::uint32_t v) {
+  char buf[9];
+  std::snprintf(buf, sizeof buf, "%08x", v);
+  return buf;
+}
+
+std::uint32_t crc_of(const std::string& s) {
+  return crc32_of(reinterpret_cast<const std::uint8_t*>(s.data()), s.size());
+}
+
+std::string utc_now() {
+  const std::time_t t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+// A line's checksum covers its JSON without the "crc" member.
+std::string seal(ordered_json line) {
+  line.erase("crc");
+  const std::string body = line.dump();
+  line["crc"] = hex32(crc_of(body));
+  return line.dump();
+}
+
+// The line's object when its checksum holds.
+std::optional<ordered_json> unseal(const std::string& text) {
+  ordered_json j = ordered_json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object() || !j.contains("crc") || !j["crc"].is_string()) return std::nullopt;
+  const std::string crc = j["crc"].get<std::string>();
+  j.erase("crc");
+  if (hex32(crc_of(j.dump())) != crc) return std::nullopt;
+  return j;
+}
+
+Result<std::uint32_t> file_crc(const fs::path& path, std::uint64_t* bytes) {
+  Result<std::string> data = read_file(path);
+  if (!data.is_ok()) return data.status();
+  *bytes = data->size();
+  return crc_of(*data);
+}
+
+}  // namespace
+
+std::string SessionStore::section_stem(int index) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "%04d", index);
+  return buf;
+}
+
+SessionStore::SessionStore(Storage& storage, fs::path dir) : storage_(storage), dir_(std::move(dir)) {}
+
+Status SessionStore::append(ordered_json line) {
+  return storage_.append_line(dir_ / kManifest, seal(std::move(line)));
+}
+
+Result<std::unique_ptr<SessionStore>> SessionStore::create(Storage& storage, const fs::path& data_dir,
+                                                           const std::string& id, const ordered_json& info) {
+  if (id.empty() || id.find('/') != std::string::npos || id.front() == '.')
+    return invalid_argument("session id '" + id + "': must be a plain, non-empty name");
+  const fs::path dir = data_dir / "sessions" / id;
+  std::error_code ec;
+  if (fs::exists(dir, ec)) return failed_precondition("session " + dir.string() + " exists already");
+  fs::create_directories(dir / "sections", ec);
+  if (ec) return io_error("create " + (dir / "sections").string() + ": " + ec.message());
+  WOOD3D_RETURN_IF_ERROR(fsync_directory(data_dir / "sessions"));
+  std::unique_ptr<SessionStore> s(new SessionStore(storage, dir));
+  s->id_ = id;
+  s->info_ = info;
+  WOOD3D_RETURN_IF_ERROR(s->append({{"kind", "session"}, {"id", id}, {"created", utc_now()}, {"info", info}}));
+  return s;
+}
+
+Result<std::optional<fs::path>> SessionStore::find_open(const fs::path& data_dir) {
+  std::error_code ec;
+  const fs::path root = data_dir / "sessions";
+  if (!fs::exists(root, ec)) return std::optional<fs::path>{};
+  std::vector<fs::path> open;
+  for (const fs::directory_entry& e : fs::directory_iterator(root, ec)) {
+    if (!e.is_directory()) continue;
+    Result<std::string> text = read_file(e.path() / kManifest);
+    if (!text.is_ok()) continue;  // not a session (or an empty one that never started)
+    if (text->find("\"kind\":\"finished\"") == std::string::npos) open.push_back(e.path());
+  }
+  if (ec) return io_error("list " + root.string() + ": " + ec.message());
+  if (open.empty()) return std::optional<fs::path>{};
+  std::sort(open.begin(), open.end());  // ids start with the creation time
+  return std::optional<fs::path>{open.back()};
+}
+
+Result<std::unique_ptr<SessionStore>> SessionStore::resume(Storage& storage, const fs::path& session_dir) {
+  std::unique_ptr<SessionStore> s(new SessionStore(storage, session_dir));
+  RecoveryReport& report = s->recovery_;
+  const fs::path manifest = session_dir / kManifest;
+  Result<std::string> text = read_file(manifest);
+  if (!text.is_ok()) return text.status().with_context("resume session");
+
+  // Lines; a last line without its newline was torn by a crash mid-append.
+  std::vector<std::string> lines;
+  std::size_t at = 0;
+  bool torn = false;
+  while (at < text->size()) {
+    const std::size_t nl = text->find('\n', at);
+    if (nl == std::string::npos) {
+      torn = true;
+      break;
+    }
+    lines.push_back(text->substr(at, nl - at));
+    at = nl + 1;
+  }
+  if (torn) {
+    // Rewrite the manifest without the torn tail, durably.
+    report.torn_line_dropped = true;
+    const std::string kept = text->substr(0, at);
+    WOOD3D_RETURN_IF_ERROR(write_file_atomically(manifest, kept));
+  }
+
+  std::map<int, std::string> state;  // index -> "cut" | "section" | "missing"
+  std::map<int, ordered_json> section_lines;
+  int line_no = 0;
+  for (const std::string& line : lines) {
+    ++line_no;
+    const std::optional<ordered_json> j = unseal(line);
+    if (!j) {
+      report.problems.push_back(manifest.string() + " line " + std::to_string(line_no) + ": checksum or JSON invalid, ignored");
+      continue;
+    }
+    const std::string kind = j->value("kind", "");
+    if (kind == "session") {
+      s->id_ = j->value("id", "");
+      if (j->contains("info")) s->info_ = (*j)["info"];
+    } else if (kind == "finished") {
+      s->finished_ = true;
+    } else if (kind == "cut" || kind == "section" || kind == "missing") {
+      const int index = j->value("index", -1);
+      if (index < 0) {
+        report.problems.push_back(manifest.string() + " line " + std::to_string(line_no) + ": no index");
+        continue;
+      }
+      // A later kind wins over "cut"; "section" and "missing" are final.
+      std::string& st = state[index];
+      if (st.empty() || st == "cut") st = kind;
+      if (kind == "section") section_lines[index] = *j;
+      if (kind == "missing") s->missing_.push_back({index, j->value("reason", "")});
+    }
+  }
+  if (s->id_.empty()) return Status(ErrorCode::kCorrupt, manifest.string() + ": no session line");
+
+  // Temporaries of interrupted writes.
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(s->sections_dir(), ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() > 1 && name.front() == '.' && name.find(".tmp-") != std::string::npos) {
+      fs::remove(e.path(), ec);
+      ++report.temporaries_removed;
+    }
+  }
+
+  for (auto& [index, st] : state) {
+    const fs::path png = s->sections_dir() / (section_stem(index) + ".png");
+    const fs::path json = s->sections_dir() / (section_stem(index) + ".json");
+    if (st == "section") {
+      const ordered_json& j = section_lines[index];
+      std::uint64_t png_bytes = 0, json_bytes = 0;
+      Result<std::uint32_t> pc = file_crc(png, &png_bytes);
+      Result<std::uint32_t> jc = file_crc(json, &json_bytes);
+      if (!pc.is_ok() || hex32(*pc) != j.value("png_crc32", "") || png_bytes != j.value("png_bytes", std::uint64_t{0})) {
+        report.problems.push_back(png.string() + ": " + (pc.is_ok() ? "checksum does not match the manifest" : pc.status().message()));
+        continue;
+      }
+      if (!jc.is_ok() || hex32(*jc) != j.value("json_crc32", "")) {
+        report.problems.push_back(json.string() + ": " + (jc.is_ok() ? "checksum does not match the manifest" : jc.status().message()));
+        continue;
+      }
+      s->sections_.push_back({index, png, json, png_bytes, *pc});
+      ++report.sections;
+    } else if (st == "cut") {
+      // Both files under their final names means both were complete (the
+      // sidecar is written after the PNG): only the manifest line is missing.
+      if (fs::exists(png, ec) && fs::exists(json, ec)) {
+        std::uint64_t png_bytes = 0, json_bytes = 0;
+        Result<std::uint32_t> pc = file_crc(png, &png_bytes);
+        Result<std::uint32_t> jc = file_crc(json, &json_bytes);
+        if (pc.is_ok() && jc.is_ok()) {
+          WOOD3D_RETURN_IF_ERROR(s->append({{"kind", "section"}, {"index", index},
+                                            {"png", "sections/" + png.filename().string()}, {"png_bytes", png_bytes},
+                                            {"png_crc32", hex32(*pc)}, {"json", "sections/" + json.filename().string()},
+                                            {"json_crc32", hex32(*jc)}, {"recovered", true}}));
+          s->sections_.push_back({index, png, json, png_bytes, *pc});
+          report.recovered.push_back(index);
+          continue;
+        }
+      }
+      // A PNG without its sidecar is an interrupted write: not a section.
+      fs::remove(png, ec);
+      fs::remove(json, ec);
+      const std::string reason = "cut, not imaged: the daemon stopped during the cycle";
+      WOOD3D_RETURN_IF_ERROR(s->append({{"kind", "missing"}, {"index", index}, {"reason", reason}}));
+      s->missing_.push_back({index, reason});
+      report.cut_not_imaged.push_back(index);
+    }
+  }
+  std::sort(s->missing_.begin(), s->missing_.end(), [](const MissingSection& a, const MissingSection& b) { return a.index < b.index; });
+  s->next_index_ = state.empty() ? 0 : state.rbegin()->first + 1;
+  return s;
+}
+
+Status SessionStore::record_cut(int index) {
+  if (finished_) return failed_precondition("session " + id_ + " is finished");
+  if (index != next_index_)
+    return failed_precondition("section " + std::to_string(index) + " cut out of order (next is " + std::to_string(next_index_) + ")");
+  WOOD3D_RETURN_IF_ERROR(append({{"kind", "cut"}, {"index", index}}));
+  ++next_index_;
+  return Status::ok();
+}
+
+Status SessionStore::put_section(int index, const ImageU8& rgb, ordered_json sidecar) {
+  const std::string stem = section_stem(index);
+  const fs::path png = sections_dir() / (stem + ".png");
+  const fs::path json = sections_dir() / (stem + ".json");
+  Result<std::vector<std::uint8_t>> bytes = encode_png_fast(rgb, compression_);
+  if (!bytes.is_ok()) return bytes.status();
+  const std::uint32_t png_crc = crc32_of(bytes->data(), bytes->size());
+  sidecar["png"] = {{"file", png.filename().string()}, {"bytes", bytes->size()}, {"crc32", hex32(png_crc)}};
+  const std::string side = sidecar.dump(2) + "\n";
+  WOOD3D_RETURN_IF_ERROR(storage_.write_atomically(png, *bytes));
+  const Status js = storage_.write_atomically(
+      json, std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(side.data()), side.size()));
+  std::error_code ec;
+  if (!js.is_ok()) {
+    fs::remove(png, ec);  // a PNG without its sidecar is not a section
+    return js;
+  }
+  const Status ms = append({{"kind", "section"}, {"index", index}, {"png", "sections/" + png.filename().string()},
+                            {"png_bytes", bytes->size()}, {"png_crc32", hex32(png_crc)},
+                            {"json", "sections/" + json.filename().string()}, {"json_crc32", hex32(crc_of(side))}});
+  if (!ms.is_ok()) {
+    fs::remove(json, ec);
+    fs::remove(png, ec);
+    return ms;
+  }
+  sections_.push_back({index, png, json, bytes->size(), png_crc});
+  return Status::ok();
+}
+
+Status SessionStore::put_missing(int index, const std::string& reason) {
+  WOOD3D_RETURN_IF_ERROR(append({{"kind", "missing"}, {"index", index}, {"reason", reason}}));
+  missing_.push_back({index, reason});
+  return Status::ok();
+}
+
+Status SessionStore::finish(const ordered_json& summary) {
+  if (finished_) return Status::ok();
+  WOOD3D_RETURN_IF_ERROR(append({{"kind", "finished"}, {"time", utc_now()}, {"summary", summary}}));
+  finished_ = true;
+  return Status::ok();
+}
+
+}  // namespace wood3d::acquisition

@@ -1,0 +1,249 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// Section storage: the PNG encoder against an independent decoder, and
+// every kind of crash the session directory can be left in, repaired by
+// resume() and accounted for.
+
+#include "wood3d/acquisition/session_store.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <random>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "wood3d/acquisition/png_encoder.h"
+#include "wood3d/base/file_util.h"
+
+namespace wood3d::acquisition {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path scratch(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("wood3d-store-" + std::to_string(::getpid()) + "-" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+ImageU8 noisy_image(int w, int h, int c, unsigned seed) {
+  ImageU8 img;
+  img.reset(w, h, c, 0);
+  std::mt19937 rng(seed);
+  // A smooth ramp plus noise: like a section, neither constant nor random.
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w * c; ++x)
+      img.row(y)[x] = static_cast<std::uint8_t>((x / c + 2 * y) % 200 + static_cast<int>(rng() % 40));
+  return img;
+}
+
+cv::Mat decode(const std::vector<std::uint8_t>& bytes) {
+  return cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<std::uint8_t*>(bytes.data())),
+                      cv::IMREAD_UNCHANGED);
+}
+
+TEST(PngEncoder, LibpngDecodesExactlyWhatWasEncodedInBothModes) {
+  for (const PngCompression mode : {PngCompression::kFast, PngCompression::kStored}) {
+    for (const int channels : {1, 3}) {
+      const ImageU8 img = noisy_image(317, 211, channels, 3);
+      Result<std::vector<std::uint8_t>> png = encode_png_fast(img, mode);
+      ASSERT_TRUE(png.is_ok()) << png.status().to_string();
+      const cv::Mat m = decode(*png);
+      ASSERT_EQ(m.cols, 317);
+      ASSERT_EQ(m.rows, 211);
+      ASSERT_EQ(m.channels(), channels);
+      int differing = 0;
+      for (int y = 0; y < m.rows; ++y)
+        for (int x = 0; x < m.cols; ++x)
+          for (int ch = 0; ch < channels; ++ch) {
+            // OpenCV decodes colour as B G R; we store R G B.
+            const int cv_ch = channels == 3 ? 2 - ch : 0;
+            const std::uint8_t v = channels == 3 ? m.at<cv::Vec3b>(y, x)[cv_ch] : m.at<std::uint8_t>(y, x);
+            differing += v != img.row(y)[x * channels + ch];
+          }
+      EXPECT_EQ(differing, 0);
+      if (mode == PngCompression::kFast) {
+        EXPECT_LT(png->size(), img.pixels.size()) << "Huffman coding saves something";
+      }
+    }
+  }
+}
+
+TEST(PngEncoder, RefusesAnEmptyImageNamingIt) {
+  ImageU8 empty;
+  Result<std::vector<std::uint8_t>> png = encode_png_fast(empty, PngCompression::kFast);
+  ASSERT_FALSE(png.is_ok());
+  EXPECT_NE(png.status().message().find("0x0"), std::string::npos);
+}
+
+class Store : public ::testing::Test {
+ protected:
+  void SetUp() override { dir_ = scratch(::testing::UnitTest::GetInstance()->current_test_info()->name()); }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::unique_ptr<SessionStore> create() {
+    Result<std::unique_ptr<SessionStore>> s = SessionStore::create(disk_, dir_, "20261213-0001", {{"species", "spruce"}});
+    EXPECT_TRUE(s.is_ok()) << s.status().to_string();
+    return std::move(*s);
+  }
+  std::unique_ptr<SessionStore> resume() {
+    Result<std::unique_ptr<SessionStore>> s = SessionStore::resume(disk_, dir_ / "sessions" / "20261213-0001");
+    EXPECT_TRUE(s.is_ok()) << s.status().to_string();
+    return s.is_ok() ? std::move(*s) : nullptr;
+  }
+  void store(SessionStore& s, int n) {
+    for (int k = 0; k < n; ++k) {
+      const int index = s.next_index();
+      ASSERT_TRUE(s.record_cut(index).is_ok());
+      ASSERT_TRUE(s.put_section(index, noisy_image(64, 48, 3, static_cast<unsigned>(index)), {{"index", index}}).is_ok());
+    }
+  }
+  fs::path manifest() const { return dir_ / "sessions" / "20261213-0001" / "manifest.jsonl"; }
+  fs::path section_file(int index, const char* ext) const {
+    return dir_ / "sessions" / "20261213-0001" / "sections" / (SessionStore::section_stem(index) + ext);
+  }
+
+  fs::path dir_;
+  DiskStorage disk_;
+};
+
+TEST_F(Store, AConsistentSessionResumesCleanAndContinuesTheNumbering) {
+  {
+    auto s = create();
+    store(*s, 3);
+    ASSERT_TRUE(s->record_cut(3).is_ok());
+    ASSERT_TRUE(s->put_missing(3, "cut, not imaged: camera timed out").is_ok());
+    store(*s, 1);
+  }
+  auto r = resume();
+  ASSERT_NE(r, nullptr);
+  EXPECT_TRUE(r->recovery().clean());
+  EXPECT_EQ(r->sections().size(), 4u);
+  ASSERT_EQ(r->missing().size(), 1u);
+  EXPECT_EQ(r->missing()[0].index, 3);
+  EXPECT_EQ(r->next_index(), 5);
+  EXPECT_EQ(r->info()["species"], "spruce");
+  Result<std::optional<fs::path>> open = SessionStore::find_open(dir_);
+  ASSERT_TRUE(open.is_ok());
+  ASSERT_TRUE(open->has_value());
+  ASSERT_TRUE(r->finish({{"sections", 4}}).is_ok());
+  open = SessionStore::find_open(dir_);
+  EXPECT_FALSE(open->has_value()) << "a finished session is not open";
+}
+
+TEST_F(Store, ACutWithoutFilesBecomesACutNotImagedSection) {
+  {
+    auto s = create();
+    store(*s, 2);
+    ASSERT_TRUE(s->record_cut(2).is_ok());  // killed during the cycle
+  }
+  auto r = resume();
+  ASSERT_NE(r, nullptr);
+  EXPECT_EQ(r->recovery().cut_not_imaged, std::vector<int>{2});
+  EXPECT_EQ(r->next_index(), 3);
+  ASSERT_EQ(r->missing().size(), 1u);
+  EXPECT_NE(r->missing()[0].reason.find("cut, not imaged"), std::string::npos);
+  // And it stays accounted for: a second resume finds nothing to repair.
+  r.reset();
+  auto again = resume();
+  EXPECT_TRUE(again->recovery().clean());
+  EXPECT_EQ(again->missing().size(), 1u);
+}
+
+TEST_F(Store, BothFilesWithoutTheManifestLineAreRecovered) {
+  {
+    auto s = create();
+    store(*s, 2);
+  }
+  // Simulate death between the sidecar's rename and the manifest append:
+  // take the last section line away again.
+  Result<std::string> text = read_file(manifest());
+  ASSERT_TRUE(text.is_ok());
+  std::string t = *text;
+  t.erase(t.rfind("{\"kind\":\"section\""));
+  ASSERT_TRUE(write_file_atomically(manifest(), t).is_ok());
+  auto r = resume();
+  EXPECT_EQ(r->recovery().recovered, std::vector<int>{1});
+  EXPECT_EQ(r->sections().size(), 2u);
+  EXPECT_TRUE(r->missing().empty());
+}
+
+TEST_F(Store, APngWithoutItsSidecarIsRemovedAndTheSectionAccounted) {
+  {
+    auto s = create();
+    store(*s, 1);
+    ASSERT_TRUE(s->record_cut(1).is_ok());
+  }
+  std::ofstream(section_file(1, ".png")) << "half a png";
+  std::ofstream(section_file(1, ".png").parent_path() / ".0001.json.tmp-99-0") << "{";
+  auto r = resume();
+  EXPECT_EQ(r->recovery().cut_not_imaged, std::vector<int>{1});
+  EXPECT_EQ(r->recovery().temporaries_removed, 1);
+  EXPECT_FALSE(fs::exists(section_file(1, ".png")));
+}
+
+TEST_F(Store, ATornLastLineIsDroppedAndACorruptedFileIsNamed) {
+  {
+    auto s = create();
+    store(*s, 3);
+  }
+  {
+    std::ofstream m(manifest(), std::ios::app);
+    m << "{\"kind\":\"cut\",\"ind";  // the crash came mid-append
+  }
+  {
+    std::fstream png(section_file(1, ".png"), std::ios::in | std::ios::out | std::ios::binary);
+    png.seekp(40);
+    png.put('\x55');
+  }
+  auto r = resume();
+  ASSERT_NE(r, nullptr);
+  EXPECT_TRUE(r->recovery().torn_line_dropped);
+  ASSERT_EQ(r->recovery().problems.size(), 1u);
+  EXPECT_NE(r->recovery().problems[0].find("0001.png"), std::string::npos) << r->recovery().problems[0];
+  EXPECT_NE(r->recovery().problems[0].find("checksum"), std::string::npos);
+  EXPECT_EQ(r->sections().size(), 2u);
+  EXPECT_EQ(r->next_index(), 3);
+  Result<std::string> text = read_file(manifest());
+  EXPECT_EQ(text->back(), '\n') << "the torn tail is gone";
+}
+
+TEST_F(Store, AFullDiskLeavesNothingUnderAFinalNameAndTheWriteCanBeRepeated) {
+  FaultyStorage faulty(disk_);
+  Result<std::unique_ptr<SessionStore>> created = SessionStore::create(faulty, dir_, "20261213-0001", {});
+  ASSERT_TRUE(created.is_ok());
+  SessionStore& s = **created;
+  ASSERT_TRUE(s.record_cut(0).is_ok());
+  faulty.set_full(true);
+  const Status st = s.put_section(0, noisy_image(64, 48, 3, 1), {});
+  EXPECT_EQ(st.code(), ErrorCode::kNoSpace);
+  EXPECT_NE(st.message().find("0000.png"), std::string::npos) << st.message();
+  EXPECT_FALSE(fs::exists(section_file(0, ".png")));
+  EXPECT_FALSE(fs::exists(section_file(0, ".json")));
+  faulty.set_full(false);
+  faulty.fail_writes(1, 1);  // the PNG goes through, the sidecar fails: the PNG must go away again
+  EXPECT_EQ(s.put_section(0, noisy_image(64, 48, 3, 1), {}).code(), ErrorCode::kIo);
+  EXPECT_FALSE(fs::exists(section_file(0, ".png")));
+  EXPECT_FALSE(fs::exists(section_file(0, ".json")));
+  faulty.fail_writes(1, 2);  // now the manifest line fails: both files must go
+  EXPECT_EQ(s.put_section(0, noisy_image(64, 48, 3, 1), {}).code(), ErrorCode::kIo);
+  EXPECT_FALSE(fs::exists(section_file(0, ".png")));
+  EXPECT_FALSE(fs::exists(section_file(0, ".json")));
+  ASSERT_TRUE(s.put_section(0, noisy_image(64, 48, 3, 1), {}).is_ok());
+  created->reset();
+  auto r = resume();
+  EXPECT_TRUE(r->recovery().clean());
+  EXPECT_EQ(r->sections().size(), 1u);
+}
+
+TEST_F(Store, RefusesACutOutOfOrderAndAnExistingSession) {
+  auto s = create();
+  EXPECT_EQ(s->record_cut(5).code(), ErrorCode::kFailedPrecondition);
+  Result<std::unique_ptr<SessionStore>> again = SessionStore::create(disk_, dir_, "20261213-0001", {});
+  EXPECT_EQ(again.status().code(), ErrorCode::kFailedPrecondition);
+  EXPECT_EQ(SessionStore::create(disk_, dir_, "../x", {}).status().code(), ErrorCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace wood3d::acquisition

@@ -1,0 +1,174 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// The session state machine on the simulated station in virtual time:
+// bouncy presses, camera faults, a failing disk; what is stored and what is
+// recorded missing, section by section.
+
+#include "wood3d/acquisition/session.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "wood3d/base/file_util.h"
+#include "wood3d/sim/faults.h"
+#include "wood3d/sim/sim_station.h"
+#include "wood3d/sim/virtual_clock.h"
+
+namespace wood3d::acquisition {
+namespace {
+
+namespace fs = std::filesystem;
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+
+class CountingSink final : public SectionSink {
+ public:
+  void push(const StoredSection& s) override { indices.push_back(s.index); }
+  std::size_t backlog() const override { return 0; }
+  std::vector<int> indices;
+};
+
+struct Rig {
+  explicit Rig(int presses, hal::Nanos interval = seconds(2)) : station(config(presses, interval), clock) {
+    dir = fs::temp_directory_path() /
+          ("wood3d-session-" + std::to_string(::getpid()) + "-" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    hal::CameraSettings s;
+    s.width = 256;
+    s.height = 200;
+    EXPECT_TRUE(camera.configure(s).is_ok());
+    EXPECT_TRUE(camera.start().is_ok());
+    Result<std::unique_ptr<SessionStore>> created = SessionStore::create(storage, dir, "s1", {});
+    EXPECT_TRUE(created.is_ok()) << created.status().to_string();
+    store = std::move(*created);
+    session = std::make_unique<Session>(pedal, station.microtome(), camera, clock, &station.step_sensor(), *store, &sink);
+  }
+  ~Rig() { fs::remove_all(dir); }
+
+  static sim::SimStationConfig config(int presses, hal::Nanos interval) {
+    sim::SimStationConfig c;
+    c.seed = 7;
+    c.width = 256;
+    c.height = 200;
+    c.pedal = sim::PedalScript::regular(presses, interval, 3);
+    return c;
+  }
+  // Turns until the pedal script is over and nothing more happens.
+  void run() {
+    const hal::Nanos end = station.pedal().press_times().back() + seconds(10);
+    while (clock.now() < end) ASSERT_TRUE(session->run_turn().is_ok()) << session->status().last_error;
+  }
+  nlohmann::json sidecar(int index) {
+    Result<std::string> text = read_file(store->sections_dir() / (SessionStore::section_stem(index) + ".json"));
+    EXPECT_TRUE(text.is_ok());
+    return nlohmann::json::parse(*text);
+  }
+
+  sim::VirtualClock clock;
+  sim::SimStation station;
+  sim::FaultyCamera camera{station.camera(), clock};
+  PressDetector pedal{station.pedal(), clock};
+  DiskStorage disk;
+  FaultyStorage storage{disk};
+  fs::path dir;
+  std::unique_ptr<SessionStore> store;
+  CountingSink sink;
+  std::unique_ptr<Session> session;
+};
+
+TEST(Session, EachBouncyPressStoresOneSectionWithItsFixedSettings) {
+  Rig rig(8);
+  rig.run();
+  EXPECT_EQ(rig.station.microtome().pulse_count(), 8);
+  ASSERT_EQ(rig.store->sections().size(), 8u);
+  EXPECT_TRUE(rig.store->missing().empty());
+  EXPECT_EQ(rig.sink.indices, (std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7}));
+  const nlohmann::json j = rig.sidecar(5);
+  EXPECT_EQ(j["index"], 5);
+  EXPECT_EQ(j["requested_settings"]["exposure_us"], 248640);
+  EXPECT_EQ(j["applied_settings"], j["requested_settings"]);
+  EXPECT_EQ(j["requested_settings"]["gamma"], 0.6);
+  EXPECT_EQ(j["verdicts"]["sequence_gap"], 0);
+  EXPECT_GE(j["times_ms"]["step_done"].get<double>() - j["times_ms"]["step_pulse"].get<double>(), 400.0);
+  EXPECT_EQ(j["png"]["file"], "0005.png");
+  const SessionStatus st = rig.session->status();
+  EXPECT_EQ(st.sections, 8);
+  EXPECT_EQ(st.state, SessionState::kArmed);
+}
+
+TEST(Session, APressWhileBusyIsIgnored) {
+  // Presses 300 ms apart: each cycle (step 400 ms, exposure 249 ms, readout)
+  // is longer, so every other press comes during a cycle.
+  Rig rig(6, milliseconds(300));
+  rig.run();
+  const SessionStatus st = rig.session->status();
+  EXPECT_GT(st.ignored_presses, 0);
+  EXPECT_EQ(st.sections + st.ignored_presses, 6);
+  EXPECT_EQ(rig.station.microtome().pulse_count(), st.sections) << "an ignored press never steps";
+}
+
+TEST(Session, CameraTimeoutsBeyondTheRetriesRecordTheSectionAsCutNotImaged) {
+  Rig rig(4, seconds(10));  // presses far enough apart that none falls in the 3 x 2 s of timeouts
+  // Section 0 fine; section 1 times out on every attempt (3), then all is well.
+  ASSERT_TRUE(rig.session->run_turn().is_ok());
+  while (rig.store->sections().size() < 1) ASSERT_TRUE(rig.session->run_turn().is_ok());
+  rig.camera.timeout_next(3);
+  rig.run();
+  ASSERT_EQ(rig.store->missing().size(), 1u);
+  EXPECT_EQ(rig.store->missing()[0].index, 1);
+  EXPECT_NE(rig.store->missing()[0].reason.find("cut, not imaged"), std::string::npos) << rig.store->missing()[0].reason;
+  EXPECT_EQ(rig.store->sections().size(), 3u);
+  EXPECT_EQ(rig.store->next_index(), 4) << "numbering continues past the missing section";
+  EXPECT_EQ(rig.session->status().camera_restarts, 3);
+}
+
+TEST(Session, AFrozenFrameIsRecapturedAndADroppedFrameIsNoted) {
+  Rig rig(4);
+  while (rig.store->sections().size() < 1) ASSERT_TRUE(rig.session->run_turn().is_ok());
+  rig.camera.freeze_next(1);
+  while (rig.store->sections().size() < 2) ASSERT_TRUE(rig.session->run_turn().is_ok());
+  const nlohmann::json j = rig.sidecar(1);
+  ASSERT_EQ(j["verdicts"]["rejected_frames"].size(), 1u);
+  EXPECT_NE(j["verdicts"]["rejected_frames"][0].get<std::string>().find("frozen"), std::string::npos);
+  rig.camera.drop_next(1);
+  while (rig.store->sections().size() < 3) ASSERT_TRUE(rig.session->run_turn().is_ok());
+  EXPECT_EQ(rig.sidecar(2)["verdicts"]["sequence_gap"], 1);
+  EXPECT_TRUE(rig.store->missing().empty());
+}
+
+TEST(Session, AFailingDiskPausesUntilTheSectionIsStoredAndIgnoresPressesMeanwhile) {
+  Rig rig(6);
+  while (rig.store->sections().size() < 1) ASSERT_TRUE(rig.session->run_turn().is_ok());
+  // The cut is recorded, then four writes of its PNG fail: four retries a
+  // second apart, while presses keep coming every two seconds.
+  rig.storage.fail_writes(4, 1);
+  rig.run();
+  const SessionStatus st = rig.session->status();
+  EXPECT_GE(st.ignored_presses, 1);
+  EXPECT_EQ(st.sections + st.ignored_presses, 6);
+  EXPECT_TRUE(rig.store->missing().empty()) << "the paused section was kept, not lost";
+  for (int k = 0; k < st.sections; ++k) EXPECT_EQ(rig.store->sections()[static_cast<std::size_t>(k)].index, k);
+}
+
+TEST(Session, APressThatCannotBeRecordedDoesNotStepAndPausesTheSession) {
+  Rig rig(3);
+  rig.storage.set_full(true);
+  while (rig.session->status().ignored_presses < 1) ASSERT_TRUE(rig.session->run_turn().is_ok());
+  EXPECT_EQ(rig.station.microtome().pulse_count(), 0) << "nothing is cut that cannot be recorded";
+  SessionStatus st = rig.session->status();
+  EXPECT_EQ(st.state, SessionState::kPaused);
+  EXPECT_NE(st.paused_reason.find("No space"), std::string::npos) << st.paused_reason;
+  rig.storage.set_full(false);
+  rig.run();
+  st = rig.session->status();
+  EXPECT_EQ(st.sections, 2);
+  EXPECT_EQ(st.state, SessionState::kArmed) << "space came back: the session resumed";
+  EXPECT_EQ(rig.store->sections()[0].index, 0) << "numbering has no hole for the refused press";
+}
+
+}  // namespace
+}  // namespace wood3d::acquisition

@@ -16,3 +16,25 @@ target_link_libraries(wood3d_cli
 
 add_executable(wood3d src/wood3d_main.cpp)
 target_link_libraries(wood3d PRIVATE wood3d_cli CLI11::CLI11 wood3d_warnings)
+
+# wood3dd: the acquisition daemon. Its pieces are a library too, for the
+# tests; toml++ (header-only, heavy) is compiled in daemon_config.cpp alone.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+find_package(tomlplusplus QUIET)
+add_library(wood3d_daemon
+  src/daemon_config.cpp
+  src/pipeline_worker.cpp
+  src/station_daemon.cpp
+  src/systemd_notify.cpp
+)
+target_include_directories(wood3d_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(wood3d_daemon
+  PUBLIC wood3d_cli wood3d_acquisition wood3d_sim wood3d_pipeline
+  PRIVATE PkgConfig::SYSTEMD opencv_core wood3d_warnings)
+if(TARGET tomlplusplus::tomlplusplus)
+  target_link_libraries(wood3d_daemon PRIVATE tomlplusplus::tomlplusplus)
+endif()
+
+add_executable(wood3dd src/wood3dd_main.cpp)
+target_link_libraries(wood3dd PRIVATE wood3d_daemon CLI11::CLI11 wood3d_warnings)

@@ -1,0 +1,214 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// toml++ is compiled here only, and its exceptions stop here.
+#include "daemon_config.h"
+
+#include <set>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+namespace wood3d::daemon {
+namespace {
+
+// Reads one table, remembering which keys were read so that the rest can
+// be reported as unknown.
+class TableReader {
+ public:
+  TableReader(const toml::table* table, std::string prefix, std::string file, Status* error)
+      : table_(table), prefix_(std::move(prefix)), file_(std::move(file)), error_(error) {}
+
+  bool present() const { return table_ != nullptr; }
+
+  template <typename T>
+  void get(const char* key, T* out) {
+    seen_.insert(key);
+    if (table_ == nullptr || !error_->is_ok()) return;
+    const toml::node* node = table_->get(key);
+    if (node == nullptr) return;
+    if constexpr (std::is_same_v<T, bool>) {
+      if (const auto v = node->value_exact<bool>()) *out = *v; else fail(key, *node, "expected true or false");
+    } else if constexpr (std::is_integral_v<T>) {
+      if (const auto v = node->value_exact<std::int64_t>()) *out = static_cast<T>(*v); else fail(key, *node, "expected an integer");
+    } else if constexpr (std::is_floating_point_v<T>) {
+      if (const auto v = node->value<double>(); v && (node->is_floating_point() || node->is_integer())) *out = *v;
+      else fail(key, *node, "expected a number");
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      if (const auto v = node->value_exact<std::string>()) *out = *v; else fail(key, *node, "expected a string");
+    } else if constexpr (std::is_same_v<T, std::vector<int>>) {
+      const toml::array* a = node->as_array();
+      if (a == nullptr) return fail(key, *node, "expected a list of integers");
+      out->clear();
+      for (const toml::node& e : *a) {
+        const auto v = e.value_exact<std::int64_t>();
+        if (!v) return fail(key, *node, "expected a list of integers");
+        out->push_back(static_cast<int>(*v));
+      }
+    }
+  }
+
+  TableReader sub(const char* key) {
+    seen_.insert(key);
+    const toml::node* node = table_ == nullptr ? nullptr : table_->get(key);
+    if (node != nullptr && !node->is_table() && error_->is_ok())
+      *error_ = invalid_argument(file_ + ": " + name(key) + ": expected a table");
+    return TableReader(node == nullptr ? nullptr : node->as_table(), name(key), file_, error_);
+  }
+
+  // A value read by the caller is out of range.
+  void bad(const char* key, const std::string& value, const std::string& why) {
+    if (error_->is_ok()) *error_ = invalid_argument(file_ + ": " + name(key) + " = " + value + ": " + why);
+  }
+
+  void reject_unknown() {
+    if (table_ == nullptr || !error_->is_ok()) return;
+    for (auto&& [k, v] : *table_) {
+      const std::string key(k.str());
+      if (seen_.count(key) == 0) {
+        *error_ = invalid_argument(file_ + ": unknown key '" + name(key) + "'" +
+                                   (k.source().begin.line > 0 ? " (line " + std::to_string(k.source().begin.line) + ")" : ""));
+        return;
+      }
+    }
+  }
+
+ private:
+  std::string name(const std::string& key) const { return prefix_.empty() ? key : prefix_ + "." + key; }
+  void fail(const char* key, const toml::node& node, const char* what) {
+    std::ostringstream shown;
+    node.visit([&](auto&& n) { shown << n; });
+    if (error_->is_ok()) *error_ = invalid_argument(file_ + ": " + name(key) + " = " + shown.str() + ": " + what);
+  }
+
+  const toml::table* table_;
+  std::string prefix_, file_;
+  Status* error_;
+  std::set<std::string> seen_;
+};
+
+std::chrono::milliseconds msec(std::int64_t v) { return std::chrono::milliseconds(v); }
+
+}  // namespace
+
+Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
+  toml::table root;
+  const std::string file = path.filename().string();
+  try {
+    root = toml::parse_file(path.string());
+  } catch (const toml::parse_error& e) {
+    std::ostringstream msg;
+    msg << path.string() << ":" << e.source().begin.line << ":" << e.source().begin.column << ": " << e.description();
+    return invalid_argument(msg.str());
+  } catch (const std::exception& e) {
+    return invalid_argument(path.string() + ": " + e.what());
+  }
+
+  DaemonConfig c;
+  c.source = path;
+  Status error;
+  TableReader top(&root, "", file, &error);
+
+  TableReader storage = top.sub("storage");
+  std::string data_dir = c.data_dir.string(), png = "fast";
+  storage.get("data_dir", &data_dir);
+  storage.get("png", &png);
+  c.data_dir = data_dir;
+  if (png == "fast") c.png = acquisition::PngCompression::kFast;
+  else if (png == "stored") c.png = acquisition::PngCompression::kStored;
+  else storage.bad("png", "\"" + png + "\"", "expected \"fast\" or \"stored\"");
+  storage.reject_unknown();
+
+  TableReader camera = top.sub("camera");
+  hal::CameraSettings& s = c.camera;
+  camera.get("backend", &c.camera_backend);
+  camera.get("width", &s.width);
+  camera.get("height", &s.height);
+  camera.get("exposure_us", &s.exposure_us);
+  camera.get("analogue_gain", &s.analogue_gain);
+  camera.get("gamma", &s.gamma);
+  camera.get("saturation", &s.saturation);
+  camera.get("brightness_percent", &s.brightness_percent);
+  camera.get("black_level_percent", &s.black_level_percent);
+  camera.get("white_level_percent", &s.white_level_percent);
+  camera.get("colour_gain_red", &s.colour_gains.red);
+  camera.get("colour_gain_blue", &s.colour_gains.blue);
+  std::int64_t capture_timeout_ms = 2000;
+  camera.get("capture_timeout_ms", &capture_timeout_ms);
+  camera.get("capture_attempts", &c.session.cycle.capture_attempts);
+  camera.get("verify_attempts", &c.session.verify_attempts);
+  c.session.cycle.capture_timeout = msec(capture_timeout_ms);
+  if (c.camera_backend != "sim") camera.bad("backend", "\"" + c.camera_backend + "\"", "this build knows only \"sim\"");
+  if (capture_timeout_ms <= 0) camera.bad("capture_timeout_ms", std::to_string(capture_timeout_ms), "must be positive");
+  if (c.session.cycle.capture_attempts < 1) camera.bad("capture_attempts", std::to_string(c.session.cycle.capture_attempts), "must be at least 1");
+  camera.reject_unknown();
+  if (error.is_ok()) {
+    const Status v = hal::validate(s);
+    if (!v.is_ok()) error = invalid_argument(file + ": camera." + v.message());
+  }
+
+  TableReader gpio = top.sub("gpio");
+  gpio.get("backend", &c.gpio_backend);
+  gpio.get("chip", &c.gpio_chip);
+  gpio.get("pedal_line", &c.pedal_line);
+  gpio.get("microtome_line", &c.microtome_line);
+  gpio.get("step_complete_line", &c.step_complete_line);
+  gpio.get("pedal_active_low", &c.pedal.active_low);
+  std::int64_t confirm = 20, hold_off = 50, max_hold = 5000, pulse = 20, settle = 600;
+  gpio.get("debounce_confirm_ms", &confirm);
+  gpio.get("debounce_hold_off_ms", &hold_off);
+  gpio.get("max_hold_ms", &max_hold);
+  gpio.get("step_pulse_ms", &pulse);
+  gpio.get("settle_ms", &settle);
+  for (auto [key, v] : {std::pair{"debounce_confirm_ms", confirm}, {"debounce_hold_off_ms", hold_off}, {"max_hold_ms", max_hold},
+                        {"step_pulse_ms", pulse}, {"settle_ms", settle}})
+    if (v <= 0) gpio.bad(key, std::to_string(v), "must be positive");
+  if (hold_off <= confirm) gpio.bad("debounce_hold_off_ms", std::to_string(hold_off), "must be longer than debounce_confirm_ms");
+  c.pedal.confirm = msec(confirm);
+  c.pedal.hold_off = msec(hold_off);
+  c.pedal.max_hold = msec(max_hold);
+  c.session.cycle.step_pulse = msec(pulse);
+  c.session.cycle.settle = msec(settle);
+  if (c.gpio_backend != "sim") gpio.bad("backend", "\"" + c.gpio_backend + "\"", "this build knows only \"sim\"");
+  gpio.reject_unknown();
+
+  TableReader pipeline = top.sub("pipeline");
+  pipeline.get("enabled", &c.pipeline);
+  pipeline.reject_unknown();
+
+  TableReader simt = top.sub("sim");
+  std::string species = "spruce", clock = "virtual";
+  simt.get("species", &species);
+  simt.get("seed", &c.seed);
+  simt.get("clock", &clock);
+  if (Result<sim::Species> sp = sim::parse_species(species); sp.is_ok()) c.species = *sp;
+  else simt.bad("species", "\"" + species + "\"", "expected spruce, walnut or honeycomb");
+  if (clock == "virtual" || clock == "real") c.virtual_clock = clock == "virtual";
+  else simt.bad("clock", "\"" + clock + "\"", "expected \"virtual\" or \"real\"");
+  TableReader script = simt.sub("session");
+  SimSessionScript& sc = c.script;
+  script.get("open_at_launch", &sc.open_at_launch);
+  script.get("id", &sc.id);
+  script.get("presses", &sc.presses);
+  script.get("interval_ms", &sc.interval_ms);
+  script.get("bounce_min", &sc.bounce_min);
+  script.get("bounce_max", &sc.bounce_max);
+  script.get("bounce_window_ms", &sc.bounce_window_ms);
+  script.get("exit_when_done", &sc.exit_when_done);
+  if (sc.presses < 0) script.bad("presses", std::to_string(sc.presses), "must not be negative");
+  if (sc.interval_ms <= 0) script.bad("interval_ms", std::to_string(sc.interval_ms), "must be positive");
+  if (sc.bounce_min < 0 || sc.bounce_max < sc.bounce_min)
+    script.bad("bounce_max", std::to_string(sc.bounce_max), "must be at least bounce_min, which must not be negative");
+  script.reject_unknown();
+  TableReader faults = simt.sub("faults");
+  faults.get("camera_timeout_sections", &c.faults.camera_timeout_sections);
+  faults.get("frozen_sections", &c.faults.frozen_sections);
+  faults.get("dropped_sections", &c.faults.dropped_sections);
+  faults.get("storage_error_sections", &c.faults.storage_error_sections);
+  faults.reject_unknown();
+  simt.reject_unknown();
+
+  top.reject_unknown();
+  if (!error.is_ok()) return error;
+  return c;
+}
+
+}  // namespace wood3d::daemon

@@ -1,0 +1,70 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// wood3dd's configuration: a TOML file with every setting of the station.
+// Every key is checked: a wrong type, a value out of range or a key that is
+// not known is an error naming the file, the key and the value
+// ("sim.toml: camera.exposure_us = -5: must be positive").
+// config/sim.toml is the simulated station, documented key by key.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "wood3d/acquisition/png_encoder.h"
+#include "wood3d/acquisition/press_detector.h"
+#include "wood3d/acquisition/session.h"
+#include "wood3d/base/status.h"
+#include "wood3d/hal/camera_settings.h"
+#include "wood3d/sim/specimen.h"
+
+namespace wood3d::daemon {
+
+struct SimSessionScript {
+  bool open_at_launch = true;   // start (or resume) a session when the daemon starts
+  std::string id;               // session id; empty: from the UTC time
+  int presses = 40;             // pedal presses to play (a resumed session plays the rest)
+  std::int64_t interval_ms = 1500;
+  int bounce_min = 2, bounce_max = 5;
+  std::int64_t bounce_window_ms = 3;
+  bool exit_when_done = true;   // finish the session and exit after the last press
+};
+
+struct SimFaults {
+  std::vector<int> camera_timeout_sections;  // these sections time out on every attempt
+  std::vector<int> frozen_sections;          // first frame of these is frozen
+  std::vector<int> dropped_sections;         // a frame is dropped before these
+  std::vector<int> storage_error_sections;   // the PNG write of these fails (a few times)
+};
+
+struct DaemonConfig {
+  std::filesystem::path source;  // the file it came from
+
+  // [storage]
+  std::filesystem::path data_dir = "/var/lib/wood3d";
+  acquisition::PngCompression png = acquisition::PngCompression::kFast;
+
+  // [camera]
+  std::string camera_backend = "sim";
+  hal::CameraSettings camera{};
+
+  // [gpio]
+  std::string gpio_backend = "sim";
+  std::string gpio_chip = "gpiochip0";
+  int pedal_line = 17, microtome_line = 27, step_complete_line = -1;  // -1: none
+  acquisition::PressDetectorConfig pedal{};
+  acquisition::SessionConfig session{};
+
+  // [pipeline]
+  bool pipeline = true;
+
+  // [sim]
+  sim::Species species = sim::Species::kSpruce;
+  std::uint64_t seed = 1;
+  bool virtual_clock = true;
+  SimSessionScript script{};
+  SimFaults faults{};
+};
+
+Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path);
+
+}  // namespace wood3d::daemon

@@ -1,0 +1,120 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "pipeline_worker.h"
+
+#include "wood3d/base/file_util.h"
+#include "wood3d/base/log.h"
+#include "wood3d/pipeline/image_io.h"
+
+namespace wood3d::daemon {
+
+namespace fs = std::filesystem;
+
+PipelineWorker::PipelineWorker(pipeline::PipelineConfig config, fs::path out_dir)
+    : pipeline_(config), out_dir_(std::move(out_dir)) {
+  thread_ = std::thread([this] { loop(); });
+}
+
+PipelineWorker::~PipelineWorker() {
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    closing_ = true;
+  }
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+void PipelineWorker::push(const acquisition::StoredSection& section) {
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    queue_.push_back(section);
+    status_.backlog = queue_.size();
+  }
+  wake_.notify_one();
+}
+
+std::size_t PipelineWorker::backlog() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return queue_.size();
+}
+
+PipelineStatus PipelineWorker::status() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return status_;
+}
+
+void PipelineWorker::loop() {
+  while (true) {
+    acquisition::StoredSection next;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      wake_.wait(lock, [&] { return closing_ || !queue_.empty(); });
+      if (queue_.empty()) return;  // closing, and everything processed
+      next = queue_.front();
+      queue_.pop_front();
+      if (!status_.error.empty()) continue;  // stopped at the first error: drain
+    }
+    const Status st = process(next);
+    const std::lock_guard<std::mutex> lock(mutex_);
+    status_.backlog = queue_.size();
+    if (!st.is_ok() && status_.error.empty()) {
+      status_.error = st.message();
+      log_error("pipeline", st.message());
+    }
+  }
+}
+
+Status PipelineWorker::process(const acquisition::StoredSection& section) {
+  Result<ImageU8> rgb = pipeline::read_image(section.png, 3);
+  if (!rgb.is_ok()) return rgb.status();
+  Result<pipeline::SectionResult> r = pipeline_.push(pipeline::as_mat(*rgb), section.png.filename().string());
+  if (!r.is_ok()) return r.status();
+  const std::string stem = acquisition::SessionStore::section_stem(section.index);
+  fs::create_directories(out_dir_ / "masks");
+  ImageU8 mask;
+  mask.reset(r->mask.cols, r->mask.rows, 1, 0);
+  for (int y = 0; y < r->mask.rows; ++y) std::copy_n(r->mask.ptr<std::uint8_t>(y), r->mask.cols, mask.row(y));
+  WOOD3D_RETURN_IF_ERROR(pipeline::write_png(out_dir_ / "masks" / (stem + ".png"), mask));
+
+  cli::SectionRecord rec;
+  rec.index = section.index;
+  rec.file = "sections/" + section.png.filename().string();
+  rec.to_reference = r->to_reference;
+  rec.confidence = r->confidence;
+  rec.verdict = r->verdict;
+  rec.note = r->note;
+  rec.anomalies = r->anomalies;
+  rec.threshold = r->threshold;
+  rec.raw_threshold = r->raw_threshold;
+  rec.porosity = r->porosity;
+  rec.continuity_registered = r->continuity_registered;
+  rec.continuity_unregistered = r->continuity_unregistered;
+  rec.lumens = static_cast<int>(r->contours.size());
+  rec.timings = r->timings;
+  records_.push_back(rec);
+
+  const std::lock_guard<std::mutex> lock(mutex_);
+  ++status_.processed;
+  status_.last_verdict = stem + " " + pipeline::verdict_name(r->verdict) + (r->note.empty() ? "" : ": " + r->note);
+  return Status::ok();
+}
+
+Status PipelineWorker::finish(const std::string& session_id) {
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    closing_ = true;
+  }
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+  const PipelineStatus st = status();
+  if (!st.error.empty()) return Status(ErrorCode::kInternal, "pipeline stopped: " + st.error);
+  fs::create_directories(out_dir_);
+  WOOD3D_RETURN_IF_ERROR(write_file_atomically(out_dir_ / "transforms.json", cli::transforms_json(records_).dump(2) + "\n"));
+  if (const pipeline::Volume* v = pipeline_.volume(); v != nullptr) {
+    pipeline::NrrdProvenance p;
+    p.fields = {{"software", "wood3dd"}, {"session", session_id}, {"sections", std::to_string(records_.size())}};
+    WOOD3D_RETURN_IF_ERROR(pipeline::write_nrrd(out_dir_ / "volume.nrrd", *v, p));
+  }
+  return Status::ok();
+}
+
+}  // namespace wood3d::daemon

@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// The section pipeline on its own thread, fed from the session's store: the
+// acquisition thread push()es a stored section and goes on; the worker reads
+// it back from disk (so a backlog costs disk, never memory or sections),
+// runs pipeline::SectionPipeline on it and writes, under OUT (the session's
+// pipeline/ folder):
+//   masks/NNNN.png     as each section is processed
+//   transforms.json    and volume.nrrd at finish()
+// On resume the daemon pushes every section already stored first: the
+// pipeline is rebuilt from what is on disk.
+//
+// Thread-safety: push(), backlog(), status() from any thread; finish() once,
+// from the owner. Ownership: owns its thread; joins it on destruction.
+#include <condition_variable>
+#include <deque>
+#include <filesystem>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "report_json.h"
+#include "wood3d/acquisition/session.h"
+#include "wood3d/pipeline/section_pipeline.h"
+
+namespace wood3d::daemon {
+
+struct PipelineStatus {
+  int processed = 0;
+  std::size_t backlog = 0;
+  std::string last_verdict;  // "0007 ok", "0008 low_confidence: ..."
+  std::string error;         // the first error; the worker stops at it
+};
+
+class PipelineWorker final : public acquisition::SectionSink {
+ public:
+  PipelineWorker(pipeline::PipelineConfig config, std::filesystem::path out_dir);
+  ~PipelineWorker() override;
+  PipelineWorker(const PipelineWorker&) = delete;
+  PipelineWorker& operator=(const PipelineWorker&) = delete;
+
+  void push(const acquisition::StoredSection& section) override;
+  std::size_t backlog() const override;
+  PipelineStatus status() const;
+
+  // Processes what is queued, stops the thread, writes transforms.json and
+  // volume.nrrd. The first error of the run, if any.
+  Status finish(const std::string& session_id);
+
+ private:
+  void loop();
+  Status process(const acquisition::StoredSection& section);
+
+  pipeline::SectionPipeline pipeline_;
+  std::filesystem::path out_dir_;
+  std::vector<cli::SectionRecord> records_;  // worker thread only, until joined
+
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<acquisition::StoredSection> queue_;  // guarded by mutex_
+  bool closing_ = false;                          // guarded by mutex_
+  PipelineStatus status_;                         // guarded by mutex_
+  std::thread thread_;
+};
+
+}  // namespace wood3d::daemon

@@ -1,0 +1,217 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "station_daemon.h"
+
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <memory>
+#include <set>
+
+#include "daemon_config.h"
+#include "pipeline_worker.h"
+#include "systemd_notify.h"
+#include "wood3d/acquisition/session.h"
+#include "wood3d/acquisition/session_store.h"
+#include "wood3d/acquisition/storage.h"
+#include "wood3d/base/log.h"
+#include "wood3d/hal/clock.h"
+#include "wood3d/sim/faults.h"
+#include "wood3d/sim/sim_station.h"
+#include "wood3d/sim/virtual_clock.h"
+
+namespace wood3d::daemon {
+namespace {
+
+namespace fs = std::filesystem;
+
+volatile std::sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+// SIGTERM and SIGINT set the stop flag for as long as the daemon runs.
+class StopSignals {
+ public:
+  StopSignals() {
+    struct sigaction sa {};
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    ::sigaction(SIGTERM, &sa, &old_term_);
+    ::sigaction(SIGINT, &sa, &old_int_);
+  }
+  ~StopSignals() {
+    ::sigaction(SIGTERM, &old_term_, nullptr);
+    ::sigaction(SIGINT, &old_int_, nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+
+ private:
+  struct sigaction old_term_ {}, old_int_ {};
+};
+
+std::string utc_session_id() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y%m%d-%H%M%S", &tm);
+  return buf;
+}
+
+// Arms the simulated faults the config asks for when their section comes up.
+class FaultPlan {
+ public:
+  FaultPlan(const SimFaults& f, sim::FaultyCamera& camera, acquisition::FaultyStorage& storage, int attempts)
+      : faults_(f), camera_(camera), storage_(storage), attempts_(attempts) {}
+  void before_turn(int next_index) {
+    if (!armed_.insert(next_index).second) return;
+    auto has = [&](const std::vector<int>& v) { return std::find(v.begin(), v.end(), next_index) != v.end(); };
+    if (has(faults_.camera_timeout_sections)) camera_.timeout_next(attempts_);
+    if (has(faults_.frozen_sections)) camera_.freeze_next(1);
+    if (has(faults_.dropped_sections)) camera_.drop_next(1);
+    if (has(faults_.storage_error_sections)) storage_.fail_writes(3, 1);  // after the cut line: the PNG, three times
+  }
+
+ private:
+  const SimFaults& faults_;
+  sim::FaultyCamera& camera_;
+  acquisition::FaultyStorage& storage_;
+  int attempts_;
+  std::set<int> armed_;
+};
+
+void print_recovery(const acquisition::RecoveryReport& r, const fs::path& dir) {
+  std::printf("wood3dd: resumed %s: %d sections verified", dir.c_str(), r.sections);
+  if (!r.recovered.empty()) std::printf(", %zu recovered from files", r.recovered.size());
+  if (!r.cut_not_imaged.empty()) std::printf(", %zu cut but not imaged (now recorded missing)", r.cut_not_imaged.size());
+  if (r.temporaries_removed > 0) std::printf(", %d unfinished writes removed", r.temporaries_removed);
+  if (r.torn_line_dropped) std::printf(", a torn manifest line dropped");
+  std::printf("\n");
+  for (const std::string& p : r.problems) std::printf("wood3dd: could not recover: %s\n", p.c_str());
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+Status run_daemon(const DaemonOptions& options) {
+  Result<DaemonConfig> loaded = load_daemon_config(options.config);
+  if (!loaded.is_ok()) return loaded.status();
+  DaemonConfig config = std::move(*loaded);
+  if (options.data_dir) config.data_dir = *options.data_dir;
+  std::error_code ec;
+  fs::create_directories(config.data_dir, ec);
+  if (ec) return io_error("create data directory " + config.data_dir.string() + ": " + ec.message());
+
+  acquisition::DiskStorage disk;
+  acquisition::FaultyStorage storage(disk);
+
+  // Resume the open session, or open a new one.
+  std::unique_ptr<acquisition::SessionStore> store;
+  Result<std::optional<fs::path>> open = acquisition::SessionStore::find_open(config.data_dir);
+  if (!open.is_ok()) return open.status();
+  if (open->has_value()) {
+    Result<std::unique_ptr<acquisition::SessionStore>> r = acquisition::SessionStore::resume(storage, **open);
+    if (!r.is_ok()) return r.status();
+    store = std::move(*r);
+    print_recovery(store->recovery(), store->dir());
+  } else if (config.script.open_at_launch) {
+    const std::string id = config.script.id.empty() ? utc_session_id() : config.script.id;
+    nlohmann::ordered_json info = {{"species", sim::species_name(config.species)}, {"seed", config.seed},
+                                   {"camera", config.camera_backend}, {"gpio", config.gpio_backend},
+                                   {"config", config.source.string()}};
+    Result<std::unique_ptr<acquisition::SessionStore>> r = acquisition::SessionStore::create(storage, config.data_dir, id, info);
+    if (!r.is_ok()) return r.status();
+    store = std::move(*r);
+    std::printf("wood3dd: new session %s\n", store->dir().c_str());
+  } else {
+    return failed_precondition("no open session and [sim.session] open_at_launch = false: nothing to do");
+  }
+  store->set_compression(config.png);
+
+  // The simulated station, continuing where the block was left.
+  std::unique_ptr<hal::Clock> clock;
+  if (config.virtual_clock) clock = std::make_unique<sim::VirtualClock>();
+  else clock = std::make_unique<hal::SteadyClock>();
+  sim::SimStationConfig sc;
+  sc.species = config.species;
+  sc.seed = config.seed;
+  sc.width = config.camera.width;
+  sc.height = config.camera.height;
+  sc.already_cut = store->next_index();
+  const int remaining = std::max(0, config.script.presses - store->next_index());
+  sc.pedal = sim::PedalScript::regular(remaining, std::chrono::milliseconds(config.script.interval_ms),
+                                       config.seed + static_cast<std::uint64_t>(store->next_index()));
+  sc.pedal.bounce_min = config.script.bounce_min;
+  sc.pedal.bounce_max = config.script.bounce_max;
+  sc.pedal.bounce_window = std::chrono::milliseconds(config.script.bounce_window_ms);
+  sc.pedal.active_low = config.pedal.active_low;
+  sim::SimStation station(sc, *clock);
+  // The fault wrapper only when the config asks for faults: sidecars name the camera.
+  sim::FaultyCamera faulty_camera(station.camera(), *clock);
+  const SimFaults& f = config.faults;
+  const bool camera_faults = !f.camera_timeout_sections.empty() || !f.frozen_sections.empty() || !f.dropped_sections.empty();
+  hal::Camera& camera = camera_faults ? static_cast<hal::Camera&>(faulty_camera) : station.camera();
+  WOOD3D_RETURN_IF_ERROR(camera.configure(config.camera).with_context("camera"));
+  WOOD3D_RETURN_IF_ERROR(camera.start().with_context("camera"));
+  acquisition::PressDetector pedal(station.pedal(), *clock, config.pedal);
+
+  pipeline::PipelineConfig pc;
+  pc.keep_registered_rgb = false;
+  std::unique_ptr<PipelineWorker> worker;
+  if (config.pipeline) {
+    worker = std::make_unique<PipelineWorker>(pc, store->dir() / "pipeline");
+    for (const acquisition::StoredSection& s : store->sections()) worker->push(s);  // re-feed what is stored
+  }
+  acquisition::Session session(pedal, station.microtome(), camera, *clock, &station.step_sensor(), *store,
+                               worker.get(), config.session);
+  FaultPlan faults(config.faults, faulty_camera, storage, config.session.cycle.capture_attempts);
+
+  const StopSignals signals;
+  notify_systemd("READY=1\nSTATUS=armed: session " + store->id());
+  const std::vector<hal::Nanos> presses = station.pedal().press_times();
+  const hal::Nanos script_end = (presses.empty() ? hal::Nanos::zero() : presses.back()) + std::chrono::seconds(3);
+  Status failure;
+  int last_reported = -1;
+  while (g_stop == 0) {
+    faults.before_turn(store->next_index());
+    const Status turn = session.run_turn();
+    if (!turn.is_ok()) {
+      failure = turn;
+      break;
+    }
+    const acquisition::SessionStatus st = session.status();
+    notify_systemd("WATCHDOG=1");
+    if (st.sections + st.missing != last_reported) {
+      last_reported = st.sections + st.missing;
+      notify_systemd("STATUS=" + std::string(acquisition::session_state_name(st.state)) + ": " +
+                     std::to_string(st.sections) + " sections, " + std::to_string(st.missing) + " missing");
+    }
+    if (config.script.exit_when_done && clock->now() >= script_end) break;
+  }
+  notify_systemd("STOPPING=1");
+
+  const acquisition::SessionStatus st = session.status();
+  Status pipeline_status;
+  if (worker) pipeline_status = worker->finish(store->id());
+  if (!failure.is_ok()) {
+    log_error("wood3dd", "session " + store->id() + " stopped: " + failure.message());
+    return failure;
+  }
+  if (g_stop != 0) {
+    std::printf("wood3dd: stopped by signal; session %s stays open (%d sections, %d missing) and resumes at the next start\n",
+                store->dir().c_str(), st.sections, st.missing);
+    return Status::ok();
+  }
+  WOOD3D_RETURN_IF_ERROR(pipeline_status);
+  WOOD3D_RETURN_IF_ERROR(store->finish({{"sections", store->sections().size()}, {"missing", store->missing().size()},
+                                        {"ignored_presses", st.ignored_presses}, {"camera_restarts", st.camera_restarts}}));
+  std::printf("wood3dd: session %s finished: %zu sections stored, %zu missing, %d presses ignored, %d microtome steps this run\n",
+              store->dir().c_str(), store->sections().size(), store->missing().size(), st.ignored_presses,
+              station.microtome().pulse_count());
+  for (const acquisition::MissingSection& m : store->missing())
+    std::printf("wood3dd:   section %04d missing: %s\n", m.index, m.reason.c_str());
+  if (worker)
+    std::printf("wood3dd: pipeline outputs in %s (masks/, transforms.json, volume.nrrd)\n", (store->dir() / "pipeline").c_str());
+  return Status::ok();
+}
+
+}  // namespace wood3d::daemon

@@ -64,3 +64,13 @@ add_test(NAME cli.simulate_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/simulate_end_to_end.sh $<TARGET_FILE:wood3d>)
 add_test(NAME cli.process_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/process_end_to_end.sh $<TARGET_FILE:wood3d>)
+
+# wood3dd end to end on the simulated station: presses, faults, bad configs;
+# and twenty SIGKILLs across one session.
+add_test(NAME daemon.session_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/daemon_session.sh $<TARGET_FILE:wood3dd>
+          ${PROJECT_SOURCE_DIR}/config/sim.toml ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_session.py)
+add_test(NAME daemon.kill9_resume
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/kill9.sh $<TARGET_FILE:wood3dd>
+          ${PROJECT_SOURCE_DIR}/config/sim.toml ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_session.py 20)
+set_tests_properties(daemon.session_end_to_end daemon.kill9_resume PROPERTIES TIMEOUT 900)

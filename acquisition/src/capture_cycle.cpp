@@ -46,7 +46,8 @@ Result<hal::Frame> CaptureCycle::capture_with_retries(int* attempts) {
     WOOD3D_RETURN_IF_ERROR(camera_.restart());
   }
   *attempts = config_.capture_attempts;
-  return last;
+  return Status(last.code(), last.message() + " (timed out " + std::to_string(config_.capture_attempts) +
+                                 " times, the camera restarted after each)");
 }
 
 Result<CycleOutcome> CaptureCycle::run_once(hal::Nanos press_timeout, const BeforeStep& before_step) {

@@ -92,6 +92,9 @@ std::chrono::milliseconds msec(std::int64_t v) { return std::chrono::millisecond
 Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   toml::table root;
   const std::string file = path.filename().string();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    return not_found("config " + path.string() + ": No such file (or not a regular file)");
   try {
     root = toml::parse_file(path.string());
   } catch (const toml::parse_error& e) {

@@ -161,7 +161,8 @@ Status run_daemon(const DaemonOptions& options) {
     worker = std::make_unique<PipelineWorker>(pc, store->dir() / "pipeline");
     for (const acquisition::StoredSection& s : store->sections()) worker->push(s);  // re-feed what is stored
   }
-  acquisition::Session session(pedal, station.microtome(), camera, *clock, &station.step_sensor(), *store,
+  hal::EdgeInput* step_complete = config.step_complete_line >= 0 ? &station.step_sensor() : nullptr;
+  acquisition::Session session(pedal, station.microtome(), camera, *clock, step_complete, *store,
                                worker.get(), config.session);
   FaultPlan faults(config.faults, faulty_camera, storage, config.session.cycle.capture_attempts);
 

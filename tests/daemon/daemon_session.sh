@@ -1,0 +1,82 @@
+#!/usr/bin/env bash
+# wood3dd end to end on the simulated station: 60 bouncy presses give 60
+# microtome steps and 60 stored sections with the fixed settings and the
+# pipeline's outputs; injected camera timeouts, a frozen frame, a dropped
+# frame and a failing disk behave as specified; bad configs are refused
+# with the key named. Usage: daemon_session.sh WOOD3DD CONFIG CHECKER
+set -u
+wood3dd=$1 config=$2 check=$3
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+
+# A config derived from the shipped one: edit(KEY_REGEX, NEW_LINE).
+derive() {  # derive OUT sed-expression...
+  local out=$1; shift
+  cp "$config" "$out"
+  for e in "$@"; do sed -i "$e" "$out"; done
+}
+
+# --- 60 presses with contact bounce -------------------------------------
+derive "$work/sixty.toml" 's/^presses = .*/presses = 60/' 's/^id = .*/id = "sixty"/' \
+  's/^bounce_min = .*/bounce_min = 4/' 's/^bounce_max = .*/bounce_max = 6/'
+out=$("$wood3dd" --config "$work/sixty.toml" --data-dir "$work/data" 2>&1) || fail "daemon failed: $out"
+grep -q "60 sections stored, 0 missing, 0 presses ignored, 60 microtome steps" <<<"$out" || fail "summary: $out"
+s="$work/data/sessions/sixty"
+python3 "$check" "$s" --finished >"$work/sixty.json" || fail "session check"
+python3 - "$work/sixty.json" "$s" <<'PY' || fail "sixty: contents"
+import json, os, sys
+r = json.load(open(sys.argv[1])); s = sys.argv[2]
+assert r["sections"] == list(range(60)), r
+assert r["missing"] == []
+side = json.load(open(os.path.join(s, "sections/0042.json")))
+assert side["applied_settings"]["gamma"] == 0.6 and side["applied_settings"]["saturation"] == 1.5, side
+assert side["times_ms"]["step_done"] - side["times_ms"]["step_pulse"] >= 400, side["times_ms"]  # the microtome's step time
+t = json.load(open(os.path.join(s, "pipeline/transforms.json")))
+assert len(t["sections"]) == 60, len(t["sections"])
+assert sum(1 for x in t["sections"] if x["verdict"] == "failed") == 0
+assert len(os.listdir(os.path.join(s, "pipeline/masks"))) == 60
+head = open(os.path.join(s, "pipeline/volume.nrrd"), "rb").read(400).decode("latin-1")
+assert "sizes: 1280 1024 60" in head, head
+PY
+
+# --- faults ---------------------------------------------------------------
+derive "$work/faults.toml" 's/^presses = .*/presses = 12/' 's/^id = .*/id = "faults"/' \
+  's/^camera_timeout_sections = .*/camera_timeout_sections = [3]/' 's/^frozen_sections = .*/frozen_sections = [5]/' \
+  's/^dropped_sections = .*/dropped_sections = [7]/' 's/^storage_error_sections = .*/storage_error_sections = [9]/' \
+  's/^interval_ms = .*/interval_ms = 8000/'
+out=$("$wood3dd" --config "$work/faults.toml" --data-dir "$work/data" 2>&1) || fail "faults run failed: $out"
+grep -q "section 0003 missing: cut, not imaged" <<<"$out" || fail "camera timeouts not reported: $out"
+grep -q "paused until it can be" <<<"$out" || fail "storage error did not pause: $out"
+s="$work/data/sessions/faults"
+python3 "$check" "$s" --finished >"$work/faults.json" || fail "faults session check"
+python3 - "$work/faults.json" "$s" <<'PY' || fail "faults: contents"
+import json, os, sys
+r = json.load(open(sys.argv[1])); s = sys.argv[2]
+assert r["sections"] == [i for i in range(12) if i != 3], r
+assert [m["index"] for m in r["missing"]] == [3] and "timed out" in r["missing"][0]["reason"], r["missing"]
+five = json.load(open(os.path.join(s, "sections/0005.json")))["verdicts"]
+assert len(five["rejected_frames"]) == 1 and "frozen" in five["rejected_frames"][0], five
+seven = json.load(open(os.path.join(s, "sections/0007.json")))["verdicts"]
+assert seven["sequence_gap"] == 1, seven
+PY
+
+# --- bad configs ------------------------------------------------------------
+expect_error() {  # expect_error "message part" config-file
+  local want=$1 file=$2 out
+  out=$("$wood3dd" --config "$file" --data-dir "$work/bad" 2>&1) && fail "accepted $file"
+  grep -q -- "$want" <<<"$out" || fail "message for $file lacks '$want': $out"
+}
+derive "$work/unknown.toml" 's/^exposure_us = /exposur_us = /'
+expect_error "unknown key 'camera.exposur_us'" "$work/unknown.toml"
+derive "$work/type.toml" 's/^gamma = .*/gamma = "high"/'
+expect_error "camera.gamma = 'high': expected a number" "$work/type.toml"
+derive "$work/range.toml" 's/^exposure_us = .*/exposure_us = -5/'
+expect_error "exposure_us = -5" "$work/range.toml"
+derive "$work/species.toml" 's/^species = .*/species = "oak"/'
+expect_error 'sim.species = "oak"' "$work/species.toml"
+printf '[camera\nwidth = 3\n' >"$work/syntax.toml"
+expect_error "syntax.toml:1" "$work/syntax.toml"
+expect_error "No such file" "$work/absent.toml"
+[ -e "$work/bad/sessions" ] && [ -n "$(ls "$work/bad/sessions")" ] && fail "a bad config left a session behind"
+echo "daemon_session: all checks passed"

@@ -9,3 +9,7 @@ target_link_libraries(bench_render PRIVATE wood3d_sim wood3d_pipeline benchmark:
 # on a simulated stack, with its per-section timings (see docs/pipeline.md).
 add_executable(eval_pipeline eval_pipeline.cpp)
 target_link_libraries(eval_pipeline PRIVATE wood3d_sim wood3d_pipeline opencv_imgproc wood3d_warnings)
+
+# The daemon's per-cycle overhead and the durable persist of a section.
+add_executable(bench_daemon bench_daemon.cpp)
+target_link_libraries(bench_daemon PRIVATE wood3d_acquisition wood3d_sim benchmark::benchmark wood3d_warnings)

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include "wood3d/acquisition/session.h"
 
+#include <chrono>
 #include <cstdio>
 
 #include "wood3d/acquisition/png_encoder.h"
@@ -58,9 +59,13 @@ void Session::note_verdict(const std::string& v) {
 }
 
 Status Session::run_turn() {
+  const auto started = std::chrono::steady_clock::now();
+  const int stored_before = status().sections;
   const Status turn = turn_once();
+  const double wall = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
   const std::lock_guard<std::mutex> lock(mutex_);
   status_.camera_restarts = cycle_.restarts();
+  if (status_.sections != stored_before) status_.last_cycle_ms = wall;
   return turn;
 }
 
@@ -221,9 +226,12 @@ Status Session::handle_frame(int index, const CycleOutcome& cycle, hal::Frame fr
   sidecar["verdicts"] = verdicts;
 
   set_state(SessionState::kPersisting);
+  const auto persist_start = std::chrono::steady_clock::now();
   WOOD3D_RETURN_IF_ERROR(persist(index, frame.rgb, sidecar));
   {
     const std::lock_guard<std::mutex> lock(mutex_);
+    status_.last_persist_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - persist_start).count();
     ++status_.sections;
     status_.last_verdicts.push_back(SessionStore::section_stem(index) + " stored");
     if (status_.last_verdicts.size() > 10) status_.last_verdicts.erase(status_.last_verdicts.begin());

@@ -63,6 +63,9 @@ struct SessionStatus {
   std::string paused_reason;  // while Paused
   std::string last_error;
   std::vector<std::string> last_verdicts;  // newest last, at most 10
+  // Wall time of the last stored section's cycle, and of its persisting
+  // (the rest is the daemon's overhead plus exposure, step and settle).
+  double last_cycle_ms = 0, last_persist_ms = 0;
 };
 
 class Session {

@@ -1,5 +1,7 @@
 # daemon: the `wood3d` command-line tool (and, later, the `wood3dd` daemon).
 # The commands live in a library so the tests can call them directly.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(wood3d_cli
   src/simulate_command.cpp
   src/json_forms.cpp
@@ -8,11 +10,12 @@ add_library(wood3d_cli
   src/interrupt_guard.cpp
   src/previews.cpp
   src/report_json.cpp
+  src/ctl_command.cpp
 )
 target_include_directories(wood3d_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wood3d_cli
   PUBLIC wood3d_acquisition wood3d_sim wood3d_pipeline
-  PRIVATE nlohmann_json::nlohmann_json opencv_imgproc wood3d_warnings)
+  PRIVATE nlohmann_json::nlohmann_json opencv_imgproc PkgConfig::HTTPLIB wood3d_warnings)
 
 add_executable(wood3d src/wood3d_main.cpp)
 target_link_libraries(wood3d PRIVATE wood3d_cli CLI11::CLI11 wood3d_warnings)
@@ -27,11 +30,12 @@ add_library(wood3d_daemon
   src/pipeline_worker.cpp
   src/station_daemon.cpp
   src/systemd_notify.cpp
+  src/control_server.cpp
 )
 target_include_directories(wood3d_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wood3d_daemon
   PUBLIC wood3d_cli wood3d_acquisition wood3d_sim wood3d_pipeline
-  PRIVATE PkgConfig::SYSTEMD opencv_core wood3d_warnings)
+  PRIVATE PkgConfig::SYSTEMD PkgConfig::HTTPLIB opencv_core wood3d_warnings)
 if(TARGET tomlplusplus::tomlplusplus)
   target_link_libraries(wood3d_daemon PRIVATE tomlplusplus::tomlplusplus)
 endif()

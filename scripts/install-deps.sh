@@ -12,7 +12,7 @@ packages=(
   libgpiod-dev             # libgpiod 1.6 (v1 API): pedal and microtome lines
   libsystemd-dev           # sd_notify for the daemon
   libgtest-dev libbenchmark-dev
-  libcli11-dev nlohmann-json3-dev libtomlplusplus-dev zlib1g-dev
+  libcli11-dev nlohmann-json3-dev libtomlplusplus-dev zlib1g-dev libcpp-httplib-dev curl
 )
 
 missing=()

@@ -73,4 +73,7 @@ add_test(NAME daemon.session_end_to_end
 add_test(NAME daemon.kill9_resume
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/kill9.sh $<TARGET_FILE:wood3dd>
           ${PROJECT_SOURCE_DIR}/config/sim.toml ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_session.py 20)
-set_tests_properties(daemon.session_end_to_end daemon.kill9_resume PROPERTIES TIMEOUT 900)
+add_test(NAME daemon.control_api
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/control_api.sh $<TARGET_FILE:wood3dd> $<TARGET_FILE:wood3d>
+          ${PROJECT_SOURCE_DIR}/config/sim.toml)
+set_tests_properties(daemon.session_end_to_end daemon.kill9_resume daemon.control_api PROPERTIES TIMEOUT 900)

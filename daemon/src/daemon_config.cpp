@@ -177,6 +177,17 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   pipeline.get("enabled", &c.pipeline);
   pipeline.reject_unknown();
 
+  TableReader control = top.sub("control");
+  std::string token_file;
+  control.get("enabled", &c.control);
+  control.get("listen", &c.listen);
+  control.get("port", &c.port);
+  control.get("token_file", &token_file);
+  c.token_file = token_file;
+  if (c.port < 0 || c.port > 65535) control.bad("port", std::to_string(c.port), "must be 0..65535");
+  if (c.listen.empty()) control.bad("listen", "\"\"", "must be an address such as 127.0.0.1");
+  control.reject_unknown();
+
   TableReader simt = top.sub("sim");
   std::string species = "spruce", clock = "virtual";
   simt.get("species", &species);

@@ -57,6 +57,12 @@ struct DaemonConfig {
   // [pipeline]
   bool pipeline = true;
 
+  // [control]
+  bool control = true;
+  std::string listen = "127.0.0.1";
+  int port = 8733;                   // 0: any free port (written to DATA_DIR/control.json)
+  std::filesystem::path token_file;  // empty: DATA_DIR/token
+
   // [sim]
   sim::Species species = sim::Species::kSpruce;
   std::uint64_t seed = 1;

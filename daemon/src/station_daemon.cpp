@@ -6,13 +6,18 @@
 #include <ctime>
 #include <memory>
 #include <set>
+#include <thread>
 
+#include <unistd.h>
+
+#include "control_server.h"
 #include "daemon_config.h"
 #include "pipeline_worker.h"
 #include "systemd_notify.h"
 #include "wood3d/acquisition/session.h"
 #include "wood3d/acquisition/session_store.h"
 #include "wood3d/acquisition/storage.h"
+#include "wood3d/base/file_util.h"
 #include "wood3d/base/log.h"
 #include "wood3d/hal/clock.h"
 #include "wood3d/sim/faults.h"
@@ -23,6 +28,8 @@ namespace wood3d::daemon {
 namespace {
 
 namespace fs = std::filesystem;
+using ordered_json = nlohmann::ordered_json;
+using acquisition::Storage;
 
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
@@ -92,54 +99,56 @@ void print_recovery(const acquisition::RecoveryReport& r, const fs::path& dir) {
 
 }  // namespace
 
-Status run_daemon(const DaemonOptions& options) {
-  Result<DaemonConfig> loaded = load_daemon_config(options.config);
-  if (!loaded.is_ok()) return loaded.status();
-  DaemonConfig config = std::move(*loaded);
-  if (options.data_dir) config.data_dir = *options.data_dir;
-  std::error_code ec;
-  fs::create_directories(config.data_dir, ec);
-  if (ec) return io_error("create data directory " + config.data_dir.string() + ": " + ec.message());
+namespace {
 
-  acquisition::DiskStorage disk;
-  acquisition::FaultyStorage storage(disk);
+// How one session's run ended.
+enum class SessionEnd { kScriptDone, kStopped, kFinishRequested, kSignal };
 
-  // Resume the open session, or open a new one.
-  std::unique_ptr<acquisition::SessionStore> store;
-  Result<std::optional<fs::path>> open = acquisition::SessionStore::find_open(config.data_dir);
-  if (!open.is_ok()) return open.status();
-  if (open->has_value()) {
-    Result<std::unique_ptr<acquisition::SessionStore>> r = acquisition::SessionStore::resume(storage, **open);
-    if (!r.is_ok()) return r.status();
-    store = std::move(*r);
-    print_recovery(store->recovery(), store->dir());
-  } else if (config.script.open_at_launch) {
-    const std::string id = config.script.id.empty() ? utc_session_id() : config.script.id;
-    nlohmann::ordered_json info = {{"species", sim::species_name(config.species)}, {"seed", config.seed},
-                                   {"camera", config.camera_backend}, {"gpio", config.gpio_backend},
-                                   {"config", config.source.string()}};
-    Result<std::unique_ptr<acquisition::SessionStore>> r = acquisition::SessionStore::create(storage, config.data_dir, id, info);
-    if (!r.is_ok()) return r.status();
-    store = std::move(*r);
-    std::printf("wood3dd: new session %s\n", store->dir().c_str());
+ordered_json status_json(const acquisition::SessionStatus& st, const PipelineWorker* worker, const fs::path& data_dir,
+                         Storage& storage) {
+  ordered_json j;
+  j["state"] = acquisition::session_state_name(st.state);
+  j["session"] = st.session_id;
+  j["sections"] = st.sections;
+  j["missing"] = st.missing;
+  j["ignored_presses"] = st.ignored_presses;
+  j["camera_restarts"] = st.camera_restarts;
+  j["paused_reason"] = st.paused_reason;
+  j["last_error"] = st.last_error;
+  j["last_verdicts"] = st.last_verdicts;
+  j["last_cycle_ms"] = st.last_cycle_ms;
+  j["last_persist_ms"] = st.last_persist_ms;
+  if (worker != nullptr) {
+    const PipelineStatus p = worker->status();
+    j["backlog"] = p.backlog;
+    j["pipeline"] = {{"processed", p.processed}, {"last_verdict", p.last_verdict}, {"error", p.error}};
   } else {
-    return failed_precondition("no open session and [sim.session] open_at_launch = false: nothing to do");
+    j["backlog"] = 0;
   }
-  store->set_compression(config.png);
+  const Result<std::uint64_t> free = storage.free_bytes(data_dir);
+  j["free_disk_bytes"] = free.is_ok() ? ordered_json(*free) : ordered_json(nullptr);
+  return j;
+}
 
+// Runs the station on one session until the script is done, a command or a
+// signal stops it, or an error ends it.
+Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionStore& store, acquisition::FaultyStorage& storage,
+                               ControlState* control) {
   // The simulated station, continuing where the block was left.
   std::unique_ptr<hal::Clock> clock;
   if (config.virtual_clock) clock = std::make_unique<sim::VirtualClock>();
   else clock = std::make_unique<hal::SteadyClock>();
   sim::SimStationConfig sc;
   sc.species = config.species;
+  if (const ordered_json info = store.info(); info.contains("species") && info["species"].is_string())
+    if (Result<sim::Species> sp = sim::parse_species(info["species"].get<std::string>()); sp.is_ok()) sc.species = *sp;
   sc.seed = config.seed;
   sc.width = config.camera.width;
   sc.height = config.camera.height;
-  sc.already_cut = store->next_index();
-  const int remaining = std::max(0, config.script.presses - store->next_index());
+  sc.already_cut = store.next_index();
+  const int remaining = std::max(0, config.script.presses - store.next_index());
   sc.pedal = sim::PedalScript::regular(remaining, std::chrono::milliseconds(config.script.interval_ms),
-                                       config.seed + static_cast<std::uint64_t>(store->next_index()));
+                                       config.seed + static_cast<std::uint64_t>(store.next_index()));
   sc.pedal.bounce_min = config.script.bounce_min;
   sc.pedal.bounce_max = config.script.bounce_max;
   sc.pedal.bounce_window = std::chrono::milliseconds(config.script.bounce_window_ms);
@@ -158,22 +167,38 @@ Status run_daemon(const DaemonOptions& options) {
   pc.keep_registered_rgb = false;
   std::unique_ptr<PipelineWorker> worker;
   if (config.pipeline) {
-    worker = std::make_unique<PipelineWorker>(pc, store->dir() / "pipeline");
-    for (const acquisition::StoredSection& s : store->sections()) worker->push(s);  // re-feed what is stored
+    worker = std::make_unique<PipelineWorker>(pc, store.dir() / "pipeline");
+    for (const acquisition::StoredSection& s : store.sections()) worker->push(s);  // re-feed what is stored
   }
   hal::EdgeInput* step_complete = config.step_complete_line >= 0 ? &station.step_sensor() : nullptr;
-  acquisition::Session session(pedal, station.microtome(), camera, *clock, step_complete, *store,
-                               worker.get(), config.session);
+  acquisition::Session session(pedal, station.microtome(), camera, *clock, step_complete, store, worker.get(),
+                               config.session);
   FaultPlan faults(config.faults, faulty_camera, storage, config.session.cycle.capture_attempts);
 
-  const StopSignals signals;
-  notify_systemd("READY=1\nSTATUS=armed: session " + store->id());
+  notify_systemd("READY=1\nSTATUS=armed: session " + store.id());
   const std::vector<hal::Nanos> presses = station.pedal().press_times();
   const hal::Nanos script_end = (presses.empty() ? hal::Nanos::zero() : presses.back()) + std::chrono::seconds(3);
   Status failure;
+  SessionEnd end = SessionEnd::kSignal;
   int last_reported = -1;
-  while (g_stop == 0) {
-    faults.before_turn(store->next_index());
+  while (true) {
+    if (g_stop != 0) {
+      end = SessionEnd::kSignal;
+      break;
+    }
+    if (control != nullptr) {
+      if (std::optional<PendingCommand> c = control->take()) {
+        if (c->command == Command::kStop) {
+          end = SessionEnd::kStopped;
+          break;
+        }
+        if (c->command == Command::kFinish) {
+          end = SessionEnd::kFinishRequested;
+          break;
+        }
+      }
+    }
+    faults.before_turn(store.next_index());
     const Status turn = session.run_turn();
     if (!turn.is_ok()) {
       failure = turn;
@@ -181,37 +206,128 @@ Status run_daemon(const DaemonOptions& options) {
     }
     const acquisition::SessionStatus st = session.status();
     notify_systemd("WATCHDOG=1");
+    if (control != nullptr) control->publish(status_json(st, worker.get(), config.data_dir, storage), true);
     if (st.sections + st.missing != last_reported) {
       last_reported = st.sections + st.missing;
       notify_systemd("STATUS=" + std::string(acquisition::session_state_name(st.state)) + ": " +
                      std::to_string(st.sections) + " sections, " + std::to_string(st.missing) + " missing");
     }
-    if (config.script.exit_when_done && clock->now() >= script_end) break;
+    if (clock->now() >= script_end) {
+      if (config.script.exit_when_done) {
+        end = SessionEnd::kScriptDone;
+        break;
+      }
+      // Virtual time with nothing left to play: do not spin.
+      if (config.virtual_clock) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
   }
-  notify_systemd("STOPPING=1");
 
   const acquisition::SessionStatus st = session.status();
   Status pipeline_status;
-  if (worker) pipeline_status = worker->finish(store->id());
+  if (worker) pipeline_status = worker->finish(store.id());
   if (!failure.is_ok()) {
-    log_error("wood3dd", "session " + store->id() + " stopped: " + failure.message());
+    log_error("wood3dd", "session " + store.id() + " stopped: " + failure.message());
     return failure;
   }
-  if (g_stop != 0) {
-    std::printf("wood3dd: stopped by signal; session %s stays open (%d sections, %d missing) and resumes at the next start\n",
-                store->dir().c_str(), st.sections, st.missing);
-    return Status::ok();
+  if (end == SessionEnd::kSignal || end == SessionEnd::kStopped) {
+    std::printf("wood3dd: %s; session %s stays open (%d sections, %d missing) and resumes at the next start\n",
+                end == SessionEnd::kSignal ? "stopped by signal" : "stopped on request", store.dir().c_str(), st.sections,
+                st.missing);
+    std::fflush(stdout);
+    return end;
   }
   WOOD3D_RETURN_IF_ERROR(pipeline_status);
-  WOOD3D_RETURN_IF_ERROR(store->finish({{"sections", store->sections().size()}, {"missing", store->missing().size()},
-                                        {"ignored_presses", st.ignored_presses}, {"camera_restarts", st.camera_restarts}}));
+  WOOD3D_RETURN_IF_ERROR(store.finish({{"sections", store.sections().size()}, {"missing", store.missing().size()},
+                                       {"ignored_presses", st.ignored_presses}, {"camera_restarts", st.camera_restarts}}));
   std::printf("wood3dd: session %s finished: %zu sections stored, %zu missing, %d presses ignored, %d microtome steps this run\n",
-              store->dir().c_str(), store->sections().size(), store->missing().size(), st.ignored_presses,
+              store.dir().c_str(), store.sections().size(), store.missing().size(), st.ignored_presses,
               station.microtome().pulse_count());
-  for (const acquisition::MissingSection& m : store->missing())
+  for (const acquisition::MissingSection& m : store.missing())
     std::printf("wood3dd:   section %04d missing: %s\n", m.index, m.reason.c_str());
   if (worker)
-    std::printf("wood3dd: pipeline outputs in %s (masks/, transforms.json, volume.nrrd)\n", (store->dir() / "pipeline").c_str());
+    std::printf("wood3dd: pipeline outputs in %s (masks/, transforms.json, volume.nrrd)\n", (store.dir() / "pipeline").c_str());
+  std::fflush(stdout);
+  return end;
+}
+
+}  // namespace
+
+Status run_daemon(const DaemonOptions& options) {
+  Result<DaemonConfig> loaded = load_daemon_config(options.config);
+  if (!loaded.is_ok()) return loaded.status();
+  DaemonConfig config = std::move(*loaded);
+  if (options.data_dir) config.data_dir = *options.data_dir;
+  std::error_code ec;
+  fs::create_directories(config.data_dir, ec);
+  if (ec) return io_error("create data directory " + config.data_dir.string() + ": " + ec.message());
+
+  acquisition::DiskStorage disk;
+  acquisition::FaultyStorage storage(disk);
+  const StopSignals signals;
+
+  // The control API, when enabled; its address and token go to the data directory.
+  ControlState control;
+  std::unique_ptr<ControlServer> server;
+  if (config.control) {
+    const fs::path token_file = config.token_file.empty() ? config.data_dir / "token" : config.token_file;
+    Result<std::string> token = load_or_create_token(token_file);
+    if (!token.is_ok()) return token.status();
+    server = std::make_unique<ControlServer>(control, config.data_dir, *token);
+    WOOD3D_RETURN_IF_ERROR(server->start(config.listen, config.port));
+    const std::string url = "http://" + config.listen + ":" + std::to_string(server->port());
+    WOOD3D_RETURN_IF_ERROR(write_file_atomically(
+        config.data_dir / "control.json",
+        ordered_json{{"url", url}, {"token_file", fs::absolute(token_file).string()}, {"pid", ::getpid()}}.dump(2) + "\n"));
+    std::printf("wood3dd: control API on %s (token in %s)\n", url.c_str(), token_file.c_str());
+    std::fflush(stdout);
+  }
+
+  bool auto_open = true;  // at start: resume the open session, or open one if the config says so
+  while (g_stop == 0) {
+    std::unique_ptr<acquisition::SessionStore> store;
+    std::optional<PendingCommand> start;
+    if (!auto_open) {
+      start = control.take();
+      if (!start || start->command != Command::kStart) {
+        control.publish({{"state", "idle"}, {"session", nullptr}}, false);
+        notify_systemd("WATCHDOG=1\nSTATUS=idle: no session");
+        if (!config.control) break;  // nobody can start one
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        continue;
+      }
+    }
+    Result<std::optional<fs::path>> open = acquisition::SessionStore::find_open(config.data_dir);
+    if (!open.is_ok()) return open.status();
+    if (open->has_value()) {
+      Result<std::unique_ptr<acquisition::SessionStore>> r = acquisition::SessionStore::resume(storage, **open);
+      if (!r.is_ok()) return r.status();
+      store = std::move(*r);
+      print_recovery(store->recovery(), store->dir());
+    } else if (start || config.script.open_at_launch) {
+      const std::string id = (!start && !config.script.id.empty()) ? config.script.id : utc_session_id();
+      ordered_json info = {{"species", sim::species_name(config.species)}, {"seed", config.seed},
+                           {"camera", config.camera_backend}, {"gpio", config.gpio_backend},
+                           {"config", config.source.string()}};
+      if (start)
+        for (auto it = start->info.begin(); it != start->info.end(); ++it) info[it.key()] = it.value();
+      Result<std::unique_ptr<acquisition::SessionStore>> r = acquisition::SessionStore::create(storage, config.data_dir, id, info);
+      if (!r.is_ok()) return r.status();
+      store = std::move(*r);
+      std::printf("wood3dd: new session %s\n", store->dir().c_str());
+      std::fflush(stdout);
+    } else {
+      auto_open = false;  // wait for a start command
+      continue;
+    }
+    auto_open = false;
+    store->set_compression(config.png);
+    Result<SessionEnd> end = run_session(config, *store, storage, config.control ? &control : nullptr);
+    if (!end.is_ok()) return end.status();
+    if (*end == SessionEnd::kScriptDone && config.script.exit_when_done) break;
+    if (*end == SessionEnd::kSignal) break;
+  }
+  notify_systemd("STOPPING=1");
+  if (server) server->stop();
   return Status::ok();
 }
 

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <string>
 
+#include "wood3d/daemon/ctl_command.h"
 #include "wood3d/daemon/process_command.h"
 #include "wood3d/daemon/simulate_command.h"
 
@@ -75,6 +76,16 @@ int main(int argc, char** argv) {
                       "Sections between registration keyframes")
       ->capture_default_str();
 
+  wood3d::cli::CtlOptions ctl;
+  CLI::App* ctl_cmd = app.add_subcommand("ctl", "Talk to a running wood3dd: status | start | stop | finish | sessions");
+  ctl_cmd->add_option("command", ctl.command, "status | start | stop | finish | sessions")->required();
+  ctl_cmd->add_option("--data-dir", ctl.data_dir, "the daemon's data directory (finds its URL and token there)");
+  ctl_cmd->add_option("--url", ctl.url, "the daemon's control URL, e.g. http://127.0.0.1:8733");
+  ctl_cmd->add_option("--token-file", ctl.token_file, "the daemon's token file");
+  ctl_cmd->add_option("--species", ctl.species, "start: spruce | walnut | honeycomb");
+  ctl_cmd->add_option("--specimen", ctl.specimen, "start: the specimen's name or label");
+  ctl_cmd->add_option("--notes", ctl.notes, "start: free text kept with the session");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -128,5 +139,6 @@ int main(int argc, char** argv) {
                   proc.output.c_str(), done.volume_width, done.volume_height, done.volume_depth);
     return report(s);
   }
+  if (ctl_cmd->parsed()) return report(wood3d::cli::run_ctl(ctl));
   return 0;
 }

@@ -14,6 +14,7 @@ fail() { echo "FAIL: $*"; exit 1; }
 derive() {  # derive OUT sed-expression...
   local out=$1; shift
   cp "$config" "$out"
+  sed -i "s/^port = .*/port = 0/" "$out"  # tests run side by side: any free port
   for e in "$@"; do sed -i "$e" "$out"; done
 }
 

@@ -12,7 +12,7 @@ trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
 presses=60
 cp "$config" "$work/k.toml"
-sed -i "s/^presses = .*/presses = $presses/; s/^id = .*/id = \"kill9\"/" "$work/k.toml"
+sed -i "s/^presses = .*/presses = $presses/; s/^id = .*/id = \"kill9\"/; s/^port = .*/port = 0/" "$work/k.toml"
 s="$work/data/sessions/kill9"
 RANDOM=${WOOD3D_KILL_SEED:-7}
 stored_before="[]"

@@ -1,0 +1,232 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "control_server.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <fstream>
+
+#include <httplib.h>
+
+#include "wood3d/base/file_util.h"
+#include "wood3d/base/log.h"
+
+namespace wood3d::daemon {
+
+namespace fs = std::filesystem;
+using ordered_json = nlohmann::ordered_json;
+
+void ControlState::publish(ordered_json status, bool session_active) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  status_ = std::move(status);
+  active_ = session_active;
+}
+
+ordered_json ControlState::status() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return status_;
+}
+
+bool ControlState::session_active() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return active_;
+}
+
+Status ControlState::post(PendingCommand c) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (pending_) return failed_precondition("another command is being carried out; try again");
+  if (c.command == Command::kStart && active_) return failed_precondition("a session is active: stop or finish it first");
+  if (c.command != Command::kStart && !active_) return failed_precondition("no session is active");
+  pending_ = std::move(c);
+  return Status::ok();
+}
+
+std::optional<PendingCommand> ControlState::take() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  std::optional<PendingCommand> c = std::move(pending_);
+  pending_.reset();
+  return c;
+}
+
+Result<std::string> load_or_create_token(const fs::path& path) {
+  std::error_code ec;
+  if (fs::exists(path, ec)) {
+    Result<std::string> text = read_file(path);
+    if (!text.is_ok()) return text.status();
+    std::string t = *text;
+    while (!t.empty() && (t.back() == '\n' || t.back() == '\r' || t.back() == ' ')) t.pop_back();
+    if (t.size() < 16) return invalid_argument("token file " + path.string() + ": shorter than 16 characters");
+    return t;
+  }
+  unsigned char raw[16];
+  std::ifstream urandom("/dev/urandom", std::ios::binary);
+  if (!urandom.read(reinterpret_cast<char*>(raw), sizeof raw)) return io_error("read /dev/urandom for a token");
+  std::string token;
+  static const char* hex = "0123456789abcdef";
+  for (unsigned char b : raw) {
+    token += hex[b >> 4];
+    token += hex[b & 15];
+  }
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0) return errno_status("create token file", path, errno);
+  const std::string line = token + "\n";
+  const bool ok = ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size()) && ::fsync(fd) == 0;
+  ::close(fd);
+  if (!ok) return io_error("write token file " + path.string());
+  return token;
+}
+
+struct ControlServer::Impl {
+  httplib::Server server;
+};
+
+namespace {
+
+void reply(httplib::Response& res, int code, const ordered_json& body) {
+  res.status = code;
+  res.set_content(body.dump(2) + "\n", "application/json");
+}
+
+void error(httplib::Response& res, int code, const std::string& message) { reply(res, code, {{"error", message}}); }
+
+ordered_json list_sessions(const fs::path& data_dir) {
+  ordered_json list = ordered_json::array();
+  std::error_code ec;
+  std::vector<fs::path> dirs;
+  for (const fs::directory_entry& e : fs::directory_iterator(data_dir / "sessions", ec))
+    if (e.is_directory()) dirs.push_back(e.path());
+  std::sort(dirs.begin(), dirs.end());
+  for (const fs::path& d : dirs) {
+    Result<std::string> text = read_file(d / "manifest.jsonl");
+    if (!text.is_ok()) continue;
+    int sections = 0, missing = 0;
+    std::size_t at = 0;
+    while ((at = text->find("\"kind\":\"section\"", at)) != std::string::npos) ++sections, ++at;
+    at = 0;
+    while ((at = text->find("\"kind\":\"missing\"", at)) != std::string::npos) ++missing, ++at;
+    list.push_back({{"id", d.filename().string()},
+                    {"finished", text->find("\"kind\":\"finished\"") != std::string::npos},
+                    {"sections", sections},
+                    {"missing", missing}});
+  }
+  return list;
+}
+
+// A relative path inside `root` without "..": the only files the API serves.
+std::optional<fs::path> inside(const fs::path& root, const std::string& rel) {
+  const fs::path p(rel);
+  if (p.is_absolute() || rel.empty()) return std::nullopt;
+  for (const fs::path& part : p)
+    if (part == ".." || part == ".") return std::nullopt;
+  return root / p;
+}
+
+void send_file(httplib::Response& res, const fs::path& path) {
+  Result<std::string> data = read_file(path);
+  if (!data.is_ok()) return error(res, 404, path.filename().string() + ": not found");
+  const std::string ext = path.extension().string();
+  const char* type = ext == ".png" ? "image/png" : ext == ".json" || ext == ".jsonl" ? "application/json" : "application/octet-stream";
+  res.status = 200;
+  res.set_content(*data, type);
+}
+
+}  // namespace
+
+ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string token) : impl_(std::make_unique<Impl>()) {
+  httplib::Server& s = impl_->server;
+  const std::string bearer = "Bearer " + token;
+  s.set_pre_routing_handler([bearer](const httplib::Request& req, httplib::Response& res) {
+    if (req.get_header_value("Authorization") != bearer) {
+      error(res, 401, "missing or wrong bearer token (see the daemon's token file)");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
+  s.Get("/v1/status", [&state](const httplib::Request&, httplib::Response& res) { reply(res, 200, state.status()); });
+  s.Get("/v1/sessions", [data_dir](const httplib::Request&, httplib::Response& res) {
+    reply(res, 200, {{"sessions", list_sessions(data_dir)}});
+  });
+  s.Post("/v1/sessions", [&state](const httplib::Request& req, httplib::Response& res) {
+    ordered_json body = req.body.empty() ? ordered_json::object() : ordered_json::parse(req.body, nullptr, false);
+    if (body.is_discarded() || !body.is_object()) return error(res, 400, "body: expected a JSON object");
+    for (auto it = body.begin(); it != body.end(); ++it) {
+      if (it.key() != "species" && it.key() != "specimen" && it.key() != "notes")
+        return error(res, 400, "body: unknown field '" + it.key() + "' (expected species, specimen, notes)");
+      if (!it.value().is_string()) return error(res, 400, "body: " + it.key() + " must be a string");
+    }
+    if (body.contains("species")) {
+      const std::string sp = body["species"].get<std::string>();
+      if (sp != "spruce" && sp != "walnut" && sp != "honeycomb")
+        return error(res, 400, "body: species '" + sp + "': expected spruce, walnut or honeycomb");
+    }
+    const Status st = state.post({Command::kStart, body});
+    if (!st.is_ok()) return error(res, 409, st.message());
+    reply(res, 202, {{"accepted", "start"}});
+  });
+  for (const auto& [route, command] : {std::pair{"/v1/session/stop", Command::kStop}, {"/v1/session/finish", Command::kFinish}}) {
+    const Command c = command;
+    const std::string name = route;
+    s.Post(route, [&state, c, name](const httplib::Request&, httplib::Response& res) {
+      const Status st = state.post({c, {}});
+      if (!st.is_ok()) return error(res, 409, st.message());
+      reply(res, 202, {{"accepted", name.substr(name.rfind('/') + 1)}});
+    });
+  }
+  s.Get(R"(/v1/sessions/([^/]+)/files/(.+))", [data_dir](const httplib::Request& req, httplib::Response& res) {
+    const std::string id = req.matches[1];
+    const std::optional<fs::path> session = inside(data_dir / "sessions", id);
+    if (!session) return error(res, 400, "session id '" + id + "': not a plain name");
+    const std::optional<fs::path> file = inside(*session, req.matches[2]);
+    if (!file) return error(res, 400, "path '" + std::string(req.matches[2]) + "': must be relative, without '..'");
+    send_file(res, *file);
+  });
+  s.Get("/v1/preview/latest.png", [&state, data_dir](const httplib::Request&, httplib::Response& res) {
+    const ordered_json st = state.status();
+    if (!st.contains("session") || !st["session"].is_string()) return error(res, 404, "no session is active");
+    const fs::path masks = data_dir / "sessions" / st["session"].get<std::string>() / "pipeline" / "masks";
+    std::error_code ec;
+    fs::path newest;
+    for (const fs::directory_entry& e : fs::directory_iterator(masks, ec))
+      if (e.path().extension() == ".png" && e.path().filename().string()[0] != '.' && e.path() > newest) newest = e.path();
+    if (newest.empty()) return error(res, 404, "no section processed yet");
+    send_file(res, newest);
+  });
+  s.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+    if (res.body.empty()) error(res, res.status, req.method + " " + req.path + ": no such endpoint (see GET /v1/status)");
+  });
+  s.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+    std::string what = "internal error";
+    try {
+      std::rethrow_exception(ep);
+    } catch (const std::exception& e) {
+      what = e.what();
+    } catch (...) {
+    }
+    error(res, 500, what);
+  });
+}
+
+ControlServer::~ControlServer() { stop(); }
+
+Status ControlServer::start(const std::string& host, int port) {
+  httplib::Server& s = impl_->server;
+  if (port == 0) {
+    port_ = s.bind_to_any_port(host.c_str());
+    if (port_ < 0) return Status(ErrorCode::kUnavailable, "control API: cannot bind " + host);
+  } else {
+    if (!s.bind_to_port(host.c_str(), port))
+      return Status(ErrorCode::kUnavailable, "control API: cannot bind " + host + ":" + std::to_string(port) + " (in use?)");
+    port_ = port;
+  }
+  thread_ = std::thread([this] { impl_->server.listen_after_bind(); });
+  return Status::ok();
+}
+
+void ControlServer::stop() {
+  if (impl_) impl_->server.stop();
+  if (thread_.joinable()) thread_.join();
+}
+
+}  // namespace wood3d::daemon

@@ -1,0 +1,77 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// wood3dd's local control API: HTTP + JSON on 127.0.0.1 by default, every
+// request carrying `Authorization: Bearer <token>` (the token file is made
+// with mode 0600 at first start). The server thread never touches the
+// station: it reads the status the daemon publishes and leaves commands in
+// a mailbox the daemon's loop takes between turns.
+//
+//   GET  /v1/status                      state, session, counts, backlog, free disk
+//   GET  /v1/sessions                    every session on disk, open or finished
+//   POST /v1/sessions   {"species","specimen","notes"}   start one (409 while one is active)
+//   POST /v1/session/stop                stop acquiring; the session stays open
+//   POST /v1/session/finish              finish it (volume and outputs written)
+//   GET  /v1/sessions/<id>/files/<path>  a file of a session (sections/0003.png, pipeline/volume.nrrd, ...)
+//   GET  /v1/preview/latest.png          the newest mask of the active session
+// Errors are 4xx with {"error": "..."}; cpp-httplib's exceptions stop here.
+//
+// Thread-safety: ControlState is shared by the server thread and the daemon.
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "wood3d/base/status.h"
+
+namespace wood3d::daemon {
+
+enum class Command { kStart, kStop, kFinish };
+
+struct PendingCommand {
+  Command command = Command::kStop;
+  nlohmann::ordered_json info;  // for kStart
+};
+
+class ControlState {
+ public:
+  void publish(nlohmann::ordered_json status, bool session_active);
+  nlohmann::ordered_json status() const;
+  bool session_active() const;
+  // kFailedPrecondition when the command makes no sense now or one is pending.
+  Status post(PendingCommand c);
+  std::optional<PendingCommand> take();
+
+ private:
+  mutable std::mutex mutex_;
+  nlohmann::ordered_json status_ = nlohmann::ordered_json::object();
+  bool active_ = false;
+  std::optional<PendingCommand> pending_;
+};
+
+// Reads the token file, or creates it (mode 0600, 32 random hex digits).
+Result<std::string> load_or_create_token(const std::filesystem::path& path);
+
+class ControlServer {
+ public:
+  ControlServer(ControlState& state, std::filesystem::path data_dir, std::string token);
+  ~ControlServer();
+  ControlServer(const ControlServer&) = delete;
+  ControlServer& operator=(const ControlServer&) = delete;
+
+  // Binds host:port (port 0: any free one) and serves on its own thread.
+  Status start(const std::string& host, int port);
+  int port() const { return port_; }
+  void stop();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  int port_ = 0;
+  std::thread thread_;
+};
+
+}  // namespace wood3d::daemon

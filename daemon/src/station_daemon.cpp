@@ -177,7 +177,7 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
 
   notify_systemd("READY=1\nSTATUS=armed: session " + store.id());
   const std::vector<hal::Nanos> presses = station.pedal().press_times();
-  const hal::Nanos script_end = (presses.empty() ? hal::Nanos::zero() : presses.back()) + std::chrono::seconds(3);
+  const hal::Nanos script_end = (presses.empty() ? clock->now() : presses.back()) + std::chrono::seconds(3);
   Status failure;
   SessionEnd end = SessionEnd::kSignal;
   int last_reported = -1;

@@ -38,7 +38,9 @@ done
 [ "$killed" -ge "$kills" ] || fail "only $killed of $kills kills hit a running daemon"
 
 # SIGTERM mid-session: the cycle under way finishes, the session stays open.
-"$wood3dd" --config "$work/k.toml" --data-dir "$work/data" >"$work/term.log" 2>&1 &
+# At bench pace (real clock), so that the session cannot end before the signal.
+sed 's/^clock = .*/clock = "real"/' "$work/k.toml" >"$work/real.toml"
+"$wood3dd" --config "$work/real.toml" --data-dir "$work/data" >"$work/term.log" 2>&1 &
 pid=$!
 sleep 0.8
 kill -TERM "$pid"

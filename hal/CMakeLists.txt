@@ -8,3 +8,16 @@ add_library(wood3d_hal
 )
 target_include_directories(wood3d_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wood3d_hal PUBLIC wood3d_base PRIVATE wood3d_warnings)
+
+# libgpiod 1.6 (v1 API): the pedal, the microtome and its step-complete line on
+# a real GPIO chip. Built when the option is on and the package is there.
+if(WOOD3D_WITH_LIBGPIOD)
+  pkg_check_modules(LIBGPIOD IMPORTED_TARGET libgpiod>=1.5)
+  if(LIBGPIOD_FOUND)
+    add_library(wood3d_hal_gpiod gpiod/src/gpiod_lines.cpp)
+    target_include_directories(wood3d_hal_gpiod PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/gpiod/include)
+    target_link_libraries(wood3d_hal_gpiod PUBLIC wood3d_hal PRIVATE PkgConfig::LIBGPIOD wood3d_warnings)
+  else()
+    message(STATUS "libgpiod not found: the GPIO backend is not built (apt-get install libgpiod-dev)")
+  endif()
+endif()

@@ -17,6 +17,10 @@ wood3d_test(base_hal_tests
     hal/output_line_test.cpp
   LIBS wood3d_hal)
 
+if(TARGET wood3d_hal_gpiod)
+  wood3d_test(gpiod_tests SOURCES hal/gpiod_test.cpp LIBS wood3d_hal_gpiod)
+endif()
+
 wood3d_test(sim_tests
   SOURCES
     sim/virtual_clock_test.cpp

@@ -17,6 +17,9 @@ wood3d_test(base_hal_tests
     hal/output_line_test.cpp
   LIBS wood3d_hal)
 
+if(TARGET wood3d_hal_v4l2)
+  wood3d_test(v4l2_tests SOURCES hal/v4l2_mapping_test.cpp LIBS wood3d_hal_v4l2)
+endif()
 if(TARGET wood3d_hal_gpiod)
   wood3d_test(gpiod_tests SOURCES hal/gpiod_test.cpp LIBS wood3d_hal_gpiod)
 endif()

@@ -1,0 +1,83 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// The V4L2 backend's control mapping and pixel conversion, against values
+// worked out by hand.
+
+#include "wood3d/hal/v4l2/v4l2_mapping.h"
+
+#include <gtest/gtest.h>
+
+#include <vector>
+
+namespace wood3d::hal::v4l2 {
+namespace {
+
+TEST(V4l2Mapping, TheTableIExposureIs2486UnitsAppliedAs248600Us) {
+  const ControlRange microscope{1, 10000, 1, 156};
+  const Mapped m = map_exposure_us(248640, microscope);
+  EXPECT_EQ(m.value, 2486);
+  EXPECT_DOUBLE_EQ(m.applied, 248600.0);  // 40 µs short: recorded in the metadata
+  EXPECT_FALSE(m.clamped);
+  // Many webcams stop at 2047 units: they cannot hold Table I's exposure,
+  // and the mapping says so instead of pretending.
+  const ControlRange webcam{3, 2047, 1, 250};
+  const Mapped over = map_exposure_us(248640, webcam);
+  EXPECT_EQ(over.value, 2047);
+  EXPECT_DOUBLE_EQ(over.applied, 204700.0);
+  EXPECT_TRUE(over.clamped);
+}
+
+TEST(V4l2Mapping, FactorsAreRelativeToTheDefaultAndSnapToTheStep) {
+  const ControlRange gamma{72, 500, 1, 100};  // default 100 = gamma 1.0
+  const Mapped g = map_factor(0.6, gamma);
+  EXPECT_EQ(g.value, 72);  // 60 is below the range: clamped to 72
+  EXPECT_TRUE(g.clamped);
+  EXPECT_DOUBLE_EQ(g.applied, 0.72);
+  const ControlRange saturation{0, 128, 4, 64};
+  const Mapped s = map_factor(1.5, saturation);
+  EXPECT_EQ(s.value, 96);
+  EXPECT_DOUBLE_EQ(s.applied, 1.5);
+  const Mapped odd = map_factor(1.03, saturation);  // 65.9 -> 64 on the step-4 grid
+  EXPECT_EQ(odd.value, 64);
+}
+
+TEST(V4l2Mapping, BrightnessPercentSpreadsOverTheRange) {
+  const ControlRange b{-64, 64, 1, 0};
+  const Mapped m = map_percent(90, b);
+  EXPECT_EQ(m.value, 51);  // -64 + 0.9 * 128 = 51.2
+  EXPECT_NEAR(m.applied, 89.84, 0.01);
+}
+
+TEST(V4l2Conversion, YuyvGreyAndPrimariesComeOutAsBt601Says) {
+  // Two pixel pairs: black/white (Y 16 and 235, no chroma), then a red pair
+  // (Y 81, U 90, V 240: BT.601 limited-range red).
+  const std::vector<std::uint8_t> yuyv = {16, 128, 235, 128, 81, 90, 81, 240};
+  ImageU8 rgb;
+  ASSERT_TRUE(yuyv_to_rgb(yuyv.data(), yuyv.size(), 4, 1, 8, &rgb).is_ok());
+  const std::uint8_t* p = rgb.row(0);
+  EXPECT_EQ(p[0], 0);
+  EXPECT_EQ(p[1], 0);
+  EXPECT_EQ(p[2], 0);
+  EXPECT_EQ(p[3], 255);
+  EXPECT_EQ(p[4], 255);
+  EXPECT_EQ(p[5], 255);
+  EXPECT_GE(p[6], 250);  // red
+  EXPECT_LE(p[7], 4);
+  EXPECT_LE(p[8], 4);
+}
+
+TEST(V4l2Conversion, StrideIsHonouredAndAShortBufferIsCorrupt) {
+  // 2x2 RGB24 with 8 bytes per line (2 bytes of padding).
+  const std::vector<std::uint8_t> data = {1, 2, 3, 4, 5, 6, 99, 99, 7, 8, 9, 10, 11, 12};
+  ImageU8 rgb;
+  ASSERT_TRUE(rgb24_to_rgb(data.data(), data.size(), 2, 2, 8, &rgb).is_ok());
+  EXPECT_EQ(rgb.row(1)[0], 7);
+  EXPECT_EQ(rgb.row(1)[5], 12);
+  const Status short_buffer = rgb24_to_rgb(data.data(), 10, 2, 2, 8, &rgb);
+  EXPECT_EQ(short_buffer.code(), ErrorCode::kCorrupt);
+  EXPECT_NE(short_buffer.message().find("too short"), std::string::npos);
+  const std::vector<std::uint8_t> yuyv(12, 128);
+  EXPECT_EQ(yuyv_to_rgb(yuyv.data(), yuyv.size(), 3, 1, 6, &rgb).code(), ErrorCode::kInvalidArgument);  // odd width
+}
+
+}  // namespace
+}  // namespace wood3d::hal::v4l2

@@ -25,7 +25,7 @@ endif()
 # V4L2: raw ioctls, no library. The control mapping and pixel conversions
 # come first (testable without a device); the streaming device follows.
 if(WOOD3D_WITH_V4L2)
-  add_library(wood3d_hal_v4l2 v4l2/src/v4l2_mapping.cpp)
+  add_library(wood3d_hal_v4l2 v4l2/src/v4l2_mapping.cpp v4l2/src/v4l2_camera.cpp)
   target_include_directories(wood3d_hal_v4l2 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/v4l2/include)
   target_link_libraries(wood3d_hal_v4l2 PUBLIC wood3d_hal PRIVATE wood3d_warnings)
 endif()

@@ -81,3 +81,46 @@ TEST(V4l2Conversion, StrideIsHonouredAndAShortBufferIsCorrupt) {
 
 }  // namespace
 }  // namespace wood3d::hal::v4l2
+
+#include "wood3d/hal/v4l2/v4l2_camera.h"
+
+#include <filesystem>
+
+namespace wood3d::hal::v4l2 {
+namespace {
+
+TEST(V4l2Camera, ADeviceThatIsNotThereOrNotACameraIsNamedInTheError) {
+  SteadyClock clock;
+  Result<std::unique_ptr<V4l2Camera>> none = V4l2Camera::open("/dev/wood3d-no-such-video", clock);
+  ASSERT_FALSE(none.is_ok());
+  EXPECT_EQ(none.status().code(), ErrorCode::kNotFound);
+  EXPECT_NE(none.status().message().find("/dev/wood3d-no-such-video"), std::string::npos);
+  Result<std::unique_ptr<V4l2Camera>> null = V4l2Camera::open("/dev/null", clock);
+  ASSERT_FALSE(null.is_ok());
+  EXPECT_NE(null.status().message().find("/dev/null"), std::string::npos) << null.status().message();
+  EXPECT_NE(null.status().message().find("VIDIOC_QUERYCAP"), std::string::npos) << null.status().message();
+}
+
+TEST(V4l2Camera, OnARealDeviceItCapturesAtTheFixedSettings) {
+  std::string device;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator("/dev", ec))
+    if (e.path().filename().string().rfind("video", 0) == 0) device = e.path().string();
+  if (device.empty()) GTEST_SKIP() << "no /dev/video* on this machine: needs a V4L2 device (vivid in the QEMU guest)";
+  SteadyClock clock;
+  Result<std::unique_ptr<V4l2Camera>> cam = V4l2Camera::open(device, clock);
+  ASSERT_TRUE(cam.is_ok()) << cam.status().to_string();
+  CameraSettings s;
+  s.width = 640;
+  s.height = 480;
+  s.exposure_us = 20000;
+  ASSERT_TRUE((*cam)->configure(s).is_ok());
+  ASSERT_TRUE((*cam)->start().is_ok());
+  Result<Frame> f = (*cam)->capture(std::chrono::seconds(3));
+  ASSERT_TRUE(f.is_ok()) << f.status().to_string();
+  EXPECT_EQ(f->rgb.width, 640);
+  EXPECT_EQ(f->rgb.channels, 3);
+}
+
+}  // namespace
+}  // namespace wood3d::hal::v4l2

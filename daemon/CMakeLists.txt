@@ -31,11 +31,21 @@ add_library(wood3d_daemon
   src/station_daemon.cpp
   src/systemd_notify.cpp
   src/control_server.cpp
+  src/station_builder.cpp
 )
 target_include_directories(wood3d_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wood3d_daemon
   PUBLIC wood3d_cli wood3d_acquisition wood3d_sim wood3d_pipeline
   PRIVATE PkgConfig::SYSTEMD PkgConfig::HTTPLIB opencv_core wood3d_warnings)
+# The real backends, where they were built.
+if(TARGET wood3d_hal_gpiod)
+  target_link_libraries(wood3d_daemon PRIVATE wood3d_hal_gpiod)
+  target_compile_definitions(wood3d_daemon PRIVATE WOOD3D_HAVE_GPIOD)
+endif()
+if(TARGET wood3d_hal_v4l2)
+  target_link_libraries(wood3d_daemon PRIVATE wood3d_hal_v4l2)
+  target_compile_definitions(wood3d_daemon PRIVATE WOOD3D_HAVE_V4L2)
+endif()
 if(TARGET tomlplusplus::tomlplusplus)
   target_link_libraries(wood3d_daemon PRIVATE tomlplusplus::tomlplusplus)
 endif()

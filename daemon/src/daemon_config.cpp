@@ -123,6 +123,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   TableReader camera = top.sub("camera");
   hal::CameraSettings& s = c.camera;
   camera.get("backend", &c.camera_backend);
+  camera.get("device", &c.camera_device);
   camera.get("width", &s.width);
   camera.get("height", &s.height);
   camera.get("exposure_us", &s.exposure_us);
@@ -139,7 +140,8 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   camera.get("capture_attempts", &c.session.cycle.capture_attempts);
   camera.get("verify_attempts", &c.session.verify_attempts);
   c.session.cycle.capture_timeout = msec(capture_timeout_ms);
-  if (c.camera_backend != "sim") camera.bad("backend", "\"" + c.camera_backend + "\"", "this build knows only \"sim\"");
+  if (c.camera_backend != "sim" && c.camera_backend != "v4l2")
+    camera.bad("backend", "\"" + c.camera_backend + "\"", "expected \"sim\" or \"v4l2\" (libcamera: not built in this version)");
   if (capture_timeout_ms <= 0) camera.bad("capture_timeout_ms", std::to_string(capture_timeout_ms), "must be positive");
   if (c.session.cycle.capture_attempts < 1) camera.bad("capture_attempts", std::to_string(c.session.cycle.capture_attempts), "must be at least 1");
   camera.reject_unknown();
@@ -155,6 +157,10 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   gpio.get("microtome_line", &c.microtome_line);
   gpio.get("step_complete_line", &c.step_complete_line);
   gpio.get("pedal_active_low", &c.pedal.active_low);
+  gpio.get("pedal_bias", &c.pedal_bias);
+  gpio.get("microtome_active_low", &c.microtome_active_low);
+  if (c.pedal_bias != "as-is" && c.pedal_bias != "disabled" && c.pedal_bias != "pull-up" && c.pedal_bias != "pull-down")
+    gpio.bad("pedal_bias", "\"" + c.pedal_bias + "\"", "expected as-is, disabled, pull-up or pull-down");
   std::int64_t confirm = 20, hold_off = 50, max_hold = 5000, pulse = 20, settle = 600;
   gpio.get("debounce_confirm_ms", &confirm);
   gpio.get("debounce_hold_off_ms", &hold_off);
@@ -170,7 +176,8 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   c.pedal.max_hold = msec(max_hold);
   c.session.cycle.step_pulse = msec(pulse);
   c.session.cycle.settle = msec(settle);
-  if (c.gpio_backend != "sim") gpio.bad("backend", "\"" + c.gpio_backend + "\"", "this build knows only \"sim\"");
+  if (c.gpio_backend != "sim" && c.gpio_backend != "libgpiod")
+    gpio.bad("backend", "\"" + c.gpio_backend + "\"", "expected \"sim\" or \"libgpiod\"");
   gpio.reject_unknown();
 
   TableReader pipeline = top.sub("pipeline");

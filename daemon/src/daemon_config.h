@@ -44,13 +44,16 @@ struct DaemonConfig {
   acquisition::PngCompression png = acquisition::PngCompression::kFast;
 
   // [camera]
-  std::string camera_backend = "sim";
+  std::string camera_backend = "sim";  // sim | v4l2
+  std::string camera_device = "/dev/video0";  // v4l2
   hal::CameraSettings camera{};
 
   // [gpio]
-  std::string gpio_backend = "sim";
+  std::string gpio_backend = "sim";  // sim | libgpiod
   std::string gpio_chip = "gpiochip0";
   int pedal_line = 17, microtome_line = 27, step_complete_line = -1;  // -1: none
+  std::string pedal_bias = "pull-up";  // as-is | disabled | pull-up | pull-down
+  bool microtome_active_low = false;
   acquisition::PressDetectorConfig pedal{};
   acquisition::SessionConfig session{};
 

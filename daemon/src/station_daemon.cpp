@@ -13,6 +13,7 @@
 #include "control_server.h"
 #include "daemon_config.h"
 #include "pipeline_worker.h"
+#include "station_builder.h"
 #include "systemd_notify.h"
 #include "wood3d/acquisition/session.h"
 #include "wood3d/acquisition/session_store.h"
@@ -67,20 +68,22 @@ std::string utc_session_id() {
 // Arms the simulated faults the config asks for when their section comes up.
 class FaultPlan {
  public:
-  FaultPlan(const SimFaults& f, sim::FaultyCamera& camera, acquisition::FaultyStorage& storage, int attempts)
+  FaultPlan(const SimFaults& f, sim::FaultyCamera* camera, acquisition::FaultyStorage& storage, int attempts)
       : faults_(f), camera_(camera), storage_(storage), attempts_(attempts) {}
   void before_turn(int next_index) {
     if (!armed_.insert(next_index).second) return;
     auto has = [&](const std::vector<int>& v) { return std::find(v.begin(), v.end(), next_index) != v.end(); };
-    if (has(faults_.camera_timeout_sections)) camera_.timeout_next(attempts_);
-    if (has(faults_.frozen_sections)) camera_.freeze_next(1);
-    if (has(faults_.dropped_sections)) camera_.drop_next(1);
+    if (camera_ != nullptr) {
+      if (has(faults_.camera_timeout_sections)) camera_->timeout_next(attempts_);
+      if (has(faults_.frozen_sections)) camera_->freeze_next(1);
+      if (has(faults_.dropped_sections)) camera_->drop_next(1);
+    }
     if (has(faults_.storage_error_sections)) storage_.fail_writes(3, 1);  // after the cut line: the PNG, three times
   }
 
  private:
   const SimFaults& faults_;
-  sim::FaultyCamera& camera_;
+  sim::FaultyCamera* camera_;  // null: the camera is not simulated
   acquisition::FaultyStorage& storage_;
   int attempts_;
   std::set<int> armed_;
@@ -134,34 +137,17 @@ ordered_json status_json(const acquisition::SessionStatus& st, const PipelineWor
 // signal stops it, or an error ends it.
 Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionStore& store, acquisition::FaultyStorage& storage,
                                ControlState* control) {
-  // The simulated station, continuing where the block was left.
-  std::unique_ptr<hal::Clock> clock;
-  if (config.virtual_clock) clock = std::make_unique<sim::VirtualClock>();
-  else clock = std::make_unique<hal::SteadyClock>();
-  sim::SimStationConfig sc;
-  sc.species = config.species;
+  sim::Species species = config.species;
   if (const ordered_json info = store.info(); info.contains("species") && info["species"].is_string())
-    if (Result<sim::Species> sp = sim::parse_species(info["species"].get<std::string>()); sp.is_ok()) sc.species = *sp;
-  sc.seed = config.seed;
-  sc.width = config.camera.width;
-  sc.height = config.camera.height;
-  sc.already_cut = store.next_index();
-  const int remaining = std::max(0, config.script.presses - store.next_index());
-  sc.pedal = sim::PedalScript::regular(remaining, std::chrono::milliseconds(config.script.interval_ms),
-                                       config.seed + static_cast<std::uint64_t>(store.next_index()));
-  sc.pedal.bounce_min = config.script.bounce_min;
-  sc.pedal.bounce_max = config.script.bounce_max;
-  sc.pedal.bounce_window = std::chrono::milliseconds(config.script.bounce_window_ms);
-  sc.pedal.active_low = config.pedal.active_low;
-  sim::SimStation station(sc, *clock);
-  // The fault wrapper only when the config asks for faults: sidecars name the camera.
-  sim::FaultyCamera faulty_camera(station.camera(), *clock);
-  const SimFaults& f = config.faults;
-  const bool camera_faults = !f.camera_timeout_sections.empty() || !f.frozen_sections.empty() || !f.dropped_sections.empty();
-  hal::Camera& camera = camera_faults ? static_cast<hal::Camera&>(faulty_camera) : station.camera();
+    if (Result<sim::Species> sp = sim::parse_species(info["species"].get<std::string>()); sp.is_ok()) species = *sp;
+  Result<std::unique_ptr<Station>> built = build_station(config, store.next_index(), species);
+  if (!built.is_ok()) return built.status();
+  Station& station = **built;
+  hal::Clock* clock = station.clock.get();
+  hal::Camera& camera = *station.camera;
   WOOD3D_RETURN_IF_ERROR(camera.configure(config.camera).with_context("camera"));
   WOOD3D_RETURN_IF_ERROR(camera.start().with_context("camera"));
-  acquisition::PressDetector pedal(station.pedal(), *clock, config.pedal);
+  acquisition::PressDetector pedal(*station.pedal, *clock, config.pedal);
 
   pipeline::PipelineConfig pc;
   pc.keep_registered_rgb = false;
@@ -170,14 +156,15 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
     worker = std::make_unique<PipelineWorker>(pc, store.dir() / "pipeline");
     for (const acquisition::StoredSection& s : store.sections()) worker->push(s);  // re-feed what is stored
   }
-  hal::EdgeInput* step_complete = config.step_complete_line >= 0 ? &station.step_sensor() : nullptr;
-  acquisition::Session session(pedal, station.microtome(), camera, *clock, step_complete, store, worker.get(),
+  acquisition::Session session(pedal, *station.microtome, camera, *clock, station.step_complete, store, worker.get(),
                                config.session);
-  FaultPlan faults(config.faults, faulty_camera, storage, config.session.cycle.capture_attempts);
+  FaultPlan faults(config.faults, station.faulty.get(), storage, config.session.cycle.capture_attempts);
 
   notify_systemd("READY=1\nSTATUS=armed: session " + store.id());
-  const std::vector<hal::Nanos> presses = station.pedal().press_times();
-  const hal::Nanos script_end = (presses.empty() ? clock->now() : presses.back()) + std::chrono::seconds(3);
+  // Only a scripted (simulated) pedal has an end.
+  const std::vector<hal::Nanos> presses = station.scripted ? station.sim->pedal().press_times() : std::vector<hal::Nanos>{};
+  const hal::Nanos script_end = station.scripted ? (presses.empty() ? clock->now() : presses.back()) + std::chrono::seconds(3)
+                                                 : hal::Nanos::max();
   Status failure;
   SessionEnd end = SessionEnd::kSignal;
   int last_reported = -1;
@@ -241,7 +228,7 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
                                        {"ignored_presses", st.ignored_presses}, {"camera_restarts", st.camera_restarts}}));
   std::printf("wood3dd: session %s finished: %zu sections stored, %zu missing, %d presses ignored, %d microtome steps this run\n",
               store.dir().c_str(), store.sections().size(), store.missing().size(), st.ignored_presses,
-              station.microtome().pulse_count());
+              station.microtome_steps());
   for (const acquisition::MissingSection& m : store.missing())
     std::printf("wood3dd:   section %04d missing: %s\n", m.index, m.reason.c_str());
   if (worker)
@@ -260,6 +247,13 @@ Status run_daemon(const DaemonOptions& options) {
   std::error_code ec;
   fs::create_directories(config.data_dir, ec);
   if (ec) return io_error("create data directory " + config.data_dir.string() + ": " + ec.message());
+
+  // The station's devices must open before any session is touched: a
+  // wrong chip or camera leaves nothing behind.
+  {
+    Result<std::unique_ptr<Station>> probe = build_station(config, 0, config.species);
+    if (!probe.is_ok()) return probe.status();
+  }
 
   acquisition::DiskStorage disk;
   acquisition::FaultyStorage storage(disk);

@@ -76,6 +76,14 @@ derive "$work/range.toml" 's/^exposure_us = .*/exposure_us = -5/'
 expect_error "exposure_us = -5" "$work/range.toml"
 derive "$work/species.toml" 's/^species = .*/species = "oak"/'
 expect_error 'sim.species = "oak"' "$work/species.toml"
+derive "$work/gpio_virtual.toml" 's/^backend = "sim" .*libgpiod.*/backend = "libgpiod"/'
+expect_error 'sim.clock = "virtual" needs the simulated camera and GPIO' "$work/gpio_virtual.toml"
+derive "$work/gpio_chip.toml" 's/^backend = "sim" .*libgpiod.*/backend = "libgpiod"/' 's/^clock = .*/clock = "real"/' \
+  's/^chip = .*/chip = "wood3d-no-chip"/'
+expect_error "GPIO chip 'wood3d-no-chip'" "$work/gpio_chip.toml"
+derive "$work/v4l2_dev.toml" 's/^backend = "sim" .*v4l2.*/backend = "v4l2"/' 's/^clock = .*/clock = "real"/' \
+  's|^device = .*|device = "/dev/wood3d-no-video"|'
+expect_error "/dev/wood3d-no-video" "$work/v4l2_dev.toml"
 printf '[camera\nwidth = 3\n' >"$work/syntax.toml"
 expect_error "syntax.toml:1" "$work/syntax.toml"
 expect_error "No such file" "$work/absent.toml"

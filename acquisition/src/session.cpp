@@ -2,6 +2,7 @@
 #include "wood3d/acquisition/session.h"
 
 #include <chrono>
+#include <functional>
 #include <cstdio>
 
 #include "wood3d/acquisition/png_encoder.h"
@@ -125,10 +126,9 @@ Status Session::turn_once() {
     const bool gpio = st.message().find("microtome step") != std::string::npos;
     const std::string reason = "cut, not imaged: " + st.message();
     log_error("session", "section " + std::to_string(index) + ": " + reason);
-    WOOD3D_RETURN_IF_ERROR(store_.put_missing(index, reason));
+    WOOD3D_RETURN_IF_ERROR(record_missing(index, reason));
     {
       const std::lock_guard<std::mutex> lock(mutex_);
-      ++status_.missing;
       status_.last_error = st.message();
     }
     note_verdict(SessionStore::section_stem(index) + " missing: " + st.message());
@@ -173,23 +173,24 @@ Status Session::handle_frame(int index, const CycleOutcome& cycle, hal::Frame fr
     log_warning("session", "section " + std::to_string(index) + ": " + rejected + "; capturing again");
     if (round + 1 >= config_.verify_attempts) {
       const std::string reason = "cut, not imaged: " + rejected + " in " + std::to_string(round + 1) + " captures";
-      WOOD3D_RETURN_IF_ERROR(store_.put_missing(index, reason));
-      const std::lock_guard<std::mutex> lock(mutex_);
-      ++status_.missing;
-      status_.last_verdicts.push_back(SessionStore::section_stem(index) + " missing: " + rejected);
+      WOOD3D_RETURN_IF_ERROR(record_missing(index, reason));
+      note_verdict(SessionStore::section_stem(index) + " missing: " + rejected);
       return Status::ok();
     }
     set_state(SessionState::kCapturing);
-    WOOD3D_RETURN_IF_ERROR(camera_.restart().with_context("camera restart after a rejected frame"));
+    if (const Status restarted = camera_.restart(); !restarted.is_ok()) {
+      WOOD3D_RETURN_IF_ERROR(record_missing(index, "cut, not imaged: camera restart after a rejected frame failed: " +
+                                                       restarted.message()));
+      return restarted;  // a camera that cannot restart ends the session
+    }
     last_sequence_.reset();  // a restarted camera may count afresh
     int more = 0;
     Result<hal::Frame> again = cycle_.capture_again(&more);
     attempts += more;
     if (!again.is_ok()) {
       const std::string reason = "cut, not imaged: " + again.status().message();
-      WOOD3D_RETURN_IF_ERROR(store_.put_missing(index, reason));
-      const std::lock_guard<std::mutex> lock(mutex_);
-      ++status_.missing;
+      WOOD3D_RETURN_IF_ERROR(record_missing(index, reason));
+      note_verdict(SessionStore::section_stem(index) + " missing: " + again.status().message());
       return Status::ok();
     }
     frame = std::move(*again);
@@ -233,27 +234,44 @@ Status Session::handle_frame(int index, const CycleOutcome& cycle, hal::Frame fr
     status_.last_persist_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - persist_start).count();
     ++status_.sections;
-    status_.last_verdicts.push_back(SessionStore::section_stem(index) + " stored");
-    if (status_.last_verdicts.size() > 10) status_.last_verdicts.erase(status_.last_verdicts.begin());
   }
+  note_verdict(SessionStore::section_stem(index) + " stored");
   if (sink_ != nullptr) sink_->push(store_.sections().back());
   set_state(SessionState::kArmed);
   return Status::ok();
 }
 
 Status Session::persist(int index, const ImageU8& rgb, const ordered_json& sidecar) {
+  return retry_storage("section " + std::to_string(index) + " not stored",
+                       [&] { return store_.put_section(index, rgb, sidecar); });
+}
+
+Status Session::record_missing(int index, const std::string& reason) {
+  const Status st = retry_storage("section " + std::to_string(index) + " (missing) not recorded",
+                                  [&] { return store_.put_missing(index, reason); });
+  if (st.is_ok()) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    ++status_.missing;
+  }
+  return st;
+}
+
+Status Session::retry_storage(const std::string& what, const std::function<Status()>& attempt) {
   while (true) {
-    const Status st = store_.put_section(index, rgb, sidecar);
+    const Status st = attempt();
     if (st.is_ok()) return st;
     if (st.code() != ErrorCode::kNoSpace && st.code() != ErrorCode::kIo) return st;
     {
       const std::lock_guard<std::mutex> lock(mutex_);
       if (status_.state != SessionState::kPaused)
-        log_error("session", "section " + std::to_string(index) + " not stored: " + st.message() +
-                                 "; paused until it can be (the frame is kept in memory)");
+        log_error("session", what + ": " + st.message() + "; paused until it can be (kept in memory)");
       status_.state = SessionState::kPaused;
       status_.paused_reason = st.message();
     }
+    // The owner publishes the paused status, feeds its watchdog and may ask
+    // to stop; a stop leaves the cut recorded without its files, which the
+    // next start accounts as "cut, not imaged".
+    if (heartbeat_) heartbeat_();
     if (stop_) return st.with_context("stopped while paused");
     clock_.sleep_for(config_.retry_persist_every);
   }

@@ -42,9 +42,9 @@ std::string utc_now() {
 // A line's checksum covers its JSON without the "crc" member.
 std::string seal(ordered_json line) {
   line.erase("crc");
-  const std::string body = line.dump();
+  const std::string body = line.dump(-1, ' ', false, ordered_json::error_handler_t::replace);
   line["crc"] = hex32(crc_of(body));
-  return line.dump();
+  return line.dump(-1, ' ', false, ordered_json::error_handler_t::replace);
 }
 
 // The line's object when its checksum holds.
@@ -53,7 +53,7 @@ std::optional<ordered_json> unseal(const std::string& text) {
   if (j.is_discarded() || !j.is_object() || !j.contains("crc") || !j["crc"].is_string()) return std::nullopt;
   const std::string crc = j["crc"].get<std::string>();
   j.erase("crc");
-  if (hex32(crc_of(j.dump())) != crc) return std::nullopt;
+  if (hex32(crc_of(j.dump(-1, ' ', false, ordered_json::error_handler_t::replace))) != crc) return std::nullopt;
   return j;
 }
 
@@ -87,12 +87,36 @@ Result<std::unique_ptr<SessionStore>> SessionStore::create(Storage& storage, con
   if (fs::exists(dir, ec)) return failed_precondition("session " + dir.string() + " exists already");
   fs::create_directories(dir / "sections", ec);
   if (ec) return io_error("create " + (dir / "sections").string() + ": " + ec.message());
+  WOOD3D_RETURN_IF_ERROR(fsync_directory(data_dir));
   WOOD3D_RETURN_IF_ERROR(fsync_directory(data_dir / "sessions"));
   std::unique_ptr<SessionStore> s(new SessionStore(storage, dir));
   s->id_ = id;
   s->info_ = info;
-  WOOD3D_RETURN_IF_ERROR(s->append({{"kind", "session"}, {"id", id}, {"created", utc_now()}, {"info", info}}));
+  // The first line whole or not at all: a manifest is never empty.
+  const std::string first = seal({{"kind", "session"}, {"id", id}, {"created", utc_now()}, {"info", info}}) + "\n";
+  WOOD3D_RETURN_IF_ERROR(storage.write_atomically(
+      dir / kManifest, std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(first.data()), first.size())));
   return s;
+}
+
+Result<SessionSummary> SessionStore::summarize(const fs::path& session_dir) {
+  Result<std::string> text = read_file(session_dir / kManifest);
+  if (!text.is_ok()) return text.status();
+  SessionSummary out;
+  std::size_t at = 0;
+  while (at < text->size()) {
+    const std::size_t nl = text->find('\n', at);
+    if (nl == std::string::npos) break;  // a torn last line counts for nothing
+    const std::optional<ordered_json> j = unseal(text->substr(at, nl - at));
+    at = nl + 1;
+    if (!j) continue;
+    const std::string kind = j->value("kind", "");
+    if (kind == "session") out.valid = true;
+    else if (kind == "finished") out.finished = true;
+    else if (kind == "section") ++out.sections;
+    else if (kind == "missing") ++out.missing;
+  }
+  return out;
 }
 
 Result<std::optional<fs::path>> SessionStore::find_open(const fs::path& data_dir) {
@@ -102,9 +126,11 @@ Result<std::optional<fs::path>> SessionStore::find_open(const fs::path& data_dir
   std::vector<fs::path> open;
   for (const fs::directory_entry& e : fs::directory_iterator(root, ec)) {
     if (!e.is_directory()) continue;
-    Result<std::string> text = read_file(e.path() / kManifest);
-    if (!text.is_ok()) continue;  // not a session (or an empty one that never started)
-    if (text->find("\"kind\":\"finished\"") == std::string::npos) open.push_back(e.path());
+    Result<SessionSummary> s = summarize(e.path());
+    // Not a session, or one whose first line never made it to disk: it has
+    // no sections either (the first line is written before anything else).
+    if (!s.is_ok() || !s->valid) continue;
+    if (!s->finished) open.push_back(e.path());
   }
   if (ec) return io_error("list " + root.string() + ": " + ec.message());
   if (open.empty()) return std::optional<fs::path>{};
@@ -205,7 +231,16 @@ Result<std::unique_ptr<SessionStore>> SessionStore::resume(Storage& storage, con
         std::uint64_t png_bytes = 0, json_bytes = 0;
         Result<std::uint32_t> pc = file_crc(png, &png_bytes);
         Result<std::uint32_t> jc = file_crc(json, &json_bytes);
+        // The sidecar names its PNG's size and CRC: a pair from two
+        // different attempts is not a section.
+        bool paired = false;
         if (pc.is_ok() && jc.is_ok()) {
+          Result<std::string> side = read_file(json);
+          const ordered_json sj = side.is_ok() ? ordered_json::parse(*side, nullptr, false) : ordered_json();
+          paired = sj.is_object() && sj.contains("png") && sj["png"].is_object() &&
+                   sj["png"].value("crc32", "") == hex32(*pc) && sj["png"].value("bytes", std::uint64_t{0}) == png_bytes;
+        }
+        if (paired) {
           WOOD3D_RETURN_IF_ERROR(s->append({{"kind", "section"}, {"index", index},
                                             {"png", "sections/" + png.filename().string()}, {"png_bytes", png_bytes},
                                             {"png_crc32", hex32(*pc)}, {"json", "sections/" + json.filename().string()},
@@ -253,16 +288,15 @@ Status SessionStore::put_section(int index, const ImageU8& rgb, ordered_json sid
   std::error_code ec;
   if (!js.is_ok()) {
     fs::remove(png, ec);  // a PNG without its sidecar is not a section
+    (void)fsync_directory(sections_dir());
     return js;
   }
   const Status ms = append({{"kind", "section"}, {"index", index}, {"png", "sections/" + png.filename().string()},
                             {"png_bytes", bytes->size()}, {"png_crc32", hex32(png_crc)},
                             {"json", "sections/" + json.filename().string()}, {"json_crc32", hex32(crc_of(side))}});
-  if (!ms.is_ok()) {
-    fs::remove(json, ec);
-    fs::remove(png, ec);
-    return ms;
-  }
+  // On a manifest failure both files stay: they are complete, and a retry
+  // rewrites them (or recovery pairs them with the "cut" line).
+  if (!ms.is_ok()) return ms;
   sections_.push_back({index, png, json, bytes->size(), png_crc});
   return Status::ok();
 }

@@ -78,7 +78,13 @@ Status append_line_durably(const fs::path& path, const std::string& line) {
     }
     return errno_status("append to", path, err);
   }
-  if (::fsync(fd.get()) != 0) return errno_status("fsync", path, errno);
+  if (::fsync(fd.get()) != 0) {
+    // The line may or may not be durable: take it back, so that the caller's
+    // "failed" is true on disk too.
+    const int err = errno;
+    if (::ftruncate(fd.get(), before.st_size) == 0) (void)::fsync(fd.get());
+    return errno_status("fsync", path, err);
+  }
   if (!existed) return fsync_directory(path.has_parent_path() ? path.parent_path() : fs::path("."));
   return Status::ok();
 }

@@ -10,6 +10,7 @@
 
 #include <httplib.h>
 
+#include "wood3d/acquisition/session_store.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/log.h"
 
@@ -47,6 +48,9 @@ std::optional<PendingCommand> ControlState::take() {
   const std::lock_guard<std::mutex> lock(mutex_);
   std::optional<PendingCommand> c = std::move(pending_);
   pending_.reset();
+  // A start taken is a session becoming active: from now on stop and finish
+  // make sense and a second start does not.
+  if (c && c->command == Command::kStart) active_ = true;
   return c;
 }
 
@@ -69,12 +73,20 @@ Result<std::string> load_or_create_token(const fs::path& path) {
     token += hex[b >> 4];
     token += hex[b & 15];
   }
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
-  if (fd < 0) return errno_status("create token file", path, errno);
+  // Written whole under a temporary name (mode 0600 from the start), then
+  // renamed: a crash never leaves an empty or partial token file.
+  const std::filesystem::path temp = path.string() + ".tmp";
+  ::unlink(temp.c_str());
+  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0) return errno_status("create token file", temp, errno);
   const std::string line = token + "\n";
   const bool ok = ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size()) && ::fsync(fd) == 0;
   ::close(fd);
-  if (!ok) return io_error("write token file " + path.string());
+  if (!ok || ::rename(temp.c_str(), path.c_str()) != 0) {
+    ::unlink(temp.c_str());
+    return io_error("write token file " + path.string());
+  }
+  WOOD3D_RETURN_IF_ERROR(fsync_directory(path.has_parent_path() ? path.parent_path() : std::filesystem::path(".")));
   return token;
 }
 
@@ -84,9 +96,11 @@ struct ControlServer::Impl {
 
 namespace {
 
+// Replies never throw: text from a request (a path, a field name) may not be
+// valid UTF-8, and nlohmann's dump() would throw on it.
 void reply(httplib::Response& res, int code, const ordered_json& body) {
   res.status = code;
-  res.set_content(body.dump(2) + "\n", "application/json");
+  res.set_content(body.dump(2, ' ', false, ordered_json::error_handler_t::replace) + "\n", "application/json");
 }
 
 void error(httplib::Response& res, int code, const std::string& message) { reply(res, code, {{"error", message}}); }
@@ -99,17 +113,9 @@ ordered_json list_sessions(const fs::path& data_dir) {
     if (e.is_directory()) dirs.push_back(e.path());
   std::sort(dirs.begin(), dirs.end());
   for (const fs::path& d : dirs) {
-    Result<std::string> text = read_file(d / "manifest.jsonl");
-    if (!text.is_ok()) continue;
-    int sections = 0, missing = 0;
-    std::size_t at = 0;
-    while ((at = text->find("\"kind\":\"section\"", at)) != std::string::npos) ++sections, ++at;
-    at = 0;
-    while ((at = text->find("\"kind\":\"missing\"", at)) != std::string::npos) ++missing, ++at;
-    list.push_back({{"id", d.filename().string()},
-                    {"finished", text->find("\"kind\":\"finished\"") != std::string::npos},
-                    {"sections", sections},
-                    {"missing", missing}});
+    const Result<acquisition::SessionSummary> s = acquisition::SessionStore::summarize(d);
+    if (!s.is_ok() || !s->valid) continue;
+    list.push_back({{"id", d.filename().string()}, {"finished", s->finished}, {"sections", s->sections}, {"missing", s->missing}});
   }
   return list;
 }
@@ -161,6 +167,11 @@ ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string
       if (sp != "spruce" && sp != "walnut" && sp != "honeycomb")
         return error(res, 400, "body: species '" + sp + "': expected spruce, walnut or honeycomb");
     }
+    const ordered_json now = state.status();
+    if (now.contains("open_session") && now["open_session"].is_string() && !body.empty())
+      return error(res, 409, "session " + now["open_session"].get<std::string>() +
+                                 " is open (stopped): POST /v1/sessions with an empty body resumes it; finish it before "
+                                 "starting another with new details");
     const Status st = state.post({Command::kStart, body});
     if (!st.is_ok()) return error(res, 409, st.message());
     reply(res, 202, {{"accepted", "start"}});
@@ -193,8 +204,19 @@ ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string
     if (newest.empty()) return error(res, 404, "no section processed yet");
     send_file(res, newest);
   });
-  s.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
-    if (res.body.empty()) error(res, res.status, req.method + " " + req.path + ": no such endpoint (see GET /v1/status)");
+  // cpp-httplib calls this outside its exception guard: nothing in it may
+  // throw, and nothing from the request is echoed.
+  s.set_error_handler([](const httplib::Request&, httplib::Response& res) {
+    if (!res.body.empty()) return;
+    const char* what = res.status == 404   ? "no such endpoint (see GET /v1/status)"
+                       : res.status == 400 ? "malformed request"
+                       : res.status == 405 ? "method not allowed here"
+                       : res.status == 416 ? "range not satisfiable"
+                                           : "request refused";
+    try {
+      res.set_content(std::string("{\"error\": \"") + what + "\"}\n", "application/json");
+    } catch (...) {
+    }
   });
   s.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
     std::string what = "internal error";

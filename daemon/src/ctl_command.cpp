@@ -19,7 +19,8 @@ Status run_ctl(const CtlOptions& o) {
     if (!text.is_ok()) return not_found(o.data_dir.string() + "/control.json: no daemon has run with this data directory (" +
                                         text.status().message() + ")");
     const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
-    if (j.is_discarded() || !j.contains("url") || !j.contains("token_file"))
+    if (j.is_discarded() || !j.is_object() || !j.contains("url") || !j["url"].is_string() || !j.contains("token_file") ||
+        !j["token_file"].is_string())
       return Status(ErrorCode::kCorrupt, o.data_dir.string() + "/control.json: not the daemon's control file");
     if (url.empty()) url = j["url"].get<std::string>();
     if (token_file.empty()) token_file = j["token_file"].get<std::string>();
@@ -28,7 +29,7 @@ Status run_ctl(const CtlOptions& o) {
   Result<std::string> token = read_file(token_file);
   if (!token.is_ok()) return token.status().with_context("token file");
   std::string t = *token;
-  while (!t.empty() && (t.back() == '\n' || t.back() == '\r')) t.pop_back();
+  while (!t.empty() && (t.back() == '\n' || t.back() == '\r' || t.back() == ' ')) t.pop_back();
 
   httplib::Client client(url);
   client.set_connection_timeout(3);
@@ -48,9 +49,14 @@ Status run_ctl(const CtlOptions& o) {
   if (!res) return Status(ErrorCode::kUnavailable, url + ": " + httplib::to_string(res.error()) + " (is wood3dd running?)");
   if (res->status >= 400) {
     const nlohmann::json j = nlohmann::json::parse(res->body, nullptr, false);
-    const std::string msg = (!j.is_discarded() && j.contains("error")) ? j["error"].get<std::string>() : res->body;
-    return Status(res->status == 401 ? ErrorCode::kFailedPrecondition : ErrorCode::kUnavailable,
-                  "wood3dd answered " + std::to_string(res->status) + ": " + msg);
+    const std::string msg =
+        (!j.is_discarded() && j.is_object() && j.contains("error") && j["error"].is_string()) ? j["error"].get<std::string>()
+                                                                                              : res->body;
+    const ErrorCode code = res->status == 400   ? ErrorCode::kInvalidArgument
+                           : res->status == 404 ? ErrorCode::kNotFound
+                           : res->status == 401 || res->status == 409 ? ErrorCode::kFailedPrecondition
+                                                                      : ErrorCode::kUnavailable;
+    return Status(code, "wood3dd answered " + std::to_string(res->status) + ": " + msg);
   }
   std::fputs(res->body.c_str(), stdout);
   return Status::ok();

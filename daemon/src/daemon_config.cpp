@@ -2,6 +2,7 @@
 // toml++ is compiled here only, and its exceptions stop here.
 #include "daemon_config.h"
 
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -28,7 +29,15 @@ class TableReader {
     if constexpr (std::is_same_v<T, bool>) {
       if (const auto v = node->value_exact<bool>()) *out = *v; else fail(key, *node, "expected true or false");
     } else if constexpr (std::is_integral_v<T>) {
-      if (const auto v = node->value_exact<std::int64_t>()) *out = static_cast<T>(*v); else fail(key, *node, "expected an integer");
+      if (const auto v = node->value_exact<std::int64_t>()) {
+        if (*v < static_cast<std::int64_t>(std::numeric_limits<T>::min()) ||
+            (*v > 0 && static_cast<std::uint64_t>(*v) > static_cast<std::uint64_t>(std::numeric_limits<T>::max())))
+          fail(key, *node, "out of range");
+        else
+          *out = static_cast<T>(*v);
+      } else {
+        fail(key, *node, "expected an integer");
+      }
     } else if constexpr (std::is_floating_point_v<T>) {
       if (const auto v = node->value<double>(); v && (node->is_floating_point() || node->is_integer())) *out = *v;
       else fail(key, *node, "expected a number");
@@ -142,7 +151,10 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   c.session.cycle.capture_timeout = msec(capture_timeout_ms);
   if (c.camera_backend != "sim" && c.camera_backend != "v4l2")
     camera.bad("backend", "\"" + c.camera_backend + "\"", "expected \"sim\" or \"v4l2\" (libcamera: not built in this version)");
-  if (capture_timeout_ms <= 0) camera.bad("capture_timeout_ms", std::to_string(capture_timeout_ms), "must be positive");
+  if (capture_timeout_ms <= 0 || capture_timeout_ms > 3600000)
+    camera.bad("capture_timeout_ms", std::to_string(capture_timeout_ms), "must be between 1 and 3600000 (an hour)");
+  if (c.session.verify_attempts < 1 || c.session.verify_attempts > 100)
+    camera.bad("verify_attempts", std::to_string(c.session.verify_attempts), "must be between 1 and 100");
   if (c.session.cycle.capture_attempts < 1) camera.bad("capture_attempts", std::to_string(c.session.cycle.capture_attempts), "must be at least 1");
   camera.reject_unknown();
   if (error.is_ok()) {
@@ -169,7 +181,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   gpio.get("settle_ms", &settle);
   for (auto [key, v] : {std::pair{"debounce_confirm_ms", confirm}, {"debounce_hold_off_ms", hold_off}, {"max_hold_ms", max_hold},
                         {"step_pulse_ms", pulse}, {"settle_ms", settle}})
-    if (v <= 0) gpio.bad(key, std::to_string(v), "must be positive");
+    if (v <= 0 || v > 3600000) gpio.bad(key, std::to_string(v), "must be between 1 and 3600000 (an hour)");
   if (hold_off <= confirm) gpio.bad("debounce_hold_off_ms", std::to_string(hold_off), "must be longer than debounce_confirm_ms");
   c.pedal.confirm = msec(confirm);
   c.pedal.hold_off = msec(hold_off);
@@ -215,7 +227,10 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   script.get("bounce_window_ms", &sc.bounce_window_ms);
   script.get("exit_when_done", &sc.exit_when_done);
   if (sc.presses < 0) script.bad("presses", std::to_string(sc.presses), "must not be negative");
-  if (sc.interval_ms <= 0) script.bad("interval_ms", std::to_string(sc.interval_ms), "must be positive");
+  if (sc.interval_ms <= 0 || sc.interval_ms > 3600000)
+    script.bad("interval_ms", std::to_string(sc.interval_ms), "must be between 1 and 3600000 (an hour)");
+  if (sc.bounce_window_ms < 0 || sc.bounce_window_ms > 1000)
+    script.bad("bounce_window_ms", std::to_string(sc.bounce_window_ms), "must be between 0 and 1000");
   if (sc.bounce_min < 0 || sc.bounce_max < sc.bounce_min)
     script.bad("bounce_max", std::to_string(sc.bounce_max), "must be at least bounce_min, which must not be negative");
   script.reject_unknown();

@@ -69,7 +69,9 @@ Status PipelineWorker::process(const acquisition::StoredSection& section) {
   Result<pipeline::SectionResult> r = pipeline_.push(pipeline::as_mat(*rgb), section.png.filename().string());
   if (!r.is_ok()) return r.status();
   const std::string stem = acquisition::SessionStore::section_stem(section.index);
-  fs::create_directories(out_dir_ / "masks");
+  std::error_code ec;
+  fs::create_directories(out_dir_ / "masks", ec);
+  if (ec) return io_error("create " + (out_dir_ / "masks").string() + ": " + ec.message());
   ImageU8 mask;
   mask.reset(r->mask.cols, r->mask.rows, 1, 0);
   for (int y = 0; y < r->mask.rows; ++y) std::copy_n(r->mask.ptr<std::uint8_t>(y), r->mask.cols, mask.row(y));
@@ -107,7 +109,9 @@ Status PipelineWorker::finish(const std::string& session_id) {
   if (thread_.joinable()) thread_.join();
   const PipelineStatus st = status();
   if (!st.error.empty()) return Status(ErrorCode::kInternal, "pipeline stopped: " + st.error);
-  fs::create_directories(out_dir_);
+  std::error_code ec;
+  fs::create_directories(out_dir_, ec);
+  if (ec) return io_error("create " + out_dir_.string() + ": " + ec.message());
   WOOD3D_RETURN_IF_ERROR(write_file_atomically(out_dir_ / "transforms.json", cli::transforms_json(records_).dump(2) + "\n"));
   if (const pipeline::Volume* v = pipeline_.volume(); v != nullptr) {
     pipeline::NrrdProvenance p;

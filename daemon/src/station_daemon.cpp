@@ -159,6 +159,23 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
   acquisition::Session session(pedal, *station.microtome, camera, *clock, station.step_complete, store, worker.get(),
                                config.session);
   FaultPlan faults(config.faults, station.faulty.get(), storage, config.session.cycle.capture_attempts);
+  // While paused on storage: keep systemd's watchdog fed, show the pause,
+  // and let SIGTERM or an API stop end the wait.
+  std::optional<SessionEnd> stopped_while_paused;
+  session.set_heartbeat([&] {
+    notify_systemd("WATCHDOG=1\nSTATUS=paused: " + session.status().paused_reason);
+    if (control != nullptr) {
+      control->publish(status_json(session.status(), worker.get(), config.data_dir, storage), true);
+      if (std::optional<PendingCommand> c = control->take(); c && c->command != Command::kStart) {
+        stopped_while_paused = SessionEnd::kStopped;
+        session.request_stop();
+      }
+    }
+    if (g_stop != 0) {
+      stopped_while_paused = SessionEnd::kSignal;
+      session.request_stop();
+    }
+  });
 
   notify_systemd("READY=1\nSTATUS=armed: session " + store.id());
   // Only a scripted (simulated) pedal has an end.
@@ -188,6 +205,10 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
     faults.before_turn(store.next_index());
     const Status turn = session.run_turn();
     if (!turn.is_ok()) {
+      if (stopped_while_paused) {
+        end = *stopped_while_paused;  // the paused section is accounted at the next start
+        break;
+      }
       failure = turn;
       break;
     }
@@ -223,7 +244,9 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
     std::fflush(stdout);
     return end;
   }
-  WOOD3D_RETURN_IF_ERROR(pipeline_status);
+  if (!pipeline_status.is_ok())
+    std::printf("wood3dd: the pipeline failed (%s); the stored sections are complete and can be processed with "
+                "`wood3d process`\n", pipeline_status.message().c_str());
   WOOD3D_RETURN_IF_ERROR(store.finish({{"sections", store.sections().size()}, {"missing", store.missing().size()},
                                        {"ignored_presses", st.ignored_presses}, {"camera_restarts", st.camera_restarts}}));
   std::printf("wood3dd: session %s finished: %zu sections stored, %zu missing, %d presses ignored, %d microtome steps this run\n",
@@ -283,7 +306,10 @@ Status run_daemon(const DaemonOptions& options) {
     if (!auto_open) {
       start = control.take();
       if (!start || start->command != Command::kStart) {
-        control.publish({{"state", "idle"}, {"session", nullptr}}, false);
+        ordered_json idle = {{"state", "idle"}, {"session", nullptr}};
+        if (Result<std::optional<fs::path>> o = acquisition::SessionStore::find_open(config.data_dir); o.is_ok() && o->has_value())
+          idle["open_session"] = (*o)->filename().string();
+        control.publish(idle, false);
         notify_systemd("WATCHDOG=1\nSTATUS=idle: no session");
         if (!config.control) break;  // nobody can start one
         std::this_thread::sleep_for(std::chrono::milliseconds(100));

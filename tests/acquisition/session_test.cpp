@@ -170,5 +170,24 @@ TEST(Session, APressThatCannotBeRecordedDoesNotStepAndPausesTheSession) {
   EXPECT_EQ(rig.store->sections()[0].index, 0) << "numbering has no hole for the refused press";
 }
 
+TEST(Session, AStopWhilePausedOnStorageEndsTheWaitAndTheCutIsAccountedAtTheNextStart) {
+  Rig rig(3);
+  int beats = 0;
+  rig.session->set_heartbeat([&] {
+    EXPECT_EQ(rig.session->status().state, SessionState::kPaused);
+    if (++beats == 3) rig.session->request_stop();
+  });
+  rig.storage.fail_writes(1000, 1);  // the cut line goes through, nothing after it
+  Status st;
+  while (st.is_ok() && rig.store->next_index() == 0) st = rig.session->run_turn();
+  while (st.is_ok()) st = rig.session->run_turn();
+  EXPECT_NE(st.message().find("stopped while paused"), std::string::npos) << st.message();
+  EXPECT_EQ(beats, 3);
+  rig.storage.fail_writes(0);
+  Result<std::unique_ptr<SessionStore>> again = SessionStore::resume(rig.disk, rig.store->dir());
+  ASSERT_TRUE(again.is_ok());
+  EXPECT_EQ((*again)->recovery().cut_not_imaged, std::vector<int>{0});
+}
+
 }  // namespace
 }  // namespace wood3d::acquisition

@@ -53,6 +53,11 @@ code=$(curl -s -o "$work/e.json" -w '%{http_code}' -X POST -H "Authorization: Be
 [ "$code" = 400 ] && grep -q "unknown field 'colour'" "$work/e.json" || fail "bad body: $code $(cat "$work/e.json")"
 code=$(curl -s -o "$work/e.json" -w '%{http_code}' -X POST -H "Authorization: Bearer $token" -d 'not json' "$url/v1/sessions")
 [ "$code" = 400 ] || fail "not JSON: $code"
+# A request that is not valid UTF-8, with a broken Range, before the token check: refused, not a crash.
+curl -s -o /dev/null -H "Range: bytes=abc" "$url/%FF%FE" || true
+curl -s -o /dev/null -H "Range: bytes=abc" -H "Authorization: Bearer $token" "$url/v1/sessions/$id/files/%FF" || true
+kill -0 "$pid" 2>/dev/null || fail "the daemon died on a malformed request"
+ctl status >/dev/null || fail "status after a malformed request"
 # Finish: the session is closed with its outputs; sessions lists it.
 ctl finish | grep -q '"accepted": "finish"' || fail "finish"
 for _ in $(seq 100); do ctl status | grep -q '"state": "idle"' && break; sleep 0.2; done

@@ -84,6 +84,8 @@ expect_error "GPIO chip 'wood3d-no-chip'" "$work/gpio_chip.toml"
 derive "$work/v4l2_dev.toml" 's/^backend = "sim" .*v4l2.*/backend = "v4l2"/' 's/^clock = .*/clock = "real"/' \
   's|^device = .*|device = "/dev/wood3d-no-video"|'
 expect_error "/dev/wood3d-no-video" "$work/v4l2_dev.toml"
+derive "$work/port.toml" 's/^port = 0$/port = 4294975029/'
+expect_error "control.port = 4294975029: out of range" "$work/port.toml"
 printf '[camera\nwidth = 3\n' >"$work/syntax.toml"
 expect_error "syntax.toml:1" "$work/syntax.toml"
 expect_error "No such file" "$work/absent.toml"

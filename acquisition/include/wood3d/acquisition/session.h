@@ -20,6 +20,7 @@
 // status() and request_stop() from any thread. Ownership: borrows all.
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -78,6 +79,9 @@ class Session {
   // recorded missing); an error ends the session (state Failed).
   Status run_turn();
   void request_stop() { stop_ = true; }
+  // Called while the session waits on storage (paused): the owner publishes
+  // status, feeds its watchdog and may call request_stop().
+  void set_heartbeat(std::function<void()> heartbeat) { heartbeat_ = std::move(heartbeat); }
   bool stop_requested() const { return stop_; }
 
   SessionStatus status() const;
@@ -88,6 +92,9 @@ class Session {
   // Why `frame` cannot be accepted, or empty.
   std::string verify(const hal::Frame& frame, std::uint32_t crc) const;
   Status persist(int index, const ImageU8& rgb, const nlohmann::ordered_json& sidecar);
+  Status record_missing(int index, const std::string& reason);
+  // Repeats `attempt` while it fails with kNoSpace or kIo (state Paused).
+  Status retry_storage(const std::string& what, const std::function<Status()>& attempt);
   void set_state(SessionState s);
   void note_verdict(const std::string& v);
 
@@ -104,6 +111,7 @@ class Session {
   std::optional<std::uint32_t> last_crc_;
   std::optional<std::uint64_t> last_sequence_;
   std::atomic<bool> stop_{false};
+  std::function<void()> heartbeat_;
 
   mutable std::mutex mutex_;
   SessionStatus status_;  // guarded by mutex_

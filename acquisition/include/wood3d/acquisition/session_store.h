@@ -62,8 +62,16 @@ struct RecoveryReport {
   bool clean() const { return recovered.empty() && cut_not_imaged.empty() && problems.empty() && !torn_line_dropped; }
 };
 
+// What a session directory's manifest says, read without repairing anything.
+struct SessionSummary {
+  bool valid = false;  // has its session line
+  bool finished = false;
+  int sections = 0, missing = 0;
+};
+
 class SessionStore {
  public:
+  static Result<SessionSummary> summarize(const std::filesystem::path& session_dir);
   // A new session directory DIR/sessions/<id>; kFailedPrecondition if it exists.
   static Result<std::unique_ptr<SessionStore>> create(Storage& storage, const std::filesystem::path& data_dir,
                                                       const std::string& id, const nlohmann::ordered_json& info);

@@ -17,6 +17,17 @@ wood3d_test(base_hal_tests
     hal/output_line_test.cpp
   LIBS wood3d_hal)
 
+# One conformance suite per hal interface, run against every backend: the
+# simulated ones here; real devices when named in the environment (the QEMU
+# guest of the real-drivers work sets WOOD3D_CONFORMANCE_V4L2).
+wood3d_test(conformance_tests
+  SOURCES conformance/conformance_test.cpp conformance/sim_rigs.cpp
+  LIBS wood3d_sim wood3d_acquisition)
+if(TARGET wood3d_hal_v4l2)
+  target_link_libraries(conformance_tests PRIVATE wood3d_hal_v4l2)
+  target_compile_definitions(conformance_tests PRIVATE WOOD3D_HAVE_V4L2)
+endif()
+
 if(TARGET wood3d_hal_v4l2)
   wood3d_test(v4l2_tests SOURCES hal/v4l2_mapping_test.cpp LIBS wood3d_hal_v4l2)
 endif()

@@ -1,0 +1,76 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// One conformance suite per hal interface, written once and run against
+// every implementation: a "rig" wraps one backend together with whatever
+// can stimulate or observe it (for the simulated pedal, its script; for a
+// gpio-sim chip in the QEMU guest, the sysfs pull files). The simulated
+// rigs run in the normal test run; a real rig registers itself only when
+// its device is named in the environment, and its tests skip otherwise.
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "wood3d/hal/camera.h"
+#include "wood3d/hal/clock.h"
+#include "wood3d/hal/edge_input.h"
+#include "wood3d/hal/output_line.h"
+
+namespace wood3d::conformance {
+
+struct CameraRig {
+  virtual ~CameraRig() = default;
+  virtual hal::Camera& camera() = 0;
+  virtual hal::Clock& clock() = 0;
+  // Settings the device is expected to hold exactly (size, exposure, ...):
+  // everything else may be declared not applied by the device.
+  virtual hal::CameraSettings settings() = 0;
+  // Make the next capture find no frame (a simulated stall), or false when
+  // the rig cannot (real devices: the timeout case is skipped).
+  virtual bool stall_next_capture() = 0;
+};
+
+// A pedal-like input that plays `presses` presses, each held `hold` with
+// `bounces` extra toggles within `bounce_window` after each transition.
+struct PressScript {
+  int presses = 3;
+  hal::Nanos first = std::chrono::milliseconds(100);
+  hal::Nanos interval = std::chrono::milliseconds(400);
+  hal::Nanos hold = std::chrono::milliseconds(120);
+  int bounces = 4;
+  hal::Nanos bounce_window = std::chrono::milliseconds(3);
+};
+
+struct EdgeRig {
+  virtual ~EdgeRig() = default;
+  virtual hal::EdgeInput& input() = 0;
+  virtual hal::Clock& clock() = 0;
+  virtual bool active_low() const = 0;
+};
+
+struct OutputRig {
+  virtual ~OutputRig() = default;
+  virtual hal::OutputLine& line() = 0;
+  virtual hal::Clock& clock() = 0;
+  // Widths of the pulses seen on the line so far, as observed from outside.
+  virtual std::vector<hal::Nanos> observed_pulses() = 0;
+};
+
+struct CameraBackend {
+  std::string name;
+  std::function<std::unique_ptr<CameraRig>()> make;  // null rig: the device is absent (skip)
+};
+struct EdgeBackend {
+  std::string name;
+  std::function<std::unique_ptr<EdgeRig>(const PressScript&)> make;
+};
+struct OutputBackend {
+  std::string name;
+  std::function<std::unique_ptr<OutputRig>()> make;
+};
+
+std::vector<CameraBackend> camera_backends();
+std::vector<EdgeBackend> edge_backends();
+std::vector<OutputBackend> output_backends();
+
+}  // namespace wood3d::conformance

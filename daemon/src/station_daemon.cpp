@@ -300,16 +300,20 @@ Status run_daemon(const DaemonOptions& options) {
   }
 
   bool auto_open = true;  // at start: resume the open session, or open one if the config says so
+  bool idle_published = false;
   while (g_stop == 0) {
     std::unique_ptr<acquisition::SessionStore> store;
     std::optional<PendingCommand> start;
     if (!auto_open) {
       start = control.take();
       if (!start || start->command != Command::kStart) {
-        ordered_json idle = {{"state", "idle"}, {"session", nullptr}};
-        if (Result<std::optional<fs::path>> o = acquisition::SessionStore::find_open(config.data_dir); o.is_ok() && o->has_value())
-          idle["open_session"] = (*o)->filename().string();
-        control.publish(idle, false);
+        if (!idle_published) {  // once per idle spell: find_open reads every manifest
+          ordered_json idle = {{"state", "idle"}, {"session", nullptr}};
+          if (Result<std::optional<fs::path>> o = acquisition::SessionStore::find_open(config.data_dir); o.is_ok() && o->has_value())
+            idle["open_session"] = (*o)->filename().string();
+          control.publish(idle, false);
+          idle_published = true;
+        }
         notify_systemd("WATCHDOG=1\nSTATUS=idle: no session");
         if (!config.control) break;  // nobody can start one
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -324,7 +328,9 @@ Status run_daemon(const DaemonOptions& options) {
       store = std::move(*r);
       print_recovery(store->recovery(), store->dir());
     } else if (start || config.script.open_at_launch) {
-      const std::string id = (!start && !config.script.id.empty()) ? config.script.id : utc_session_id();
+      std::string id = (!start && !config.script.id.empty()) ? config.script.id : utc_session_id();
+      // Two sessions started within a second: the second gets a suffix.
+      for (int n = 2; start && fs::exists(config.data_dir / "sessions" / id, ec); ++n) id = utc_session_id() + "-" + std::to_string(n);
       ordered_json info = {{"species", sim::species_name(config.species)}, {"seed", config.seed},
                            {"camera", config.camera_backend}, {"gpio", config.gpio_backend},
                            {"config", config.source.string()}};
@@ -340,6 +346,7 @@ Status run_daemon(const DaemonOptions& options) {
       continue;
     }
     auto_open = false;
+    idle_published = false;
     store->set_compression(config.png);
     Result<SessionEnd> end = run_session(config, *store, storage, config.control ? &control : nullptr);
     if (!end.is_ok()) return end.status();

@@ -10,14 +10,16 @@ wood3dd=$1 config=$2 check=$3 kills=${4:-20}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
-presses=60
+presses=120  # more than 20 short runs can cut: the session is still open when the kills end
 cp "$config" "$work/k.toml"
 sed -i "s/^presses = .*/presses = $presses/; s/^id = .*/id = \"kill9\"/; s/^port = .*/port = 0/" "$work/k.toml"
 s="$work/data/sessions/kill9"
 RANDOM=${WOOD3D_KILL_SEED:-7}
 stored_before="[]"
 killed=0
-for i in $(seq 1 "$kills"); do
+i=0
+while [ "$killed" -lt "$kills" ] && [ "$i" -lt $((3 * kills)) ]; do
+  i=$((i + 1))
   "$wood3dd" --config "$work/k.toml" --data-dir "$work/data" >>"$work/log" 2>&1 &
   pid=$!
   # 0.2 .. 1.7 s: from start-up (resume, re-feeding the pipeline) to mid-cycle.

@@ -8,6 +8,7 @@
 // its device is named in the environment, and its tests skip otherwise.
 #include <functional>
 #include <memory>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -68,6 +69,11 @@ struct OutputBackend {
   std::string name;
   std::function<std::unique_ptr<OutputRig>()> make;
 };
+
+// gtest prints parameters in test listings: by name, not as bytes.
+inline void PrintTo(const CameraBackend& b, std::ostream* os) { *os << b.name; }
+inline void PrintTo(const EdgeBackend& b, std::ostream* os) { *os << b.name; }
+inline void PrintTo(const OutputBackend& b, std::ostream* os) { *os << b.name; }
 
 std::vector<CameraBackend> camera_backends();
 std::vector<EdgeBackend> edge_backends();

@@ -29,3 +29,16 @@ if(WOOD3D_WITH_V4L2)
   target_include_directories(wood3d_hal_v4l2 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/v4l2/include)
   target_link_libraries(wood3d_hal_v4l2 PUBLIC wood3d_hal PRIVATE wood3d_warnings)
 endif()
+
+# libcamera 0.0.3: still capture at fixed controls, settings read back from
+# each request's metadata; gamma, black and white applied in software.
+if(WOOD3D_WITH_LIBCAMERA)
+  pkg_check_modules(LIBCAMERA IMPORTED_TARGET libcamera)
+  if(LIBCAMERA_FOUND)
+    add_library(wood3d_hal_libcamera libcamera/src/libcamera_camera.cpp)
+    target_include_directories(wood3d_hal_libcamera PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/libcamera/include)
+    target_link_libraries(wood3d_hal_libcamera PUBLIC wood3d_hal PRIVATE PkgConfig::LIBCAMERA wood3d_warnings)
+  else()
+    message(STATUS "libcamera not found: the libcamera backend is not built (apt-get install libcamera-dev)")
+  endif()
+endif()

@@ -149,8 +149,8 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   camera.get("capture_attempts", &c.session.cycle.capture_attempts);
   camera.get("verify_attempts", &c.session.verify_attempts);
   c.session.cycle.capture_timeout = msec(capture_timeout_ms);
-  if (c.camera_backend != "sim" && c.camera_backend != "v4l2")
-    camera.bad("backend", "\"" + c.camera_backend + "\"", "expected \"sim\" or \"v4l2\" (libcamera: not built in this version)");
+  if (c.camera_backend != "sim" && c.camera_backend != "v4l2" && c.camera_backend != "libcamera")
+    camera.bad("backend", "\"" + c.camera_backend + "\"", "expected \"sim\", \"v4l2\" or \"libcamera\"");
   if (capture_timeout_ms <= 0 || capture_timeout_ms > 3600000)
     camera.bad("capture_timeout_ms", std::to_string(capture_timeout_ms), "must be between 1 and 3600000 (an hour)");
   if (c.session.verify_attempts < 1 || c.session.verify_attempts > 100)

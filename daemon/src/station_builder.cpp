@@ -9,6 +9,9 @@
 #ifdef WOOD3D_HAVE_V4L2
 #include "wood3d/hal/v4l2/v4l2_camera.h"
 #endif
+#ifdef WOOD3D_HAVE_LIBCAMERA
+#include "wood3d/hal/libcamera/libcamera_camera.h"
+#endif
 
 namespace wood3d::daemon {
 
@@ -61,6 +64,17 @@ Result<std::unique_ptr<Station>> build_station(const DaemonConfig& config, int a
     st->owned.push_back(owned);
 #else
     return invalid_argument("camera.backend = \"v4l2\": this build has no V4L2 backend (WOOD3D_WITH_V4L2=OFF)");
+#endif
+  } else if (config.camera_backend == "libcamera") {
+#ifdef WOOD3D_HAVE_LIBCAMERA
+    Result<std::unique_ptr<hal::libcamera_backend::LibcameraCamera>> cam =
+        hal::libcamera_backend::LibcameraCamera::open(config.camera_device, *st->clock);
+    if (!cam.is_ok()) return cam.status().with_context("camera.device");
+    std::shared_ptr<hal::libcamera_backend::LibcameraCamera> owned(std::move(*cam));
+    st->camera = owned.get();
+    st->owned.push_back(owned);
+#else
+    return invalid_argument("camera.backend = \"libcamera\": this build has no libcamera backend (WOOD3D_WITH_LIBCAMERA=OFF)");
 #endif
   } else {
     return invalid_argument("camera.backend = \"" + config.camera_backend + "\": not built in this version");

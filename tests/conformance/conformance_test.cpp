@@ -17,7 +17,9 @@ class CameraConformance : public ::testing::TestWithParam<CameraBackend> {
  protected:
   void SetUp() override {
     rig_ = GetParam().make();
-    if (!rig_) GTEST_SKIP() << GetParam().name << ": no device (set WOOD3D_CONFORMANCE_V4L2=/dev/videoN)";
+    if (!rig_)
+      GTEST_SKIP() << GetParam().name
+                   << ": no device (WOOD3D_CONFORMANCE_V4L2=/dev/videoN or WOOD3D_CONFORMANCE_LIBCAMERA=<id> names one)";
   }
   std::unique_ptr<CameraRig> rig_;
 };

@@ -10,6 +10,9 @@
 #ifdef WOOD3D_HAVE_V4L2
 #include "wood3d/hal/v4l2/v4l2_camera.h"
 #endif
+#ifdef WOOD3D_HAVE_LIBCAMERA
+#include "wood3d/hal/libcamera/libcamera_camera.h"
+#endif
 
 namespace wood3d::conformance {
 namespace {
@@ -83,6 +86,24 @@ struct V4l2CameraRig final : CameraRig {
 };
 #endif
 
+// A real camera as a rig: the settings a test device can hold (640x480,
+// 30 ms), and no stalls on demand.
+template <typename Cam>
+struct RealCameraRig final : CameraRig {
+  hal::SteadyClock clock_;
+  std::unique_ptr<Cam> cam;
+  hal::Camera& camera() override { return *cam; }
+  hal::Clock& clock() override { return clock_; }
+  hal::CameraSettings settings() override {
+    hal::CameraSettings s;
+    s.width = 640;
+    s.height = 480;
+    s.exposure_us = 30000;
+    return s;
+  }
+  bool stall_next_capture() override { return false; }
+};
+
 }  // namespace
 
 std::vector<CameraBackend> camera_backends() {
@@ -93,6 +114,18 @@ std::vector<CameraBackend> camera_backends() {
                    if (dev == nullptr) return nullptr;
                    auto rig = std::make_unique<V4l2CameraRig>();
                    Result<std::unique_ptr<hal::v4l2::V4l2Camera>> c = hal::v4l2::V4l2Camera::open(dev, rig->clock_);
+                   if (!c.is_ok()) return nullptr;
+                   rig->cam = std::move(*c);
+                   return rig;
+                 }});
+#endif
+#ifdef WOOD3D_HAVE_LIBCAMERA
+  out.push_back({"libcamera", []() -> std::unique_ptr<CameraRig> {
+                   const char* id = std::getenv("WOOD3D_CONFORMANCE_LIBCAMERA");
+                   if (id == nullptr) return nullptr;
+                   using Cam = hal::libcamera_backend::LibcameraCamera;
+                   auto rig = std::make_unique<RealCameraRig<Cam>>();
+                   Result<std::unique_ptr<Cam>> c = Cam::open(id, rig->clock_);
                    if (!c.is_ok()) return nullptr;
                    rig->cam = std::move(*c);
                    return rig;

@@ -69,23 +69,6 @@ struct SimOutputRig final : OutputRig {
   std::vector<hal::Nanos> observed_pulses() override { return station.microtome().pulse_widths(); }
 };
 
-#ifdef WOOD3D_HAVE_V4L2
-struct V4l2CameraRig final : CameraRig {
-  hal::SteadyClock clock_;
-  std::unique_ptr<hal::v4l2::V4l2Camera> cam;
-  hal::Camera& camera() override { return *cam; }
-  hal::Clock& clock() override { return clock_; }
-  hal::CameraSettings settings() override {
-    hal::CameraSettings s;
-    s.width = 640;
-    s.height = 480;
-    s.exposure_us = 30000;
-    return s;
-  }
-  bool stall_next_capture() override { return false; }
-};
-#endif
-
 // A real camera as a rig: the settings a test device can hold (640x480,
 // 30 ms), and no stalls on demand.
 template <typename Cam>
@@ -104,31 +87,28 @@ struct RealCameraRig final : CameraRig {
   bool stall_next_capture() override { return false; }
 };
 
+// The rig of the camera the environment variable names, or null.
+template <typename Cam>
+std::unique_ptr<CameraRig> real_rig(const char* variable) {
+  const char* device = std::getenv(variable);
+  if (device == nullptr) return nullptr;
+  auto rig = std::make_unique<RealCameraRig<Cam>>();
+  Result<std::unique_ptr<Cam>> c = Cam::open(device, rig->clock_);
+  if (!c.is_ok()) return nullptr;
+  rig->cam = std::move(*c);
+  return rig;
+}
+
 }  // namespace
 
 std::vector<CameraBackend> camera_backends() {
   std::vector<CameraBackend> out = {{"sim", [] { return std::make_unique<SimCameraRig>(); }}};
 #ifdef WOOD3D_HAVE_V4L2
-  out.push_back({"v4l2", []() -> std::unique_ptr<CameraRig> {
-                   const char* dev = std::getenv("WOOD3D_CONFORMANCE_V4L2");
-                   if (dev == nullptr) return nullptr;
-                   auto rig = std::make_unique<V4l2CameraRig>();
-                   Result<std::unique_ptr<hal::v4l2::V4l2Camera>> c = hal::v4l2::V4l2Camera::open(dev, rig->clock_);
-                   if (!c.is_ok()) return nullptr;
-                   rig->cam = std::move(*c);
-                   return rig;
-                 }});
+  out.push_back({"v4l2", [] { return real_rig<hal::v4l2::V4l2Camera>("WOOD3D_CONFORMANCE_V4L2"); }});
 #endif
 #ifdef WOOD3D_HAVE_LIBCAMERA
-  out.push_back({"libcamera", []() -> std::unique_ptr<CameraRig> {
-                   const char* id = std::getenv("WOOD3D_CONFORMANCE_LIBCAMERA");
-                   if (id == nullptr) return nullptr;
-                   using Cam = hal::libcamera_backend::LibcameraCamera;
-                   auto rig = std::make_unique<RealCameraRig<Cam>>();
-                   Result<std::unique_ptr<Cam>> c = Cam::open(id, rig->clock_);
-                   if (!c.is_ok()) return nullptr;
-                   rig->cam = std::move(*c);
-                   return rig;
+  out.push_back({"libcamera", [] {
+                   return real_rig<hal::libcamera_backend::LibcameraCamera>("WOOD3D_CONFORMANCE_LIBCAMERA");
                  }});
 #endif
   return out;

@@ -23,3 +23,4 @@ target_link_libraries(wood3d_pipeline
 # for the simulator's hot files.
 set_source_files_properties(src/colour.cpp src/anomalies.cpp src/lumens.cpp src/lk_refiner.cpp
   PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3;-fno-math-errno>")
+add_subdirectory(mesh)

@@ -13,6 +13,8 @@ packages=(
   libsystemd-dev           # sd_notify for the daemon
   libgtest-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libtomlplusplus-dev zlib1g-dev libcpp-httplib-dev curl
+  calculix-ccx             # the solver that checks every mesh (ccx)
+  python3-meshio gmsh      # independent readers of the mesh exports, in the tests
 )
 
 missing=()

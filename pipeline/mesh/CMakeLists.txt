@@ -1,0 +1,8 @@
+# mesh: label volumes to finite element meshes, exporters, the CalculiX
+# check. Pure computation like the rest of the pipeline; TetGen is reached
+# only through src/tetgen_adapter.cpp, which contains its exceptions.
+add_library(wood3d_mesh
+  src/mesh.cpp
+)
+target_include_directories(wood3d_mesh PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(wood3d_mesh PUBLIC wood3d_base wood3d_pipeline PRIVATE wood3d_warnings)

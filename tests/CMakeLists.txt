@@ -83,6 +83,12 @@ wood3d_test(pipeline_tests
     pipeline/anomalies_test.cpp
   LIBS wood3d_pipeline wood3d_sim opencv_imgproc)
 
+# The meshers themselves (the exporters have their own binary).
+wood3d_test(mesher_tests
+  SOURCES
+    mesh/voxel_mesh_test.cpp
+  LIBS wood3d_mesh)
+
 # The installed command, end to end: exit codes, messages, byte-identical
 # output for the same seed, nothing left behind on bad input.
 add_test(NAME cli.simulate_end_to_end

@@ -3,6 +3,11 @@
 # only through src/tetgen_adapter.cpp, which contains its exceptions.
 add_library(wood3d_mesh
   src/mesh.cpp
+  src/label_grid.cpp
+  src/resample.cpp
+  src/components.cpp
+  src/well_composed.cpp
+  src/hex_mesher.cpp
 )
 target_include_directories(wood3d_mesh PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wood3d_mesh PUBLIC wood3d_base wood3d_pipeline PRIVATE wood3d_warnings)

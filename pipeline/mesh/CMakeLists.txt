@@ -8,6 +8,9 @@ add_library(wood3d_mesh
   src/components.cpp
   src/well_composed.cpp
   src/hex_mesher.cpp
+  src/surface.cpp
+  src/tetgen_adapter.cpp
+  src/tet_mesher.cpp
 )
 target_include_directories(wood3d_mesh PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(wood3d_mesh PUBLIC wood3d_base wood3d_pipeline PRIVATE wood3d_warnings)
+target_link_libraries(wood3d_mesh PUBLIC wood3d_base wood3d_pipeline PRIVATE tet wood3d_warnings)

@@ -1,0 +1,33 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+
+// The boundary of the solid phase as TetGen's input: every face between a
+// solid voxel and a void one (or the outside) is one quadrilateral facet.
+// On a well-composed grid this surface is watertight (every edge has exactly
+// two faces) and never touches itself, so TetGen gets a valid PLC without
+// any repair of its own. Enclosed voids (cavities) get one hole point each,
+// so that TetGen carves them out instead of filling them.
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "wood3d/mesh/label_grid.h"
+#include "wood3d/mesh/mesh.h"
+
+namespace wood3d::mesh {
+
+struct BoundarySurface {
+  std::vector<Point3> points;                     // µm
+  std::vector<std::array<std::int32_t, 4>> quads; // 0-based point indices, outward-ordered
+  std::vector<Point3> holes;                      // µm, one inside each void component
+};
+
+// Precondition: `grid` is well-composed (see well_composed.h).
+BoundarySurface voxel_boundary(const LabelGrid& grid);
+
+// Checks that every edge of the surface has exactly two faces (watertight
+// and manifold); returns the number of edges that do not.
+std::size_t non_manifold_edges(const BoundarySurface& surface);
+
+}  // namespace wood3d::mesh

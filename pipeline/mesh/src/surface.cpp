@@ -1,0 +1,86 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/mesh/surface.h"
+
+#include <algorithm>
+#include <unordered_map>
+
+namespace wood3d::mesh {
+
+namespace {
+
+// Void components of the grid (6-connected, inside the box), one voxel each.
+std::vector<std::array<int, 3>> void_seeds(const LabelGrid& g) {
+  std::vector<std::uint8_t> seen(g.labels.size(), 0);
+  std::vector<std::array<int, 3>> seeds;
+  std::vector<std::array<int, 3>> stack;
+  for (int z = 0; z < g.nz; ++z) {
+    for (int y = 0; y < g.ny; ++y) {
+      for (int x = 0; x < g.nx; ++x) {
+        const auto i = g.index(x, y, z);
+        if (g.labels[i] != 0 || seen[i] != 0) continue;
+        seeds.push_back({x, y, z});
+        seen[i] = 1;
+        stack.push_back({x, y, z});
+        while (!stack.empty()) {
+          const auto p = stack.back();
+          stack.pop_back();
+          const int d[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+          for (const auto& o : d) {
+            const int qx = p[0] + o[0], qy = p[1] + o[1], qz = p[2] + o[2];
+            if (qx < 0 || qy < 0 || qz < 0 || qx >= g.nx || qy >= g.ny || qz >= g.nz) continue;
+            const auto j = g.index(qx, qy, qz);
+            if (g.labels[j] == 0 && seen[j] == 0) { seen[j] = 1; stack.push_back({qx, qy, qz}); }
+          }
+        }
+      }
+    }
+  }
+  return seeds;
+}
+
+}  // namespace
+
+BoundarySurface voxel_boundary(const LabelGrid& g) {
+  BoundarySurface s;
+  const auto px = static_cast<std::int64_t>(g.nx) + 1, py = static_cast<std::int64_t>(g.ny) + 1;
+  std::unordered_map<std::int64_t, std::int32_t> index;
+  auto point = [&](int x, int y, int z) {
+    const std::int64_t key = (static_cast<std::int64_t>(z) * py + y) * px + x;
+    auto [it, fresh] = index.emplace(key, static_cast<std::int32_t>(s.points.size()));
+    if (fresh) s.points.push_back({x * g.voxel.x_um, y * g.voxel.y_um, z * g.voxel.z_um});
+    return it->second;
+  };
+  for (int z = 0; z < g.nz; ++z) {
+    for (int y = 0; y < g.ny; ++y) {
+      for (int x = 0; x < g.nx; ++x) {
+        if (g.at(x, y, z) == 0) continue;
+        // Faces towards void neighbours, corners ordered outward (right-handed).
+        if (g.get(x - 1, y, z) == 0) s.quads.push_back({point(x, y, z), point(x, y, z + 1), point(x, y + 1, z + 1), point(x, y + 1, z)});
+        if (g.get(x + 1, y, z) == 0) s.quads.push_back({point(x + 1, y, z), point(x + 1, y + 1, z), point(x + 1, y + 1, z + 1), point(x + 1, y, z + 1)});
+        if (g.get(x, y - 1, z) == 0) s.quads.push_back({point(x, y, z), point(x + 1, y, z), point(x + 1, y, z + 1), point(x, y, z + 1)});
+        if (g.get(x, y + 1, z) == 0) s.quads.push_back({point(x, y + 1, z), point(x, y + 1, z + 1), point(x + 1, y + 1, z + 1), point(x + 1, y + 1, z)});
+        if (g.get(x, y, z - 1) == 0) s.quads.push_back({point(x, y, z), point(x, y + 1, z), point(x + 1, y + 1, z), point(x + 1, y, z)});
+        if (g.get(x, y, z + 1) == 0) s.quads.push_back({point(x, y, z + 1), point(x + 1, y, z + 1), point(x + 1, y + 1, z + 1), point(x, y + 1, z + 1)});
+      }
+    }
+  }
+  for (const auto& v : void_seeds(g)) {
+    s.holes.push_back({(v[0] + 0.5) * g.voxel.x_um, (v[1] + 0.5) * g.voxel.y_um, (v[2] + 0.5) * g.voxel.z_um});
+  }
+  return s;
+}
+
+std::size_t non_manifold_edges(const BoundarySurface& surface) {
+  std::unordered_map<std::uint64_t, int> uses;
+  for (const auto& q : surface.quads) {
+    for (int k = 0; k < 4; ++k) {
+      auto a = static_cast<std::uint64_t>(q[static_cast<std::size_t>(k)]);
+      auto b = static_cast<std::uint64_t>(q[static_cast<std::size_t>((k + 1) % 4)]);
+      if (a > b) std::swap(a, b);
+      ++uses[(a << 32) | b];
+    }
+  }
+  return static_cast<std::size_t>(std::count_if(uses.begin(), uses.end(), [](const auto& e) { return e.second != 2; }));
+}
+
+}  // namespace wood3d::mesh

@@ -18,6 +18,7 @@ add_library(wood3d_sim
   src/spruce.cpp
   src/walnut.cpp
   src/honeycomb.cpp
+  src/truth_volume.cpp
   src/section_plan.cpp
   src/section_renderer.cpp
   src/defects.cpp

@@ -88,6 +88,7 @@ wood3d_test(mesher_tests
   SOURCES
     mesh/voxel_mesh_test.cpp
     mesh/tet_mesh_test.cpp
+    mesh/octree_mesh_test.cpp
   LIBS wood3d_mesh)
 
 # The installed command, end to end: exit codes, messages, byte-identical

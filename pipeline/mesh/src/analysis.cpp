@@ -1,0 +1,183 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/mesh/analysis.h"
+
+#include <sys/wait.h>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <unordered_map>
+
+#include "wood3d/base/file_util.h"
+#include "wood3d/mesh/inp_reader.h"
+
+namespace wood3d::mesh {
+
+namespace fs = std::filesystem;
+
+Result<LoadAxis> parse_test(const std::string& name) {
+  if (name == "compression-x") return LoadAxis::kX;
+  if (name == "compression-y") return LoadAxis::kY;
+  if (name == "compression-z") return LoadAxis::kZ;
+  return invalid_argument("--test '" + name + "': expected compression-x, compression-y or compression-z");
+}
+
+namespace {
+
+void write_nset(std::ostringstream& deck, const std::string& name, const std::vector<std::int64_t>& ids) {
+  deck << "*NSET, NSET=" << name << "\n";
+  for (std::size_t i = 0; i < ids.size(); ++i) deck << ids[i] << ((i % 16 == 15 || i + 1 == ids.size()) ? "\n" : ", ");
+}
+
+// Runs `ccx -i job` in `dir`, output to job.log; returns its exit status.
+Result<int> run_ccx(const std::string& ccx, const fs::path& dir, int threads) {
+  const fs::path log = dir / "job.log";
+  const pid_t pid = ::fork();
+  if (pid < 0) return io_error(std::string("fork for ccx: ") + std::strerror(errno));
+  if (pid == 0) {
+    if (::chdir(dir.c_str()) != 0) ::_exit(126);
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd >= 0) { ::dup2(fd, 1); ::dup2(fd, 2); ::close(fd); }
+    const std::string t = std::to_string(std::max(1, threads));
+    ::setenv("OMP_NUM_THREADS", t.c_str(), 1);
+    ::setenv("CCX_NPROC_EQUATION_SOLVER", t.c_str(), 1);
+    ::execlp(ccx.c_str(), ccx.c_str(), "-i", "job", static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (WIFSIGNALED(status)) return device_error("ccx died of signal " + std::to_string(WTERMSIG(status)));
+  return WEXITSTATUS(status);
+}
+
+}  // namespace
+
+Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_dir, const AnalysisOptions& o) {
+  if (!(o.strain > 0.0) || o.strain >= 0.5) return invalid_argument("--strain " + std::to_string(o.strain) + ": expected a compressive strain in (0, 0.5)");
+  if (!(o.modulus_mpa > 0.0)) return invalid_argument("--E " + std::to_string(o.modulus_mpa) + ": the modulus must be positive (MPa)");
+  if (!(o.poisson > -1.0 && o.poisson < 0.5)) return invalid_argument("--nu " + std::to_string(o.poisson) + ": Poisson's ratio must lie in (-1, 0.5)");
+  auto contents = read_inp(mesh_inp);
+  if (!contents.is_ok()) return contents.status();
+  AnalysisResult r;
+  r.mesh = std::move(contents->mesh);
+  r.nodes = r.mesh.nodes.size();
+  r.elements = r.mesh.element_count();
+
+  // Bounding box from the nodes that elements use.
+  Point3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  for (const auto& p : r.mesh.nodes) {
+    for (std::size_t k = 0; k < 3; ++k) { lo[k] = std::min(lo[k], p[k]); hi[k] = std::max(hi[k], p[k]); }
+  }
+  const auto a = static_cast<std::size_t>(o.axis);
+  const std::size_t b = (a + 1) % 3, c = (a + 2) % 3;
+  r.length_mm = hi[a] - lo[a];
+  r.area_mm2 = (hi[b] - lo[b]) * (hi[c] - lo[c]);
+  if (!(r.length_mm > 0.0) || !(r.area_mm2 > 0.0)) return invalid_argument(mesh_inp.string() + ": the mesh is flat");
+  const double tol = 1e-9 * std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
+
+  // Face node sets (file ids), leaving out nodes tied by *EQUATION: their
+  // motion follows the corners they hang on, which are on the same face.
+  std::vector<std::uint8_t> dependent(r.nodes + 1, 0);
+  for (NodeId n : contents->dependent_nodes) dependent[static_cast<std::size_t>(n)] = 1;
+  std::vector<std::int64_t> min_set[3], loaded;
+  for (std::size_t i = 0; i < r.nodes; ++i) {
+    if (dependent[i + 1] != 0) continue;
+    const auto& p = r.mesh.nodes[i];
+    const std::int64_t id = contents->file_node_ids[i];
+    for (std::size_t k = 0; k < 3; ++k) if (p[k] <= lo[k] + tol) min_set[k].push_back(id);
+    if (p[a] >= hi[a] - tol) loaded.push_back(id);
+  }
+  for (std::size_t k = 0; k < 3; ++k) {
+    if (min_set[k].empty()) return invalid_argument(mesh_inp.string() + ": no node on the minimum face of axis " + "xyz"[k]);
+  }
+  r.loaded_nodes = loaded.size();
+
+  std::error_code ec;
+  fs::create_directories(work_dir, ec);
+  if (ec) return errno_status("create directory", work_dir, ec.value());
+  const bool has_lumen = std::find(contents->element_sets.begin(), contents->element_sets.end(), "LUMEN") != contents->element_sets.end();
+  const bool has_wall = std::find(contents->element_sets.begin(), contents->element_sets.end(), "WALL") != contents->element_sets.end();
+
+  std::ostringstream deck;
+  deck.precision(12);
+  deck << "** wood3d analyze: uniaxial compression along " << "xyz"[a] << ", units mm, MPa, N\n"
+       << "*INCLUDE, INPUT=" << fs::absolute(mesh_inp).string() << "\n";
+  const char* names[3] = {"XMIN", "YMIN", "ZMIN"};
+  for (std::size_t k = 0; k < 3; ++k) write_nset(deck, names[k], min_set[k]);
+  write_nset(deck, "LOADED", loaded);
+  deck << "*MATERIAL, NAME=WOOD\n*ELASTIC\n" << o.modulus_mpa << ", " << o.poisson << "\n";
+  if (has_lumen) {
+    deck << "*MATERIAL, NAME=VOID\n*ELASTIC\n" << o.modulus_mpa * o.lumen_modulus_fraction << ", " << o.poisson << "\n"
+         << "*SOLID SECTION, ELSET=LUMEN, MATERIAL=VOID\n";
+  }
+  deck << "*SOLID SECTION, ELSET=" << (has_wall ? "WALL" : "EALL") << ", MATERIAL=WOOD\n"
+       << "*BOUNDARY\n";
+  for (std::size_t k = 0; k < 3; ++k) deck << names[k] << ", " << k + 1 << ", " << k + 1 << ", 0.\n";
+  deck << "*STEP\n*STATIC\n*BOUNDARY\nLOADED, " << a + 1 << ", " << a + 1 << ", " << -o.strain * r.length_mm << "\n"
+       << "*NODE PRINT, NSET=LOADED, TOTALS=ONLY\nRF\n"
+       << "*NODE PRINT, NSET=NALL\nU\n"
+       << "*END STEP\n";
+  if (Status s = write_file_atomically(work_dir / "job.inp", deck.str()); !s) return s;
+
+  const auto t0 = std::chrono::steady_clock::now();
+  auto rc = run_ccx(o.ccx, work_dir, o.threads);
+  r.solver_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!rc.is_ok()) return rc.status();
+  auto log = read_file(work_dir / "job.log");
+  if (*rc == 127) return not_found("'" + o.ccx + "' could not be started: install calculix-ccx");
+  std::istringstream log_lines(log.is_ok() ? *log : std::string());
+  std::string line;
+  std::string errors;
+  while (std::getline(log_lines, line)) {
+    if (line.find("*WARNING") != std::string::npos) r.solver_warnings.push_back(line);
+    if (line.find("*ERROR") != std::string::npos) errors += line + "\n";
+  }
+  if (*rc != 0 || !errors.empty()) {
+    return device_error("ccx failed (exit " + std::to_string(*rc) + ") on " + (work_dir / "job.inp").string() + ": " +
+                        (errors.empty() ? std::string("see job.log") : errors));
+  }
+
+  // The .dat: the reaction total, then one displacement line per node.
+  auto dat = read_file(work_dir / "job.dat");
+  if (!dat.is_ok()) return dat.status();
+  std::istringstream lines(*dat);
+  enum { kNone, kForce, kDisp } section = kNone;
+  bool have_force = false;
+  std::vector<std::int64_t> order(contents->file_node_ids);
+  std::unordered_map<std::int64_t, std::size_t> dense;
+  for (std::size_t i = 0; i < order.size(); ++i) dense[order[i]] = i;
+  r.displacement.assign(r.nodes, Point3{0, 0, 0});
+  std::size_t displaced = 0;
+  while (std::getline(lines, line)) {
+    if (line.find("total force") != std::string::npos) { section = kForce; continue; }
+    if (line.find("displacements") != std::string::npos) { section = kDisp; continue; }
+    std::istringstream f(line);
+    if (section == kForce) {
+      double v[3];
+      if (f >> v[0] >> v[1] >> v[2]) { r.reaction_n = -v[a]; have_force = true; section = kNone; }
+    } else if (section == kDisp) {
+      std::int64_t id = 0;
+      double u[3];
+      if (f >> id >> u[0] >> u[1] >> u[2]) {
+        const auto it = dense.find(id);
+        if (it != dense.end()) { r.displacement[it->second] = {u[0], u[1], u[2]}; ++displaced; }
+      }
+    }
+  }
+  if (!have_force) return Status(ErrorCode::kCorrupt, (work_dir / "job.dat").string() + ": no reaction force total");
+  if (displaced != r.nodes) {
+    return Status(ErrorCode::kCorrupt, (work_dir / "job.dat").string() + ": displacements for " + std::to_string(displaced) +
+                                           " of " + std::to_string(r.nodes) + " nodes");
+  }
+  r.apparent_modulus_mpa = r.reaction_n / (r.area_mm2 * o.strain);
+  r.relative_modulus = r.apparent_modulus_mpa / o.modulus_mpa;
+  return r;
+}
+
+}  // namespace wood3d::mesh

@@ -13,3 +13,9 @@ target_link_libraries(eval_pipeline PRIVATE wood3d_sim wood3d_pipeline opencv_im
 # The daemon's per-cycle overhead and the durable persist of a section.
 add_executable(bench_daemon bench_daemon.cpp)
 target_link_libraries(bench_daemon PRIVATE wood3d_acquisition wood3d_sim benchmark::benchmark wood3d_warnings)
+
+# The mesh targets: hex streaming speed and memory, TetGen time and quality,
+# the octree's element count (figures in docs/meshes.md). A plain program:
+# each case runs once, on purpose (minutes, and memory peaks per process).
+add_executable(bench_mesh bench_mesh.cpp)
+target_link_libraries(bench_mesh PRIVATE wood3d_mesh wood3d_sim wood3d_warnings)

@@ -11,10 +11,13 @@ add_library(wood3d_cli
   src/previews.cpp
   src/report_json.cpp
   src/ctl_command.cpp
+  src/mesh_command.cpp
+  src/analyze_command.cpp
+  src/phantom_command.cpp
 )
 target_include_directories(wood3d_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wood3d_cli
-  PUBLIC wood3d_acquisition wood3d_sim wood3d_pipeline
+  PUBLIC wood3d_acquisition wood3d_sim wood3d_pipeline wood3d_mesh
   PRIVATE nlohmann_json::nlohmann_json opencv_imgproc PkgConfig::HTTPLIB wood3d_warnings)
 
 add_executable(wood3d src/wood3d_main.cpp)
@@ -32,6 +35,7 @@ add_library(wood3d_daemon
   src/systemd_notify.cpp
   src/control_server.cpp
   src/station_builder.cpp
+  src/live_mesh.cpp
 )
 target_include_directories(wood3d_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wood3d_daemon

@@ -194,6 +194,12 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
 
   TableReader pipeline = top.sub("pipeline");
   pipeline.get("enabled", &c.pipeline);
+  pipeline.get("live_mesh", &c.live_mesh);
+  pipeline.get("live_mesh_bin", &c.live_mesh_bin);
+  pipeline.get("live_mesh_subdivide", &c.live_mesh_subdivide);
+  if (c.live_mesh_bin < 1 || c.live_mesh_bin > 64) pipeline.bad("live_mesh_bin", std::to_string(c.live_mesh_bin), "expected 1 to 64");
+  if (c.live_mesh_subdivide < 0 || c.live_mesh_subdivide > 256)
+    pipeline.bad("live_mesh_subdivide", std::to_string(c.live_mesh_subdivide), "expected 0 (auto) to 256");
   pipeline.reject_unknown();
 
   TableReader control = top.sub("control");

@@ -59,6 +59,9 @@ struct DaemonConfig {
 
   // [pipeline]
   bool pipeline = true;
+  bool live_mesh = false;    // grow pipeline/mesh.inp section by section
+  int live_mesh_bin = 4;
+  int live_mesh_subdivide = 0;
 
   // [control]
   bool control = true;

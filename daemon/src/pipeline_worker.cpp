@@ -9,8 +9,9 @@ namespace wood3d::daemon {
 
 namespace fs = std::filesystem;
 
-PipelineWorker::PipelineWorker(pipeline::PipelineConfig config, fs::path out_dir)
+PipelineWorker::PipelineWorker(pipeline::PipelineConfig config, fs::path out_dir, LiveMeshConfig mesh)
     : pipeline_(config), out_dir_(std::move(out_dir)) {
+  if (mesh.enabled) mesh_.emplace(mesh, out_dir_ / "mesh.inp");
   thread_ = std::thread([this] { loop(); });
 }
 
@@ -76,6 +77,11 @@ Status PipelineWorker::process(const acquisition::StoredSection& section) {
   mask.reset(r->mask.cols, r->mask.rows, 1, 0);
   for (int y = 0; y < r->mask.rows; ++y) std::copy_n(r->mask.ptr<std::uint8_t>(y), r->mask.cols, mask.row(y));
   WOOD3D_RETURN_IF_ERROR(pipeline::write_png(out_dir_ / "masks" / (stem + ".png"), mask));
+  if (mesh_) {
+    const pipeline::Volume* v = pipeline_.volume();
+    const pipeline::Spacing spacing = v != nullptr ? v->spacing() : pipeline::Spacing{};
+    WOOD3D_RETURN_IF_ERROR(mesh_->push(r->mask, spacing).with_context("live mesh"));
+  }
 
   cli::SectionRecord rec;
   rec.index = section.index;
@@ -117,6 +123,13 @@ Status PipelineWorker::finish(const std::string& session_id) {
     pipeline::NrrdProvenance p;
     p.fields = {{"software", "wood3dd"}, {"session", session_id}, {"sections", std::to_string(records_.size())}};
     WOOD3D_RETURN_IF_ERROR(pipeline::write_nrrd(out_dir_ / "volume.nrrd", *v, p));
+  }
+  if (mesh_ && mesh_->sections() > 0) {
+    auto r = mesh_->finish();
+    if (!r.is_ok()) return r.status().with_context("live mesh");
+    log_info("pipeline", "mesh.inp: " + std::to_string(r->counts.wall_elements) + " hexahedra, " +
+                             std::to_string(r->counts.nodes) + " nodes, " + std::to_string(r->components_after) +
+                             " components, from " + std::to_string(mesh_->sections()) + " sections");
   }
   return Status::ok();
 }

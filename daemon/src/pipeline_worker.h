@@ -7,6 +7,8 @@
 // pipeline/ folder):
 //   masks/NNNN.png     as each section is processed
 //   transforms.json    and volume.nrrd at finish()
+//   mesh.inp           the hex mesh grown section by section, when enabled
+//                      (live_mesh.h), published at finish()
 // On resume the daemon pushes every section already stored first: the
 // pipeline is rebuilt from what is on disk.
 //
@@ -16,10 +18,12 @@
 #include <deque>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "live_mesh.h"
 #include "report_json.h"
 #include "wood3d/acquisition/session.h"
 #include "wood3d/pipeline/section_pipeline.h"
@@ -35,7 +39,7 @@ struct PipelineStatus {
 
 class PipelineWorker final : public acquisition::SectionSink {
  public:
-  PipelineWorker(pipeline::PipelineConfig config, std::filesystem::path out_dir);
+  PipelineWorker(pipeline::PipelineConfig config, std::filesystem::path out_dir, LiveMeshConfig mesh = {});
   ~PipelineWorker() override;
   PipelineWorker(const PipelineWorker&) = delete;
   PipelineWorker& operator=(const PipelineWorker&) = delete;
@@ -54,6 +58,7 @@ class PipelineWorker final : public acquisition::SectionSink {
 
   pipeline::SectionPipeline pipeline_;
   std::filesystem::path out_dir_;
+  std::optional<LiveHexMesh> mesh_;  // worker thread only, until joined
   std::vector<cli::SectionRecord> records_;  // worker thread only, until joined
 
   mutable std::mutex mutex_;

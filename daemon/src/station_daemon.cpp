@@ -153,7 +153,8 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
   pc.keep_registered_rgb = false;
   std::unique_ptr<PipelineWorker> worker;
   if (config.pipeline) {
-    worker = std::make_unique<PipelineWorker>(pc, store.dir() / "pipeline");
+    worker = std::make_unique<PipelineWorker>(
+        pc, store.dir() / "pipeline", LiveMeshConfig{config.live_mesh, config.live_mesh_bin, config.live_mesh_subdivide});
     for (const acquisition::StoredSection& s : store.sections()) worker->push(s);  // re-feed what is stored
   }
   acquisition::Session session(pedal, *station.microtome, camera, *clock, station.step_complete, store, worker.get(),

@@ -9,7 +9,9 @@
 #include <cstdio>
 #include <string>
 
+#include "wood3d/daemon/analyze_command.h"
 #include "wood3d/daemon/ctl_command.h"
+#include "wood3d/daemon/mesh_command.h"
 #include "wood3d/daemon/process_command.h"
 #include "wood3d/daemon/simulate_command.h"
 
@@ -86,6 +88,44 @@ int main(int argc, char** argv) {
   ctl_cmd->add_option("--specimen", ctl.specimen, "start: the specimen's name or label");
   ctl_cmd->add_option("--notes", ctl.notes, "start: free text kept with the session");
 
+  wood3d::cli::MeshOptions mesh;
+  CLI::App* mesh_cmd = app.add_subcommand("mesh", "Turn a label volume (volume.nrrd) into a finite element mesh");
+  mesh_cmd->add_option("--volume", mesh.volume, "Label volume: uint8 NRRD, 0 = void, 1 = wall")->required();
+  mesh_cmd->add_option("--type", mesh.type, "hex | tet | octree")->capture_default_str();
+  mesh_cmd->add_option("--format", mesh.format, "inp | cdb | msh | vtu (default: from the output's extension)");
+  mesh_cmd->add_option("--output", mesh.output, "Mesh file (written complete or not at all)")->required();
+  mesh_cmd->add_option("--roi", mesh.roi, "x,y,w,h in volume voxels (default: all)");
+  mesh_cmd->add_option("--bin", mesh.bin, "In-plane binning factor")->capture_default_str();
+  mesh_cmd->add_option("--bin-rule", mesh.bin_rule, "preserve (thin walls survive) | majority")->capture_default_str();
+  mesh_cmd->add_option("--subdivide", mesh.subdivide, "Layers per section (0: nearest to cubic voxels)")->capture_default_str();
+  mesh_cmd->add_flag("--lumen", mesh.lumen, "hex: mesh the lumen too, as material LUMEN");
+  mesh_cmd->add_flag("--quadratic", mesh.quadratic, "tet: 10-node tetrahedra");
+  mesh_cmd->add_option("--max-edge", mesh.max_edge_um, "tet: largest edge wanted, um (0: no bound)")->capture_default_str();
+  mesh_cmd->add_option("--max-level", mesh.max_level, "octree: coarsest leaf is 2^L voxels")->capture_default_str();
+  mesh_cmd->add_flag("--c3d8i", mesh.incompatible_modes, "inp: hexahedra as C3D8I (no shear locking in bending)");
+  mesh_cmd->add_flag("--orientation", mesh.orientation, "write *ORIENTATION: L along the stack, R and T in the plane");
+  mesh_cmd->add_option("--max-memory", mesh.max_memory_gib, "GiB; refuse meshes estimated above (0: 3/4 of available)");
+  mesh_cmd->add_flag("--force", mesh.force, "Replace an existing output file");
+
+  wood3d::cli::AnalyzeOptions analyze;
+  CLI::App* analyze_cmd = app.add_subcommand("analyze", "Compress a mesh in CalculiX and report its apparent modulus");
+  analyze_cmd->add_option("--mesh", analyze.mesh, "Mesh in .inp (from wood3d mesh)")->required();
+  analyze_cmd->add_option("--test", analyze.test, "compression-x | compression-y | compression-z")->capture_default_str();
+  analyze_cmd->add_option("--strain", analyze.analysis.strain, "Compressive strain")->capture_default_str();
+  analyze_cmd->add_option("--E", analyze.analysis.modulus_mpa, "Young's modulus of the cell wall, MPa")->capture_default_str();
+  analyze_cmd->add_option("--nu", analyze.analysis.poisson, "Poisson's ratio of the cell wall")->capture_default_str();
+  analyze_cmd->add_option("--output", analyze.output, "Directory for the deck and results (default: MESH.analysis)");
+  analyze_cmd->add_option("--ccx", analyze.analysis.ccx, "The CalculiX binary")->capture_default_str();
+
+  wood3d::cli::PhantomOptions phantom;
+  CLI::App* phantom_cmd = app.add_subcommand("phantom", "Write a simulated specimen's exact label volume as NRRD");
+  phantom_cmd->add_option("--specimen", phantom.specimen, "spruce | walnut | honeycomb")->capture_default_str();
+  phantom_cmd->add_option("--seed", phantom.seed, "Seed of the specimen")->capture_default_str();
+  phantom_cmd->add_option("--size", phantom.size, "nx,ny,nz voxels")->capture_default_str();
+  phantom_cmd->add_option("--voxel", phantom.voxel, "Voxel size x,y,z in um")->capture_default_str();
+  phantom_cmd->add_option("--output", phantom.output, "NRRD file")->required();
+  phantom_cmd->add_flag("--force", phantom.force, "Replace an existing file");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -140,5 +180,28 @@ int main(int argc, char** argv) {
     return report(s);
   }
   if (ctl_cmd->parsed()) return report(wood3d::cli::run_ctl(ctl));
+  if (mesh_cmd->parsed()) {
+    wood3d::cli::MeshSummary done;
+    const wood3d::Status s = wood3d::cli::run_mesh(mesh, &done);
+    if (s.is_ok())
+      std::printf("%s mesh: %zu nodes, %zu elements, components %zu -> %zu, volume %.6g mm^3 (voxels %.6g), %.1f s; report %s\n",
+                  done.type.c_str(), done.nodes, done.elements, done.components_before, done.components_after,
+                  done.mesh_volume_mm3, done.voxel_volume_mm3, done.seconds, done.report.c_str());
+    return report(s);
+  }
+  if (analyze_cmd->parsed()) {
+    wood3d::mesh::AnalysisResult r;
+    const wood3d::Status s = wood3d::cli::run_analyze(analyze, &r);
+    if (s.is_ok())
+      std::printf("%s: reaction %.6g N on %.6g mm^2, apparent modulus %.6g MPa = %.4f x E_s (%zu elements, ccx %.1f s, %zu warnings)\n",
+                  analyze.test.c_str(), r.reaction_n, r.area_mm2, r.apparent_modulus_mpa, r.relative_modulus, r.elements,
+                  r.solver_seconds, r.solver_warnings.size());
+    return report(s);
+  }
+  if (phantom_cmd->parsed()) {
+    const wood3d::Status s = wood3d::cli::run_phantom(phantom);
+    if (s.is_ok()) std::printf("wrote %s (%s)\n", phantom.output.c_str(), phantom.specimen.c_str());
+    return report(s);
+  }
   return 0;
 }

@@ -1,0 +1,52 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+
+// `wood3d mesh`: a label volume (OUT/volume.nrrd of `wood3d process`, or any
+// uint8 NRRD with 0 = void and 1 = wall) into a finite element mesh file,
+//   --type hex     voxel hexahedra, streamed layer by layer (C3D8 / C3D8I)
+//   --type tet     TetGen quality tetrahedra of the voxel boundary (C3D4 / C3D10)
+//   --type octree  2:1-balanced adaptive hexahedra with hanging-node ties
+// and a report beside it (FILE.report.json: counts, components before and
+// after, volumes, element quality, the histogram as FILE.quality.png).
+// The output file appears complete or not at all.
+
+#include <filesystem>
+#include <string>
+
+#include "wood3d/base/status.h"
+
+namespace wood3d::cli {
+
+struct MeshOptions {
+  std::filesystem::path volume;
+  std::filesystem::path output;
+  std::string type = "hex";       // hex | tet | octree
+  std::string format;             // inp | cdb | msh | vtu; empty: from the output's extension
+  std::string roi;                // "x,y,w,h" in volume voxels; empty: all
+  int bin = 1;                    // in-plane binning
+  std::string bin_rule = "preserve";  // preserve | majority
+  int subdivide = 0;              // layers per section; 0: the nearest to cubic voxels
+  bool lumen = false;             // hex: lumen as a second material
+  bool quadratic = false;         // tet: 10-node
+  double max_edge_um = 0.0;       // tet: size bound (0: none)
+  int max_level = 4;              // octree: coarsest leaf 2^max_level voxels
+  bool incompatible_modes = false;  // hex/octree in .inp: C3D8I
+  bool orientation = false;       // write *ORIENTATION (L along the stack)
+  double max_memory_gib = 0.0;    // refuse meshes estimated above this; 0: 3/4 of available memory
+  bool force = false;             // replace an existing output
+  bool isolate_tetgen = true;
+};
+
+struct MeshSummary {
+  std::string type;
+  std::size_t nodes = 0, elements = 0;
+  std::size_t components_before = 0, components_after = 0;
+  std::uint64_t repaired_voxels = 0;
+  double voxel_volume_mm3 = 0.0, mesh_volume_mm3 = 0.0;
+  double seconds = 0.0;
+  std::filesystem::path report;
+};
+
+Status run_mesh(const MeshOptions& options, MeshSummary* summary = nullptr);
+
+}  // namespace wood3d::cli

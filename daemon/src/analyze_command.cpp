@@ -1,0 +1,58 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/daemon/analyze_command.h"
+
+#include <nlohmann/json.hpp>
+
+#include "wood3d/base/file_util.h"
+#include "wood3d/mesh/export.h"
+
+namespace wood3d::cli {
+
+namespace fs = std::filesystem;
+
+Status run_analyze(const AnalyzeOptions& o, mesh::AnalysisResult* out) {
+  auto axis = mesh::parse_test(o.test);
+  if (!axis.is_ok()) return axis.status();
+  if (o.mesh.extension() != ".inp") return invalid_argument("--mesh " + o.mesh.string() + ": CalculiX reads .inp meshes");
+  if (!fs::exists(o.mesh)) return not_found("--mesh " + o.mesh.string() + ": no such file");
+  mesh::AnalysisOptions a = o.analysis;
+  a.axis = *axis;
+  fs::path dir = o.output;
+  if (dir.empty()) {
+    dir = o.mesh;
+    dir += ".analysis";
+  }
+  auto r = mesh::analyze(o.mesh, dir, a);
+  if (!r.is_ok()) return r.status();
+
+  // The displacement field on the mesh, for ParaView (the paper's Fig. 9, 10).
+  mesh::Mesh& m = r->mesh;
+  m.provenance.add("analysis", o.test + ", strain " + std::to_string(a.strain) + ", E " + std::to_string(a.modulus_mpa) +
+                                   " MPa, nu " + std::to_string(a.poisson));
+  mesh::ExportOptions eo;
+  eo.point_fields.push_back(mesh::PointField{"displacement", r->displacement});
+  if (Status s = mesh::write_mesh(m, mesh::Format::kVtu, dir / "displacement.vtu", eo); !s) return s;
+
+  nlohmann::json j;
+  j["mesh"] = o.mesh.string();
+  j["test"] = o.test;
+  j["units"] = "mm, MPa, N";
+  j["strain"] = a.strain;
+  j["solid_modulus_mpa"] = a.modulus_mpa;
+  j["poisson"] = a.poisson;
+  j["nodes"] = r->nodes;
+  j["elements"] = r->elements;
+  j["loaded_nodes"] = r->loaded_nodes;
+  j["length_mm"] = r->length_mm;
+  j["area_mm2"] = r->area_mm2;
+  j["reaction_n"] = r->reaction_n;
+  j["apparent_modulus_mpa"] = r->apparent_modulus_mpa;
+  j["relative_modulus"] = r->relative_modulus;
+  j["solver_seconds"] = r->solver_seconds;
+  j["solver_warnings"] = r->solver_warnings;
+  if (Status s = write_file_atomically(dir / "result.json", j.dump(2) + "\n"); !s) return s;
+  if (out != nullptr) *out = std::move(*r);
+  return Status::ok();
+}
+
+}  // namespace wood3d::cli

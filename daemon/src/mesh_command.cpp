@@ -1,0 +1,291 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/daemon/mesh_command.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <optional>
+
+#include <nlohmann/json.hpp>
+
+#include "wood3d/base/file_util.h"
+#include "wood3d/daemon/process_command.h"
+#include "wood3d/mesh/export.h"
+#include "wood3d/mesh/hex_mesher.h"
+#include "wood3d/mesh/octree_mesher.h"
+#include "wood3d/mesh/resample.h"
+#include "wood3d/mesh/tet_mesher.h"
+#include "wood3d/pipeline/volume.h"
+
+namespace wood3d::cli {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+// "# key: value" comment lines of a NRRD header: the pipeline's provenance.
+std::vector<std::pair<std::string, std::string>> nrrd_comments(const fs::path& path) {
+  std::vector<std::pair<std::string, std::string>> out;
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  while (std::getline(in, line) && !line.empty() && line != "\r") {
+    if (line.size() < 2 || line[0] != '#') continue;
+    const auto colon = line.find(": ");
+    if (colon == std::string::npos) continue;
+    out.emplace_back(line.substr(2, colon - 2), line.substr(colon + 2));
+  }
+  return out;
+}
+
+double available_memory_bytes() {
+  std::ifstream in("/proc/meminfo");
+  std::string key;
+  double kib = 0;
+  std::string unit;
+  while (in >> key >> kib >> unit) {
+    if (key == "MemAvailable:") return kib * 1024.0;
+  }
+  return 8.0 * (1ull << 30);
+}
+
+std::string gib(double bytes) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f GiB", bytes / double(1ull << 30));
+  return b;
+}
+
+struct Region {
+  int x = 0, y = 0, w = 0, h = 0;
+};
+
+// The volume's slice z, cropped to the region, as 0/1 labels.
+void crop_slice(const pipeline::Volume& v, int z, const Region& r, std::vector<std::uint8_t>& out) {
+  out.resize(static_cast<std::size_t>(r.w) * static_cast<std::size_t>(r.h));
+  const auto& s = v.slice(z);
+  for (int y = 0; y < r.h; ++y) {
+    const std::uint8_t* row = s.data() + static_cast<std::size_t>(r.y + y) * static_cast<std::size_t>(v.width()) + static_cast<std::size_t>(r.x);
+    for (int x = 0; x < r.w; ++x) out[static_cast<std::size_t>(y) * static_cast<std::size_t>(r.w) + static_cast<std::size_t>(x)] = row[x] != 0 ? 1 : 0;
+  }
+}
+
+std::string fmt(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
+}  // namespace
+
+Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
+  const auto t0 = std::chrono::steady_clock::now();
+  // ---- options -------------------------------------------------------------
+  if (o.type != "hex" && o.type != "tet" && o.type != "octree") {
+    return invalid_argument("--type '" + o.type + "': expected hex, tet or octree");
+  }
+  std::string format_name = o.format;
+  if (format_name.empty()) {
+    format_name = o.output.extension().string();
+    if (!format_name.empty()) format_name.erase(0, 1);
+  }
+  auto format = mesh::parse_format(format_name);
+  if (!format.is_ok()) return format.status().with_context("--format");
+  if (o.bin < 1 || o.bin > 64) return invalid_argument("--bin " + std::to_string(o.bin) + ": expected 1 to 64");
+  if (o.subdivide < 0 || o.subdivide > 256) return invalid_argument("--subdivide " + std::to_string(o.subdivide) + ": expected 0 (auto) to 256");
+  mesh::BinRule rule;
+  if (o.bin_rule == "preserve") rule = mesh::BinRule::kPreserve;
+  else if (o.bin_rule == "majority") rule = mesh::BinRule::kMajority;
+  else return invalid_argument("--bin-rule '" + o.bin_rule + "': expected preserve or majority");
+  if (o.lumen && o.type != "hex") return invalid_argument("--lumen: only the hex mesh has a lumen material");
+  if (o.quadratic && o.type != "tet") return invalid_argument("--quadratic: only for --type tet");
+  if (fs::exists(o.output) && !o.force) return failed_precondition(o.output.string() + " exists: use --force to replace it");
+
+  // ---- the volume ----------------------------------------------------------
+  auto volume = pipeline::read_nrrd(o.volume);
+  if (!volume.is_ok()) return volume.status();
+  const pipeline::Volume& v = *volume;
+  Region region{0, 0, v.width(), v.height()};
+  if (!o.roi.empty()) {
+    auto roi = parse_roi(o.roi);
+    if (!roi.is_ok()) return roi.status().with_context("--roi");
+    if (roi->x + roi->width > v.width() || roi->y + roi->height > v.height()) {
+      return invalid_argument("--roi " + o.roi + ": outside the volume (" + std::to_string(v.width()) + " x " +
+                              std::to_string(v.height()) + " voxels)");
+    }
+    region = Region{roi->x, roi->y, roi->width, roi->height};
+  }
+  std::uint64_t solid = 0;
+  std::vector<std::uint8_t> slice;
+  for (int z = 0; z < v.depth(); ++z) {
+    crop_slice(v, z, region, slice);
+    solid += static_cast<std::uint64_t>(std::count(slice.begin(), slice.end(), std::uint8_t{1}));
+  }
+  const auto voxels = static_cast<std::uint64_t>(region.w) * static_cast<std::uint64_t>(region.h) * static_cast<std::uint64_t>(v.depth());
+  if (solid == 0) return invalid_argument(o.volume.string() + ": the volume (in the ROI) has no solid voxel: nothing to mesh");
+  if (solid == voxels) {
+    return invalid_argument(o.volume.string() + ": the volume (in the ROI) is solid everywhere: no lumen was segmented; check the threshold");
+  }
+  const mesh::VoxelSize fine{v.spacing().x_um, v.spacing().y_um, v.spacing().z_um};
+  if (Status s = mesh::check_voxel_size(fine); !s) return s.with_context(o.volume.string());
+  const double binned_x = fine.x_um * o.bin;
+  const int subdivide = o.subdivide > 0 ? o.subdivide : std::max(1, static_cast<int>(std::lround(fine.z_um / binned_x)));
+  const mesh::VoxelSize voxel{fine.x_um * o.bin, fine.y_um * o.bin, fine.z_um / subdivide};
+  const int bx = (region.w + o.bin - 1) / o.bin, by = (region.h + o.bin - 1) / o.bin;
+  const int bz = v.depth() * subdivide;
+
+  // ---- memory estimate: refuse before allocating ---------------------------
+  const double fraction = static_cast<double>(solid) / static_cast<double>(voxels);
+  const double est_elements = fraction * bx * static_cast<double>(by) * bz * (o.lumen ? 1.0 / fraction : 1.0);
+  double est_bytes = 0.0;
+  const bool streamed = o.type == "hex" && *format == mesh::Format::kInp;
+  if (o.type == "hex") {
+    est_bytes = streamed ? 64.0 * (bx + 1.0) * (by + 1.0) : est_elements * 110.0;
+  } else if (o.type == "octree") {
+    est_bytes = 2.0 * bx * static_cast<double>(by) * bz + est_elements * 110.0;
+  } else {
+    // TetGen: about 12 tetrahedra per boundary face, 400 B each with its
+    // own structures (measured on spruce and honeycomb, docs/meshes.md).
+    const double boundary_faces = std::min(est_elements * 6.0, 2.0 * bx * static_cast<double>(by) * bz * 6.0 * fraction);
+    est_bytes = boundary_faces * 12.0 * 400.0 + 2.0 * bx * static_cast<double>(by) * bz;
+  }
+  const double limit = o.max_memory_gib > 0 ? o.max_memory_gib * double(1ull << 30) : 0.75 * available_memory_bytes();
+  if (est_bytes > limit) {
+    return Status(ErrorCode::kUnavailable,
+                  "the " + o.type + " mesh of " + std::to_string(bx) + " x " + std::to_string(by) + " x " + std::to_string(bz) +
+                      " voxels would need about " + gib(est_bytes) + " (about " + fmt(est_elements) +
+                      " solid voxels), more than the limit of " + gib(limit) +
+                      ": bin the volume (--bin), mesh a smaller --roi" + (o.type == "hex" ? ", or write .inp, which is streamed" : ""));
+  }
+
+  // ---- provenance ----------------------------------------------------------
+  mesh::Provenance prov;
+  prov.add("source", fs::absolute(o.volume).string());
+  for (auto& [k, val] : nrrd_comments(o.volume)) prov.add("volume." + k, val);
+  prov.add("units", "length mm; modulus MPa; force N");
+  prov.add("input_spacing_um", fmt(fine.x_um) + "," + fmt(fine.y_um) + "," + fmt(fine.z_um));
+  prov.add("roi_voxels", std::to_string(region.x) + "," + std::to_string(region.y) + "," + std::to_string(region.w) + "," + std::to_string(region.h));
+  prov.add("bin", std::to_string(o.bin) + " (" + o.bin_rule + ")");
+  prov.add("subdivide", std::to_string(subdivide));
+  prov.add("voxel_um", fmt(voxel.x_um) + "," + fmt(voxel.y_um) + "," + fmt(voxel.z_um));
+  prov.add("mesher", o.type);
+  prov.add("connection_rule", "connect (edge/corner contacts filled, docs/meshes.md)");
+
+  mesh::ExportOptions export_options;
+  export_options.incompatible_modes = o.incompatible_modes;
+  json report;
+  report["type"] = o.type;
+  report["format"] = mesh::format_name(*format);
+  report["volume"] = o.volume.string();
+  report["grid"] = {bx, by, bz};
+  report["voxel_um"] = {voxel.x_um, voxel.y_um, voxel.z_um};
+  mesh::BinCounts bin_counts;
+  MeshSummary s;
+  s.type = o.type;
+  std::optional<mesh::Mesh> whole;
+
+  if (o.type == "hex") {
+    std::unique_ptr<mesh::MeshSink> sink;
+    mesh::Mesh built;
+    if (streamed) {
+      auto stream = mesh::open_inp_stream(o.output, prov, export_options);
+      if (!stream.is_ok()) return stream.status();
+      sink = std::move(*stream);
+    } else {
+      sink = std::make_unique<mesh::MeshBuilder>(built);
+    }
+    mesh::StreamingHexPipeline pipe(bx, by, voxel, mesh::HexOptions{.with_lumen = o.lumen}, *sink);
+    for (int z = 0; z < v.depth(); ++z) {
+      crop_slice(v, z, region, slice);
+      const auto binned = mesh::bin_slice(slice, region.w, region.h, o.bin, rule, bin_counts);
+      for (int k = 0; k < subdivide; ++k) {
+        if (Status st = pipe.push_layer(binned); !st) return st;
+      }
+    }
+    auto r = pipe.finish();
+    if (!r.is_ok()) return r.status();
+    s.nodes = r->counts.nodes;
+    s.elements = r->counts.wall_elements + r->counts.lumen_elements;
+    s.components_before = r->components_before;
+    s.components_after = r->components_after;
+    s.repaired_voxels = r->repaired_voxels;
+    s.voxel_volume_mm3 = r->solid_volume_mm3;
+    s.mesh_volume_mm3 = r->solid_volume_mm3;
+    report["wall_elements"] = r->counts.wall_elements;
+    report["lumen_elements"] = r->counts.lumen_elements;
+    if (!streamed) {
+      built.provenance = prov;
+      built.orientation.enabled = o.orientation;
+      whole = std::move(built);
+    }
+  } else {
+    mesh::LabelGrid fine_grid(region.w, region.h, v.depth(), fine);
+    for (int z = 0; z < v.depth(); ++z) {
+      crop_slice(v, z, region, slice);
+      std::copy(slice.begin(), slice.end(), fine_grid.slice(z).begin());
+    }
+    mesh::LabelGrid grid = mesh::resample(fine_grid, o.bin, subdivide, rule, bin_counts);
+    fine_grid = {};
+    if (o.type == "tet") {
+      mesh::TetOptions to;
+      to.quadratic = o.quadratic;
+      to.max_edge_um = o.max_edge_um;
+      to.isolate = o.isolate_tetgen;
+      to.memory_limit_bytes = static_cast<std::size_t>(limit);
+      mesh::TetReport tr;
+      auto m = mesh::tet_mesh(grid, to, &tr);
+      if (!m.is_ok()) return m.status();
+      whole = std::move(*m);
+      s.components_before = tr.components_before;
+      s.components_after = tr.components_after;
+      s.repaired_voxels = tr.repaired_voxels;
+      s.voxel_volume_mm3 = tr.voxel_volume_mm3;
+      s.mesh_volume_mm3 = tr.mesh_volume_mm3;
+      report["tetgen_switches"] = tr.switches;
+      report["boundary_quads"] = tr.boundary_quads;
+    } else {
+      mesh::OctreeReport orp;
+      auto m = mesh::octree_mesh(grid, mesh::OctreeOptions{.max_level = o.max_level}, &orp);
+      if (!m.is_ok()) return m.status();
+      whole = std::move(*m);
+      s.components_before = orp.components_before;
+      s.components_after = orp.components_after;
+      s.repaired_voxels = orp.repaired_voxels;
+      s.voxel_volume_mm3 = static_cast<double>(orp.uniform_elements) * voxel.x_um * voxel.y_um * voxel.z_um * 1e-9;
+      s.mesh_volume_mm3 = mesh::mesh_volume(*whole);
+      report["uniform_hex_elements"] = orp.uniform_elements;
+      report["hanging_nodes"] = orp.hanging_nodes;
+      json levels = json::array();
+      for (int L = 0; L <= o.max_level; ++L) levels.push_back(orp.leaves_per_level[L]);
+      report["leaves_per_level"] = levels;
+    }
+    s.nodes = whole->nodes.size();
+    s.elements = whole->element_count();
+    whole->provenance = prov;
+    whole->orientation.enabled = o.orientation;
+  }
+  if (whole) {
+    whole->provenance.add("elements", std::to_string(s.elements));
+    whole->provenance.add("components", std::to_string(s.components_after));
+    if (Status st = mesh::write_mesh(*whole, *format, o.output, export_options); !st) return st;
+  }
+  s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  report["nodes"] = s.nodes;
+  report["elements"] = s.elements;
+  report["components_before"] = s.components_before;
+  report["components_after"] = s.components_after;
+  report["repaired_voxels"] = s.repaired_voxels;
+  report["binning_changed_voxels"] = bin_counts.changed_voxels;
+  report["binning_kept_thin_walls"] = bin_counts.kept_by_span;
+  report["voxel_volume_mm3"] = s.voxel_volume_mm3;
+  report["mesh_volume_mm3"] = s.mesh_volume_mm3;
+  report["seconds"] = s.seconds;
+  s.report = o.output;
+  s.report += ".report.json";
+  if (Status st = write_file_atomically(s.report, report.dump(2) + "\n"); !st) return st;
+  if (summary != nullptr) *summary = s;
+  return Status::ok();
+}
+
+}  // namespace wood3d::cli

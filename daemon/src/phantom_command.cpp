@@ -1,0 +1,57 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include <cstdio>
+#include <sstream>
+
+#include "wood3d/daemon/analyze_command.h"
+#include "wood3d/pipeline/volume.h"
+#include "wood3d/sim/truth_volume.h"
+
+namespace wood3d::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+template <typename T>
+Result<std::array<T, 3>> parse_triple(const std::string& text, const char* what) {
+  std::array<T, 3> v{};
+  std::istringstream in(text);
+  char c1 = 0, c2 = 0;
+  if (!(in >> v[0] >> c1 >> v[1] >> c2 >> v[2]) || c1 != ',' || c2 != ',' || !(in >> std::ws).eof()) {
+    return invalid_argument(std::string(what) + " '" + text + "': expected three comma-separated numbers");
+  }
+  for (T x : v) {
+    if (!(x > 0)) return invalid_argument(std::string(what) + " '" + text + "': every value must be positive");
+  }
+  return v;
+}
+
+}  // namespace
+
+Status run_phantom(const PhantomOptions& o) {
+  auto species = sim::parse_species(o.specimen);
+  if (!species.is_ok()) return species.status().with_context("--specimen");
+  auto size = parse_triple<int>(o.size, "--size");
+  if (!size.is_ok()) return size.status();
+  auto voxel = parse_triple<double>(o.voxel, "--voxel");
+  if (!voxel.is_ok()) return voxel.status();
+  const auto [nx, ny, nz] = *size;
+  if (static_cast<double>(nx) * ny * nz > 4e9) return invalid_argument("--size " + o.size + ": more than 4 billion voxels");
+  if (fs::exists(o.output) && !o.force) return failed_precondition(o.output.string() + " exists: use --force to replace it");
+  const auto specimen = sim::make_specimen(*species, o.seed);
+  const sim::TruthGrid grid = sim::centred_grid(nx, ny, nz, (*voxel)[0], (*voxel)[1], (*voxel)[2]);
+  const std::vector<std::uint8_t> labels = sim::sample_labels(*specimen, grid);
+  pipeline::Volume volume(nx, ny, pipeline::Spacing{(*voxel)[0], (*voxel)[1], (*voxel)[2]});
+  const auto slice = static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny);
+  for (int z = 0; z < nz; ++z) {
+    cv::Mat m(ny, nx, CV_8UC1, const_cast<std::uint8_t*>(labels.data() + static_cast<std::size_t>(z) * slice));
+    if (Status s = volume.append(m); !s) return s;
+  }
+  pipeline::NrrdProvenance p;
+  p.fields.emplace_back("phantom", specimen->describe());
+  p.fields.emplace_back("seed", std::to_string(o.seed));
+  if (auto phi = specimen->exact_solid_fraction()) p.fields.emplace_back("exact_solid_fraction", std::to_string(*phi));
+  return pipeline::write_nrrd(o.output, volume, p);
+}
+
+}  // namespace wood3d::cli

@@ -83,6 +83,24 @@ wood3d_test(pipeline_tests
     pipeline/anomalies_test.cpp
   LIBS wood3d_pipeline wood3d_sim opencv_imgproc)
 
+wood3d_test(mesh_tests
+  SOURCES
+    mesh/mesh_fixtures.cpp
+    mesh/export_test.cpp
+    mesh/quality_test.cpp
+  LIBS wood3d_mesh nlohmann_json::nlohmann_json opencv_imgcodecs)
+
+# The exports read back by independent readers: meshio (/usr/bin/python3),
+# gmsh and ccx, all from scripts/install-deps.sh; a missing one fails the
+# test. The helper also measures the streaming .inp writer
+# (mesh_export_tool speed FILE NX NY NZ).
+add_executable(mesh_export_tool mesh/mesh_export_tool.cpp mesh/mesh_fixtures.cpp)
+target_link_libraries(mesh_export_tool PRIVATE wood3d_mesh wood3d_warnings)
+add_test(NAME mesh.export_readers
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/export_readers.sh $<TARGET_FILE:mesh_export_tool>
+          ${CMAKE_CURRENT_SOURCE_DIR}/mesh/check_exports.py)
+set_tests_properties(mesh.export_readers PROPERTIES TIMEOUT 300)
+
 # The installed command, end to end: exit codes, messages, byte-identical
 # output for the same seed, nothing left behind on bad input.
 add_test(NAME cli.simulate_end_to_end

@@ -3,6 +3,14 @@
 # only through src/tetgen_adapter.cpp, which contains its exceptions.
 add_library(wood3d_mesh
   src/mesh.cpp
+  src/export.cpp
+  src/inp_writer.cpp
+  src/cdb_writer.cpp
+  src/msh_writer.cpp
+  src/vtu_writer.cpp
+  src/quality.cpp
 )
 target_include_directories(wood3d_mesh PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wood3d_mesh PUBLIC wood3d_base wood3d_pipeline PRIVATE wood3d_warnings)
+# The quality report's JSON and PNG histogram (src/quality.cpp).
+target_link_libraries(wood3d_mesh PRIVATE nlohmann_json::nlohmann_json opencv_imgproc opencv_imgcodecs)

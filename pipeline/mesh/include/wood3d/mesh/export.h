@@ -10,7 +10,9 @@
 
 #include <filesystem>
 #include <memory>
+#include <string>
 #include <string_view>
+#include <vector>
 
 #include "wood3d/base/status.h"
 #include "wood3d/mesh/mesh.h"
@@ -21,10 +23,19 @@ enum class Format : std::uint8_t { kInp, kCdb, kMsh, kVtu };
 Result<Format> parse_format(std::string_view name);  // "inp", "cdb", "msh", "vtu"
 const char* format_name(Format f);
 
+// A vector per node (e.g. the displacement the analysis computed), written
+// as point data where the format has it (.vtu only; the other writers
+// ignore it). `values` holds one Point3 per node, in node order.
+struct PointField {
+  std::string name;
+  std::vector<Point3> values;
+};
+
 struct ExportOptions {
   // Hexahedra as C3D8I (incompatible modes: no shear locking in bending)
   // instead of C3D8. Abaqus/CalculiX only.
   bool incompatible_modes = false;
+  std::vector<PointField> point_fields;  // .vtu only
 };
 
 Status write_mesh(const Mesh& mesh, Format format, const std::filesystem::path& path,

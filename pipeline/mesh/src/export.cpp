@@ -1,0 +1,196 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/mesh/export.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+#include "export_internal.h"
+#include "wood3d/base/file_util.h"
+
+namespace wood3d::mesh {
+namespace fs = std::filesystem;
+
+Result<Format> parse_format(std::string_view name) {
+  if (name == "inp") return Format::kInp;
+  if (name == "cdb") return Format::kCdb;
+  if (name == "msh") return Format::kMsh;
+  if (name == "vtu") return Format::kVtu;
+  return invalid_argument("unknown mesh format '" + std::string(name) + "' (inp, cdb, msh or vtu)");
+}
+
+const char* format_name(Format f) {
+  switch (f) {
+    case Format::kInp: return "inp";
+    case Format::kCdb: return "cdb";
+    case Format::kMsh: return "msh";
+    case Format::kVtu: return "vtu";
+  }
+  return "?";
+}
+
+Status write_mesh(const Mesh& mesh, Format format, const fs::path& path, const ExportOptions& options) {
+  if (Status s = detail::validate_mesh(mesh, options); !s) return s.with_context(path.string());
+  switch (format) {
+    case Format::kInp: return detail::write_inp(mesh, path, options);
+    case Format::kCdb: return detail::write_cdb(mesh, path, options);
+    case Format::kMsh: return detail::write_msh(mesh, path, options);
+    case Format::kVtu: return detail::write_vtu(mesh, path, options);
+  }
+  return internal_error("unknown mesh format");
+}
+
+Result<std::unique_ptr<MeshSink>> open_inp_stream(const fs::path& path, const Provenance& provenance,
+                                                  const ExportOptions& options) {
+  return detail::open_inp_writer(path, provenance, options, Orientation{});
+}
+
+namespace detail {
+
+void TextBuffer::put_e21_13e3(double v) {
+  // printf gives "1.2345678901234E+03"; Fortran's E..E3 wants three exponent
+  // digits, right-aligned in 21 columns.
+  char tmp[40];
+  const int n = std::snprintf(tmp, sizeof tmp, "%.13E", v == 0.0 ? 0.0 : v);  // no "-0"
+  std::string_view s(tmp, static_cast<std::size_t>(n > 0 ? n : 0));
+  const auto e = s.find('E');
+  char out[40];
+  std::size_t len = 0;
+  for (std::size_t i = 0; i < e; ++i) out[len++] = s[i];
+  out[len++] = 'E';
+  out[len++] = s[e + 1];  // sign
+  std::string_view digits = s.substr(e + 2);
+  for (std::size_t i = digits.size(); i < 3; ++i) out[len++] = '0';
+  for (char c : digits) out[len++] = c;
+  if (len < 21) text_.append(21 - len, ' ');
+  text_.append(out, len);
+}
+
+std::string one_line(std::string_view s) {
+  std::string out(s);
+  for (char& c : out) {
+    if (c == '\n' || c == '\r') c = ' ';
+  }
+  return out;
+}
+
+Status validate_mesh(const Mesh& mesh, const ExportOptions& options) {
+  const auto n = static_cast<std::size_t>(nodes_per_element(mesh.type));
+  if (n == 0) return invalid_argument("unknown element type");
+  if (mesh.connectivity.size() != mesh.element_count() * n) {
+    return invalid_argument("connectivity holds " + std::to_string(mesh.connectivity.size()) + " ids for " +
+                            std::to_string(mesh.element_count()) + " " + element_type_name(mesh.type) +
+                            " elements");
+  }
+  const auto node_count = static_cast<NodeId>(mesh.nodes.size());
+  for (std::size_t i = 0; i < mesh.connectivity.size(); ++i) {
+    const NodeId id = mesh.connectivity[i];
+    if (id < 1 || id > node_count) {
+      return invalid_argument("element " + std::to_string(i / n + 1) + " names node " + std::to_string(id) +
+                              " of " + std::to_string(node_count));
+    }
+  }
+  for (const NodeTie& tie : mesh.ties) {
+    if (tie.dependent < 1 || tie.dependent > node_count) {
+      return invalid_argument("a tie names dependent node " + std::to_string(tie.dependent));
+    }
+    for (const auto& [id, w] : tie.independents) {
+      if (id < 1 || id > node_count || !std::isfinite(w)) {
+        return invalid_argument("the tie of node " + std::to_string(tie.dependent) + " names node " +
+                                std::to_string(id));
+      }
+    }
+  }
+  for (const PointField& f : options.point_fields) {
+    if (f.values.size() != mesh.nodes.size()) {
+      return invalid_argument("point field '" + f.name + "' has " + std::to_string(f.values.size()) +
+                              " values for " + std::to_string(mesh.nodes.size()) + " nodes");
+    }
+    if (f.name.empty()) return invalid_argument("a point field has no name");
+  }
+  return Status::ok();
+}
+
+namespace {
+
+std::string temp_name_for(const fs::path& path) {
+  static std::atomic<unsigned> counter{0};
+  return "." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+         std::to_string(counter.fetch_add(1));
+}
+
+fs::path dir_of(const fs::path& path) { return path.has_parent_path() ? path.parent_path() : fs::path("."); }
+
+}  // namespace
+
+Result<StagedFile> StagedFile::create(const fs::path& path) {
+  if (path.filename().empty()) return invalid_argument(path.string() + ": not a file name");
+  fs::path temp = dir_of(path) / temp_name_for(path);
+  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) return errno_status("create", path, errno);
+  return StagedFile(path, std::move(temp), fd);
+}
+
+StagedFile::StagedFile(StagedFile&& other) noexcept
+    : path_(std::move(other.path_)), temp_(std::move(other.temp_)), fd_(other.fd_), committed_(other.committed_) {
+  other.fd_ = -1;
+  other.committed_ = true;  // nothing left for the moved-from object to remove
+}
+
+StagedFile::~StagedFile() {
+  if (!committed_) abandon();
+}
+
+void StagedFile::abandon() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  if (!temp_.empty()) ::unlink(temp_.c_str());
+  committed_ = true;
+}
+
+Status StagedFile::write(std::string_view bytes) {
+  if (fd_ < 0) return failed_precondition(path_.string() + ": write after the file was closed");
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const int err = errno;
+      abandon();
+      return errno_status("write", path_, err);
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  return Status::ok();
+}
+
+Status StagedFile::commit() {
+  if (fd_ < 0) return failed_precondition(path_.string() + ": commit after the file was closed");
+  if (::fsync(fd_) != 0) {
+    const int err = errno;
+    abandon();
+    return errno_status("fsync", path_, err);
+  }
+  const int r = ::close(fd_);
+  fd_ = -1;
+  if (r != 0) {
+    const int err = errno;
+    abandon();
+    return errno_status("close", path_, err);
+  }
+  if (::rename(temp_.c_str(), path_.c_str()) != 0) {
+    const int err = errno;
+    abandon();
+    return errno_status("rename", path_, err);
+  }
+  committed_ = true;
+  return fsync_directory(dir_of(path_));
+}
+
+}  // namespace detail
+}  // namespace wood3d::mesh

@@ -106,6 +106,18 @@ TEST_F(ExportTest, InpHasNodesElementsSetsUnitsAndProvenance) {
   EXPECT_EQ(listing(), std::vector<std::string>{"m.inp"});
 }
 
+TEST_F(ExportTest, CoordinatesAreWrittenToNineDecimals) {
+  Mesh m = hex_block();
+  m.nodes[0] = {-0.00047, 0.01 * 249, 1e-12};  // 0.01 * 249 is 2.4899999999999998 as a double
+  m.nodes[1] = {123456.123456789, -7.0000000004, 0.5};
+  ASSERT_TRUE(write_mesh(m, Format::kInp, dir_ / "c.inp"));
+  const auto nodes = inp_block(read(dir_ / "c.inp"), "*NODE");
+  EXPECT_EQ(nodes[0], "1, -0.00047, 2.49, 0");
+  EXPECT_EQ(nodes[1], "2, 123456.123456789, -7, 0.5");
+  ASSERT_TRUE(write_mesh(m, Format::kVtu, dir_ / "c.vtu"));
+  EXPECT_NE(read(dir_ / "c.vtu").find("\n-0.00047 2.49 0\n"), std::string::npos);
+}
+
 TEST_F(ExportTest, InpElementTypesAndC3D8I) {
   ExportOptions c3d8i;
   c3d8i.incompatible_modes = true;

@@ -127,7 +127,7 @@ Status write_cdb(const Mesh& mesh, const std::filesystem::path& path, const Expo
     }
   }
   b.put("FINISH\n");
-  return write_file_atomically(path, b.str());
+  return write_file_atomically(path, b.bytes());
 }
 
 }  // namespace wood3d::mesh::detail

@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cmath>
@@ -67,8 +68,49 @@ void TextBuffer::put_e21_13e3(double v) {
   std::string_view digits = s.substr(e + 2);
   for (std::size_t i = digits.size(); i < 3; ++i) out[len++] = '0';
   for (char c : digits) out[len++] = c;
-  if (len < 21) text_.append(21 - len, ' ');
-  text_.append(out, len);
+  if (len < 21) put_spaces(21 - len);
+  put(std::string_view(out, len));
+}
+
+void TextBuffer::grow(std::size_t n) {
+  const std::size_t capacity = std::max(capacity_ * 2, size_ + n);
+  auto data = std::make_unique<char[]>(capacity);
+  std::memcpy(data.get(), data_.get(), size_);
+  data_ = std::move(data);
+  capacity_ = capacity;
+}
+
+void TextBuffer::put_coord(double v) {
+  constexpr double kScale = 1e9;
+  const double scaled = v * kScale;
+  if (!(std::fabs(scaled) < 9e18)) {  // huge or not finite: the general form
+    put_double(v);
+    return;
+  }
+  auto units = static_cast<std::int64_t>(std::llround(scaled));
+  if (units == 0) {
+    put('0');
+    return;
+  }
+  char* p = room(24);
+  char* out = p;
+  if (units < 0) {
+    *out++ = '-';
+    units = -units;
+  }
+  const std::int64_t whole = units / 1'000'000'000, frac = units % 1'000'000'000;
+  out = std::to_chars(out, out + 20, whole).ptr;
+  if (frac != 0) {
+    *out++ = '.';
+    char digits[9];
+    std::int64_t f = frac;
+    for (int i = 8; i >= 0; --i, f /= 10) digits[i] = static_cast<char>('0' + f % 10);
+    int last = 8;
+    while (digits[last] == '0') --last;
+    std::memcpy(out, digits, static_cast<std::size_t>(last + 1));
+    out += last + 1;
+  }
+  size_ += static_cast<std::size_t>(out - p);
 }
 
 std::string one_line(std::string_view s) {
@@ -165,6 +207,16 @@ Status StagedFile::write(std::string_view bytes) {
       return errno_status("write", path_, err);
     }
     done += static_cast<std::size_t>(n);
+  }
+  written_ += bytes.size();
+  // Start the writeback of what is written so far, without waiting for it:
+  // the disk works while the next block is formatted, and commit()'s fsync
+  // has little left to do. Only a hint; its failure changes nothing.
+  constexpr std::uint64_t kWritebackStep = std::uint64_t{8} << 20;
+  if (written_ - writeback_ >= kWritebackStep) {
+    (void)::sync_file_range(fd_, static_cast<off_t>(writeback_), static_cast<off_t>(written_ - writeback_),
+                            SYNC_FILE_RANGE_WRITE);
+    writeback_ = written_;
   }
   return Status::ok();
 }

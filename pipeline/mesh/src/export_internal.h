@@ -7,6 +7,8 @@
 // complete, and the per-format entry points export.cpp dispatches to.
 
 #include <charconv>
+#include <cstring>
+#include <span>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -19,43 +21,66 @@
 
 namespace wood3d::mesh::detail {
 
-// Appends text and numbers to one growing string. The capacity is reserved
-// up front, so appending a number is a bounds check and a to_chars.
+// Appends text and numbers to one growing buffer. Numbers are formatted
+// straight into the buffer by std::to_chars; the only branch per number is
+// the capacity check.
 class TextBuffer {
  public:
-  explicit TextBuffer(std::size_t reserve = 1 << 16) { text_.reserve(reserve); }
+  explicit TextBuffer(std::size_t reserve = 1 << 16)
+      : data_(std::make_unique<char[]>(reserve)), capacity_(reserve) {}
 
-  void put(std::string_view s) { text_.append(s); }
-  void put(char c) { text_.push_back(c); }
+  void put(std::string_view s) {
+    std::memcpy(room(s.size()), s.data(), s.size());
+    size_ += s.size();
+  }
+  void put(char c) {
+    *room(1) = c;
+    ++size_;
+  }
   void put_int(std::int64_t v) {
-    char tmp[24];
-    const auto r = std::to_chars(tmp, tmp + sizeof tmp, v);
-    text_.append(tmp, r.ptr);
+    char* p = room(24);
+    size_ = static_cast<std::size_t>(std::to_chars(p, p + 24, v).ptr - data_.get());
   }
   // Shortest text that reads back as the same double (round trip exact).
   void put_double(double v) {
-    char tmp[32];
-    const auto r = std::to_chars(tmp, tmp + sizeof tmp, v);
-    text_.append(tmp, r.ptr);
+    char* p = room(32);
+    size_ = static_cast<std::size_t>(std::to_chars(p, p + 32, v).ptr - data_.get());
   }
+  // A coordinate in mm, rounded to 9 decimals (1 pm; the pixels are
+  // 0.47 um) and without trailing zeros: "0.5", "2.49", "-0.00047". About
+  // four times faster than the shortest round-trip form and shorter for
+  // grid coordinates such as 0.01 * 249 (which is 2.4899999999999998).
+  void put_coord(double v);
   // Right-aligned in a field of `width` characters (Fortran iW).
   void put_int_width(std::int64_t v, int width) {
     char tmp[24];
     const auto r = std::to_chars(tmp, tmp + sizeof tmp, v);
     const auto n = static_cast<int>(r.ptr - tmp);
-    if (n < width) text_.append(static_cast<std::size_t>(width - n), ' ');
-    text_.append(tmp, r.ptr);
+    if (n < width) put_spaces(static_cast<std::size_t>(width - n));
+    put(std::string_view(tmp, static_cast<std::size_t>(n)));
+  }
+  void put_spaces(std::size_t n) {
+    std::memset(room(n), ' ', n);
+    size_ += n;
   }
   // Fortran 1P E21.13E3 as ANSYS writes it: " 1.2345678901234E+003".
   void put_e21_13e3(double v);
 
-  std::size_t size() const { return text_.size(); }
-  const std::string& str() const { return text_; }
-  std::string& str() { return text_; }
-  void clear() { text_.clear(); }
+  std::size_t size() const { return size_; }
+  std::string_view view() const { return {data_.get(), size_}; }
+  std::span<const std::uint8_t> bytes() const { return {reinterpret_cast<const std::uint8_t*>(data_.get()), size_}; }
+  void clear() { size_ = 0; }
 
  private:
-  std::string text_;
+  char* room(std::size_t n) {
+    if (capacity_ - size_ < n) grow(n);
+    return data_.get() + size_;
+  }
+  void grow(std::size_t n);
+
+  std::unique_ptr<char[]> data_;
+  std::size_t capacity_;
+  std::size_t size_ = 0;
 };
 
 // A file that appears under its final name only at commit(): bytes go to
@@ -84,6 +109,8 @@ class StagedFile {
   std::filesystem::path temp_;
   int fd_ = -1;
   bool committed_ = false;
+  std::uint64_t written_ = 0;    // bytes so far
+  std::uint64_t writeback_ = 0;  // bytes handed to the kernel's writeback
 };
 
 // One line of provenance text: newlines and carriage returns become spaces

@@ -59,11 +59,11 @@ class InpStreamWriter final : public MeshSink {
     for (const Point3& p : points) {
       buf_.put_int(++node_count_);
       buf_.put(", ");
-      buf_.put_double(p[0]);
+      buf_.put_coord(p[0]);
       buf_.put(", ");
-      buf_.put_double(p[1]);
+      buf_.put_coord(p[1]);
       buf_.put(", ");
-      buf_.put_double(p[2]);
+      buf_.put_coord(p[2]);
       buf_.put('\n');
       if (buf_.size() >= kFlushAt) WOOD3D_RETURN_IF_ERROR(flush());
     }
@@ -204,7 +204,7 @@ class InpStreamWriter final : public MeshSink {
     return error_;
   }
   Status flush() {
-    Status s = file_.write(buf_.str());
+    Status s = file_.write(buf_.view());
     buf_.clear();
     if (!s) return fail(std::move(s));  // the temporary is gone already
     return Status::ok();

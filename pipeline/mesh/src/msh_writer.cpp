@@ -108,11 +108,11 @@ Status write_msh(const Mesh& mesh, const std::filesystem::path& path, const Expo
       b.put('\n');
     }
     for (const Point3& p : mesh.nodes) {
-      b.put_double(p[0]);
+      b.put_coord(p[0]);
       b.put(' ');
-      b.put_double(p[1]);
+      b.put_coord(p[1]);
       b.put(' ');
-      b.put_double(p[2]);
+      b.put_coord(p[2]);
       b.put('\n');
     }
   }
@@ -147,7 +147,7 @@ Status write_msh(const Mesh& mesh, const std::filesystem::path& path, const Expo
     }
   }
   b.put("$EndElements\n");
-  return write_file_atomically(path, b.str());
+  return write_file_atomically(path, b.bytes());
 }
 
 }  // namespace wood3d::mesh::detail

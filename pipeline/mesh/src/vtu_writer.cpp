@@ -82,11 +82,11 @@ Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const Expo
   b.put("      <Points>\n        <DataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\" "
         "format=\"ascii\">\n");
   for (const Point3& p : mesh.nodes) {
-    b.put_double(p[0]);
+    b.put_coord(p[0]);
     b.put(' ');
-    b.put_double(p[1]);
+    b.put_coord(p[1]);
     b.put(' ');
-    b.put_double(p[2]);
+    b.put_coord(p[2]);
     b.put('\n');
   }
   b.put("        </DataArray>\n      </Points>\n");
@@ -141,7 +141,7 @@ Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const Expo
     b.put("      </PointData>\n");
   }
   b.put("    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
-  return write_file_atomically(path, b.str());
+  return write_file_atomically(path, b.bytes());
 }
 
 }  // namespace wood3d::mesh::detail

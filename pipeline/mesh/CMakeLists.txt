@@ -3,6 +3,7 @@
 # only through src/tetgen_adapter.cpp, which contains its exceptions.
 add_library(wood3d_mesh
   src/mesh.cpp
+  # -- from labels to meshes
   src/label_grid.cpp
   src/resample.cpp
   src/components.cpp
@@ -12,8 +13,18 @@ add_library(wood3d_mesh
   src/tetgen_adapter.cpp
   src/tet_mesher.cpp
   src/octree_mesher.cpp
+  # -- files and quality
+  src/export.cpp
+  src/inp_writer.cpp
+  src/cdb_writer.cpp
+  src/msh_writer.cpp
+  src/vtu_writer.cpp
+  src/quality.cpp
+  # -- the solver in the loop
   src/inp_reader.cpp
   src/analysis.cpp
 )
 target_include_directories(wood3d_mesh PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wood3d_mesh PUBLIC wood3d_base wood3d_pipeline PRIVATE tet wood3d_warnings)
+# The quality report's JSON and PNG histogram (src/quality.cpp).
+target_link_libraries(wood3d_mesh PRIVATE nlohmann_json::nlohmann_json opencv_imgproc opencv_imgcodecs)

@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <regex>
 #include <sstream>
@@ -175,6 +177,33 @@ TEST_F(ExportTest, CdbBlocksInFixedColumns) {
             std::string::npos);
 }
 
+TEST_F(ExportTest, CdbOrientationIsAnElementCoordinateSystem) {
+  Mesh m = hex_block();
+  ASSERT_TRUE(write_mesh(m, Format::kCdb, dir_ / "plain.cdb"));
+  EXPECT_EQ(read(dir_ / "plain.cdb").find("LOCAL,"), std::string::npos);
+  m.orientation.enabled = true;
+  m.orientation.radial = {0, 1, 0};  // R along y, T along -x: 90 degrees about z
+  m.orientation.tangential = {-1, 0, 0};
+  ASSERT_TRUE(write_mesh(m, Format::kCdb, dir_ / "o.cdb"));
+  std::string text = read(dir_ / "o.cdb");
+  EXPECT_NE(text.find("LOCAL,11,0,0,0,0,90,0,0\nCSYS,0\n"), std::string::npos);
+  // esys (field 5) of every element is 11.
+  const auto eblock = text.find("(19i9)\n") + 7;
+  EXPECT_EQ(text.substr(eblock + 4 * 9, 9), "       11");
+  // R tilted out of the section plane: a rotation about the new y.
+  m.orientation.radial = {std::sqrt(0.5), 0, -std::sqrt(0.5)};
+  m.orientation.tangential = {0, 1, 0};
+  ASSERT_TRUE(write_mesh(m, Format::kCdb, dir_ / "t.cdb"));
+  text = read(dir_ / "t.cdb");
+  const auto local = text.find("LOCAL,11,0,0,0,0,");
+  ASSERT_NE(local, std::string::npos);
+  double a = 0, b = 0, c = 0;
+  ASSERT_EQ(std::sscanf(text.c_str() + local, "LOCAL,11,0,0,0,0,%lf,%lf,%lf", &a, &b, &c), 3);
+  EXPECT_NEAR(a, 0, 1e-12);
+  EXPECT_NEAR(b, 0, 1e-12);
+  EXPECT_NEAR(c, 45, 1e-12);  // Ry(45) takes x to (cos 45, 0, -sin 45)
+}
+
 TEST_F(ExportTest, CdbTiesAreConstraintEquations) {
   const Mesh m = tied_hexes();
   ASSERT_TRUE(write_mesh(m, Format::kCdb, dir_ / "t.cdb"));
@@ -216,6 +245,12 @@ TEST_F(ExportTest, VtuHasCellTypesMaterialsFieldsAndProvenance) {
   EXPECT_NE(text.find("<!-- note: a <b> & \"c\" -~ d -->"), std::string::npos);  // no "--" inside a comment
   EXPECT_NE(text.find("Name=\"note\" NumberOfTuples=\"16\""), std::string::npos);
   EXPECT_EQ(count(text, "0 0 -0.25\n"), m.nodes.size());
+  Mesh oriented = m;
+  oriented.orientation.enabled = true;
+  ASSERT_TRUE(write_mesh(oriented, Format::kVtu, dir_ / "o.vtu"));
+  EXPECT_NE(read(dir_ / "o.vtu").find("Name=\"orientation_tangential\" NumberOfTuples=\"1\" "
+                                      "NumberOfComponents=\"3\" format=\"ascii\">0 1 0<"),
+            std::string::npos);
   ASSERT_TRUE(write_mesh(tet10_block(), Format::kVtu, dir_ / "q.vtu"));
   EXPECT_NE(read(dir_ / "q.vtu").find("24 24 24"), std::string::npos);
 }

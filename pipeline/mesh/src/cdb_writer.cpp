@@ -4,6 +4,7 @@
 // hanging-node ties as CE commands. Read with /PREP7 and CDREAD or /INPUT.
 
 #include <algorithm>
+#include <cmath>
 
 #include "export_internal.h"
 #include "wood3d/base/file_util.h"
@@ -38,10 +39,25 @@ Status write_cdb(const Mesh& mesh, const std::filesystem::path& path, const Expo
     b.put(one_line(value));
     b.put('\n');
   }
-  if (mesh.orientation.enabled) {
-    b.put("! material orientation (R, T, L = stack axis) is written to .inp only; here local = global axes\n");
-  }
   b.put("/PREP7\n");
+  if (mesh.orientation.enabled) {
+    // Element coordinate system 11: x = R, y = T, z = L. LOCAL takes the
+    // rotations about z, then the new x, then the new y (THXY, THYZ, THZX);
+    // for the matrix with columns R, T, L = Rz(a) Rx(b) Ry(c) they are
+    // a = atan2(-T_x, T_y), b = asin(T_z), c = atan2(-R_z, L_z).
+    const Point3& r = mesh.orientation.radial;
+    const Point3& t = mesh.orientation.tangential;
+    const Point3 l{r[1] * t[2] - r[2] * t[1], r[2] * t[0] - r[0] * t[2], r[0] * t[1] - r[1] * t[0]};
+    auto degrees = [](double radians) { return radians * (180.0 / 3.14159265358979323846) + 0.0; };  // no "-0"
+    b.put("! material orientation for orthotropic wood: element system 11, x = R, y = T, z = L (along the stack)\n");
+    b.put("LOCAL,11,0,0,0,0,");
+    b.put_double(degrees(std::atan2(-t[0], t[1])));
+    b.put(',');
+    b.put_double(degrees(std::asin(std::clamp(t[2], -1.0, 1.0))));
+    b.put(',');
+    b.put_double(degrees(std::atan2(-r[2], l[2])));
+    b.put("\nCSYS,0\n");
+  }
   const ElementType type = mesh.type;
   b.put("ET,");
   b.put_int(ansys_type_number(type));
@@ -87,7 +103,8 @@ Status write_cdb(const Mesh& mesh, const std::filesystem::path& path, const Expo
       std::copy(el.begin(), el.end(), nodes);  // SOLID187's order is Abaqus's
     }
     const auto material = static_cast<int>(mesh.materials[static_cast<std::size_t>(e)]);
-    const std::int64_t head[11] = {material, ansys_type_number(type), 1, material, 0, 0, 0, 0,
+    const std::int64_t esys = mesh.orientation.enabled ? 11 : 0;
+    const std::int64_t head[11] = {material, ansys_type_number(type), 1, material, esys, 0, 0, 0,
                                    static_cast<std::int64_t>(count), 0, e + 1};
     for (std::int64_t v : head) b.put_int_width(v, 9);
     for (std::size_t k = 0; k < count; ++k) {

@@ -6,6 +6,8 @@
 // "units" and one array per provenance entry, each a UTF-8 string stored as
 // UInt8 character codes (what every reader of ASCII field data accepts).
 
+#include <utility>
+
 #include "export_internal.h"
 #include "wood3d/base/file_util.h"
 
@@ -72,6 +74,20 @@ Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const Expo
   b.put("  <UnstructuredGrid>\n    <FieldData>\n");
   put_string_array(b, "units", "mm");
   for (const auto& [key, value] : mesh.provenance.fields) put_string_array(b, key, value);
+  if (mesh.orientation.enabled) {  // material axes R and T (L = R x T, along the stack)
+    for (const auto& [name, axis] : {std::pair{"orientation_radial", mesh.orientation.radial},
+                                     std::pair{"orientation_tangential", mesh.orientation.tangential}}) {
+      b.put("      <DataArray type=\"Float64\" Name=\"");
+      b.put(name);
+      b.put("\" NumberOfTuples=\"1\" NumberOfComponents=\"3\" format=\"ascii\">");
+      b.put_double(axis[0]);
+      b.put(' ');
+      b.put_double(axis[1]);
+      b.put(' ');
+      b.put_double(axis[2]);
+      b.put("</DataArray>\n");
+    }
+  }
   b.put("    </FieldData>\n");
   b.put("    <Piece NumberOfPoints=\"");
   b.put_int(static_cast<std::int64_t>(node_count));

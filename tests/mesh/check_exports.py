@@ -379,9 +379,44 @@ def check_ccx_ties(path, exp, label, ccx, strip_ties=False):
         return worst
 
 
+def blind_spots(d, gmsh, ccx):
+    """The checks above must be able to fail: feed them broken copies."""
+    global FAILURES
+    with open(os.path.join(d, "hex_block.expected.json")) as f:
+        exp = json.load(f)
+    with tempfile.TemporaryDirectory() as tmp:
+        # An element numbered inside out (top face first): ccx must complain.
+        with open(os.path.join(d, "hex_block.inp")) as f:
+            text = f.read()
+        m = re.search(r"^1, (\d+), (\d+), (\d+), (\d+), (\d+), (\d+), (\d+), (\d+)$", text, re.M)
+        n = m.groups()
+        flipped = text.replace(m.group(0), "1, " + ", ".join(n[4:] + n[:4]))
+        bad_inp = os.path.join(tmp, "inverted.inp")
+        with open(bad_inp, "w") as f:
+            f.write(flipped)
+        saved, FAILURES = FAILURES, []
+        check_ccx(bad_inp, exp, "inverted.inp (expected to fail)", ccx)
+        caught_ccx, FAILURES = bool(FAILURES), saved
+        check(caught_ccx, "the ccx check did not notice an inverted element")
+        # A .msh whose last element names a node that does not exist.
+        with open(os.path.join(d, "hex_block.msh")) as f:
+            text = f.read()
+        end = text.index("$EndElements")
+        last = text.rindex("\n", 0, end - 1) + 1
+        fields = text[last:end].split()
+        fields[-1] = "999"
+        bad_msh = os.path.join(tmp, "bad.msh")
+        with open(bad_msh, "w") as f:
+            f.write(text[:last] + " ".join(fields) + "\n" + text[end:])
+        r = subprocess.run([gmsh, "-check", bad_msh], capture_output=True, text=True, timeout=120)
+        check(r.returncode != 0, "gmsh -check accepted an element naming node 999")
+    print("  the ccx and gmsh checks fail on broken copies, as they should")
+
+
 def main():
     d = sys.argv[1]
     gmsh, ccx = sys.argv[2], sys.argv[3]
+    blind_spots(d, gmsh, ccx)
     names = sorted(f[:-len(".expected.json")] for f in os.listdir(d) if f.endswith(".expected.json"))
     check(len(names) >= 7, f"only {len(names)} fixtures in {d}")
     for name in names:

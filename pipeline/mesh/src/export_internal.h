@@ -51,6 +51,22 @@ class TextBuffer {
   // four times faster than the shortest round-trip form and shorter for
   // grid coordinates such as 0.01 * 249 (which is 2.4899999999999998).
   void put_coord(double v);
+  // The three coordinates of a point (put_coord) or components of a vector
+  // (put_double, exact), with `sep` between them.
+  void put_coords(const Point3& p, std::string_view sep) {
+    put_coord(p[0]);
+    put(sep);
+    put_coord(p[1]);
+    put(sep);
+    put_coord(p[2]);
+  }
+  void put_doubles(const Point3& v, std::string_view sep) {
+    put_double(v[0]);
+    put(sep);
+    put_double(v[1]);
+    put(sep);
+    put_double(v[2]);
+  }
   // Right-aligned in a field of `width` characters (Fortran iW).
   void put_int_width(std::int64_t v, int width) {
     char tmp[24];

@@ -59,11 +59,7 @@ class InpStreamWriter final : public MeshSink {
     for (const Point3& p : points) {
       buf_.put_int(++node_count_);
       buf_.put(", ");
-      buf_.put_coord(p[0]);
-      buf_.put(", ");
-      buf_.put_coord(p[1]);
-      buf_.put(", ");
-      buf_.put_coord(p[2]);
+      buf_.put_coords(p, ", ");
       buf_.put('\n');
       if (buf_.size() >= kFlushAt) WOOD3D_RETURN_IF_ERROR(flush());
     }

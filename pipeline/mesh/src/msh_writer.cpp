@@ -108,11 +108,7 @@ Status write_msh(const Mesh& mesh, const std::filesystem::path& path, const Expo
       b.put('\n');
     }
     for (const Point3& p : mesh.nodes) {
-      b.put_coord(p[0]);
-      b.put(' ');
-      b.put_coord(p[1]);
-      b.put(' ');
-      b.put_coord(p[2]);
+      b.put_coords(p, " ");
       b.put('\n');
     }
   }

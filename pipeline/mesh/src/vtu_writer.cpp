@@ -80,11 +80,7 @@ Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const Expo
       b.put("      <DataArray type=\"Float64\" Name=\"");
       b.put(name);
       b.put("\" NumberOfTuples=\"1\" NumberOfComponents=\"3\" format=\"ascii\">");
-      b.put_double(axis[0]);
-      b.put(' ');
-      b.put_double(axis[1]);
-      b.put(' ');
-      b.put_double(axis[2]);
+      b.put_doubles(axis, " ");
       b.put("</DataArray>\n");
     }
   }
@@ -98,11 +94,7 @@ Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const Expo
   b.put("      <Points>\n        <DataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\" "
         "format=\"ascii\">\n");
   for (const Point3& p : mesh.nodes) {
-    b.put_coord(p[0]);
-    b.put(' ');
-    b.put_coord(p[1]);
-    b.put(' ');
-    b.put_coord(p[2]);
+    b.put_coords(p, " ");
     b.put('\n');
   }
   b.put("        </DataArray>\n      </Points>\n");
@@ -145,11 +137,7 @@ Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const Expo
       b.put(xml_escaped(f.name));
       b.put("\" NumberOfComponents=\"3\" format=\"ascii\">\n");
       for (const Point3& v : f.values) {
-        b.put_double(v[0]);
-        b.put(' ');
-        b.put_double(v[1]);
-        b.put(' ');
-        b.put_double(v[2]);
+        b.put_doubles(v, " ");
         b.put('\n');
       }
       b.put("        </DataArray>\n");

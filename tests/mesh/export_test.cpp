@@ -5,7 +5,10 @@
 // ccx) are in export_readers.sh.
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <unistd.h>
+
+#include <csignal>
 
 #include <cmath>
 #include <cstdio>
@@ -366,6 +369,32 @@ TEST_F(ExportTest, AbandonedOrFailedStreamLeavesNoFile) {
   EXPECT_NE(s.message().find("f.inp"), std::string::npos);
   EXPECT_NE(s.message().find("node 9"), std::string::npos);
   EXPECT_FALSE((*sink)->finish().is_ok());  // the first error sticks
+  sink->reset();
+  EXPECT_TRUE(listing().empty());
+}
+
+// A write that fails half way (here: the file size limit, EFBIG; a full
+// disk takes the same path) stops the stream with an error naming the file
+// and leaves nothing behind, not even the temporary.
+TEST_F(ExportTest, WriteErrorMidStreamLeavesNoFile) {
+  struct rlimit saved {};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &saved), 0);
+  auto* previous = std::signal(SIGXFSZ, SIG_IGN);  // EFBIG instead of the signal
+  struct rlimit small = saved;
+  small.rlim_cur = 1 << 20;
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+  auto sink = open_inp_stream(dir_ / "big.inp", {});
+  ASSERT_TRUE(sink.is_ok());
+  Status s;
+  std::vector<Point3> nodes(100000, Point3{1.25, 2.5, 3.75});
+  for (int i = 0; i < 200 && s.is_ok(); ++i) s = (*sink)->add_nodes(nodes);  // ~2 MB per call
+  if (s.is_ok()) s = (*sink)->finish();
+  ::setrlimit(RLIMIT_FSIZE, &saved);
+  std::signal(SIGXFSZ, previous);
+  EXPECT_EQ(s.code(), ErrorCode::kIo);
+  EXPECT_NE(s.message().find("big.inp"), std::string::npos) << s.message();
+  EXPECT_TRUE(listing().empty());  // the temporary went with the error
+  EXPECT_FALSE((*sink)->finish().is_ok());
   sink->reset();
   EXPECT_TRUE(listing().empty());
 }

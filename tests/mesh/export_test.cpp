@@ -115,10 +115,12 @@ TEST_F(ExportTest, CoordinatesAreWrittenToNineDecimals) {
   Mesh m = hex_block();
   m.nodes[0] = {-0.00047, 0.01 * 249, 1e-12};  // 0.01 * 249 is 2.4899999999999998 as a double
   m.nodes[1] = {123456.123456789, -7.0000000004, 0.5};
+  m.nodes[2] = {0.05, 1.000000001, 5e-10};  // the last rounds half away from zero
   ASSERT_TRUE(write_mesh(m, Format::kInp, dir_ / "c.inp"));
   const auto nodes = inp_block(read(dir_ / "c.inp"), "*NODE");
   EXPECT_EQ(nodes[0], "1, -0.00047, 2.49, 0");
   EXPECT_EQ(nodes[1], "2, 123456.123456789, -7, 0.5");
+  EXPECT_EQ(nodes[2], "3, 0.05, 1.000000001, 0.000000001");
   ASSERT_TRUE(write_mesh(m, Format::kVtu, dir_ / "c.vtu"));
   EXPECT_NE(read(dir_ / "c.vtu").find("\n-0.00047 2.49 0\n"), std::string::npos);
 }

@@ -87,30 +87,35 @@ void TextBuffer::put_coord(double v) {
     put_double(v);
     return;
   }
-  auto units = static_cast<std::int64_t>(std::llround(scaled));
+  // Round half away from zero (what llround does, without the libm call).
+  auto units = static_cast<std::int64_t>(scaled < 0 ? scaled - 0.5 : scaled + 0.5);
   if (units == 0) {
     put('0');
     return;
   }
-  char* p = room(24);
-  char* out = p;
+  char* out = room(24);
   if (units < 0) {
     *out++ = '-';
     units = -units;
   }
-  const std::int64_t whole = units / 1'000'000'000, frac = units % 1'000'000'000;
-  out = std::to_chars(out, out + 20, whole).ptr;
+  out = std::to_chars(out, out + 20, units / 1'000'000'000).ptr;
+  std::int64_t frac = units % 1'000'000'000;
   if (frac != 0) {
+    // Drop the trailing zeros first, then write what is left with its
+    // leading zeros: 0.0500 -> frac 50000000 -> "05".
+    std::size_t width = 9;
+    while (frac % 10 == 0) {
+      frac /= 10;
+      --width;
+    }
     *out++ = '.';
-    char digits[9];
-    std::int64_t f = frac;
-    for (int i = 8; i >= 0; --i, f /= 10) digits[i] = static_cast<char>('0' + f % 10);
-    int last = 8;
-    while (digits[last] == '0') --last;
-    std::memcpy(out, digits, static_cast<std::size_t>(last + 1));
-    out += last + 1;
+    char digits[10];
+    const auto n = static_cast<std::size_t>(std::to_chars(digits, digits + 10, frac).ptr - digits);
+    std::memset(out, '0', width - n);
+    std::memcpy(out + (width - n), digits, n);
+    out += width;
   }
-  size_ += static_cast<std::size_t>(out - p);
+  end_at(out);
 }
 
 std::string one_line(std::string_view s) {

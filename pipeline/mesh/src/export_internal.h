@@ -82,16 +82,20 @@ class TextBuffer {
   // Fortran 1P E21.13E3 as ANSYS writes it: " 1.2345678901234E+003".
   void put_e21_13e3(double v);
 
+  // For the hot loops: room for `n` bytes at the end, written directly, then
+  // end_at(one past the last byte written).
+  char* room(std::size_t n) {
+    if (capacity_ - size_ < n) grow(n);
+    return data_.get() + size_;
+  }
+  void end_at(const char* p) { size_ = static_cast<std::size_t>(p - data_.get()); }
+
   std::size_t size() const { return size_; }
   std::string_view view() const { return {data_.get(), size_}; }
   std::span<const std::uint8_t> bytes() const { return {reinterpret_cast<const std::uint8_t*>(data_.get()), size_}; }
   void clear() { size_ = 0; }
 
  private:
-  char* room(std::size_t n) {
-    if (capacity_ - size_ < n) grow(n);
-    return data_.get() + size_;
-  }
   void grow(std::size_t n);
 
   std::unique_ptr<char[]> data_;

@@ -90,13 +90,17 @@ class InpStreamWriter final : public MeshSink {
     const std::int64_t first = element_count_ + 1;
     const NodeId* c = connectivity.data();
     const std::size_t count = connectivity.size() / n;
+    const std::size_t line_max = 21 + n * 22;  // an id and n ", id" of at most 20 digits, and the newline
     for (std::size_t e = 0; e < count; ++e, c += n) {
-      buf_.put_int(++element_count_);
+      char* p = buf_.room(line_max);
+      p = std::to_chars(p, p + 20, ++element_count_).ptr;
       for (std::size_t k = 0; k < n; ++k) {
-        buf_.put(", ");
-        buf_.put_int(c[k]);
+        *p++ = ',';
+        *p++ = ' ';
+        p = std::to_chars(p, p + 20, c[k]).ptr;
       }
-      buf_.put('\n');
+      *p++ = '\n';
+      buf_.end_at(p);
       if (buf_.size() >= kFlushAt) WOOD3D_RETURN_IF_ERROR(flush());
     }
     if (!ranges_.empty() && ranges_.back().material == material && ranges_.back().last + 1 == first) {

@@ -146,9 +146,10 @@ std::string number_text(double v, const char* format) {
   return tmp;
 }
 
-// Bars, axes with ticks and labels, a title and a summary line.
+// Bars, axes with `ticks` + 1 labelled ticks, a title, a summary line and a
+// red line at the acceptance limit `mark`.
 cv::Mat draw_histogram(const Distribution& d, const std::string& title, const std::string& x_label,
-                       const std::string& summary, const char* tick_format) {
+                       const std::string& summary, const char* tick_format, int ticks, double mark) {
   const int width = 900, height = 560, left = 90, right = 30, top = 70, bottom = 80;
   cv::Mat img(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
   const int plot_w = width - left - right, plot_h = height - top - bottom;
@@ -171,9 +172,14 @@ cv::Mat draw_histogram(const Distribution& d, const std::string& title, const st
   }
   cv::line(img, {left, top + plot_h}, {left + plot_w, top + plot_h}, black, 2);
   cv::line(img, {left, top}, {left, top + plot_h}, black, 2);
-  for (int k = 0; k <= 8; ++k) {  // x ticks
-    const int x = left + plot_w * k / 8;
-    const double v = d.histogram_low + (d.histogram_high - d.histogram_low) * k / 8;
+  const double span = d.histogram_high - d.histogram_low;
+  const int x_mark = left + static_cast<int>(std::lround((mark - d.histogram_low) / span * plot_w));
+  cv::line(img, {x_mark, top}, {x_mark, top + plot_h}, cv::Scalar(0, 0, 220), 2);
+  cv::putText(img, number_text(mark, tick_format), {x_mark + 4, top + 16}, font, 0.45, cv::Scalar(0, 0, 220), 1,
+              cv::LINE_AA);
+  for (int k = 0; k <= ticks; ++k) {  // x ticks
+    const int x = left + plot_w * k / ticks;
+    const double v = d.histogram_low + span * k / ticks;
     cv::line(img, {x, top + plot_h}, {x, top + plot_h + 6}, black, 1);
     cv::putText(img, number_text(v, tick_format), {x - 18, top + plot_h + 24}, font, 0.45, black, 1, cv::LINE_AA);
   }
@@ -277,14 +283,14 @@ Status write_quality_report(const QualityReport& r, const std::filesystem::path&
                            "scaled Jacobian (min over corners)",
                            "min " + number_text(r.scaled_jacobian.min, "%.3f") + ", below 0.2: " +
                                std::to_string(r.scaled_jacobian_below_0_2),
-                           "%.2f");
+                           "%.2f", 8, 0.2);
     } else {
       img = draw_histogram(r.min_dihedral_degrees,
                            "Minimum dihedral angle of " + std::to_string(r.elements) + " tetrahedra",
                            "min dihedral angle (degrees)",
                            "min " + number_text(r.min_dihedral_degrees.min, "%.1f") + " deg, >= 10 deg: " +
                                number_text(100.0 * r.fraction_min_dihedral_at_least_10, "%.2f") + " %",
-                           "%.0f");
+                           "%.0f", 9, 10.0);
     }
     if (!cv::imencode(".png", img, encoded)) return io_error(png.string() + ": PNG encoding failed");
   } catch (const cv::Exception& e) {

@@ -27,6 +27,7 @@ import numpy as np
 
 FAILURES = []
 CHECKS = 0
+QUIET = False  # while the blind-spot checks feed broken files on purpose
 
 
 def check(ok, what):
@@ -34,7 +35,8 @@ def check(ok, what):
     CHECKS += 1
     if not ok:
         FAILURES.append(what)
-        print("FAIL:", what)
+        if not QUIET:
+            print("FAIL:", what)
 
 
 def close(a, b, rel=1e-9):
@@ -381,7 +383,7 @@ def check_ccx_ties(path, exp, label, ccx, strip_ties=False):
 
 def blind_spots(d, gmsh, ccx):
     """The checks above must be able to fail: feed them broken copies."""
-    global FAILURES
+    global FAILURES, QUIET
     with open(os.path.join(d, "hex_block.expected.json")) as f:
         exp = json.load(f)
     with tempfile.TemporaryDirectory() as tmp:
@@ -394,9 +396,10 @@ def blind_spots(d, gmsh, ccx):
         bad_inp = os.path.join(tmp, "inverted.inp")
         with open(bad_inp, "w") as f:
             f.write(flipped)
-        saved, FAILURES = FAILURES, []
+        saved, FAILURES, QUIET = FAILURES, [], True
         check_ccx(bad_inp, exp, "inverted.inp (expected to fail)", ccx)
-        caught_ccx, FAILURES = bool(FAILURES), saved
+        caught, FAILURES, QUIET = FAILURES, saved, False
+        caught_ccx = any("ccx exit" in f for f in caught)
         check(caught_ccx, "the ccx check did not notice an inverted element")
         # A .msh whose last element names a node that does not exist.
         with open(os.path.join(d, "hex_block.msh")) as f:

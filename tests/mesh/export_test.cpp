@@ -5,8 +5,13 @@
 // ccx) are in export_readers.sh.
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
+#include <csignal>
+
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <regex>
 #include <sstream>
@@ -110,10 +115,12 @@ TEST_F(ExportTest, CoordinatesAreWrittenToNineDecimals) {
   Mesh m = hex_block();
   m.nodes[0] = {-0.00047, 0.01 * 249, 1e-12};  // 0.01 * 249 is 2.4899999999999998 as a double
   m.nodes[1] = {123456.123456789, -7.0000000004, 0.5};
+  m.nodes[2] = {0.05, 1.000000001, 5e-10};  // the last rounds half away from zero
   ASSERT_TRUE(write_mesh(m, Format::kInp, dir_ / "c.inp"));
   const auto nodes = inp_block(read(dir_ / "c.inp"), "*NODE");
   EXPECT_EQ(nodes[0], "1, -0.00047, 2.49, 0");
   EXPECT_EQ(nodes[1], "2, 123456.123456789, -7, 0.5");
+  EXPECT_EQ(nodes[2], "3, 0.05, 1.000000001, 0.000000001");
   ASSERT_TRUE(write_mesh(m, Format::kVtu, dir_ / "c.vtu"));
   EXPECT_NE(read(dir_ / "c.vtu").find("\n-0.00047 2.49 0\n"), std::string::npos);
 }
@@ -175,6 +182,33 @@ TEST_F(ExportTest, CdbBlocksInFixedColumns) {
             std::string::npos);
 }
 
+TEST_F(ExportTest, CdbOrientationIsAnElementCoordinateSystem) {
+  Mesh m = hex_block();
+  ASSERT_TRUE(write_mesh(m, Format::kCdb, dir_ / "plain.cdb"));
+  EXPECT_EQ(read(dir_ / "plain.cdb").find("LOCAL,"), std::string::npos);
+  m.orientation.enabled = true;
+  m.orientation.radial = {0, 1, 0};  // R along y, T along -x: 90 degrees about z
+  m.orientation.tangential = {-1, 0, 0};
+  ASSERT_TRUE(write_mesh(m, Format::kCdb, dir_ / "o.cdb"));
+  std::string text = read(dir_ / "o.cdb");
+  EXPECT_NE(text.find("LOCAL,11,0,0,0,0,90,0,0\nCSYS,0\n"), std::string::npos);
+  // esys (field 5) of every element is 11.
+  const auto eblock = text.find("(19i9)\n") + 7;
+  EXPECT_EQ(text.substr(eblock + 4 * 9, 9), "       11");
+  // R tilted out of the section plane: a rotation about the new y.
+  m.orientation.radial = {std::sqrt(0.5), 0, -std::sqrt(0.5)};
+  m.orientation.tangential = {0, 1, 0};
+  ASSERT_TRUE(write_mesh(m, Format::kCdb, dir_ / "t.cdb"));
+  text = read(dir_ / "t.cdb");
+  const auto local = text.find("LOCAL,11,0,0,0,0,");
+  ASSERT_NE(local, std::string::npos);
+  double a = 0, b = 0, c = 0;
+  ASSERT_EQ(std::sscanf(text.c_str() + local, "LOCAL,11,0,0,0,0,%lf,%lf,%lf", &a, &b, &c), 3);
+  EXPECT_NEAR(a, 0, 1e-12);
+  EXPECT_NEAR(b, 0, 1e-12);
+  EXPECT_NEAR(c, 45, 1e-12);  // Ry(45) takes x to (cos 45, 0, -sin 45)
+}
+
 TEST_F(ExportTest, CdbTiesAreConstraintEquations) {
   const Mesh m = tied_hexes();
   ASSERT_TRUE(write_mesh(m, Format::kCdb, dir_ / "t.cdb"));
@@ -216,6 +250,12 @@ TEST_F(ExportTest, VtuHasCellTypesMaterialsFieldsAndProvenance) {
   EXPECT_NE(text.find("<!-- note: a <b> & \"c\" -~ d -->"), std::string::npos);  // no "--" inside a comment
   EXPECT_NE(text.find("Name=\"note\" NumberOfTuples=\"16\""), std::string::npos);
   EXPECT_EQ(count(text, "0 0 -0.25\n"), m.nodes.size());
+  Mesh oriented = m;
+  oriented.orientation.enabled = true;
+  ASSERT_TRUE(write_mesh(oriented, Format::kVtu, dir_ / "o.vtu"));
+  EXPECT_NE(read(dir_ / "o.vtu").find("Name=\"orientation_tangential\" NumberOfTuples=\"1\" "
+                                      "NumberOfComponents=\"3\" format=\"ascii\">0 1 0<"),
+            std::string::npos);
   ASSERT_TRUE(write_mesh(tet10_block(), Format::kVtu, dir_ / "q.vtu"));
   EXPECT_NE(read(dir_ / "q.vtu").find("24 24 24"), std::string::npos);
 }
@@ -331,6 +371,32 @@ TEST_F(ExportTest, AbandonedOrFailedStreamLeavesNoFile) {
   EXPECT_NE(s.message().find("f.inp"), std::string::npos);
   EXPECT_NE(s.message().find("node 9"), std::string::npos);
   EXPECT_FALSE((*sink)->finish().is_ok());  // the first error sticks
+  sink->reset();
+  EXPECT_TRUE(listing().empty());
+}
+
+// A write that fails half way (here: the file size limit, EFBIG; a full
+// disk takes the same path) stops the stream with an error naming the file
+// and leaves nothing behind, not even the temporary.
+TEST_F(ExportTest, WriteErrorMidStreamLeavesNoFile) {
+  struct rlimit saved {};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &saved), 0);
+  auto* previous = std::signal(SIGXFSZ, SIG_IGN);  // EFBIG instead of the signal
+  struct rlimit small = saved;
+  small.rlim_cur = 1 << 20;
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+  auto sink = open_inp_stream(dir_ / "big.inp", {});
+  ASSERT_TRUE(sink.is_ok());
+  Status s;
+  std::vector<Point3> nodes(100000, Point3{1.25, 2.5, 3.75});
+  for (int i = 0; i < 200 && s.is_ok(); ++i) s = (*sink)->add_nodes(nodes);  // ~2 MB per call
+  if (s.is_ok()) s = (*sink)->finish();
+  ::setrlimit(RLIMIT_FSIZE, &saved);
+  std::signal(SIGXFSZ, previous);
+  EXPECT_EQ(s.code(), ErrorCode::kIo);
+  EXPECT_NE(s.message().find("big.inp"), std::string::npos) << s.message();
+  EXPECT_TRUE(listing().empty());  // the temporary went with the error
+  EXPECT_FALSE((*sink)->finish().is_ok());
   sink->reset();
   EXPECT_TRUE(listing().empty());
 }

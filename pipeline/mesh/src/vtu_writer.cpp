@@ -6,6 +6,8 @@
 // "units" and one array per provenance entry, each a UTF-8 string stored as
 // UInt8 character codes (what every reader of ASCII field data accepts).
 
+#include <utility>
+
 #include "export_internal.h"
 #include "wood3d/base/file_util.h"
 
@@ -72,6 +74,16 @@ Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const Expo
   b.put("  <UnstructuredGrid>\n    <FieldData>\n");
   put_string_array(b, "units", "mm");
   for (const auto& [key, value] : mesh.provenance.fields) put_string_array(b, key, value);
+  if (mesh.orientation.enabled) {  // material axes R and T (L = R x T, along the stack)
+    for (const auto& [name, axis] : {std::pair{"orientation_radial", mesh.orientation.radial},
+                                     std::pair{"orientation_tangential", mesh.orientation.tangential}}) {
+      b.put("      <DataArray type=\"Float64\" Name=\"");
+      b.put(name);
+      b.put("\" NumberOfTuples=\"1\" NumberOfComponents=\"3\" format=\"ascii\">");
+      b.put_doubles(axis, " ");
+      b.put("</DataArray>\n");
+    }
+  }
   b.put("    </FieldData>\n");
   b.put("    <Piece NumberOfPoints=\"");
   b.put_int(static_cast<std::int64_t>(node_count));
@@ -82,11 +94,7 @@ Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const Expo
   b.put("      <Points>\n        <DataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\" "
         "format=\"ascii\">\n");
   for (const Point3& p : mesh.nodes) {
-    b.put_coord(p[0]);
-    b.put(' ');
-    b.put_coord(p[1]);
-    b.put(' ');
-    b.put_coord(p[2]);
+    b.put_coords(p, " ");
     b.put('\n');
   }
   b.put("        </DataArray>\n      </Points>\n");
@@ -129,11 +137,7 @@ Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const Expo
       b.put(xml_escaped(f.name));
       b.put("\" NumberOfComponents=\"3\" format=\"ascii\">\n");
       for (const Point3& v : f.values) {
-        b.put_double(v[0]);
-        b.put(' ');
-        b.put_double(v[1]);
-        b.put(' ');
-        b.put_double(v[2]);
+        b.put_doubles(v, " ");
         b.put('\n');
       }
       b.put("        </DataArray>\n");

@@ -109,6 +109,13 @@ add_test(NAME mesh.export_readers
           ${CMAKE_CURRENT_SOURCE_DIR}/mesh/check_exports.py)
 set_tests_properties(mesh.export_readers PROPERTIES TIMEOUT 300)
 
+# Phantom volumes meshed three ways and compressed in CalculiX: the axial
+# modulus equals the solid fraction, in-plane moduli agree, components kept.
+add_test(NAME mesh.mechanics
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/mesh_mechanics.sh $<TARGET_FILE:wood3d>
+          ${CMAKE_CURRENT_SOURCE_DIR}/mesh/check_mechanics.py)
+set_tests_properties(mesh.mechanics PROPERTIES TIMEOUT 900)
+
 # The installed command, end to end: exit codes, messages, byte-identical
 # output for the same seed, nothing left behind on bad input.
 add_test(NAME cli.simulate_end_to_end

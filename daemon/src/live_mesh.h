@@ -16,6 +16,7 @@
 
 #include "wood3d/base/status.h"
 #include "wood3d/mesh/hex_mesher.h"
+#include "wood3d/mesh/resample.h"
 #include "wood3d/pipeline/volume.h"
 
 namespace wood3d::daemon {

@@ -14,7 +14,9 @@
 #include "wood3d/mesh/export.h"
 #include "wood3d/mesh/hex_mesher.h"
 #include "wood3d/mesh/octree_mesher.h"
+#include "wood3d/mesh/quality.h"
 #include "wood3d/mesh/resample.h"
+#include "wood3d/mesh/surface.h"
 #include "wood3d/mesh/tet_mesher.h"
 #include "wood3d/pipeline/volume.h"
 
@@ -52,7 +54,8 @@ double available_memory_bytes() {
 
 std::string gib(double bytes) {
   char b[32];
-  std::snprintf(b, sizeof b, "%.1f GiB", bytes / double(1ull << 30));
+  if (bytes >= double(1ull << 30)) std::snprintf(b, sizeof b, "%.1f GiB", bytes / double(1ull << 30));
+  else std::snprintf(b, sizeof b, "%.1f MiB", bytes / double(1ull << 20));
   return b;
 }
 
@@ -144,19 +147,18 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
   } else if (o.type == "octree") {
     est_bytes = 2.0 * bx * static_cast<double>(by) * bz + est_elements * 110.0;
   } else {
-    // TetGen: about 12 tetrahedra per boundary face, 400 B each with its
-    // own structures (measured on spruce and honeycomb, docs/meshes.md).
-    const double boundary_faces = std::min(est_elements * 6.0, 2.0 * bx * static_cast<double>(by) * bz * 6.0 * fraction);
-    est_bytes = boundary_faces * 12.0 * 400.0 + 2.0 * bx * static_cast<double>(by) * bz;
+    // The grid itself; TetGen's share is estimated from the boundary once
+    // the grid is binned (below).
+    est_bytes = 3.0 * bx * static_cast<double>(by) * bz;
   }
   const double limit = o.max_memory_gib > 0 ? o.max_memory_gib * double(1ull << 30) : 0.75 * available_memory_bytes();
-  if (est_bytes > limit) {
+  auto too_large = [&](double bytes, const std::string& what) {
     return Status(ErrorCode::kUnavailable,
                   "the " + o.type + " mesh of " + std::to_string(bx) + " x " + std::to_string(by) + " x " + std::to_string(bz) +
-                      " voxels would need about " + gib(est_bytes) + " (about " + fmt(est_elements) +
-                      " solid voxels), more than the limit of " + gib(limit) +
+                      " voxels would need about " + gib(bytes) + " (" + what + "), more than the limit of " + gib(limit) +
                       ": bin the volume (--bin), mesh a smaller --roi" + (o.type == "hex" ? ", or write .inp, which is streamed" : ""));
-  }
+  };
+  if (est_bytes > limit) return too_large(est_bytes, "about " + fmt(est_elements) + " solid voxels");
 
   // ---- provenance ----------------------------------------------------------
   mesh::Provenance prov;
@@ -227,6 +229,12 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
     mesh::LabelGrid grid = mesh::resample(fine_grid, o.bin, subdivide, rule, bin_counts);
     fine_grid = {};
     if (o.type == "tet") {
+      // TetGen makes about 5.5 tetrahedra per boundary face of a voxel
+      // surface at -q1.4/12 and its peak is about 600 B per tetrahedron
+      // (bench_mesh on spruce: docs/meshes.md); the mesh we keep is less.
+      const double faces = static_cast<double>(mesh::boundary_face_count(grid));
+      const double tet_bytes = faces * 5.5 * (o.max_edge_um > 0 ? 2.0 : 1.0) * 600.0 + est_bytes;
+      if (tet_bytes > limit) return too_large(tet_bytes, fmt(faces) + " boundary faces");
       mesh::TetOptions to;
       to.quadratic = o.quadratic;
       to.max_edge_um = o.max_edge_um;
@@ -264,10 +272,21 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
     whole->provenance = prov;
     whole->orientation.enabled = o.orientation;
   }
+  fs::path quality_json = o.output, quality_png = o.output;
+  quality_json += ".quality.json";
+  quality_png += ".quality.png";
   if (whole) {
     whole->provenance.add("elements", std::to_string(s.elements));
     whole->provenance.add("components", std::to_string(s.components_after));
     if (Status st = mesh::write_mesh(*whole, *format, o.output, export_options); !st) return st;
+    const mesh::QualityReport q = mesh::measure_quality(*whole);
+    if (Status st = mesh::write_quality_report(q, quality_json, quality_png); !st) return st;
+    report["quality"] = json::parse(mesh::quality_json(q));
+    report["quality_files"] = {quality_json.string(), quality_png.string()};
+  } else {
+    // The streamed hex mesh is never whole in memory: its elements are the
+    // grid's axis-aligned boxes, so every scaled Jacobian is 1 by construction.
+    report["quality"] = {{"scaled_jacobian", "1 for every element (axis-aligned voxel boxes; streamed, not measured)"}};
   }
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 

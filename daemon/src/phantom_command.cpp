@@ -39,7 +39,9 @@ Status run_phantom(const PhantomOptions& o) {
   if (static_cast<double>(nx) * ny * nz > 4e9) return invalid_argument("--size " + o.size + ": more than 4 billion voxels");
   if (fs::exists(o.output) && !o.force) return failed_precondition(o.output.string() + " exists: use --force to replace it");
   const auto specimen = sim::make_specimen(*species, o.seed);
-  const sim::TruthGrid grid = sim::centred_grid(nx, ny, nz, (*voxel)[0], (*voxel)[1], (*voxel)[2]);
+  sim::TruthGrid grid = sim::centred_grid(nx, ny, nz, (*voxel)[0], (*voxel)[1], (*voxel)[2]);
+  grid.origin_x_um += o.offset_x_um;
+  grid.origin_y_um += o.offset_y_um;
   const std::vector<std::uint8_t> labels = sim::sample_labels(*specimen, grid);
   pipeline::Volume volume(nx, ny, pipeline::Spacing{(*voxel)[0], (*voxel)[1], (*voxel)[2]});
   const auto slice = static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny);
@@ -50,6 +52,7 @@ Status run_phantom(const PhantomOptions& o) {
   pipeline::NrrdProvenance p;
   p.fields.emplace_back("phantom", specimen->describe());
   p.fields.emplace_back("seed", std::to_string(o.seed));
+  p.fields.emplace_back("window_origin_um", std::to_string(grid.origin_x_um) + "," + std::to_string(grid.origin_y_um));
   if (auto phi = specimen->exact_solid_fraction()) p.fields.emplace_back("exact_solid_fraction", std::to_string(*phi));
   return pipeline::write_nrrd(o.output, volume, p);
 }

@@ -123,6 +123,8 @@ int main(int argc, char** argv) {
   phantom_cmd->add_option("--seed", phantom.seed, "Seed of the specimen")->capture_default_str();
   phantom_cmd->add_option("--size", phantom.size, "nx,ny,nz voxels")->capture_default_str();
   phantom_cmd->add_option("--voxel", phantom.voxel, "Voxel size x,y,z in um")->capture_default_str();
+  phantom_cmd->add_option("--offset-x", phantom.offset_x_um, "Shift of the window along x, um")->capture_default_str();
+  phantom_cmd->add_option("--offset-y", phantom.offset_y_um, "Shift of the window along y, um")->capture_default_str();
   phantom_cmd->add_option("--output", phantom.output, "NRRD file")->required();
   phantom_cmd->add_flag("--force", phantom.force, "Replace an existing file");
 

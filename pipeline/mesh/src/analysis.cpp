@@ -36,7 +36,7 @@ void write_nset(std::ostringstream& deck, const std::string& name, const std::ve
 
 // Runs `ccx -i job` in `dir`, output to job.log; returns its exit status.
 Result<int> run_ccx(const std::string& ccx, const fs::path& dir, int threads) {
-  const fs::path log = dir / "job.log";
+  const fs::path log = fs::absolute(dir / "job.log");
   const pid_t pid = ::fork();
   if (pid < 0) return io_error(std::string("fork for ccx: ") + std::strerror(errno));
   if (pid == 0) {
@@ -85,11 +85,15 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
   // motion follows the corners they hang on, which are on the same face.
   std::vector<std::uint8_t> dependent(r.nodes + 1, 0);
   for (NodeId n : contents->dependent_nodes) dependent[static_cast<std::size_t>(n)] = 1;
-  std::vector<std::int64_t> min_set[3], loaded;
+  // The reaction is summed over every node of the loaded face, tied ones
+  // included: ccx reports a node's own internal force as RF, and the force
+  // a tied node takes reaches the corners only through the equation.
+  std::vector<std::int64_t> min_set[3], loaded, loaded_all;
   for (std::size_t i = 0; i < r.nodes; ++i) {
-    if (dependent[i + 1] != 0) continue;
     const auto& p = r.mesh.nodes[i];
     const std::int64_t id = contents->file_node_ids[i];
+    if (p[a] >= hi[a] - tol) loaded_all.push_back(id);
+    if (dependent[i + 1] != 0) continue;
     for (std::size_t k = 0; k < 3; ++k) if (p[k] <= lo[k] + tol) min_set[k].push_back(id);
     if (p[a] >= hi[a] - tol) loaded.push_back(id);
   }
@@ -111,6 +115,7 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
   const char* names[3] = {"XMIN", "YMIN", "ZMIN"};
   for (std::size_t k = 0; k < 3; ++k) write_nset(deck, names[k], min_set[k]);
   write_nset(deck, "LOADED", loaded);
+  write_nset(deck, "LOADEDALL", loaded_all);
   deck << "*MATERIAL, NAME=WOOD\n*ELASTIC\n" << o.modulus_mpa << ", " << o.poisson << "\n";
   if (has_lumen) {
     deck << "*MATERIAL, NAME=VOID\n*ELASTIC\n" << o.modulus_mpa * o.lumen_modulus_fraction << ", " << o.poisson << "\n"
@@ -120,7 +125,7 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
        << "*BOUNDARY\n";
   for (std::size_t k = 0; k < 3; ++k) deck << names[k] << ", " << k + 1 << ", " << k + 1 << ", 0.\n";
   deck << "*STEP\n*STATIC\n*BOUNDARY\nLOADED, " << a + 1 << ", " << a + 1 << ", " << -o.strain * r.length_mm << "\n"
-       << "*NODE PRINT, NSET=LOADED, TOTALS=ONLY\nRF\n"
+       << "*NODE PRINT, NSET=LOADEDALL, TOTALS=ONLY\nRF\n"
        << "*NODE PRINT, NSET=NALL\nU\n"
        << "*END STEP\n";
   if (Status s = write_file_atomically(work_dir / "job.inp", deck.str()); !s) return s;

@@ -70,6 +70,20 @@ BoundarySurface voxel_boundary(const LabelGrid& g) {
   return s;
 }
 
+std::size_t boundary_face_count(const LabelGrid& g) {
+  std::size_t faces = 0;
+  for (int z = 0; z < g.nz; ++z) {
+    for (int y = 0; y < g.ny; ++y) {
+      for (int x = 0; x < g.nx; ++x) {
+        if (g.at(x, y, z) == 0) continue;
+        faces += (g.get(x - 1, y, z) == 0) + (g.get(x + 1, y, z) == 0) + (g.get(x, y - 1, z) == 0) +
+                 (g.get(x, y + 1, z) == 0) + (g.get(x, y, z - 1) == 0) + (g.get(x, y, z + 1) == 0);
+      }
+    }
+  }
+  return faces;
+}
+
 std::size_t non_manifold_edges(const BoundarySurface& surface) {
   std::unordered_map<std::uint64_t, int> uses;
   for (const auto& q : surface.quads) {

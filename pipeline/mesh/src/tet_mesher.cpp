@@ -8,6 +8,8 @@
 #include <cerrno>
 #include <cmath>
 #include <csignal>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <numeric>
@@ -82,6 +84,19 @@ Result<detail::TetgenResult> decode_result(const std::string& bytes) {
   return r;
 }
 
+// VmSize of this process in bytes (0 when /proc cannot tell).
+std::size_t inherited_address_space() {
+  FILE* f = std::fopen("/proc/self/status", "r");
+  if (f == nullptr) return 0;
+  char line[256];
+  std::size_t kib = 0;
+  while (std::fgets(line, sizeof line, f) != nullptr) {
+    if (std::strncmp(line, "VmSize:", 7) == 0) { kib = std::strtoull(line + 7, nullptr, 10); break; }
+  }
+  std::fclose(f);
+  return kib * 1024;
+}
+
 // Owns both ends of a pipe until they are handed over or closed.
 struct Pipe {
   int fd[2] = {-1, -1};
@@ -105,7 +120,10 @@ Result<detail::TetgenResult> run_tetgen_isolated(const BoundarySurface& surface,
     // the parent's atexit handlers or destructors.
     pipe.close_end(0);
     if (memory_limit > 0) {
-      rlimit lim{memory_limit, memory_limit};
+      // The address space the child inherits counts against RLIMIT_AS:
+      // the allowance comes on top of it.
+      const std::size_t limit = inherited_address_space() + memory_limit;
+      rlimit lim{limit, limit};
       ::setrlimit(RLIMIT_AS, &lim);
     }
     send_result(pipe.fd[1], detail::run_tetgen(surface, switches));

@@ -32,6 +32,7 @@ struct PhantomOptions {
   std::uint64_t seed = 1;
   std::string size = "160,160,8";     // nx,ny,nz voxels
   std::string voxel = "1,1,1";        // µm
+  double offset_x_um = 0, offset_y_um = 0;  // the window's centre on the specimen
   std::filesystem::path output;
   bool force = false;
 };

@@ -27,7 +27,7 @@ using Point3 = std::array<double, 3>;  // mm
 
 enum class ElementType : std::uint8_t {
   kHex8,   // C3D8 / SOLID185 / VTK_HEXAHEDRON; node order: bottom face counter-clockwise seen from +z, then top
-  kTet4,   // C3D4 / SOLID187 (degenerate 4-node) / VTK_TETRA
+  kTet4,   // C3D4 / SOLID185 (degenerate: SOLID285 would add a pressure dof) / VTK_TETRA
   kTet10,  // C3D10 / SOLID187 / VTK_QUADRATIC_TETRA; Abaqus order: 4 corners, then edges 12 23 31 14 24 34
 };
 int nodes_per_element(ElementType t);

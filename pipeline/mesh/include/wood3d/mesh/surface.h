@@ -26,6 +26,10 @@ struct BoundarySurface {
 // Precondition: `grid` is well-composed (see well_composed.h).
 BoundarySurface voxel_boundary(const LabelGrid& grid);
 
+// Faces between solid and void (or the outside): the size of the surface
+// voxel_boundary would build, counted without building it (for estimates).
+std::size_t boundary_face_count(const LabelGrid& grid);
+
 // Checks that every edge of the surface has exactly two faces (watertight
 // and manifold); returns the number of edges that do not.
 std::size_t non_manifold_edges(const BoundarySurface& surface);

@@ -1,0 +1,85 @@
+# SPDX-License-Identifier: AGPL-3.0-or-later
+"""Checks of the honeycomb and spruce mesh runs made by mesh_mechanics.sh.
+
+Each check prints its figures, so that the test log is the measurement.
+Usage: check_mechanics.py WORK_DIR (the script's working directory)
+"""
+import json
+import math
+import os
+import sys
+
+work = sys.argv[1]
+failures = []
+
+
+def check(ok, what):
+    print(("ok    " if ok else "FAIL  ") + what)
+    if not ok:
+        failures.append(what)
+
+
+def load(path):
+    with open(os.path.join(work, path)) as f:
+        return json.load(f)
+
+
+def nrrd_field(path, key):
+    with open(os.path.join(work, path), "rb") as f:
+        for raw in f:
+            line = raw.decode("utf-8", "replace").rstrip("\n")
+            if not line:
+                break
+            if line.startswith("# " + key + ": "):
+                return line.split(": ", 1)[1]
+    raise KeyError(key)
+
+
+# --- axial: E_z / E_s equals the solid fraction, for every mesh type -------
+phi = float(nrrd_field("hc.nrrd", "exact_solid_fraction"))
+moduli = {}
+for mesh in ("hex", "tet", "octree"):
+    report = load(mesh + ".inp.report.json")
+    result = load(mesh + "-z/result.json")
+    e = result["relative_modulus"]
+    moduli[mesh] = e
+    voxel_phi = report["voxel_volume_mm3"] / (result["area_mm2"] * result["length_mm"])
+    check(abs(e - phi) <= 0.02 * phi,
+          f"{mesh}: E_z/E_s = {e:.5f}, honeycomb solid fraction {phi:.5f} ({100 * (e - phi) / phi:+.2f} %), "
+          f"voxel solid fraction {voxel_phi:.5f}")
+    check(abs(report["mesh_volume_mm3"] - report["voxel_volume_mm3"]) <= 0.02 * report["voxel_volume_mm3"],
+          f"{mesh}: mesh volume {report['mesh_volume_mm3']:.6g} mm^3 vs voxels {report['voxel_volume_mm3']:.6g}")
+    check(report["components_before"] == report["components_after"] == 1,
+          f"{mesh}: components {report['components_before']} -> {report['components_after']}")
+    check(not result["solver_warnings"], f"{mesh}: ccx warnings: {result['solver_warnings']}")
+spread = (max(moduli.values()) - min(moduli.values())) / min(moduli.values())
+check(spread <= 0.03, f"E_z of hex, tet, octree agree within {100 * spread:.3f} % (limit 3 %)")
+
+octree = load("octree.inp.report.json")
+check(octree["elements"] * 2 <= octree["uniform_hex_elements"],
+      f"octree: {octree['elements']} elements vs {octree['uniform_hex_elements']} uniform hexahedra")
+
+# --- in-plane: E_x and E_y agree; reported against Gibson and Ashby -------
+ex = load("plane-x/result.json")["relative_modulus"]
+ey = load("plane-y/result.json")["relative_modulus"]
+apothem = 20.0
+wall = 4.0
+edge = 2 * apothem / math.sqrt(3)  # hexagon side, wall mid-line
+ga = 2.31 * (wall / edge) ** 3
+diff = abs(ex - ey) / ((ex + ey) / 2)
+check(diff <= 0.05, f"in plane (hex C3D8I, 16 x 8 periods): E_x/E_s = {ex:.5f}, E_y/E_s = {ey:.5f}, "
+      f"differ by {100 * diff:.2f} % (limit 5 %)")
+print(f"info  Gibson-Ashby 2.31 (t/l)^3 = {ga:.5f} (t/l = {wall / edge:.4f}); "
+      f"E_x/GA = {ex / ga:.3f}, E_y/GA = {ey / ga:.3f}")
+
+# --- spruce: every mesh type keeps the component count -------------------
+for mesh in ("hex", "tet", "octree"):
+    report = load("spruce-" + mesh + ".inp.report.json")
+    check(report["components_before"] == report["components_after"],
+          f"spruce {mesh}: components {report['components_before']} -> {report['components_after']}, "
+          f"{report['elements']} elements, repaired {report['repaired_voxels']} voxels")
+
+if failures:
+    print(f"{len(failures)} check(s) failed")
+    sys.exit(1)
+print("all mechanics checks passed")

@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: AGPL-3.0-or-later
+# The meshes checked by a real solver, end to end through the installed
+# command: exact honeycomb and spruce volumes (wood3d phantom), meshed as
+# hex, tet and octree (wood3d mesh), compressed in CalculiX (wood3d
+# analyze); then the figures are checked by check_mechanics.py. Also the bad
+# inputs of `wood3d mesh`: each a clear error and no output file.
+# Usage: mesh_mechanics.sh WOOD3D CHECK_MECHANICS_PY
+set -euo pipefail
+wood3d=$(realpath "$1")
+checker=$(realpath "$2")
+command -v ccx >/dev/null || { echo "FAIL: ccx is missing (calculix-ccx)"; exit 1; }
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cd "$work"
+run() { echo "+ wood3d $*"; "$wood3d" "$@"; }
+
+# Honeycomb, 4 x 2 periods of the lattice (160 x 138.6 um), 4 layers of 1 um.
+run phantom --specimen honeycomb --size 160,139,4 --voxel 1,0.996864,1 --output hc.nrrd
+run mesh --volume hc.nrrd --type hex --output hex.inp
+run mesh --volume hc.nrrd --type tet --output tet.inp
+run mesh --volume hc.nrrd --type octree --output octree.inp
+for m in hex tet octree; do
+  run analyze --mesh $m.inp --test compression-z --strain 0.001 --E 10000 --nu 0.3 --output $m-z
+done
+# In plane the honeycomb bends: a larger window (16 x 8 periods, one layer)
+# and incompatible-mode hexahedra, which do not lock in bending.
+run phantom --specimen honeycomb --size 640,556,1 --voxel 1,0.996864,1 --output plane.nrrd
+run mesh --volume plane.nrrd --type hex --c3d8i --output plane.inp
+run analyze --mesh plane.inp --test compression-x --E 10000 --nu 0.3 --output plane-x
+run analyze --mesh plane.inp --test compression-y --E 10000 --nu 0.3 --output plane-y
+[[ -s plane-x/displacement.vtu ]] || { echo "FAIL: no displacement.vtu"; exit 1; }
+
+# Spruce: 128 x 128 pixels x 8 sections at 0.47 x 0.47 x 15 um, binned 2.
+run phantom --specimen spruce --size 128,128,8 --voxel 0.47,0.47,15 --output spruce.nrrd
+for m in hex tet octree; do
+  run mesh --volume spruce.nrrd --type $m --bin 2 --output spruce-$m.inp
+done
+
+/usr/bin/python3 "$checker" "$work"
+
+# ---- bad input: a clear error naming the problem, and no output file -----
+expect_error() {  # expect_error "text in the message" wood3d-args...
+  local want=$1; shift
+  local out
+  if out=$("$wood3d" "$@" 2>&1); then echo "FAIL: wood3d $* succeeded"; exit 1; fi
+  [[ $out == *"$want"* ]] || { echo "FAIL: wood3d $*: expected '$want' in: $out"; exit 1; }
+  echo "expected error: $out"
+}
+/usr/bin/python3 - <<'PY'
+import re
+def nrrd(path, data, spacing="(1,0,0) (0,1,0) (0,0,1)"):
+    with open(path, "wb") as f:
+        f.write(("NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 2\n"
+                 f"space directions: {spacing}\nencoding: raw\nendian: little\n\n").encode())
+        f.write(bytes(data))
+nrrd("empty.nrrd", [0] * 32)
+nrrd("solid.nrrd", [1] * 32)
+nrrd("flat.nrrd", [1, 0] * 16, "(1,0,0) (0,1,0) (0,0,0)")
+PY
+expect_error "no solid voxel" mesh --volume empty.nrrd --type hex --output out.inp
+expect_error "solid everywhere" mesh --volume solid.nrrd --type tet --output out.inp
+expect_error "spacing" mesh --volume flat.nrrd --type octree --output out.inp
+expect_error "would need about" mesh --volume hc.nrrd --type tet --max-memory 0.00001 --output out.vtu
+expect_error "would need about" mesh --volume hc.nrrd --type hex --max-memory 0.000001 --output out.msh
+expect_error "--type" mesh --volume hc.nrrd --type prism --output out.inp
+expect_error "exists" mesh --volume hc.nrrd --type hex --output hex.inp
+expect_error "no such file" analyze --mesh missing.inp
+ls out.* 2>/dev/null && { echo "FAIL: a failed run left an output file"; exit 1; }
+ls -A | grep -q '^\.' && { echo "FAIL: temporary files left behind"; ls -A; exit 1; }
+echo "mesh_mechanics: all passed"

@@ -79,6 +79,38 @@ for mesh in ("hex", "tet", "octree"):
           f"spruce {mesh}: components {report['components_before']} -> {report['components_after']}, "
           f"{report['elements']} elements, repaired {report['repaired_voxels']} voxels")
 
+# --- independent reader: meshio sees the same counts and volume ----------
+try:
+    import meshio
+    import numpy as np
+
+    def tet_volumes(p, t):
+        a, b, c, d = (p[t[:, k]] for k in range(4))
+        return np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a)) / 6.0
+
+    def volume(m):
+        total = 0.0
+        for block in m.cells:
+            t = block.data
+            if block.type in ("tetra", "tetra10"):
+                total += tet_volumes(m.points, t[:, :4]).sum()
+            elif block.type == "hexahedron":
+                for tet in ((0, 1, 2, 6), (0, 2, 3, 6), (0, 3, 7, 6), (0, 7, 4, 6), (0, 4, 5, 6), (0, 5, 1, 6)):
+                    total += tet_volumes(m.points, t[:, tet]).sum()
+        return total
+
+    for name, report in (("hex.msh", "hex.msh"), ("tet10.vtu", "tet10.vtu"), ("tet.msh", "tet.msh"),
+                         ("octree.vtu", "octree.vtu")):
+        r = load(report + ".report.json")
+        m = meshio.read(os.path.join(work, name))
+        cells = sum(len(b.data) for b in m.cells)
+        v = volume(m)
+        check(len(m.points) == r["nodes"] and cells == r["elements"] and abs(v - r["mesh_volume_mm3"]) <= 1e-6 * v,
+              f"meshio reads {name}: {len(m.points)} nodes, {cells} elements ({r['nodes']}, {r['elements']} written), "
+              f"volume {v:.6g} mm^3 ({r['mesh_volume_mm3']:.6g})")
+except ImportError as e:
+    check(False, f"meshio is missing: {e}")
+
 if failures:
     print(f"{len(failures)} check(s) failed")
     sys.exit(1)

@@ -37,6 +37,16 @@ for m in hex tet octree; do
   run mesh --volume spruce.nrrd --type $m --bin 2 --output spruce-$m.inp
 done
 
+# The same meshes in the other formats, for meshio and gmsh (check_mechanics.py).
+run mesh --volume hc.nrrd --type hex --output hex.msh
+run mesh --volume hc.nrrd --type tet --quadratic --output tet10.vtu
+run mesh --volume hc.nrrd --type tet --output tet.msh
+run mesh --volume hc.nrrd --type octree --output octree.vtu
+run mesh --volume hc.nrrd --type octree --output octree.cdb
+gmsh -check tet.msh > gmsh-tet.log 2>&1 || { echo "FAIL: gmsh -check tet.msh"; cat gmsh-tet.log; exit 1; }
+gmsh -check hex.msh > gmsh-hex.log 2>&1 || { echo "FAIL: gmsh -check hex.msh"; cat gmsh-hex.log; exit 1; }
+grep -q -i "error" gmsh-tet.log gmsh-hex.log && { echo "FAIL: gmsh reported an error"; exit 1; }
+
 /usr/bin/python3 "$checker" "$work"
 
 # ---- bad input: a clear error naming the problem, and no output file -----

@@ -3,6 +3,8 @@
 // on grids small enough to know every answer.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cstdlib>
 #include <map>
 #include <numeric>
 #include <random>
@@ -60,6 +62,47 @@ TEST(Components, UShapeJoinsInALaterLayer) {
   EXPECT_EQ(count_components(g, 6), 1u);
   g.at(1, 0, 2) = 0;
   EXPECT_EQ(count_components(g, 6), 2u);
+}
+
+// A flood fill over the whole grid: the reference the streaming counter must match.
+std::size_t flood_components(const LabelGrid& g, int connectivity) {
+  std::vector<std::uint8_t> seen(g.labels.size(), 0);
+  std::size_t n = 0;
+  std::vector<std::array<int, 3>> stack;
+  for (int z = 0; z < g.nz; ++z)
+    for (int y = 0; y < g.ny; ++y)
+      for (int x = 0; x < g.nx; ++x) {
+        if (g.at(x, y, z) == 0 || seen[g.index(x, y, z)] != 0) continue;
+        ++n;
+        seen[g.index(x, y, z)] = 1;
+        stack.push_back({x, y, z});
+        while (!stack.empty()) {
+          const auto p = stack.back();
+          stack.pop_back();
+          for (int dz = -1; dz <= 1; ++dz)
+            for (int dy = -1; dy <= 1; ++dy)
+              for (int dx = -1; dx <= 1; ++dx) {
+                const int d = std::abs(dx) + std::abs(dy) + std::abs(dz);
+                if (d == 0 || (connectivity == 6 && d > 1)) continue;
+                const int qx = p[0] + dx, qy = p[1] + dy, qz = p[2] + dz;
+                if (g.get(qx, qy, qz) == 0 || seen[g.index(qx, qy, qz)] != 0) continue;
+                seen[g.index(qx, qy, qz)] = 1;
+                stack.push_back({qx, qy, qz});
+              }
+        }
+      }
+  return n;
+}
+
+TEST(Components, StreamingCountMatchesAFloodFill) {
+  for (unsigned seed = 1; seed <= 30; ++seed) {
+    LabelGrid g(9 + static_cast<int>(seed % 5), 7 + static_cast<int>(seed % 3), 8, VoxelSize{});
+    std::mt19937 rng(seed);
+    std::bernoulli_distribution solid(0.15 + 0.02 * (seed % 10));
+    for (auto& v : g.labels) v = solid(rng) ? 1 : 0;
+    EXPECT_EQ(count_components(g, 6), flood_components(g, 6)) << "seed " << seed;
+    EXPECT_EQ(count_components(g, 26), flood_components(g, 26)) << "seed " << seed;
+  }
 }
 
 TEST(WellComposed, EdgeContactIsFilledWithOneVoxel) {

@@ -80,7 +80,7 @@ void TextBuffer::grow(std::size_t n) {
   capacity_ = capacity;
 }
 
-void TextBuffer::put_coord(double v) {
+void TextBuffer::format_coord(double v) {
   constexpr double kScale = 1e9;
   const double scaled = v * kScale;
   if (!(std::fabs(scaled) < 9e18)) {  // huge or not finite: the general form

@@ -50,7 +50,26 @@ class TextBuffer {
   // 0.47 um) and without trailing zeros: "0.5", "2.49", "-0.00047". About
   // four times faster than the shortest round-trip form and shorter for
   // grid coordinates such as 0.01 * 249 (which is 2.4899999999999998).
-  void put_coord(double v);
+  // Grid meshes repeat a few hundred distinct coordinates millions of
+  // times: the text of recent values is kept in a small direct-mapped cache.
+  void put_coord(double v) {
+    std::uint64_t bits;
+    std::memcpy(&bits, &v, sizeof bits);
+    CachedCoord& c = coord_cache_[(bits ^ (bits >> 29) ^ (bits >> 41)) & (kCoordCache - 1)];
+    if (c.length != 0 && c.bits == bits) {
+      std::memcpy(room(sizeof c.text), c.text, sizeof c.text);  // fixed-size copy, then cut
+      size_ += c.length;
+      return;
+    }
+    const std::size_t before = size_;
+    format_coord(v);
+    const std::size_t n = size_ - before;
+    if (n <= sizeof c.text) {
+      c.bits = bits;
+      c.length = static_cast<std::uint8_t>(n);
+      std::memcpy(c.text, data_.get() + before, n);
+    }
+  }
   // The three coordinates of a point (put_coord) or components of a vector
   // (put_double, exact), with `sep` between them.
   void put_coords(const Point3& p, std::string_view sep) {
@@ -98,9 +117,19 @@ class TextBuffer {
  private:
   void grow(std::size_t n);
 
+  void format_coord(double v);
+
+  struct CachedCoord {
+    std::uint64_t bits = 0;
+    std::uint8_t length = 0;  // 0: empty
+    char text[23] = {};
+  };
+  static constexpr std::size_t kCoordCache = 1024;
+
   std::unique_ptr<char[]> data_;
   std::size_t capacity_;
   std::size_t size_ = 0;
+  std::unique_ptr<CachedCoord[]> coord_cache_ = std::make_unique<CachedCoord[]>(kCoordCache);
 };
 
 // A file that appears under its final name only at commit(): bytes go to

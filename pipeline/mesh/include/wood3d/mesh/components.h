@@ -23,21 +23,31 @@ class ComponentCounter {
  public:
   ComponentCounter(int nx, int ny, int connectivity);  // 6 or 26
   void push_layer(std::span<const std::uint8_t> slice);
-  // Components so far (of everything pushed).
-  std::size_t count();
+  // Components of everything pushed so far.
+  std::size_t count() const { return count_; }
   std::size_t layers() const { return layers_; }
 
  private:
+  // A run of solid voxels in one row: [x0, x1), with its union-find id.
+  struct Run {
+    std::int32_t y, x0, x1, id;
+  };
   std::int32_t find(std::int32_t a);
   void unite(std::int32_t a, std::int32_t b);
+  // Joins every run of `row` with the runs of `other` it touches.
+  void join_rows(std::span<const Run> row, std::span<const Run> other, bool diagonal);
 
   int nx_, ny_;
   bool full_;  // 26-connectivity
   std::size_t layers_ = 0;
-  std::vector<std::int32_t> parent_;    // global union-find over per-layer components
-  std::vector<std::int32_t> previous_;  // global id per pixel of the last layer, -1 void
-  std::vector<std::int32_t> current_;
-  std::vector<std::int32_t> local_;     // per-pixel union-find inside one layer
+  // Components = runs created - successful unions. The union-find holds
+  // only the last layer's runs (compacted after each layer), so memory is
+  // one layer's runs however deep the stack.
+  std::size_t count_ = 0;
+  std::vector<std::int32_t> parent_;
+  std::vector<Run> previous_, current_;
+  std::vector<std::int32_t> previous_rows_, current_rows_;  // first run of each row, ny + 1 entries
+  std::vector<std::int32_t> remap_;
 };
 
 std::size_t count_components(const LabelGrid& grid, int connectivity);

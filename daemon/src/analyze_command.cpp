@@ -40,9 +40,11 @@ Status run_analyze(const AnalyzeOptions& o, mesh::AnalysisResult* out) {
   j["strain"] = a.strain;
   j["solid_modulus_mpa"] = a.modulus_mpa;
   j["poisson"] = a.poisson;
+  j["solver"] = a.solver;
   j["nodes"] = r->nodes;
   j["elements"] = r->elements;
   j["loaded_nodes"] = r->loaded_nodes;
+  j["floating_components_held_fixed"] = r->floating_components;
   j["length_mm"] = r->length_mm;
   j["area_mm2"] = r->area_mm2;
   j["reaction_n"] = r->reaction_n;

@@ -116,6 +116,7 @@ int main(int argc, char** argv) {
   analyze_cmd->add_option("--nu", analyze.analysis.poisson, "Poisson's ratio of the cell wall")->capture_default_str();
   analyze_cmd->add_option("--output", analyze.output, "Directory for the deck and results (default: MESH.analysis)");
   analyze_cmd->add_option("--ccx", analyze.analysis.ccx, "The CalculiX binary")->capture_default_str();
+  analyze_cmd->add_option("--solver", analyze.analysis.solver, "direct (exact) | iterative (faster, approximate)")->capture_default_str();
 
   wood3d::cli::PhantomOptions phantom;
   CLI::App* phantom_cmd = app.add_subcommand("phantom", "Write a simulated specimen's exact label volume as NRRD");

@@ -49,6 +49,32 @@ grep -q -i "error" gmsh-tet.log gmsh-hex.log && { echo "FAIL: gmsh reported an e
 
 /usr/bin/python3 "$checker" "$work"
 
+# A column that spans the box and a cube floating beside it: the cube is
+# held fixed (a singular system otherwise) and the column alone gives E.
+/usr/bin/python3 - <<'PY'
+labels = bytearray(10 * 10 * 6)
+for z in range(6):
+    for y in range(10):
+        for x in range(10):
+            if (x < 4 and y < 4) or (2 <= z < 4 and 6 <= y < 8 and 6 <= x < 8):
+                labels[(z * 10 + y) * 10 + x] = 1
+with open("float.nrrd", "wb") as f:
+    f.write(b"NRRD0004\ntype: uint8\ndimension: 3\nsizes: 10 10 6\n"
+            b"space directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\nendian: little\n\n")
+    f.write(bytes(labels))
+PY
+run mesh --volume float.nrrd --type hex --output float.inp
+run analyze --mesh float.inp --test compression-z --E 1000 --nu 0.3 --output float-z
+/usr/bin/python3 - <<'PY'
+import json, sys
+r = json.load(open("float-z/result.json"))
+# The column is 4 x 4 of the 8 x 8 bounding face the floating cube widens.
+ok = r["floating_components_held_fixed"] == 1 and abs(r["relative_modulus"] - 0.25) < 1e-6
+print(("ok    " if ok else "FAIL  ") + f"floating cube held fixed: {r['floating_components_held_fixed']} component(s), "
+      f"E/E_s = {r['relative_modulus']:.6f} (0.25 expected)")
+sys.exit(0 if ok else 1)
+PY
+
 # ---- bad input: a clear error naming the problem, and no output file -----
 expect_error() {  # expect_error "text in the message" wood3d-args...
   local want=$1; shift

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <numeric>
 #include <sstream>
 #include <unordered_map>
 
@@ -61,6 +62,7 @@ Result<int> run_ccx(const std::string& ccx, const fs::path& dir, int threads) {
 Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_dir, const AnalysisOptions& o) {
   if (!(o.strain > 0.0) || o.strain >= 0.5) return invalid_argument("--strain " + std::to_string(o.strain) + ": expected a compressive strain in (0, 0.5)");
   if (!(o.modulus_mpa > 0.0)) return invalid_argument("--E " + std::to_string(o.modulus_mpa) + ": the modulus must be positive (MPa)");
+  if (o.solver != "direct" && o.solver != "iterative") return invalid_argument("--solver '" + o.solver + "': expected direct or iterative");
   if (!(o.poisson > -1.0 && o.poisson < 0.5)) return invalid_argument("--nu " + std::to_string(o.poisson) + ": Poisson's ratio must lie in (-1, 0.5)");
   auto contents = read_inp(mesh_inp);
   if (!contents.is_ok()) return contents.status();
@@ -102,6 +104,50 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
   }
   r.loaded_nodes = loaded.size();
 
+  // Components that no symmetry face holds in every direction would float
+  // (a singular stiffness matrix): they are held fixed and carry no load;
+  // components are independent, so the others' result is unchanged.
+  std::vector<std::int64_t> floating;
+  {
+    std::vector<std::size_t> parent(r.nodes);
+    std::iota(parent.begin(), parent.end(), 0);
+    auto find = [&](std::size_t x) {
+      while (parent[x] != x) x = parent[x] = parent[parent[x]];
+      return x;
+    };
+    for (std::size_t e = 0; e < r.elements; ++e) {
+      const auto el = r.mesh.element(e);
+      const auto first = find(static_cast<std::size_t>(el[0] - 1));
+      for (NodeId n : el) parent[find(static_cast<std::size_t>(n - 1))] = first;
+    }
+    std::vector<std::uint8_t> touches(r.nodes, 0);  // bit k: has a free node on min face k
+    for (std::size_t i = 0; i < r.nodes; ++i) {
+      if (dependent[i + 1] != 0) continue;
+      for (std::size_t k = 0; k < 3; ++k) {
+        if (r.mesh.nodes[i][k] <= lo[k] + tol) touches[find(i)] |= static_cast<std::uint8_t>(1u << k);
+      }
+    }
+    std::vector<std::uint8_t> used(r.nodes, 0);
+    for (NodeId n : r.mesh.connectivity) used[static_cast<std::size_t>(n - 1)] = 1;
+    std::vector<std::uint8_t> counted(r.nodes, 0);
+    for (std::size_t i = 0; i < r.nodes; ++i) {
+      const std::size_t root = find(i);
+      if (used[i] == 0 || touches[root] == 7) continue;
+      if (counted[root] == 0) { counted[root] = 1; ++r.floating_components; }
+      if (dependent[i + 1] == 0) floating.push_back(contents->file_node_ids[i]);
+    }
+    // Floating nodes leave the loaded and symmetry sets: they are fixed.
+    std::sort(floating.begin(), floating.end());
+    auto drop = [&](std::vector<std::int64_t>& set) {
+      std::erase_if(set, [&](std::int64_t id) { return std::binary_search(floating.begin(), floating.end(), id); });
+    };
+    for (auto& set : min_set) drop(set);
+    drop(loaded);
+    drop(loaded_all);
+    r.loaded_nodes = loaded.size();
+    if (loaded.empty()) return invalid_argument(mesh_inp.string() + ": no component reaches the loaded face and all three symmetry faces");
+  }
+
   std::error_code ec;
   fs::create_directories(work_dir, ec);
   if (ec) return errno_status("create directory", work_dir, ec.value());
@@ -116,6 +162,7 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
   for (std::size_t k = 0; k < 3; ++k) write_nset(deck, names[k], min_set[k]);
   write_nset(deck, "LOADED", loaded);
   write_nset(deck, "LOADEDALL", loaded_all);
+  if (!floating.empty()) write_nset(deck, "FLOATING", floating);
   deck << "*MATERIAL, NAME=WOOD\n*ELASTIC\n" << o.modulus_mpa << ", " << o.poisson << "\n";
   if (has_lumen) {
     deck << "*MATERIAL, NAME=VOID\n*ELASTIC\n" << o.modulus_mpa * o.lumen_modulus_fraction << ", " << o.poisson << "\n"
@@ -124,7 +171,8 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
   deck << "*SOLID SECTION, ELSET=" << (has_wall ? "WALL" : "EALL") << ", MATERIAL=WOOD\n"
        << "*BOUNDARY\n";
   for (std::size_t k = 0; k < 3; ++k) deck << names[k] << ", " << k + 1 << ", " << k + 1 << ", 0.\n";
-  deck << "*STEP\n*STATIC\n*BOUNDARY\nLOADED, " << a + 1 << ", " << a + 1 << ", " << -o.strain * r.length_mm << "\n"
+  if (!floating.empty()) deck << "FLOATING, 1, 3, 0.\n";
+  deck << "*STEP\n*STATIC" << (o.solver == "iterative" ? ", SOLVER=ITERATIVE CHOLESKY" : "") << "\n*BOUNDARY\nLOADED, " << a + 1 << ", " << a + 1 << ", " << -o.strain * r.length_mm << "\n"
        << "*NODE PRINT, NSET=LOADEDALL, TOTALS=ONLY\nRF\n"
        << "*NODE PRINT, NSET=NALL\nU\n"
        << "*END STEP\n";

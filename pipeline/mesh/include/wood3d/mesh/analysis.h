@@ -33,6 +33,10 @@ struct AnalysisOptions {
   double poisson = 0.3;
   double lumen_modulus_fraction = 1e-6;  // a LUMEN set, when meshed, is nearly void
   std::string ccx = "ccx";
+  // "direct" (SPOOLES, exact; ~4 min and 7 GB for 160k hexahedra) or
+  // "iterative" (ccx's preconditioned CG: 12x faster there, but its
+  // stopping rule left the modulus 1.5 % off: docs/meshes.md).
+  std::string solver = "direct";
   int threads = 2;
 };
 
@@ -44,6 +48,7 @@ struct AnalysisResult {
   double relative_modulus = 0.0;  // apparent / solid
   std::size_t nodes = 0, elements = 0;
   std::size_t loaded_nodes = 0;
+  std::size_t floating_components = 0;  // held fixed: no symmetry face holds them in every direction
   std::vector<std::string> solver_warnings;  // lines of ccx's output that warn
   Mesh mesh;                                 // as read from the .inp
   std::vector<Point3> displacement;          // per node, mm

@@ -26,26 +26,6 @@ LabelGrid random_grid(int n, double p, unsigned seed) {
   return g;
 }
 
-// Components of a mesh's elements, two elements joined when they share a node.
-std::size_t element_components(const Mesh& m) {
-  std::vector<std::size_t> parent(m.element_count());
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](std::size_t a) {
-    while (parent[a] != a) a = parent[a] = parent[parent[a]];
-    return a;
-  };
-  std::map<NodeId, std::size_t> first_user;
-  for (std::size_t e = 0; e < m.element_count(); ++e) {
-    for (NodeId n : m.element(e)) {
-      auto [it, fresh] = first_user.emplace(n, e);
-      if (!fresh) parent[find(e)] = find(it->second);
-    }
-  }
-  std::size_t roots = 0;
-  for (std::size_t e = 0; e < parent.size(); ++e) roots += find(e) == e;
-  return roots;
-}
-
 TEST(Components, CornerContactCountsOnceWith26AndTwiceWith6) {
   LabelGrid g(2, 2, 2, VoxelSize{});
   g.at(0, 0, 0) = 1;

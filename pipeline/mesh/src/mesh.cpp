@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include "wood3d/mesh/mesh.h"
 
+#include <numeric>
 #include <string>
+#include <vector>
 
 namespace wood3d::mesh {
 
@@ -99,6 +101,28 @@ double element_volume(const Mesh& mesh, std::size_t e) {
            tet_volume(p(0), p(4), p(5), p(6)) + tet_volume(p(0), p(5), p(1), p(6));
   }
   return tet_volume(p(0), p(1), p(2), p(3));  // corners of a tet4 or tet10
+}
+
+std::size_t element_components(const Mesh& m) {
+  std::vector<std::size_t> parent(m.nodes.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](std::size_t a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  };
+  std::vector<std::uint8_t> used(m.nodes.size(), 0);
+  for (std::size_t e = 0; e < m.element_count(); ++e) {
+    const auto el = m.element(e);
+    const auto first = static_cast<std::size_t>(el[0] - 1);
+    for (NodeId n : el) {
+      const auto k = static_cast<std::size_t>(n - 1);
+      used[k] = 1;
+      parent[find(k)] = find(first);
+    }
+  }
+  std::size_t roots = 0;
+  for (std::size_t i = 0; i < parent.size(); ++i) roots += used[i] != 0 && find(i) == i;
+  return roots;
 }
 
 double mesh_volume(const Mesh& mesh, const Material* material) {

@@ -7,7 +7,6 @@
 #include <unordered_map>
 
 #include "wood3d/mesh/components.h"
-#include "wood3d/mesh/tet_mesher.h"
 #include "wood3d/mesh/well_composed.h"
 
 namespace wood3d::mesh {

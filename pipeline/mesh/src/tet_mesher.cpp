@@ -184,28 +184,6 @@ std::string format_switches(const TetOptions& o) {
 
 }  // namespace
 
-std::size_t element_components(const Mesh& m) {
-  std::vector<std::size_t> parent(m.nodes.size());
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](std::size_t a) {
-    while (parent[a] != a) a = parent[a] = parent[parent[a]];
-    return a;
-  };
-  std::vector<std::uint8_t> used(m.nodes.size(), 0);
-  for (std::size_t e = 0; e < m.element_count(); ++e) {
-    const auto el = m.element(e);
-    const auto first = static_cast<std::size_t>(el[0] - 1);
-    for (NodeId n : el) {
-      const auto k = static_cast<std::size_t>(n - 1);
-      used[k] = 1;
-      parent[find(k)] = find(first);
-    }
-  }
-  std::size_t roots = 0;
-  for (std::size_t i = 0; i < parent.size(); ++i) roots += used[i] != 0 && find(i) == i;
-  return roots;
-}
-
 Result<Mesh> tet_mesh(LabelGrid& grid, const TetOptions& options, TetReport* report) {
   if (Status s = check_voxel_size(grid.voxel); !s) return s;
   TetReport r;

@@ -42,7 +42,4 @@ struct TetReport {
 // Meshes the solid of `grid` (repaired in place by the connection rule).
 Result<Mesh> tet_mesh(LabelGrid& grid, const TetOptions& options, TetReport* report = nullptr);
 
-// Components of a mesh: elements joined when they share a node.
-std::size_t element_components(const Mesh& mesh);
-
 }  // namespace wood3d::mesh

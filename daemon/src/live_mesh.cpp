@@ -9,7 +9,16 @@
 namespace wood3d::daemon {
 
 LiveHexMesh::LiveHexMesh(LiveMeshConfig config, std::filesystem::path output)
-    : config_(config), output_(std::move(output)) {}
+    : config_(config), output_(std::move(output)) {
+  // A daemon killed while meshing leaves its temporary (".mesh.inp.tmp-PID-N")
+  // behind; the resumed session rebuilds the mesh from the stored sections,
+  // so earlier temporaries are only litter.
+  std::error_code ec;
+  const std::string prefix = "." + output_.filename().string() + ".tmp-";
+  for (const auto& entry : std::filesystem::directory_iterator(output_.parent_path(), ec)) {
+    if (entry.path().filename().string().rfind(prefix, 0) == 0) std::filesystem::remove(entry.path(), ec);
+  }
+}
 
 Status LiveHexMesh::push(const cv::Mat& mask, const pipeline::Spacing& spacing) {
   if (mask.type() != CV_8UC1) return internal_error("live mesh: masks must be CV_8UC1");

@@ -21,8 +21,12 @@ wood3d_test(base_hal_tests
 # simulated ones here; real devices when named in the environment (the QEMU
 # guest of the real-drivers work sets WOOD3D_CONFORMANCE_V4L2).
 wood3d_test(conformance_tests
-  SOURCES conformance/conformance_test.cpp conformance/sim_rigs.cpp
+  SOURCES conformance/conformance_test.cpp conformance/sim_rigs.cpp conformance/gpio_sim.cpp
   LIBS wood3d_sim wood3d_acquisition)
+if(TARGET wood3d_hal_gpiod)
+  target_link_libraries(conformance_tests PRIVATE wood3d_hal_gpiod)
+  target_compile_definitions(conformance_tests PRIVATE WOOD3D_HAVE_GPIOD)
+endif()
 if(TARGET wood3d_hal_v4l2)
   target_link_libraries(conformance_tests PRIVATE wood3d_hal_v4l2)
   target_compile_definitions(conformance_tests PRIVATE WOOD3D_HAVE_V4L2)
@@ -102,3 +106,6 @@ add_test(NAME daemon.control_api
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/control_api.sh $<TARGET_FILE:wood3dd> $<TARGET_FILE:wood3d>
           ${PROJECT_SOURCE_DIR}/config/sim.toml)
 set_tests_properties(daemon.session_end_to_end daemon.kill9_resume daemon.control_api PROPERTIES TIMEOUT 900)
+
+# The real backends on kernel virtual devices, in a QEMU guest (tests/vm/run.sh).
+add_subdirectory(vm)

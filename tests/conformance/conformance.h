@@ -57,17 +57,24 @@ struct OutputRig {
   virtual std::vector<hal::Nanos> observed_pulses() = 0;
 };
 
+// make(): a null rig when the environment names no device (the tests skip,
+// saying which variable would name one); an error when it names one that
+// cannot be opened (the tests fail: a named device that is not there is a
+// broken rig, not an absent one).
 struct CameraBackend {
   std::string name;
-  std::function<std::unique_ptr<CameraRig>()> make;  // null rig: the device is absent (skip)
+  std::function<Result<std::unique_ptr<CameraRig>>()> make;
+  std::string variable;  // the environment variable naming the device ("" for sim)
 };
 struct EdgeBackend {
   std::string name;
-  std::function<std::unique_ptr<EdgeRig>(const PressScript&)> make;
+  std::function<Result<std::unique_ptr<EdgeRig>>(const PressScript&)> make;
+  std::string variable;
 };
 struct OutputBackend {
   std::string name;
-  std::function<std::unique_ptr<OutputRig>()> make;
+  std::function<Result<std::unique_ptr<OutputRig>>()> make;
+  std::string variable;
 };
 
 // gtest prints parameters in test listings: by name, not as bytes.

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdlib>
+#include <string>
 
 #include "conformance.h"
 #include "wood3d/acquisition/press_detector.h"
@@ -12,14 +14,22 @@ namespace {
 
 using std::chrono::milliseconds;
 
+// WOOD3D_CONFORMANCE_BREAK=debounce sets the debounce window to zero, to show
+// that the suite catches a broken debouncer (tests/vm and ctest's
+// conformance.broken_debounce_is_caught run it and expect a failure).
+bool debounce_broken_on_purpose() {
+  const char* b = std::getenv("WOOD3D_CONFORMANCE_BREAK");
+  return b != nullptr && std::string(b) == "debounce";
+}
+
 // --- Camera ---------------------------------------------------------------
 class CameraConformance : public ::testing::TestWithParam<CameraBackend> {
  protected:
   void SetUp() override {
-    rig_ = GetParam().make();
-    if (!rig_)
-      GTEST_SKIP() << GetParam().name
-                   << ": no device (WOOD3D_CONFORMANCE_V4L2=/dev/videoN or WOOD3D_CONFORMANCE_LIBCAMERA=<id> names one)";
+    Result<std::unique_ptr<CameraRig>> rig = GetParam().make();
+    ASSERT_TRUE(rig.is_ok()) << GetParam().variable << ": " << rig.status().to_string();
+    rig_ = std::move(*rig);
+    if (!rig_) GTEST_SKIP() << GetParam().name << ": no device (" << GetParam().variable << " names one)";
   }
   std::unique_ptr<CameraRig> rig_;
 };
@@ -81,8 +91,10 @@ class EdgeConformance : public ::testing::TestWithParam<EdgeBackend> {};
 
 TEST_P(EdgeConformance, EdgesAlternateInTimeOrderAndEachBouncyPressIsOnePress) {
   PressScript script;
-  std::unique_ptr<EdgeRig> rig = GetParam().make(script);
-  if (!rig) GTEST_SKIP() << GetParam().name << ": no device";
+  Result<std::unique_ptr<EdgeRig>> made = GetParam().make(script);
+  ASSERT_TRUE(made.is_ok()) << GetParam().variable << ": " << made.status().to_string();
+  std::unique_ptr<EdgeRig> rig = std::move(*made);
+  if (!rig) GTEST_SKIP() << GetParam().name << ": no device (" << GetParam().variable << " names one)";
   // Raw edges: kinds alternate, timestamps never go back.
   hal::Nanos last{0};
   hal::Edge last_kind = rig->active_low() ? hal::Edge::kRising : hal::Edge::kFalling;
@@ -103,9 +115,14 @@ TEST_P(EdgeConformance, EdgesAlternateInTimeOrderAndEachBouncyPressIsOnePress) {
   EXPECT_EQ(edges, script.presses * 2 * (1 + script.bounces));
 
   // Through the debouncer: exactly one press per physical press.
-  std::unique_ptr<EdgeRig> again = GetParam().make(script);
+  rig.reset();
+  Result<std::unique_ptr<EdgeRig>> made_again = GetParam().make(script);
+  ASSERT_TRUE(made_again.is_ok()) << made_again.status().to_string();
+  std::unique_ptr<EdgeRig> again = std::move(*made_again);
+  ASSERT_TRUE(again);
   acquisition::PressDetectorConfig pc;
   pc.active_low = again->active_low();
+  if (debounce_broken_on_purpose()) pc.confirm = pc.hold_off = hal::Nanos::zero();
   acquisition::PressDetector presses(again->input(), again->clock(), pc);
   int n = 0;
   while (presses.wait_press(milliseconds(800)).is_ok()) ++n;
@@ -119,8 +136,10 @@ INSTANTIATE_TEST_SUITE_P(Backends, EdgeConformance, ::testing::ValuesIn(edge_bac
 class OutputConformance : public ::testing::TestWithParam<OutputBackend> {};
 
 TEST_P(OutputConformance, APulseIsSeenOnTheLineWithItsWidthAndTheLineEndsReleased) {
-  std::unique_ptr<OutputRig> rig = GetParam().make();
-  if (!rig) GTEST_SKIP() << GetParam().name << ": no device";
+  Result<std::unique_ptr<OutputRig>> made = GetParam().make();
+  ASSERT_TRUE(made.is_ok()) << GetParam().variable << ": " << made.status().to_string();
+  std::unique_ptr<OutputRig> rig = std::move(*made);
+  if (!rig) GTEST_SKIP() << GetParam().name << ": no device (" << GetParam().variable << " names one)";
   for (int k = 0; k < 3; ++k) ASSERT_TRUE(rig->line().pulse(milliseconds(20)).is_ok());
   EXPECT_FALSE(rig->line().level());
   const std::vector<hal::Nanos> seen = rig->observed_pulses();

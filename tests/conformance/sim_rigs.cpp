@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 // The simulated backends as conformance rigs (always registered), and the
-// V4L2 camera when WOOD3D_CONFORMANCE_V4L2 names a device.
+// real ones when the environment names a device: the V4L2 camera
+// (WOOD3D_CONFORMANCE_V4L2), the libcamera camera
+// (WOOD3D_CONFORMANCE_LIBCAMERA) and a gpio-sim chip through libgpiod
+// (WOOD3D_CONFORMANCE_GPIOSIM).
 #include <cstdlib>
 
 #include "conformance.h"
@@ -12,6 +15,12 @@
 #endif
 #ifdef WOOD3D_HAVE_LIBCAMERA
 #include "wood3d/hal/libcamera/libcamera_camera.h"
+#endif
+#ifdef WOOD3D_HAVE_GPIOD
+#include <gtest/gtest.h>
+
+#include "gpio_sim.h"
+#include "wood3d/hal/gpiod/gpiod_lines.h"
 #endif
 
 namespace wood3d::conformance {
@@ -87,39 +96,126 @@ struct RealCameraRig final : CameraRig {
   bool stall_next_capture() override { return false; }
 };
 
-// The rig of the camera the environment variable names, or null.
+// The rig of the camera the environment variable names, null when it names
+// none, an error when the device cannot be opened.
 template <typename Cam>
-std::unique_ptr<CameraRig> real_rig(const char* variable) {
+Result<std::unique_ptr<CameraRig>> real_rig(const char* variable) {
   const char* device = std::getenv(variable);
-  if (device == nullptr) return nullptr;
+  if (device == nullptr) return std::unique_ptr<CameraRig>();
   auto rig = std::make_unique<RealCameraRig<Cam>>();
   Result<std::unique_ptr<Cam>> c = Cam::open(device, rig->clock_);
-  if (!c.is_ok()) return nullptr;
+  if (!c.is_ok()) return c.status().with_context(std::string("'") + device + "'");
   rig->cam = std::move(*c);
-  return rig;
+  return std::unique_ptr<CameraRig>(std::move(rig));
 }
+
+#ifdef WOOD3D_HAVE_GPIOD
+// A gpio-sim chip, named by WOOD3D_CONFORMANCE_GPIOSIM (its sysfs directory,
+// /sys/devices/platform/gpio-sim.0/gpiochipN): line 0 is the pedal (edge
+// input, pull-up bias, active low, pressed by writing pull-down to its pull
+// file), line 1 the microtome output (watched through its value file).
+constexpr const char* kGpioSimVariable = "WOOD3D_CONFORMANCE_GPIOSIM";
+constexpr int kPedalLine = 0;
+constexpr int kOutputLine = 1;
+
+Result<GpioSimChip> named_gpio_sim() {
+  const char* dir = std::getenv(kGpioSimVariable);
+  if (dir == nullptr) return not_found("unset");
+  return gpio_sim_chip(dir);
+}
+
+struct GpiodEdgeRig final : EdgeRig {
+  hal::SteadyClock clock_;
+  std::unique_ptr<hal::gpiod::GpiodEdgeInput> line;
+  std::unique_ptr<PressPlayer> player;  // after the line: it starts toggling at once
+  hal::EdgeInput& input() override { return *line; }
+  hal::Clock& clock() override { return clock_; }
+  bool active_low() const override { return true; }
+};
+
+Result<std::unique_ptr<EdgeRig>> gpiod_edge_rig(const PressScript& script) {
+  if (std::getenv(kGpioSimVariable) == nullptr) return std::unique_ptr<EdgeRig>();
+  Result<GpioSimChip> sim = named_gpio_sim();
+  if (!sim.is_ok()) return sim.status();
+  Result<SysfsFile> pull = SysfsFile::open(sim->line_file(kPedalLine, "pull"), true);
+  if (!pull.is_ok()) return pull.status();
+  if (Status s = pull->write("pull-up"); !s) return s;  // released before the line is requested
+  Result<std::shared_ptr<hal::gpiod::Chip>> chip = hal::gpiod::Chip::open(sim->name);
+  if (!chip.is_ok()) return chip.status();
+  auto rig = std::make_unique<GpiodEdgeRig>();
+  Result<std::unique_ptr<hal::gpiod::GpiodEdgeInput>> line =
+      hal::gpiod::GpiodEdgeInput::open(*chip, kPedalLine, hal::gpiod::Bias::kPullUp, "wood3d-conformance");
+  if (!line.is_ok()) return line.status();
+  rig->line = std::move(*line);
+  rig->player = std::make_unique<PressPlayer>(std::move(*pull), script);
+  return std::unique_ptr<EdgeRig>(std::move(rig));
+}
+
+struct GpiodOutputRig final : OutputRig {
+  hal::SteadyClock clock_;
+  std::unique_ptr<hal::gpiod::GpiodOutputLine> out;
+  std::unique_ptr<PulseWatcher> watcher;
+  hal::OutputLine& line() override { return *out; }
+  hal::Clock& clock() override { return clock_; }
+  std::vector<hal::Nanos> observed_pulses() override {
+    clock_.sleep_for(std::chrono::milliseconds(5));  // the watcher sees the last release
+    EXPECT_TRUE(watcher->status().is_ok()) << watcher->status().to_string();
+    return watcher->pulses();
+  }
+};
+
+Result<std::unique_ptr<OutputRig>> gpiod_output_rig() {
+  if (std::getenv(kGpioSimVariable) == nullptr) return std::unique_ptr<OutputRig>();
+  Result<GpioSimChip> sim = named_gpio_sim();
+  if (!sim.is_ok()) return sim.status();
+  Result<std::shared_ptr<hal::gpiod::Chip>> chip = hal::gpiod::Chip::open(sim->name);
+  if (!chip.is_ok()) return chip.status();
+  auto rig = std::make_unique<GpiodOutputRig>();
+  Result<std::unique_ptr<hal::gpiod::GpiodOutputLine>> out =
+      hal::gpiod::GpiodOutputLine::open(*chip, kOutputLine, false, "wood3d-conformance", rig->clock_);
+  if (!out.is_ok()) return out.status();
+  rig->out = std::move(*out);
+  Result<SysfsFile> value = SysfsFile::open(sim->line_file(kOutputLine, "value"), false);
+  if (!value.is_ok()) return value.status();
+  rig->watcher = std::make_unique<PulseWatcher>(std::move(*value));
+  return std::unique_ptr<OutputRig>(std::move(rig));
+}
+#endif
 
 }  // namespace
 
 std::vector<CameraBackend> camera_backends() {
-  std::vector<CameraBackend> out = {{"sim", [] { return std::make_unique<SimCameraRig>(); }}};
+  std::vector<CameraBackend> out = {
+      {"sim", [] { return Result<std::unique_ptr<CameraRig>>(std::make_unique<SimCameraRig>()); }, ""}};
 #ifdef WOOD3D_HAVE_V4L2
-  out.push_back({"v4l2", [] { return real_rig<hal::v4l2::V4l2Camera>("WOOD3D_CONFORMANCE_V4L2"); }});
+  out.push_back({"v4l2", [] { return real_rig<hal::v4l2::V4l2Camera>("WOOD3D_CONFORMANCE_V4L2"); },
+                 "WOOD3D_CONFORMANCE_V4L2=/dev/videoN"});
 #endif
 #ifdef WOOD3D_HAVE_LIBCAMERA
-  out.push_back({"libcamera", [] {
-                   return real_rig<hal::libcamera_backend::LibcameraCamera>("WOOD3D_CONFORMANCE_LIBCAMERA");
-                 }});
+  out.push_back({"libcamera",
+                 [] { return real_rig<hal::libcamera_backend::LibcameraCamera>("WOOD3D_CONFORMANCE_LIBCAMERA"); },
+                 "WOOD3D_CONFORMANCE_LIBCAMERA=<camera id>"});
 #endif
   return out;
 }
 
 std::vector<EdgeBackend> edge_backends() {
-  return {{"sim", [](const PressScript& p) { return std::make_unique<SimEdgeRig>(p); }}};
+  std::vector<EdgeBackend> out = {
+      {"sim",
+       [](const PressScript& p) { return Result<std::unique_ptr<EdgeRig>>(std::make_unique<SimEdgeRig>(p)); }, ""}};
+#ifdef WOOD3D_HAVE_GPIOD
+  out.push_back({"gpiod", gpiod_edge_rig, "WOOD3D_CONFORMANCE_GPIOSIM=/sys/devices/platform/gpio-sim.N/gpiochipM"});
+#endif
+  return out;
 }
 
 std::vector<OutputBackend> output_backends() {
-  return {{"sim", [] { return std::make_unique<SimOutputRig>(); }}};
+  std::vector<OutputBackend> out = {
+      {"sim", [] { return Result<std::unique_ptr<OutputRig>>(std::make_unique<SimOutputRig>()); }, ""}};
+#ifdef WOOD3D_HAVE_GPIOD
+  out.push_back({"gpiod", gpiod_output_rig, "WOOD3D_CONFORMANCE_GPIOSIM=/sys/devices/platform/gpio-sim.N/gpiochipM"});
+#endif
+  return out;
 }
 
 }  // namespace wood3d::conformance

@@ -23,6 +23,12 @@ wood3d_test(base_hal_tests
 wood3d_test(conformance_tests
   SOURCES conformance/conformance_test.cpp conformance/sim_rigs.cpp conformance/gpio_sim.cpp
   LIBS wood3d_sim wood3d_acquisition)
+# A debounce window of zero must make the suite fail (here on the simulated
+# pedal; tests/vm shows the same on gpio-sim).
+add_test(NAME conformance.broken_debounce_is_caught
+  COMMAND conformance_tests --gtest_filter=Backends/EdgeConformance.EachBouncyPressIsExactlyOnePress/sim)
+set_tests_properties(conformance.broken_debounce_is_caught PROPERTIES
+  ENVIRONMENT "WOOD3D_CONFORMANCE_BREAK=debounce;WOOD3D_LOG=warning" WILL_FAIL ON)
 if(TARGET wood3d_hal_gpiod)
   target_link_libraries(conformance_tests PRIVATE wood3d_hal_gpiod)
   target_compile_definitions(conformance_tests PRIVATE WOOD3D_HAVE_GPIOD)

@@ -151,6 +151,8 @@ std::string Session::verify(const hal::Frame& frame, std::uint32_t crc) const {
   for (const hal::Setting s : differ.to_vector()) {
     // What the device could not do, software did (or the consumer will): not a mismatch.
     if (frame.metadata.not_applied_by_device.contains(s)) continue;
+    // The nearest value the control can hold; the sidecar records which.
+    if (frame.metadata.on_control_step.contains(s)) continue;
     why += std::string(why.empty() ? "" : ", ") + hal::setting_name(s);
   }
   if (!why.empty()) return "applied settings differ from the request (" + why + ")";
@@ -218,6 +220,7 @@ Status Session::handle_frame(int index, const CycleOutcome& cycle, hal::Frame fr
   sidecar["requested_settings"] = camera_settings_json(camera_.requested_settings());
   sidecar["applied_settings"] = camera_settings_json(m.applied);
   sidecar["not_applied_by_device"] = setting_set_json(m.not_applied_by_device);
+  sidecar["on_control_step"] = setting_set_json(m.on_control_step);
   sidecar["applied_in_software"] = setting_set_json(m.applied_in_software);
   sidecar["frame"] = {{"sequence", m.sequence}, {"width", frame.rgb.width}, {"height", frame.rgb.height},
                       {"capture_attempts", attempts}};

@@ -29,6 +29,11 @@ struct CameraRig {
   // Make the next capture find no frame (a simulated stall), or false when
   // the rig cannot (real devices: the timeout case is skipped).
   virtual bool stall_next_capture() = 0;
+  // A real control has steps (brightness 90 % of 0..255 is 230, 90.2 %):
+  // how far a setting the frame declares on_control_step may be from the
+  // request, in percentage points for percentages and percent of the
+  // request for factors. The suite lists every setting it let through.
+  virtual double control_step() const { return 0.0; }
 };
 
 // A pedal-like input that plays `presses` presses, each held `hold` with

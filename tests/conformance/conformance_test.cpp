@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
+#include <optional>
 #include <string>
 
 #include "conformance.h"
@@ -23,6 +25,24 @@ bool debounce_broken_on_purpose() {
 }
 
 // --- Camera ---------------------------------------------------------------
+// How far an applied continuous setting is from the request: percentage
+// points for percentages, percent of the request for factors; nullopt for
+// the others (size, exposure in µs, the auto switches), which must match.
+std::optional<double> step_distance(hal::Setting s, const hal::CameraSettings& a, const hal::CameraSettings& w) {
+  auto rel = [](double x, double y) { return std::fabs(x - y) * 100.0 / std::max(std::fabs(y), 1e-9); };
+  switch (s) {
+    case hal::Setting::kAnalogueGain: return rel(a.analogue_gain, w.analogue_gain);
+    case hal::Setting::kGamma: return rel(a.gamma, w.gamma);
+    case hal::Setting::kSaturation: return rel(a.saturation, w.saturation);
+    case hal::Setting::kBrightness: return std::fabs(a.brightness_percent - w.brightness_percent);
+    case hal::Setting::kBlackLevel: return std::fabs(a.black_level_percent - w.black_level_percent);
+    case hal::Setting::kWhiteLevel: return std::fabs(a.white_level_percent - w.white_level_percent);
+    case hal::Setting::kColourGains:
+      return std::max(rel(a.colour_gains.red, w.colour_gains.red), rel(a.colour_gains.blue, w.colour_gains.blue));
+    default: return std::nullopt;
+  }
+}
+
 class CameraConformance : public ::testing::TestWithParam<CameraBackend> {
  protected:
   void SetUp() override {
@@ -31,19 +51,35 @@ class CameraConformance : public ::testing::TestWithParam<CameraBackend> {
     rig_ = std::move(*rig);
     if (!rig_) GTEST_SKIP() << GetParam().name << ": no device (" << GetParam().variable << " names one)";
   }
+  void configure_and_start(const hal::CameraSettings& want) {
+    const Status c = rig_->camera().configure(want);
+    ASSERT_TRUE(c.is_ok()) << c.to_string();
+    const Status s = rig_->camera().start();
+    ASSERT_TRUE(s.is_ok()) << s.to_string();
+  }
   std::unique_ptr<CameraRig> rig_;
 };
 
 TEST_P(CameraConformance, SettingsReadBackAsRequestedOrDeclaredNotApplied) {
   const hal::CameraSettings want = rig_->settings();
-  ASSERT_TRUE(rig_->camera().configure(want).is_ok());
-  ASSERT_TRUE(rig_->camera().start().is_ok());
+  configure_and_start(want);
+  if (HasFatalFailure()) return;
   Result<hal::Frame> f = rig_->camera().capture(std::chrono::seconds(3));
   ASSERT_TRUE(f.is_ok()) << f.status().to_string();
   const hal::SettingSet differ = hal::differing_settings(f->metadata.applied, want);
-  std::vector<std::string> undeclared, skipped;
-  for (const hal::Setting s : differ.to_vector())
-    if (!f->metadata.not_applied_by_device.contains(s)) undeclared.push_back(hal::setting_name(s));
+  std::vector<std::string> undeclared, skipped, stepped;
+  for (const hal::Setting s : differ.to_vector()) {
+    if (f->metadata.not_applied_by_device.contains(s)) continue;
+    const std::optional<double> off = step_distance(s, f->metadata.applied, want);
+    const std::string text = hal::setting_name(s) + (off ? " off by " + std::to_string(*off) : std::string());
+    // Declared as the control's nearest step, and no further off than one.
+    if (f->metadata.on_control_step.contains(s) && off && *off <= rig_->control_step()) {
+      stepped.push_back(text);
+      continue;
+    }
+    undeclared.push_back(text);
+  }
+  RecordProperty("applied_on_the_control_step", ::testing::PrintToString(stepped));
   for (const hal::Setting s : f->metadata.not_applied_by_device.to_vector()) skipped.push_back(hal::setting_name(s));
   EXPECT_TRUE(undeclared.empty()) << "applied differs from requested without being declared: " << ::testing::PrintToString(undeclared);
   RecordProperty("not_applied_by_device", ::testing::PrintToString(skipped));  // listed, not silently passed
@@ -52,8 +88,8 @@ TEST_P(CameraConformance, SettingsReadBackAsRequestedOrDeclaredNotApplied) {
 
 TEST_P(CameraConformance, FramesAreRgbAtTheSizeAndTheSequenceIsContinuous) {
   const hal::CameraSettings want = rig_->settings();
-  ASSERT_TRUE(rig_->camera().configure(want).is_ok());
-  ASSERT_TRUE(rig_->camera().start().is_ok());
+  configure_and_start(want);
+  if (HasFatalFailure()) return;
   std::uint64_t last = 0;
   for (int k = 0; k < 4; ++k) {
     Result<hal::Frame> f = rig_->camera().capture(std::chrono::seconds(3));
@@ -70,8 +106,8 @@ TEST_P(CameraConformance, FramesAreRgbAtTheSizeAndTheSequenceIsContinuous) {
 }
 
 TEST_P(CameraConformance, ACaptureThatFindsNoFrameTimesOutInTimeAndTheCameraRecovers) {
-  ASSERT_TRUE(rig_->camera().configure(rig_->settings()).is_ok());
-  ASSERT_TRUE(rig_->camera().start().is_ok());
+  configure_and_start(rig_->settings());
+  if (HasFatalFailure()) return;
   if (!rig_->stall_next_capture()) GTEST_SKIP() << GetParam().name << ": cannot stall a real device on demand";
   const hal::Nanos before = rig_->clock().now();
   Result<hal::Frame> f = rig_->camera().capture(milliseconds(500));
@@ -79,54 +115,81 @@ TEST_P(CameraConformance, ACaptureThatFindsNoFrameTimesOutInTimeAndTheCameraReco
   const hal::Nanos waited = rig_->clock().now() - before;
   EXPECT_GE(waited, milliseconds(500));
   EXPECT_LT(waited, milliseconds(1500));
-  ASSERT_TRUE(rig_->camera().restart().is_ok());
-  EXPECT_TRUE(rig_->camera().capture(std::chrono::seconds(3)).is_ok());
+  const Status r = rig_->camera().restart();
+  ASSERT_TRUE(r.is_ok()) << r.to_string();
+  Result<hal::Frame> after = rig_->camera().capture(std::chrono::seconds(3));
+  EXPECT_TRUE(after.is_ok()) << after.status().to_string();
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, CameraConformance, ::testing::ValuesIn(camera_backends()),
                          [](const auto& info) { return info.param.name; });
 
 // --- Edge input -------------------------------------------------------------
-class EdgeConformance : public ::testing::TestWithParam<EdgeBackend> {};
+class EdgeConformance : public ::testing::TestWithParam<EdgeBackend> {
+ protected:
+  // The rig playing `script`, or null after a skip or a failure.
+  void make(const PressScript& script, std::unique_ptr<EdgeRig>* rig) {
+    Result<std::unique_ptr<EdgeRig>> made = GetParam().make(script);
+    ASSERT_TRUE(made.is_ok()) << GetParam().variable << ": " << made.status().to_string();
+    if (!*made) GTEST_SKIP() << GetParam().name << ": no device (" << GetParam().variable << " names one)";
+    *rig = std::move(*made);
+  }
+};
 
-TEST_P(EdgeConformance, EdgesAlternateInTimeOrderAndEachBouncyPressIsOnePress) {
+// Bounce toggles 5 ms apart: slow enough for every edge to be its own event
+// (the v1 GPIO uAPI reads an edge's kind from the line's level when its
+// interrupt thread runs, so toggles closer than that thread's latency merge,
+// and the kind of the merged event is the later level).
+TEST_P(EdgeConformance, EveryEdgeArrivesInTimeOrderWithItsKind) {
   PressScript script;
-  Result<std::unique_ptr<EdgeRig>> made = GetParam().make(script);
-  ASSERT_TRUE(made.is_ok()) << GetParam().variable << ": " << made.status().to_string();
-  std::unique_ptr<EdgeRig> rig = std::move(*made);
-  if (!rig) GTEST_SKIP() << GetParam().name << ": no device (" << GetParam().variable << " names one)";
-  // Raw edges: kinds alternate, timestamps never go back.
+  script.bounces = 4;
+  script.bounce_window = milliseconds(20);
+  std::unique_ptr<EdgeRig> rig;
+  make(script, &rig);
+  if (!rig) return;
   hal::Nanos last{0};
   hal::Edge last_kind = rig->active_low() ? hal::Edge::kRising : hal::Edge::kFalling;
-  int edges = 0;
+  int edges = 0, repeated = 0;
   while (true) {
     Result<hal::EdgeEvent> e = rig->input().wait_edge(milliseconds(600));
     if (!e.is_ok()) {
-      EXPECT_EQ(e.status().code(), ErrorCode::kTimeout);
+      EXPECT_EQ(e.status().code(), ErrorCode::kTimeout) << e.status().to_string();
       break;
     }
-    EXPECT_GE(e->timestamp, last);
-    EXPECT_NE(e->edge, last_kind) << "edge " << edges;
+    EXPECT_GE(e->timestamp, last) << "edge " << edges;
+    if (e->edge == last_kind) ++repeated;
     last = e->timestamp;
     last_kind = e->edge;
     ++edges;
   }
-  // Each transition plus its bounce toggles.
-  EXPECT_EQ(edges, script.presses * 2 * (1 + script.bounces));
+  EXPECT_EQ(repeated, 0) << "edges of the same kind in a row";
+  EXPECT_EQ(edges, script.presses * 2 * (1 + script.bounces));  // each transition plus its bounce toggles
+  Result<bool> level = rig->input().read_level();
+  ASSERT_TRUE(level.is_ok()) << level.status().to_string();
+  EXPECT_EQ(*level, rig->active_low()) << "released at the end";
+}
 
-  // Through the debouncer: exactly one press per physical press.
-  rig.reset();
-  Result<std::unique_ptr<EdgeRig>> made_again = GetParam().make(script);
-  ASSERT_TRUE(made_again.is_ok()) << made_again.status().to_string();
-  std::unique_ptr<EdgeRig> again = std::move(*made_again);
-  ASSERT_TRUE(again);
+// Contact bounce as a foot switch makes it: four toggles within 3 ms of each
+// transition. Whatever the input merges, the debouncer sees one press per
+// physical press.
+TEST_P(EdgeConformance, EachBouncyPressIsExactlyOnePress) {
+  PressScript script;
+  std::unique_ptr<EdgeRig> rig;
+  make(script, &rig);
+  if (!rig) return;
   acquisition::PressDetectorConfig pc;
-  pc.active_low = again->active_low();
+  pc.active_low = rig->active_low();
   if (debounce_broken_on_purpose()) pc.confirm = pc.hold_off = hal::Nanos::zero();
-  acquisition::PressDetector presses(again->input(), again->clock(), pc);
-  int n = 0;
-  while (presses.wait_press(milliseconds(800)).is_ok()) ++n;
-  EXPECT_EQ(n, script.presses);
+  acquisition::PressDetector presses(rig->input(), rig->clock(), pc);
+  std::vector<hal::Nanos> at;
+  while (true) {
+    Result<acquisition::Press> p = presses.wait_press(milliseconds(800));
+    if (!p.is_ok()) break;
+    at.push_back(p->timestamp);
+  }
+  EXPECT_EQ(static_cast<int>(at.size()), script.presses);
+  for (std::size_t k = 1; k < at.size(); ++k)  // one press per interval, not two close together
+    EXPECT_GE(at[k] - at[k - 1], script.interval - milliseconds(20)) << "press " << k;
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, EdgeConformance, ::testing::ValuesIn(edge_backends()),
@@ -135,18 +198,25 @@ INSTANTIATE_TEST_SUITE_P(Backends, EdgeConformance, ::testing::ValuesIn(edge_bac
 // --- Output line ------------------------------------------------------------
 class OutputConformance : public ::testing::TestWithParam<OutputBackend> {};
 
+// Three pulses 20 ms apart, as the microtome gets them (one per section,
+// never back to back: an observer could not tell two from one long one).
 TEST_P(OutputConformance, APulseIsSeenOnTheLineWithItsWidthAndTheLineEndsReleased) {
   Result<std::unique_ptr<OutputRig>> made = GetParam().make();
   ASSERT_TRUE(made.is_ok()) << GetParam().variable << ": " << made.status().to_string();
   std::unique_ptr<OutputRig> rig = std::move(*made);
   if (!rig) GTEST_SKIP() << GetParam().name << ": no device (" << GetParam().variable << " names one)";
-  for (int k = 0; k < 3; ++k) ASSERT_TRUE(rig->line().pulse(milliseconds(20)).is_ok());
+  for (int k = 0; k < 3; ++k) {
+    const Status s = rig->line().pulse(milliseconds(20));
+    ASSERT_TRUE(s.is_ok()) << s.to_string();
+    rig->clock().sleep_for(milliseconds(20));
+  }
   EXPECT_FALSE(rig->line().level());
   const std::vector<hal::Nanos> seen = rig->observed_pulses();
   ASSERT_EQ(seen.size(), 3u);
   for (const hal::Nanos w : seen) {
-    EXPECT_GE(w, milliseconds(20));
-    EXPECT_LE(w, milliseconds(25));  // within 5 ms of the request
+    EXPECT_GE(w, milliseconds(19)) << "pulse width";  // the observer polls: up to its period early
+    EXPECT_LE(w, milliseconds(25)) << "pulse width";  // within 5 ms of the request
+    RecordProperty("pulse_us", static_cast<int>(w.count() / 1000));
   }
 }
 

@@ -78,31 +78,35 @@ struct SimOutputRig final : OutputRig {
   std::vector<hal::Nanos> observed_pulses() override { return station.microtome().pulse_widths(); }
 };
 
-// A real camera as a rig: the settings a test device can hold (640x480,
-// 30 ms), and no stalls on demand.
+// A real camera as a rig: a size the test device offers (vivid 640x480;
+// vimc through libcamera 0.0.3 adjusts 640 to 636), 30 ms, and no stalls on
+// demand.
 template <typename Cam>
 struct RealCameraRig final : CameraRig {
+  RealCameraRig(int w, int h) : width(w), height(h) {}
+  int width, height;
   hal::SteadyClock clock_;
   std::unique_ptr<Cam> cam;
   hal::Camera& camera() override { return *cam; }
   hal::Clock& clock() override { return clock_; }
   hal::CameraSettings settings() override {
     hal::CameraSettings s;
-    s.width = 640;
-    s.height = 480;
+    s.width = width;
+    s.height = height;
     s.exposure_us = 30000;
     return s;
   }
   bool stall_next_capture() override { return false; }
+  double control_step() const override { return 0.5; }  // one step of an 8-bit control is 0.4 %
 };
 
 // The rig of the camera the environment variable names, null when it names
 // none, an error when the device cannot be opened.
 template <typename Cam>
-Result<std::unique_ptr<CameraRig>> real_rig(const char* variable) {
+Result<std::unique_ptr<CameraRig>> real_rig(const char* variable, int width, int height) {
   const char* device = std::getenv(variable);
   if (device == nullptr) return std::unique_ptr<CameraRig>();
-  auto rig = std::make_unique<RealCameraRig<Cam>>();
+  auto rig = std::make_unique<RealCameraRig<Cam>>(width, height);
   Result<std::unique_ptr<Cam>> c = Cam::open(device, rig->clock_);
   if (!c.is_ok()) return c.status().with_context(std::string("'") + device + "'");
   rig->cam = std::move(*c);
@@ -188,12 +192,12 @@ std::vector<CameraBackend> camera_backends() {
   std::vector<CameraBackend> out = {
       {"sim", [] { return Result<std::unique_ptr<CameraRig>>(std::make_unique<SimCameraRig>()); }, ""}};
 #ifdef WOOD3D_HAVE_V4L2
-  out.push_back({"v4l2", [] { return real_rig<hal::v4l2::V4l2Camera>("WOOD3D_CONFORMANCE_V4L2"); },
+  out.push_back({"v4l2", [] { return real_rig<hal::v4l2::V4l2Camera>("WOOD3D_CONFORMANCE_V4L2", 640, 480); },
                  "WOOD3D_CONFORMANCE_V4L2=/dev/videoN"});
 #endif
 #ifdef WOOD3D_HAVE_LIBCAMERA
   out.push_back({"libcamera",
-                 [] { return real_rig<hal::libcamera_backend::LibcameraCamera>("WOOD3D_CONFORMANCE_LIBCAMERA"); },
+                 [] { return real_rig<hal::libcamera_backend::LibcameraCamera>("WOOD3D_CONFORMANCE_LIBCAMERA", 636, 480); },
                  "WOOD3D_CONFORMANCE_LIBCAMERA=<camera id>"});
 #endif
   return out;

@@ -1,7 +1,8 @@
 #!/bin/sh
 # SPDX-License-Identifier: AGPL-3.0-or-later
 # wood3dd end to end in the QEMU guest (run by guest_init.sh):
-#   daemon_guest.sh BACKEND DEVICE OUT      (GPIOSIM = the gpio-sim chip's sysfs dir)
+#   daemon_guest.sh BACKEND DEVICE OUT      (GPIOSIM = the gpio-sim chip's sysfs dir,
+#                                            WIDTH = the frame width, default 640)
 # The pedal is gpio-sim line 0 (pull-up bias, active low), the microtome
 # gpio-sim line 1; the camera BACKEND (libcamera or v4l2) on DEVICE. Plays
 # PRESSES bouncy presses on the pedal's pull file, watches the microtome
@@ -21,7 +22,7 @@ data_dir = "$out/data"
 [camera]
 backend = "$backend"
 device = "$device"
-width = 640
+width = ${WIDTH:-640}
 height = 480
 exposure_us = 30000
 capture_timeout_ms = 5000
@@ -49,8 +50,10 @@ pull=$GPIOSIM/sim_gpio0/pull
 echo pull-up > "$pull"
 /w3d/gpio_sim_tool watch "$GPIOSIM/sim_gpio1/value" 120 > "$out/pulses.json" &
 watcher=$!
+echo $watcher > "$out/watcher.pid"
 /w3d/wood3dd --config "$out/wood3dd.toml" > "$out/wood3dd.log" 2>&1 &
 daemon=$!
+echo $daemon > "$out/wood3dd.pid"
 # Armed when the control API answers with an open session.
 i=0
 until /w3d/wood3d ctl status --data-dir "$out/data" 2>/dev/null | grep -q '"armed"'; do
@@ -74,13 +77,19 @@ done
 t1=$(cut -d' ' -f1 /proc/uptime)
 /w3d/wood3d ctl status --data-dir "$out/data" > "$out/status.json" 2>&1
 /w3d/wood3d ctl finish --data-dir "$out/data" > "$out/finish.json" 2>&1
+# Finished, it exits by itself; SIGTERM after 10 s, SIGKILL after 15 s.
 i=0
-while kill -0 $daemon 2>/dev/null && [ $i -lt 100 ]; do i=$((i + 1)); sleep 0.1; done
-kill -TERM $daemon 2>/dev/null
+while kill -0 $daemon 2>/dev/null && [ $i -lt 150 ]; do
+  i=$((i + 1))
+  [ $i -eq 100 ] && kill -TERM $daemon
+  sleep 0.1
+done
+kill -0 $daemon 2>/dev/null && { echo "wood3dd did not exit: SIGKILL"; kill -KILL $daemon; }
 wait $daemon
 daemon_rc=$?
 kill -TERM $watcher
 wait $watcher
+rm -f "$out"/*.pid
 cat "$out/wood3dd.log"
 cat > "$out/verdict.json" <<EOF
 {"backend": "$backend", "device": "$device", "presses_played": $presses, "press_rc": $press_rc,

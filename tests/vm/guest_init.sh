@@ -14,7 +14,10 @@ mount -t tmpfs tmpfs /run
 mkdir -p /out/logs
 ifconfig lo 127.0.0.1 up  # the daemon's control API
 up() { cut -d' ' -f1 /proc/uptime; }
-stamp() { echo "$1=$(up)" >> /out/timings; }
+stamp() {
+  echo "$1=$(up)" >> /out/timings
+  echo "W3D: $1 $(up)" > /dev/console
+}
 stamp boot_s
 
 finish() {
@@ -64,24 +67,27 @@ stamp devices_s
   [ -n "$vivid" ] && export WOOD3D_CONFORMANCE_V4L2=$vivid
   export WOOD3D_CONFORMANCE_LIBCAMERA=
   export LIBCAMERA_LOG_LEVELS=*:WARN
-  timeout 150 /w3d/conformance_tests --gtest_output=xml:/out/conformance.xml > /out/logs/conformance.txt 2>&1
+  timeout 90 /w3d/conformance_tests --gtest_output=xml:/out/conformance.xml > /out/logs/conformance.txt 2>&1
   echo "rc=$?" >> /out/logs/conformance.txt
 )
 stamp conformance_s
 # The same suite with the debounce window set to zero: it must fail.
 (
   export WOOD3D_CONFORMANCE_GPIOSIM=$gpiosim WOOD3D_CONFORMANCE_BREAK=debounce
-  timeout 30 /w3d/conformance_tests --gtest_filter='Backends/EdgeConformance.*/gpiod' \
+  timeout 30 /w3d/conformance_tests --gtest_filter='Backends/EdgeConformance.EachBouncyPressIsExactlyOnePress/gpiod' \
     --gtest_output=xml:/out/broken_debounce.xml > /out/logs/broken_debounce.txt 2>&1
   echo "rc=$?" >> /out/logs/broken_debounce.txt
 )
 stamp broken_s
 
 # --- the daemon end to end ---------------------------------------------------
-if [ -x /w3d/daemon_guest.sh ]; then
-  GPIOSIM=$gpiosim sh /w3d/daemon_guest.sh libcamera "" /out/daemon-vimc > /out/logs/daemon-vimc.txt 2>&1
-  stamp daemon_vimc_s
-  [ -n "$vivid" ] && GPIOSIM=$gpiosim sh /w3d/daemon_guest.sh v4l2 "$vivid" /out/daemon-vivid > /out/logs/daemon-vivid.txt 2>&1
-  stamp daemon_vivid_s
-fi
+# At most 60 s each; what a timed-out run leaves behind is ended by its pid.
+daemon_run() {
+  WIDTH=$4 GPIOSIM=$gpiosim timeout 60 sh /w3d/daemon_guest.sh "$1" "$2" "/out/daemon-$3" > "/out/logs/daemon-$3.txt" 2>&1
+  echo "rc=$?" >> "/out/logs/daemon-$3.txt"
+  for p in /out/daemon-$3/*.pid; do [ -f "$p" ] && kill -KILL "$(cat "$p")" 2>/dev/null; done
+  stamp "daemon_$3_s"
+}
+daemon_run libcamera "" vimc 636  # vimc through libcamera 0.0.3: widths of 636, not 640
+[ -n "$vivid" ] && daemon_run v4l2 "$vivid" vivid 640
 finish

@@ -113,16 +113,23 @@ Status LibcameraCamera::do_configure(const CameraSettings& s) {
   if (!m.config || m.config->empty()) return device_error(name() + ": no still-capture configuration");
   lc::StreamConfiguration& sc = m.config->at(0);
   bool ok = false;
+  std::string offered;  // what validate() made of each request, for the error
   for (const lc::PixelFormat f : {lc::formats::BGR888, lc::formats::RGB888, lc::formats::XRGB8888}) {
     sc.pixelFormat = f;
     sc.size = lc::Size(static_cast<unsigned>(s.width), static_cast<unsigned>(s.height));
-    if (m.config->validate() == lc::CameraConfiguration::Invalid) continue;
+    if (m.config->validate() == lc::CameraConfiguration::Invalid) {
+      offered += " " + f.toString() + ": invalid;";
+      continue;
+    }
     if (sc.pixelFormat == f && sc.size.width == static_cast<unsigned>(s.width) && sc.size.height == static_cast<unsigned>(s.height)) {
       ok = true;
       break;
     }
+    offered += " " + f.toString() + " -> " + sc.toString() + ";";
   }
-  if (!ok) return invalid_argument(name() + ": no packed RGB format at " + std::to_string(s.width) + "x" + std::to_string(s.height));
+  if (!ok)
+    return invalid_argument(name() + ": no packed RGB format at " + std::to_string(s.width) + "x" + std::to_string(s.height) +
+                            " (the pipeline adjusted:" + offered + ")");
   if (m.camera->configure(m.config.get()) != 0) return device_error(name() + ": configure refused");
   m.stream = sc.stream();
   m.format = sc.pixelFormat;

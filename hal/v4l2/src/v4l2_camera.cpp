@@ -79,13 +79,34 @@ Status V4l2Camera::do_configure(const CameraSettings& s) {
   if (pixel_format_ == 0)
     return invalid_argument(path_ + ": offers neither RGB24 nor YUYV at " + std::to_string(s.width) + "x" +
                             std::to_string(s.height));
-  // A frame interval at least as long as the exposure (not every driver has one).
+  // A frame interval at least as long as the exposure (not every driver has
+  // one). Drivers with a list of intervals pick their own nearest, which can
+  // be shorter (vivid turns 30 ms into 1/40 s): ask for the shortest listed
+  // one that is long enough, and read back what the driver chose.
+  frame_interval_us_ = 0;
   v4l2_streamparm parm{};
   parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   if (xioctl(fd_, VIDIOC_G_PARM, &parm) == 0 && (parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
-    parm.parm.capture.timeperframe.numerator = static_cast<std::uint32_t>((s.exposure_us + 999) / 1000);
-    parm.parm.capture.timeperframe.denominator = 1000;
-    (void)xioctl(fd_, VIDIOC_S_PARM, &parm);
+    v4l2_fract want{static_cast<std::uint32_t>((s.exposure_us + 999) / 1000), 1000};
+    std::int64_t best_us = -1;
+    for (std::uint32_t i = 0;; ++i) {
+      v4l2_frmivalenum e{};
+      e.index = i;
+      e.pixel_format = pixel_format_;
+      e.width = static_cast<std::uint32_t>(s.width);
+      e.height = static_cast<std::uint32_t>(s.height);
+      if (xioctl(fd_, VIDIOC_ENUM_FRAMEINTERVALS, &e) != 0 || e.type != V4L2_FRMIVAL_TYPE_DISCRETE) break;
+      if (e.discrete.denominator == 0) continue;
+      const std::int64_t us = std::int64_t{e.discrete.numerator} * 1000000 / e.discrete.denominator;
+      if (us >= s.exposure_us && (best_us < 0 || us < best_us)) {
+        best_us = us;
+        want = e.discrete;
+      }
+    }
+    parm.parm.capture.timeperframe = want;
+    if (xioctl(fd_, VIDIOC_S_PARM, &parm) == 0 && parm.parm.capture.timeperframe.denominator != 0)
+      frame_interval_us_ = std::int64_t{parm.parm.capture.timeperframe.numerator} * 1000000 /
+                           parm.parm.capture.timeperframe.denominator;
   }
   return set_controls(s);
 }
@@ -93,6 +114,7 @@ Status V4l2Camera::do_configure(const CameraSettings& s) {
 Status V4l2Camera::set_controls(const CameraSettings& s) {
   applied_ = s;
   not_applied_ = SettingSet{};
+  on_step_ = SettingSet{};
   // Sets one control and reads it back; false when the device has no such control.
   auto control = [&](std::uint32_t id, std::int32_t value, std::int32_t* read_back) -> Result<bool> {
     v4l2_queryctrl q{};
@@ -119,6 +141,11 @@ Status V4l2Camera::set_controls(const CameraSettings& s) {
   ok = control(V4L2_CID_AUTO_WHITE_BALANCE, 0, &got);
   if (!ok.is_ok()) return ok.status();
   if (!*ok || got != 0) not_applied_.insert(Setting::kAutoWhiteBalance);
+  // Auto gain off, or GAIN reads back whatever the loop chose (vivid's moves
+  // every second); a device that keeps it on cannot hold the gain.
+  ok = control(V4L2_CID_AUTOGAIN, 0, &got);
+  if (!ok.is_ok()) return ok.status();
+  const bool gain_held = !*ok || got == 0;
 
   struct Item {
     std::uint32_t id;
@@ -151,10 +178,15 @@ Status V4l2Camera::set_controls(const CameraSettings& s) {
       not_applied_.insert(item.setting);
       continue;
     }
-    ok = control(item.id, item.map(s, *r).value, &got);
+    const Mapped want = item.map(s, *r);
+    ok = control(item.id, want.value, &got);
     if (!ok.is_ok()) return ok.status();
     item.store(applied_, got, *r);  // what the device holds, in our units
+    // Held exactly as set, inside the range: any difference is the step.
+    if (got == want.value && !want.clamped) on_step_.insert(item.setting);
   }
+  if (!gain_held) not_applied_.insert(Setting::kAnalogueGain);
+  if (frame_interval_us_ > 0 && frame_interval_us_ < s.exposure_us) not_applied_.insert(Setting::kExposure);
   // V4L2 has no black or white level: whoever consumes the frame applies them.
   not_applied_.insert(Setting::kBlackLevel);
   not_applied_.insert(Setting::kWhiteLevel);
@@ -227,16 +259,19 @@ Result<Frame> V4l2Camera::do_capture(Nanos timeout) {
                     ? rgb24_to_rgb(data, b.bytesused, width_, height_, bytes_per_line_, &f.rgb)
                     : yuyv_to_rgb(data, b.bytesused, width_, height_, bytes_per_line_, &f.rgb);
   }
-  // The buffer goes back to the driver whatever became of the frame.
-  const Status requeue = ioctl_or(VIDIOC_QBUF, &b, "VIDIOC_QBUF");
-  WOOD3D_RETURN_IF_ERROR(converted);
-  WOOD3D_RETURN_IF_ERROR(requeue);
+  // What DQBUF said, before QBUF writes the struct over (it comes back with
+  // sequence 0 and the timestamp cleared: seen on vivid).
   f.metadata.sequence = b.sequence;
   f.metadata.timestamp = (b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC
                              ? Nanos(std::int64_t{b.timestamp.tv_sec} * 1000000000 + std::int64_t{b.timestamp.tv_usec} * 1000)
                              : clock_.now();
+  // The buffer goes back to the driver whatever became of the frame.
+  const Status requeue = ioctl_or(VIDIOC_QBUF, &b, "VIDIOC_QBUF");
+  WOOD3D_RETURN_IF_ERROR(converted);
+  WOOD3D_RETURN_IF_ERROR(requeue);
   f.metadata.applied = applied_;
   f.metadata.not_applied_by_device = not_applied_;
+  f.metadata.on_control_step = on_step_;
   return f;
 }
 

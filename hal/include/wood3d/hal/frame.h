@@ -18,6 +18,11 @@ struct FrameMetadata {
   // consumes the frame must.
   SettingSet not_applied_by_device;
   SettingSet applied_in_software;
+  // Settings the device holds at the step of its control nearest the
+  // request (brightness 90 % on a 0..255 control is 230: 90.2 %): `applied`
+  // says the value, it is stable, and it is not a mismatch. A value off the
+  // grid, or one that moves, is not in here.
+  SettingSet on_control_step;
 };
 
 struct Frame {

@@ -5,12 +5,15 @@
 //
 // configure(): the format (RGB24 preferred, else YUYV, at the requested
 // size exactly), then the controls: exposure_auto = manual,
-// exposure_absolute in 100 µs units, gain, gamma, saturation (relative to
-// the control's default as 1.0), brightness (percent of its range),
-// white_balance_temperature_auto = 0; each control read back after it is
-// set. What the device lacks goes to FrameMetadata::not_applied_by_device,
-// what it rounds or clamps is in FrameMetadata::applied. The frame interval
-// is set at least as long as the exposure.
+// exposure_absolute in 100 µs units, autogain = 0, gain, gamma, saturation
+// (relative to the control's default as 1.0), brightness (percent of its
+// range), white_balance_temperature_auto = 0; each control read back after
+// it is set. What the device lacks goes to FrameMetadata::not_applied_by_device
+// (so does the gain when auto gain stays on, and the exposure when the
+// driver's frame interval is shorter), what it rounds or clamps is in
+// FrameMetadata::applied (and a control held at the step nearest the
+// request in FrameMetadata::on_control_step). The frame interval is the shortest the driver
+// lists that is at least the exposure, read back after it is set.
 // capture(): poll() with the timeout, VIDIOC_DQBUF; a buffer flagged
 // V4L2_BUF_FLAG_ERROR is refused (kCorrupt); the driver's sequence number is
 // the frame's; the buffer is converted to RGB8 and queued again.
@@ -57,10 +60,12 @@ class V4l2Camera final : public Camera {
   Clock& clock_;
   std::uint32_t pixel_format_ = 0;
   std::uint32_t bytes_per_line_ = 0;
+  std::int64_t frame_interval_us_ = 0;  // as the driver set it; 0: unknown (exposure then not checked against it)
   int width_ = 0, height_ = 0;
   std::vector<Buffer> buffers_;
   CameraSettings applied_{};
   SettingSet not_applied_;
+  SettingSet on_step_;  // held at the control step nearest the request
   bool streaming_ = false;
 };
 

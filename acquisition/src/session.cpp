@@ -203,8 +203,9 @@ Status Session::handle_frame(int index, const CycleOutcome& cycle, hal::Frame fr
   ordered_json verdicts;
   verdicts["settings_as_requested"] = true;
   verdicts["rejected_frames"] = rejections;
-  if (last_sequence_ && m.sequence != *last_sequence_ + 1) {
-    const auto lost = static_cast<long long>(m.sequence) - static_cast<long long>(*last_sequence_) - 1;
+  if (last_sequence_ && m.sequence != *last_sequence_ + 1 + m.stale_skipped) {
+    const auto lost = static_cast<long long>(m.sequence) - static_cast<long long>(*last_sequence_) - 1 -
+                      static_cast<long long>(m.stale_skipped);
     verdicts["sequence_gap"] = lost;
     log_warning("session", "section " + std::to_string(index) + ": camera sequence jumped by " + std::to_string(lost + 1) +
                                " (frames dropped)");
@@ -222,7 +223,7 @@ Status Session::handle_frame(int index, const CycleOutcome& cycle, hal::Frame fr
   sidecar["not_applied_by_device"] = setting_set_json(m.not_applied_by_device);
   sidecar["on_control_step"] = setting_set_json(m.on_control_step);
   sidecar["applied_in_software"] = setting_set_json(m.applied_in_software);
-  sidecar["frame"] = {{"sequence", m.sequence}, {"width", frame.rgb.width}, {"height", frame.rgb.height},
+  sidecar["frame"] = {{"sequence", m.sequence}, {"stale_skipped", m.stale_skipped}, {"width", frame.rgb.width}, {"height", frame.rgb.height},
                       {"capture_attempts", attempts}};
   sidecar["times_ms"] = {{"press", ms(cycle.press.timestamp)},   {"press_confirmed", ms(cycle.press.confirmed_at)},
                          {"step_pulse", ms(cycle.step_at)},      {"step_done", ms(cycle.step_done_at)},

@@ -98,10 +98,27 @@ TEST_P(CameraConformance, FramesAreRgbAtTheSizeAndTheSequenceIsContinuous) {
     EXPECT_EQ(f->rgb.height, want.height);
     EXPECT_EQ(f->rgb.channels, 3);
     EXPECT_EQ(f->rgb.pixels.size(), static_cast<std::size_t>(want.width) * static_cast<std::size_t>(want.height) * 3u);
-    if (k > 0) {
-      EXPECT_EQ(f->metadata.sequence, last + 1) << "frame " << k;
+    if (k > 0) {  // no frame lost: the device's counter moves by one per frame seen or passed over
+      EXPECT_EQ(f->metadata.sequence, last + 1 + f->metadata.stale_skipped) << "frame " << k;
     }
     last = f->metadata.sequence;
+  }
+}
+
+// The station captures after the microtome has stepped: a frame exposed
+// while it waited for the pedal shows the previous slide.
+TEST_P(CameraConformance, TheFrameIsExposedAfterTheCaptureWasAskedFor) {
+  configure_and_start(rig_->settings());
+  if (HasFatalFailure()) return;
+  rig_->clock().sleep_for(milliseconds(300));  // a streaming device fills its buffers meanwhile
+  for (int k = 0; k < 2; ++k) {
+    const hal::Nanos asked = rig_->clock().now();
+    Result<hal::Frame> f = rig_->camera().capture(std::chrono::seconds(3));
+    ASSERT_TRUE(f.is_ok()) << f.status().to_string();
+    EXPECT_GE(f->metadata.timestamp, asked) << "capture " << k << ": exposure began "
+                                            << (asked - f->metadata.timestamp).count() / 1000 << " us before it was asked for";
+    RecordProperty("stale_skipped_" + std::to_string(k), static_cast<int>(f->metadata.stale_skipped));
+    rig_->clock().sleep_for(milliseconds(150));
   }
 }
 

@@ -38,7 +38,7 @@ struct LibcameraCamera::Impl {
   CameraSettings want{};
   std::array<std::uint8_t, 256> tone{};  // software gamma, black and white level
   bool running = false;
-  std::uint64_t sequence = 0;
+  SettingSet unsupported;  // settings whose control this camera does not have
 
   std::mutex mutex;
   std::condition_variable done_cv;
@@ -58,18 +58,47 @@ struct LibcameraCamera::Impl {
     mappings.clear();
   }
 
+  bool has(const lc::ControlId& id) const { return camera->controls().find(id.id()) != camera->controls().end(); }
+
+  // Only the controls the camera has (vimc has Brightness, Contrast and
+  // Saturation): setting another is refused with an error in libcamera's log.
   void set_controls(lc::ControlList& c) const {
-    c.set(lc::controls::AeEnable, false);
-    c.set(lc::controls::ExposureTime, static_cast<std::int32_t>(want.exposure_us));
-    c.set(lc::controls::AnalogueGain, static_cast<float>(want.analogue_gain));
-    c.set(lc::controls::AwbEnable, false);
+    if (has(lc::controls::AeEnable)) c.set(lc::controls::AeEnable, false);
+    if (has(lc::controls::ExposureTime)) c.set(lc::controls::ExposureTime, static_cast<std::int32_t>(want.exposure_us));
+    if (has(lc::controls::AnalogueGain)) c.set(lc::controls::AnalogueGain, static_cast<float>(want.analogue_gain));
+    if (has(lc::controls::AwbEnable)) c.set(lc::controls::AwbEnable, false);
     const std::array<float, 2> gains = {static_cast<float>(want.colour_gains.red), static_cast<float>(want.colour_gains.blue)};
-    c.set(lc::controls::ColourGains, lc::Span<const float, 2>(gains));
-    c.set(lc::controls::Saturation, static_cast<float>(want.saturation));
-    c.set(lc::controls::Brightness, static_cast<float>((want.brightness_percent - 50.0) / 50.0));
+    if (has(lc::controls::ColourGains)) c.set(lc::controls::ColourGains, lc::Span<const float, 2>(gains));
+    if (has(lc::controls::Saturation)) c.set(lc::controls::Saturation, static_cast<float>(want.saturation));
+    if (has(lc::controls::Brightness))
+      c.set(lc::controls::Brightness, static_cast<float>((want.brightness_percent - 50.0) / 50.0));
     // The frame may not be shorter than the exposure (plus a little readout).
     const std::array<std::int64_t, 2> limits = {want.exposure_us + 1000, want.exposure_us * 2 + 1000};
-    c.set(lc::controls::FrameDurationLimits, lc::Span<const std::int64_t, 2>(limits));
+    if (has(lc::controls::FrameDurationLimits))
+      c.set(lc::controls::FrameDurationLimits, lc::Span<const std::int64_t, 2>(limits));
+  }
+
+  SettingSet missing_controls() const {
+    SettingSet out;
+    if (!has(lc::controls::AeEnable)) out.insert(Setting::kAutoExposure);
+    if (!has(lc::controls::ExposureTime)) out.insert(Setting::kExposure);
+    if (!has(lc::controls::AnalogueGain)) out.insert(Setting::kAnalogueGain);
+    if (!has(lc::controls::AwbEnable)) out.insert(Setting::kAutoWhiteBalance);
+    if (!has(lc::controls::ColourGains)) out.insert(Setting::kColourGains);
+    if (!has(lc::controls::Saturation)) out.insert(Setting::kSaturation);
+    if (!has(lc::controls::Brightness)) out.insert(Setting::kBrightness);
+    return out;
+  }
+
+  // Back to the camera with the fixed controls; kept idle if it refuses.
+  bool requeue(lc::Request* r) {
+    r->reuse(lc::Request::ReuseBuffers);
+    set_controls(r->controls());
+    if (camera->queueRequest(r) != 0) {
+      idle.push_back(r);
+      return false;
+    }
+    return true;
   }
 };
 
@@ -137,6 +166,7 @@ Status LibcameraCamera::do_configure(const CameraSettings& s) {
   m.width = s.width;
   m.height = s.height;
   m.want = s;
+  m.unsupported = m.missing_controls();
   // Software tone: black and white level, then gamma, on each 8-bit value.
   const double black = s.black_level_percent / 100.0, white = s.white_level_percent / 100.0;
   for (int v = 0; v < 256; ++v) {
@@ -164,12 +194,19 @@ Status LibcameraCamera::do_configure(const CameraSettings& s) {
   return Status::ok();
 }
 
+// Every request is queued at start and again as soon as its frame is read:
+// drivers hold back streaming until enough buffers are queued (vimc's
+// capture needs two), so one request at a time would never see a frame.
 Status LibcameraCamera::do_start() {
   Impl& m = *impl_;
-  lc::ControlList controls(lc::controls::controls);
+  lc::ControlList controls(m.camera->controls());
   m.set_controls(controls);
   if (m.camera->start(&controls) != 0) return device_error(name() + ": start refused");
   m.running = true;
+  std::vector<lc::Request*> idle;
+  idle.swap(m.idle);
+  for (lc::Request* r : idle)
+    if (!m.requeue(r)) return device_error(name() + ": queueRequest refused");
   return Status::ok();
 }
 
@@ -186,33 +223,40 @@ void LibcameraCamera::do_stop() {
   m.done.clear();
 }
 
+// The first completed frame whose exposure started after the call: frames
+// completed while the station waited for the pedal were exposed before the
+// step, and go back to the camera (counted in stale_skipped).
 Result<Frame> LibcameraCamera::do_capture(Nanos timeout) {
   Impl& m = *impl_;
+  const Nanos asked = m.clock->now();
+  const auto until = std::chrono::steady_clock::now() + timeout;
   {
-    // Completions of requests whose capture timed out earlier are stale:
-    // their buffers go back to the pool, their frames are not this one.
-    const std::lock_guard<std::mutex> lock(m.mutex);
-    for (lc::Request* r : m.done) {
-      r->reuse(lc::Request::ReuseBuffers);
-      m.idle.push_back(r);
-    }
-    m.done.clear();
+    std::vector<lc::Request*> idle;  // refused earlier: try again
+    idle.swap(m.idle);
+    for (lc::Request* r : idle) m.requeue(r);
   }
-  if (m.idle.empty()) return Status(ErrorCode::kUnavailable, name() + ": every buffer is in flight");
-  lc::Request* req = m.idle.back();
-  m.idle.pop_back();
-  m.set_controls(req->controls());
-  if (m.camera->queueRequest(req) != 0) {
-    m.idle.push_back(req);
-    return device_error(name() + ": queueRequest refused");
-  }
+  std::uint64_t skipped = 0;
   lc::Request* got = nullptr;
-  {
-    std::unique_lock<std::mutex> lock(m.mutex);
-    if (!m.done_cv.wait_for(lock, timeout, [&] { return !m.done.empty(); }))
-      return timeout_error(name() + ": no frame within " + std::to_string(timeout.count() / 1000000) + " ms");
-    got = m.done.front();
-    m.done.pop_front();
+  Nanos exposure_start{0};
+  while (true) {
+    {
+      std::unique_lock<std::mutex> lock(m.mutex);
+      if (!m.done_cv.wait_until(lock, until, [&] { return !m.done.empty(); }))
+        return timeout_error(name() + ": no frame within " + std::to_string(timeout.count() / 1000000) + " ms" +
+                             (skipped > 0 ? " (" + std::to_string(skipped) + " older ones passed over)" : std::string()));
+      got = m.done.front();
+      m.done.pop_front();
+    }
+    if (got->status() != lc::Request::RequestComplete) break;
+    const lc::FrameBuffer* buffer = got->buffers().begin()->second;
+    if (const auto t = got->metadata().get(lc::controls::SensorTimestamp)) exposure_start = Nanos(*t);
+    else if (buffer->metadata().timestamp != 0)  // the end of the frame
+      exposure_start = Nanos(static_cast<std::int64_t>(buffer->metadata().timestamp)) - std::chrono::microseconds(m.want.exposure_us);
+    else
+      exposure_start = m.clock->now();
+    if (exposure_start >= asked) break;
+    ++skipped;
+    m.requeue(got);
   }
   Frame f;
   Status st;
@@ -220,8 +264,8 @@ Result<Frame> LibcameraCamera::do_capture(Nanos timeout) {
     st = Status(ErrorCode::kCorrupt, name() + ": request cancelled or failed");
   } else {
     const auto index = static_cast<std::size_t>(got->cookie());
-    const auto* base = static_cast<const std::uint8_t*>(m.mappings[index].data);
     const lc::FrameBuffer* buffer = got->buffers().begin()->second;
+    const auto* base = static_cast<const std::uint8_t*>(m.mappings[index].data);
     const std::uint8_t* src = base + buffer->planes().front().offset;
     f.rgb.reshape(m.width, m.height, 3);
     const bool bgr_in_memory = m.format == lc::formats::RGB888;  // DRM order: B G R bytes
@@ -237,7 +281,8 @@ Result<Frame> LibcameraCamera::do_capture(Nanos timeout) {
         d[2] = m.tone[b];
       }
     }
-    f.metadata.sequence = m.sequence++;
+    f.metadata.sequence = buffer->metadata().sequence;
+    f.metadata.stale_skipped = skipped;
     const lc::ControlList& md = got->metadata();
     CameraSettings applied = m.want;
     if (const auto e = md.get(lc::controls::ExposureTime)) applied.exposure_us = *e;
@@ -246,16 +291,19 @@ Result<Frame> LibcameraCamera::do_capture(Nanos timeout) {
       applied.colour_gains.red = std::round((*c)[0] * 1000.0) / 1000.0;
       applied.colour_gains.blue = std::round((*c)[1] * 1000.0) / 1000.0;
     }
-    if (const auto t = md.get(lc::controls::SensorTimestamp)) f.metadata.timestamp = Nanos(*t);
-    else f.metadata.timestamp = m.clock->now();
+    f.metadata.timestamp = exposure_start;
     f.metadata.applied = applied;
+    for (const Setting s : m.unsupported.to_vector()) f.metadata.not_applied_by_device.insert(s);
     for (const Setting s : {Setting::kGamma, Setting::kBlackLevel, Setting::kWhiteLevel}) {
       f.metadata.not_applied_by_device.insert(s);
       f.metadata.applied_in_software.insert(s);
     }
   }
-  got->reuse(lc::Request::ReuseBuffers);
-  m.idle.push_back(got);
+  if (m.running) m.requeue(got);
+  else {
+    got->reuse(lc::Request::ReuseBuffers);
+    m.idle.push_back(got);
+  }
   if (!st.is_ok()) return st;
   return f;
 }

@@ -238,15 +238,38 @@ void V4l2Camera::unmap_all() {
 }
 
 Result<Frame> V4l2Camera::do_capture(Nanos timeout) {
-  pollfd p{fd_, POLLIN, 0};
-  const int ms = static_cast<int>(std::max<std::int64_t>(0, timeout.count() / 1000000));
-  const int r = ::poll(&p, 1, ms);
-  if (r < 0) return errno_to(path_ + ": poll", errno);
-  if (r == 0) return timeout_error(path_ + ": no frame within " + std::to_string(ms) + " ms");
+  // A streaming device fills its buffers while the station waits for the
+  // pedal: those frames were exposed before the step and are passed over.
+  // The first frame whose exposure started after this call is the one.
+  const Nanos asked = clock_.now();
+  const Nanos deadline = asked + timeout;
+  std::uint64_t skipped = 0;
   v4l2_buffer b{};
-  b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  b.memory = V4L2_MEMORY_MMAP;
-  WOOD3D_RETURN_IF_ERROR(ioctl_or(VIDIOC_DQBUF, &b, "VIDIOC_DQBUF"));
+  Nanos exposure_start{0};
+  while (true) {
+    pollfd p{fd_, POLLIN, 0};
+    const int ms = static_cast<int>(std::max<std::int64_t>(0, (deadline - clock_.now()).count() / 1000000));
+    const int r = ::poll(&p, 1, ms);
+    if (r < 0) return errno_to(path_ + ": poll", errno);
+    if (r == 0)
+      return timeout_error(path_ + ": no frame within " + std::to_string(timeout.count() / 1000000) + " ms" +
+                           (skipped > 0 ? " (" + std::to_string(skipped) + " older ones passed over)" : std::string()));
+    b = v4l2_buffer{};
+    b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    b.memory = V4L2_MEMORY_MMAP;
+    WOOD3D_RETURN_IF_ERROR(ioctl_or(VIDIOC_DQBUF, &b, "VIDIOC_DQBUF"));
+    if ((b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) {
+      exposure_start = Nanos(std::int64_t{b.timestamp.tv_sec} * 1000000000 + std::int64_t{b.timestamp.tv_usec} * 1000);
+      // Stamped at the end of the frame unless the driver says start of exposure.
+      if ((b.flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK) != V4L2_BUF_FLAG_TSTAMP_SRC_SOE)
+        exposure_start -= std::chrono::microseconds(frame_interval_us_ > 0 ? frame_interval_us_ : applied_.exposure_us);
+    } else {
+      exposure_start = clock_.now();  // no usable stamp: only frames dequeued from now on count
+    }
+    if (exposure_start >= asked) break;
+    ++skipped;
+    WOOD3D_RETURN_IF_ERROR(ioctl_or(VIDIOC_QBUF, &b, "VIDIOC_QBUF"));
+  }
   Frame f;
   Status converted;
   if (b.flags & V4L2_BUF_FLAG_ERROR) {
@@ -262,9 +285,8 @@ Result<Frame> V4l2Camera::do_capture(Nanos timeout) {
   // What DQBUF said, before QBUF writes the struct over (it comes back with
   // sequence 0 and the timestamp cleared: seen on vivid).
   f.metadata.sequence = b.sequence;
-  f.metadata.timestamp = (b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC
-                             ? Nanos(std::int64_t{b.timestamp.tv_sec} * 1000000000 + std::int64_t{b.timestamp.tv_usec} * 1000)
-                             : clock_.now();
+  f.metadata.timestamp = exposure_start;
+  f.metadata.stale_skipped = skipped;
   // The buffer goes back to the driver whatever became of the frame.
   const Status requeue = ioctl_or(VIDIOC_QBUF, &b, "VIDIOC_QBUF");
   WOOD3D_RETURN_IF_ERROR(converted);

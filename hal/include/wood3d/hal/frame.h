@@ -11,6 +11,11 @@ namespace wood3d::hal {
 
 struct FrameMetadata {
   std::uint64_t sequence = 0;  // the device's own counter; a gap means a lost frame
+  // Frames the backend passed over since the frame it returned before this
+  // one, because they were exposed before this capture was asked for (a
+  // streaming device fills its buffers between sections). They are not lost
+  // frames: sequence - previous - 1 - stale_skipped is.
+  std::uint64_t stale_skipped = 0;
   Nanos timestamp{0};          // start of exposure, on the station's Clock
   CameraSettings applied;      // what the device reports it actually used
   // Settings the device could not apply itself. Either the backend applied

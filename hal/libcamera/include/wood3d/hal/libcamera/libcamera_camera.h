@@ -15,6 +15,13 @@
 // Gamma, black and white level are not libcamera 0.0.3 controls: they are
 // applied here in software, and recorded in applied_in_software.
 //
+// Only the controls the camera has are set; the settings of the others are
+// declared in FrameMetadata::not_applied_by_device. Every request is queued
+// at start (drivers such as vimc stream only with two buffers queued) and
+// again when its frame has been read; capture() returns the first frame
+// whose exposure began after the call, the older ones counted in
+// FrameMetadata::stale_skipped; the sequence is the buffer's own.
+//
 // libcamera runs its own threads: completed requests are handed over under
 // a mutex. The CameraManager, the camera (acquired), the allocator and the
 // mappings have one owner each: this object.

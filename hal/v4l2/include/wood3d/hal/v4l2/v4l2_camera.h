@@ -14,7 +14,9 @@
 // FrameMetadata::applied (and a control held at the step nearest the
 // request in FrameMetadata::on_control_step). The frame interval is the shortest the driver
 // lists that is at least the exposure, read back after it is set.
-// capture(): poll() with the timeout, VIDIOC_DQBUF; a buffer flagged
+// capture(): poll() with the timeout, VIDIOC_DQBUF; frames whose exposure
+// started before the call (filled while the station waited) are queued
+// again and counted in FrameMetadata::stale_skipped; a buffer flagged
 // V4L2_BUF_FLAG_ERROR is refused (kCorrupt); the driver's sequence number is
 // the frame's; the buffer is converted to RGB8 and queued again.
 //

@@ -120,8 +120,21 @@ def main():
         if why:
             problems.append("%s: %s" % (png, why))
         meta = json.loads(sb)
-        if meta.get("requested_settings") != meta.get("applied_settings"):
-            problems.append("%s: applied settings differ from the requested ones" % side)
+        req, got = meta.get("requested_settings", {}), meta.get("applied_settings", {})
+        # A real device may lack a control (declared not applied) or hold the
+        # step nearest the request (declared on_control_step, one step off
+        # at most: 0.5 percentage points, or 1 % of a factor).
+        excused = set(meta.get("not_applied_by_device", []))
+        stepped = set(meta.get("on_control_step", []))
+        for key in sorted(set(req) | set(got)):
+            if req.get(key) == got.get(key) or key in excused:
+                continue
+            a, b = got.get(key), req.get(key)
+            near = isinstance(a, (int, float)) and isinstance(b, (int, float)) and (
+                abs(a - b) <= 0.5 if key.endswith("_percent") else abs(a - b) <= 0.01 * max(abs(b), 1e-9))
+            if key in stepped and near:
+                continue
+            problems.append("%s: applied %s = %s, requested %s" % (side, key, a, b))
         if meta.get("requested_settings", {}).get("exposure_us") != 248640:
             problems.append("%s: exposure is not the fixed 248640 us" % side)
         sections.append(i)

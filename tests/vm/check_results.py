@@ -131,8 +131,8 @@ def check_daemon(out, name, presses):
             problems.append("a pulse of %.1f ms on the microtome line (step_pulse_ms = 20)" % w)
     for p in problems:
         print("FAILED: " + p)
-    if problems:
-        print(open(log).read()[-4000:] if os.path.exists(log) else "(no log)")
+    if problems and os.path.exists(log):
+        print(open(log).read()[-4000:])
     return 1 if problems else 0
 
 

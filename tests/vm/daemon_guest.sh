@@ -24,7 +24,7 @@ backend = "$backend"
 device = "$device"
 width = ${WIDTH:-640}
 height = 480
-exposure_us = 30000
+exposure_us = 248640   # Table I (vivid has no exposure control: declared not applied)
 capture_timeout_ms = 5000
 [gpio]
 backend = "libgpiod"

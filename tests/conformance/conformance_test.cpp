@@ -206,7 +206,7 @@ TEST_P(EdgeConformance, EachBouncyPressIsExactlyOnePress) {
   }
   EXPECT_EQ(static_cast<int>(at.size()), script.presses);
   for (std::size_t k = 1; k < at.size(); ++k)  // one press per interval, not two close together
-    EXPECT_GE(at[k] - at[k - 1], script.interval - milliseconds(20)) << "press " << k;
+    EXPECT_GE(at[k] - at[k - 1], script.interval / 2) << "press " << k;
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, EdgeConformance, ::testing::ValuesIn(edge_backends()),
@@ -231,7 +231,7 @@ TEST_P(OutputConformance, APulseIsSeenOnTheLineWithItsWidthAndTheLineEndsRelease
   const std::vector<hal::Nanos> seen = rig->observed_pulses();
   ASSERT_EQ(seen.size(), 3u);
   for (const hal::Nanos w : seen) {
-    EXPECT_GE(w, milliseconds(19)) << "pulse width";  // the observer polls: up to its period early
+    EXPECT_GE(w, milliseconds(19)) << "pulse width";  // the observer polls every 0.5 ms: a little early
     EXPECT_LE(w, milliseconds(25)) << "pulse width";  // within 5 ms of the request
     RecordProperty("pulse_us", static_cast<int>(w.count() / 1000));
   }

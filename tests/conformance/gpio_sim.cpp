@@ -128,7 +128,7 @@ void PulseWatcher::watch() {
       pulses_.push_back(now - rose);
     }
     high = level;
-    clock.sleep_for(std::chrono::microseconds(100));
+    clock.sleep_for(std::chrono::microseconds(500));
   }
 }
 

@@ -10,7 +10,7 @@
 // PressPlayer plays a PressScript on a pull file from its own thread;
 // PulseWatcher polls a value file from its own thread and records the
 // pulses it saw (gpio-sim offers no notification on value changes, so the
-// widths are as good as the polling: about 0.1 ms in the guest).
+// widths are as good as the polling: 0.5 ms, plus the guest's scheduling).
 //
 // Every file descriptor has one owner (SysfsFile).
 #include <atomic>

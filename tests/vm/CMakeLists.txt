@@ -23,8 +23,9 @@ add_test(NAME vm.guest
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run.sh --build-dir ${CMAKE_BINARY_DIR} --out ${WOOD3D_VM_OUT} --no-verdict)
 # The guest has two virtual CPUs of its own: nothing else runs beside it, so
 # that its timings (pulse widths) are its own.
-set_tests_properties(vm.guest PROPERTIES FIXTURES_SETUP vm SKIP_RETURN_CODE 77 TIMEOUT 330 RUN_SERIAL ON
-  SKIP_REGULAR_EXPRESSION "^SKIPPED:")
+# run.sh exits 77 (printing "SKIPPED: <reason>") without qemu or the kernel
+# packages; every case below then reports skipped with that reason too.
+set_tests_properties(vm.guest PROPERTIES FIXTURES_SETUP vm SKIP_RETURN_CODE 77 TIMEOUT 330 RUN_SERIAL ON)
 
 set(check ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_results.py)
 add_test(NAME vm.gpiosim.broken_debounce_is_caught COMMAND ${check} broken ${WOOD3D_VM_OUT})

@@ -10,12 +10,12 @@ packages=(
   libcamera-dev            # libcamera 0.0.3 camera backend
   libv4l-dev               # V4L2 headers for the raw-ioctl backend
   libgpiod-dev             # libgpiod 1.6 (v1 API): pedal and microtome lines
-  libsystemd-dev           # sd_notify for the daemon
-  libgtest-dev libbenchmark-dev
-  libcli11-dev nlohmann-json3-dev libtomlplusplus-dev zlib1g-dev libcpp-httplib-dev curl
   # tests/vm: the real backends on vivid, vimc and gpio-sim in a QEMU guest
   # (the kernel packages are fetched by tests/vm/run.sh into its cache)
   qemu-system-x86 busybox-static cpio kmod udev libcamera-ipa xz-utils make gcc
+  libsystemd-dev           # sd_notify for the daemon
+  libgtest-dev libbenchmark-dev
+  libcli11-dev nlohmann-json3-dev libtomlplusplus-dev zlib1g-dev libcpp-httplib-dev curl
 )
 
 missing=()

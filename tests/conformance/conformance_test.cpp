@@ -153,34 +153,48 @@ class EdgeConformance : public ::testing::TestWithParam<EdgeBackend> {
   }
 };
 
-// Bounce toggles 5 ms apart: slow enough for every edge to be its own event
-// (the v1 GPIO uAPI reads an edge's kind from the line's level when its
-// interrupt thread runs, so toggles closer than that thread's latency merge,
-// and the kind of the merged event is the later level).
-TEST_P(EdgeConformance, EveryEdgeArrivesInTimeOrderWithItsKind) {
+// Bounce toggles 5 ms apart: every toggle is its own event, in time order,
+// and the last edge of each burst has the kind the line settled to. The
+// kinds inside a burst may repeat on a real line: the v1 GPIO uAPI (libgpiod
+// 1.6) reads an event's kind from the line's level when its interrupt thread
+// runs, so a toggle that comes before that thread does takes the next
+// toggle's kind (seen on gpio-sim in the guest: 2 of 30 at 2 and at 5 ms).
+// The count of those is recorded, not judged; the debouncer relies on
+// levels, not on kinds (next test).
+TEST_P(EdgeConformance, EveryEdgeArrivesInTimeOrderAndEachBurstEndsOnTheSettledKind) {
   PressScript script;
   script.bounces = 4;
   script.bounce_window = milliseconds(20);
   std::unique_ptr<EdgeRig> rig;
   make(script, &rig);
   if (!rig) return;
-  hal::Nanos last{0};
-  hal::Edge last_kind = rig->active_low() ? hal::Edge::kRising : hal::Edge::kFalling;
-  int edges = 0, repeated = 0;
+  const hal::Edge press_kind = rig->active_low() ? hal::Edge::kFalling : hal::Edge::kRising;
+  const hal::Edge release_kind = rig->active_low() ? hal::Edge::kRising : hal::Edge::kFalling;
+  std::vector<hal::EdgeEvent> seen;
   while (true) {
     Result<hal::EdgeEvent> e = rig->input().wait_edge(milliseconds(600));
     if (!e.is_ok()) {
       EXPECT_EQ(e.status().code(), ErrorCode::kTimeout) << e.status().to_string();
       break;
     }
-    EXPECT_GE(e->timestamp, last) << "edge " << edges;
-    if (e->edge == last_kind) ++repeated;
-    last = e->timestamp;
-    last_kind = e->edge;
-    ++edges;
+    seen.push_back(*e);
   }
-  EXPECT_EQ(repeated, 0) << "edges of the same kind in a row";
-  EXPECT_EQ(edges, script.presses * 2 * (1 + script.bounces));  // each transition plus its bounce toggles
+  ASSERT_EQ(static_cast<int>(seen.size()), script.presses * 2 * (1 + script.bounces));  // each transition and its toggles
+  int repeated = 0;
+  for (std::size_t k = 0; k < seen.size(); ++k) {
+    if (k > 0) {
+      EXPECT_GE(seen[k].timestamp, seen[k - 1].timestamp) << "edge " << k;
+      repeated += seen[k].edge == seen[k - 1].edge;
+    }
+    const std::size_t burst = k / static_cast<std::size_t>(1 + script.bounces);
+    if ((k + 1) % static_cast<std::size_t>(1 + script.bounces) == 0) {  // the burst's last edge
+      EXPECT_EQ(seen[k].edge, burst % 2 == 0 ? press_kind : release_kind) << "burst " << burst;
+    }
+    if (k % static_cast<std::size_t>(1 + script.bounces) == 0 && burst > 0) {  // bursts are the transitions apart
+      EXPECT_GE(seen[k].timestamp - seen[k - 1].timestamp, script.hold - script.bounce_window * 2) << "burst " << burst;
+    }
+  }
+  RecordProperty("edges_of_a_repeated_kind", repeated);
   Result<bool> level = rig->input().read_level();
   ASSERT_TRUE(level.is_ok()) << level.status().to_string();
   EXPECT_EQ(*level, rig->active_low()) << "released at the end";

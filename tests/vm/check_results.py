@@ -126,12 +126,13 @@ def check_daemon(out, name, presses):
     pulses = v.get("pulses_ms", [])
     if len(pulses) != presses:
         problems.append("%d pulses seen on the microtome line, expected %d" % (len(pulses), presses))
-    # The width itself is the conformance suite's business (20-25 ms there);
-    # here the daemon runs beside libcamera's or vivid's threads on two
-    # emulated CPUs, and single pulses were seen up to 67 ms (TCG
-    # scheduling): the bound only says a pulse is a step pulse, not a hold.
+    # The width itself is the conformance suite's business (19-25 ms there);
+    # here the daemon and the watcher run beside libcamera's or vivid's
+    # threads on two emulated CPUs, and single pulses were seen from 8 to
+    # 67 ms (the watcher or the daemon descheduled, TCG): the bound only
+    # says each is a step pulse, seen, and not a held line.
     for w in pulses:
-        if not 15.0 <= w <= 150.0:
+        if not 1.0 <= w <= 150.0:
             problems.append("a pulse of %.1f ms on the microtome line (step_pulse_ms = 20)" % w)
     for p in problems:
         print("FAILED: " + p)

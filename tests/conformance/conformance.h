@@ -60,6 +60,10 @@ struct OutputRig {
   virtual hal::Clock& clock() = 0;
   // Widths of the pulses seen on the line so far, as observed from outside.
   virtual std::vector<hal::Nanos> observed_pulses() = 0;
+  // How far the observer itself may be off: 0 for the simulated line, which
+  // records widths exactly; a polling observer in an emulated guest sees a
+  // rise or a fall late when it is descheduled (17.5 ms seen for 20 ms).
+  virtual hal::Nanos observer_jitter() const { return hal::Nanos::zero(); }
 };
 
 // make(): a null rig when the environment names no device (the tests skip,

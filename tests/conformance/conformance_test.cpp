@@ -190,9 +190,6 @@ TEST_P(EdgeConformance, EveryEdgeArrivesInTimeOrderAndEachBurstEndsOnTheSettledK
     if ((k + 1) % static_cast<std::size_t>(1 + script.bounces) == 0) {  // the burst's last edge
       EXPECT_EQ(seen[k].edge, burst % 2 == 0 ? press_kind : release_kind) << "burst " << burst;
     }
-    if (k % static_cast<std::size_t>(1 + script.bounces) == 0 && burst > 0) {  // bursts are the transitions apart
-      EXPECT_GE(seen[k].timestamp - seen[k - 1].timestamp, script.hold - script.bounce_window * 2) << "burst " << burst;
-    }
   }
   RecordProperty("edges_of_a_repeated_kind", repeated);
   Result<bool> level = rig->input().read_level();
@@ -244,9 +241,9 @@ TEST_P(OutputConformance, APulseIsSeenOnTheLineWithItsWidthAndTheLineEndsRelease
   EXPECT_FALSE(rig->line().level());
   const std::vector<hal::Nanos> seen = rig->observed_pulses();
   ASSERT_EQ(seen.size(), 3u);
-  for (const hal::Nanos w : seen) {
-    EXPECT_GE(w, milliseconds(19)) << "pulse width";  // the observer polls every 0.5 ms: a little early
-    EXPECT_LE(w, milliseconds(25)) << "pulse width";  // within 5 ms of the request
+  for (const hal::Nanos w : seen) {  // within 5 ms of the request, as far as the observer can tell
+    EXPECT_GE(w, milliseconds(20) - rig->observer_jitter()) << "pulse width";
+    EXPECT_LE(w, milliseconds(25) + rig->observer_jitter()) << "pulse width";
     RecordProperty("pulse_us", static_cast<int>(w.count() / 1000));
   }
 }

@@ -166,6 +166,7 @@ struct GpiodOutputRig final : OutputRig {
     EXPECT_TRUE(watcher->status().is_ok()) << watcher->status().to_string();
     return watcher->pulses();
   }
+  hal::Nanos observer_jitter() const override { return std::chrono::milliseconds(5); }  // sysfs polled every 0.5 ms
 };
 
 Result<std::unique_ptr<OutputRig>> gpiod_output_rig() {

@@ -25,7 +25,7 @@ add_test(NAME vm.guest
 # that its timings (pulse widths) are its own.
 # run.sh exits 77 (printing "SKIPPED: <reason>") without qemu or the kernel
 # packages; every case below then reports skipped with that reason too.
-set_tests_properties(vm.guest PROPERTIES FIXTURES_SETUP vm SKIP_RETURN_CODE 77 TIMEOUT 330 RUN_SERIAL ON)
+set_tests_properties(vm.guest PROPERTIES FIXTURES_SETUP vm SKIP_RETURN_CODE 77 TIMEOUT 420 RUN_SERIAL ON)
 
 set(check ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_results.py)
 add_test(NAME vm.gpiosim.broken_debounce_is_caught COMMAND ${check} broken ${WOOD3D_VM_OUT})

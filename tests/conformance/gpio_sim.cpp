@@ -74,7 +74,9 @@ void PressPlayer::play() {
     bool level_down = pressed;
     if (Status s = pull_.write(level_down ? "pull-down" : "pull-up"); !s) return s;
     for (int b = 0; b < script_.bounces; ++b) {
-      clock.sleep_until(at + gap * (b + 1));
+      // Relative to the write before: a thread that woke late must not
+      // catch up by toggling back to back (the edges would merge).
+      clock.sleep_for(gap);
       level_down = !level_down;
       if (Status s = pull_.write(level_down ? "pull-down" : "pull-up"); !s) return s;
     }

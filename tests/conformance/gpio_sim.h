@@ -53,7 +53,8 @@ Result<GpioSimChip> gpio_sim_chip(const std::string& dir);
 
 // Plays `script` on the pull file of an active-low input (idle pull-up,
 // pressed pull-down), starting `script.first` after construction. Each
-// transition is followed by `bounces` toggles spread over `bounce_window`.
+// transition is followed by `bounces` toggles, each at least
+// bounce_window / bounces after the one before.
 class PressPlayer {
  public:
   PressPlayer(SysfsFile pull, const PressScript& script);

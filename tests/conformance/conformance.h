@@ -29,6 +29,11 @@ struct CameraRig {
   // Make the next capture find no frame (a simulated stall), or false when
   // the rig cannot (real devices: the timeout case is skipped).
   virtual bool stall_next_capture() = 0;
+  // A real control has steps (brightness 90 % of 0..255 is 230, 90.2 %):
+  // how far a setting the frame declares on_control_step may be from the
+  // request, in percentage points for percentages and percent of the
+  // request for factors. The suite lists every setting it let through.
+  virtual double control_step() const { return 0.0; }
 };
 
 // A pedal-like input that plays `presses` presses, each held `hold` with
@@ -55,19 +60,30 @@ struct OutputRig {
   virtual hal::Clock& clock() = 0;
   // Widths of the pulses seen on the line so far, as observed from outside.
   virtual std::vector<hal::Nanos> observed_pulses() = 0;
+  // How far the observer itself may be off: 0 for the simulated line, which
+  // records widths exactly; a polling observer in an emulated guest sees a
+  // rise or a fall late when it is descheduled (17.5 ms seen for 20 ms).
+  virtual hal::Nanos observer_jitter() const { return hal::Nanos::zero(); }
 };
 
+// make(): a null rig when the environment names no device (the tests skip,
+// saying which variable would name one); an error when it names one that
+// cannot be opened (the tests fail: a named device that is not there is a
+// broken rig, not an absent one).
 struct CameraBackend {
   std::string name;
-  std::function<std::unique_ptr<CameraRig>()> make;  // null rig: the device is absent (skip)
+  std::function<Result<std::unique_ptr<CameraRig>>()> make;
+  std::string variable;  // the environment variable naming the device ("" for sim)
 };
 struct EdgeBackend {
   std::string name;
-  std::function<std::unique_ptr<EdgeRig>(const PressScript&)> make;
+  std::function<Result<std::unique_ptr<EdgeRig>>(const PressScript&)> make;
+  std::string variable;
 };
 struct OutputBackend {
   std::string name;
-  std::function<std::unique_ptr<OutputRig>()> make;
+  std::function<Result<std::unique_ptr<OutputRig>>()> make;
+  std::string variable;
 };
 
 // gtest prints parameters in test listings: by name, not as bytes.

@@ -25,9 +25,10 @@ endif()
 # V4L2: raw ioctls, no library. The control mapping and pixel conversions
 # come first (testable without a device); the streaming device follows.
 if(WOOD3D_WITH_V4L2)
-  add_library(wood3d_hal_v4l2 v4l2/src/v4l2_mapping.cpp v4l2/src/v4l2_camera.cpp)
+  find_package(JPEG REQUIRED)  # MJPEG frames (libjpeg62-turbo), in src/mjpeg_decoder.cpp only
+  add_library(wood3d_hal_v4l2 v4l2/src/v4l2_mapping.cpp v4l2/src/mjpeg_decoder.cpp v4l2/src/v4l2_camera.cpp)
   target_include_directories(wood3d_hal_v4l2 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/v4l2/include)
-  target_link_libraries(wood3d_hal_v4l2 PUBLIC wood3d_hal PRIVATE wood3d_warnings)
+  target_link_libraries(wood3d_hal_v4l2 PUBLIC wood3d_hal PRIVATE JPEG::JPEG wood3d_warnings)
 endif()
 
 # libcamera 0.0.3: still capture at fixed controls, settings read back from

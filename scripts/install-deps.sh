@@ -9,6 +9,7 @@ packages=(
   libtet1.5-dev            # TetGen 1.5, AGPL-3.0: tetrahedral meshes
   libcamera-dev            # libcamera 0.0.3 camera backend
   libv4l-dev               # V4L2 headers for the raw-ioctl backend
+  libjpeg-dev              # MJPEG frames of USB cameras (libjpeg-turbo)
   libgpiod-dev             # libgpiod 1.6 (v1 API): pedal and microtome lines
   # tests/vm: the real backends on vivid, vimc and gpio-sim in a QEMU guest
   # (the kernel packages are fetched by tests/vm/run.sh into its cache)

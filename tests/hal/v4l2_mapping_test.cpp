@@ -6,7 +6,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <vector>
+
+#include <opencv2/imgcodecs.hpp>
 
 namespace wood3d::hal::v4l2 {
 namespace {
@@ -88,6 +91,85 @@ TEST(V4l2Conversion, StrideIsHonouredAndAShortBufferIsCorrupt) {
 
 namespace wood3d::hal::v4l2 {
 namespace {
+
+// A JPEG of a smooth pattern as a camera's MJPEG frame (OpenCV's encoder,
+// standard Huffman tables), and the pattern itself.
+std::vector<std::uint8_t> test_jpeg(int w, int h, cv::Mat* pattern) {
+  cv::Mat bgr(h, w, CV_8UC3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      bgr.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<std::uint8_t>(40 + 2 * x), static_cast<std::uint8_t>(30 + 3 * y),
+                                          static_cast<std::uint8_t>(200 - x - y));
+  *pattern = bgr;
+  std::vector<std::uint8_t> jpeg;
+  cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 95});
+  return jpeg;
+}
+
+// The largest and mean |difference| between our RGB and the BGR pattern.
+std::pair<int, double> difference(const ImageU8& rgb, const cv::Mat& bgr) {
+  int worst = 0;
+  double sum = 0;
+  for (int y = 0; y < bgr.rows; ++y)
+    for (int x = 0; x < bgr.cols; ++x)
+      for (int c = 0; c < 3; ++c) {
+        const int d = std::abs(int(rgb.row(y)[3 * x + c]) - int(bgr.at<cv::Vec3b>(y, x)[2 - c]));
+        worst = std::max(worst, d);
+        sum += d;
+      }
+  return {worst, sum / (bgr.rows * bgr.cols * 3.0)};
+}
+
+TEST(V4l2Conversion, MjpegDecodesToRgbWithinJpegError) {
+  cv::Mat pattern;
+  const auto jpeg = test_jpeg(64, 48, &pattern);
+  ImageU8 out;
+  ASSERT_TRUE(mjpeg_to_rgb(jpeg.data(), jpeg.size(), 64, 48, &out)) << "decode";
+  const auto [worst, mean] = difference(out, pattern);
+  EXPECT_LE(worst, 12);
+  EXPECT_LE(mean, 1.5);
+}
+
+TEST(V4l2Conversion, MjpegWithoutHuffmanTablesUsesTheStandardOnes) {
+  // UVC cameras leave the DHT segments out; strip them and expect the same pixels.
+  cv::Mat pattern;
+  const auto jpeg = test_jpeg(64, 48, &pattern);
+  std::vector<std::uint8_t> stripped;
+  std::size_t i = 0;
+  int removed = 0;
+  while (i + 3 < jpeg.size()) {
+    if (jpeg[i] == 0xFF && jpeg[i + 1] == 0xC4) {  // DHT: skip its length
+      i += 2 + (static_cast<std::size_t>(jpeg[i + 2]) << 8 | jpeg[i + 3]);
+      ++removed;
+      continue;
+    }
+    if (jpeg[i] == 0xFF && jpeg[i + 1] == 0xDA) break;  // start of scan: the rest is data
+    stripped.push_back(jpeg[i++]);
+  }
+  stripped.insert(stripped.end(), jpeg.begin() + static_cast<std::ptrdiff_t>(i), jpeg.end());
+  ASSERT_GT(removed, 0);
+  ImageU8 with, without;
+  ASSERT_TRUE(mjpeg_to_rgb(jpeg.data(), jpeg.size(), 64, 48, &with));
+  ASSERT_TRUE(mjpeg_to_rgb(stripped.data(), stripped.size(), 64, 48, &without));
+  for (int y = 0; y < 48; ++y) ASSERT_EQ(0, std::memcmp(with.row(y), without.row(y), 64 * 3)) << "row " << y;
+}
+
+TEST(V4l2Conversion, CorruptOrMisSizedMjpegIsAnErrorNotACrash) {
+  cv::Mat pattern;
+  const auto jpeg = test_jpeg(64, 48, &pattern);
+  ImageU8 out;
+  const Status truncated = mjpeg_to_rgb(jpeg.data(), jpeg.size() / 2, 64, 48, &out);
+  EXPECT_EQ(truncated.code(), ErrorCode::kCorrupt) << truncated.to_string();
+  std::vector<std::uint8_t> garbage(500, 0x55);
+  garbage[0] = 0xFF;
+  garbage[1] = 0xD8;
+  const Status bad = mjpeg_to_rgb(garbage.data(), garbage.size(), 64, 48, &out);
+  EXPECT_EQ(bad.code(), ErrorCode::kCorrupt) << bad.to_string();
+  const Status no_soi = mjpeg_to_rgb(garbage.data() + 2, garbage.size() - 2, 64, 48, &out);
+  EXPECT_NE(no_soi.message().find("SOI"), std::string::npos) << no_soi.to_string();
+  const Status size = mjpeg_to_rgb(jpeg.data(), jpeg.size(), 80, 48, &out);
+  EXPECT_NE(size.message().find("64x48"), std::string::npos) << size.to_string();
+}
 
 TEST(V4l2Camera, ADeviceThatIsNotThereOrNotACameraIsNamedInTheError) {
   SteadyClock clock;

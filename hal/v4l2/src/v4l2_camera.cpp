@@ -58,8 +58,9 @@ Status V4l2Camera::ioctl_or(unsigned long request, void* arg, const std::string&
 
 Status V4l2Camera::do_configure(const CameraSettings& s) {
   if (streaming_) return failed_precondition(path_ + ": stop the stream before changing the format");
-  // The format: RGB24 if the device has it at this size, else YUYV.
-  for (const std::uint32_t fourcc : {V4L2_PIX_FMT_RGB24, V4L2_PIX_FMT_YUYV}) {
+  // The format: RGB24 if the device has it at this size, else YUYV, else
+  // MJPEG (lossy: what many USB cameras give at full size).
+  for (const std::uint32_t fourcc : {V4L2_PIX_FMT_RGB24, V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_MJPEG}) {
     v4l2_format f{};
     f.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     f.fmt.pix.width = static_cast<std::uint32_t>(s.width);
@@ -77,7 +78,7 @@ Status V4l2Camera::do_configure(const CameraSettings& s) {
     break;
   }
   if (pixel_format_ == 0)
-    return invalid_argument(path_ + ": offers neither RGB24 nor YUYV at " + std::to_string(s.width) + "x" +
+    return invalid_argument(path_ + ": offers none of RGB24, YUYV and MJPEG at " + std::to_string(s.width) + "x" +
                             std::to_string(s.height));
   // A frame interval at least as long as the exposure (not every driver has
   // one). Drivers with a list of intervals pick their own nearest, which can
@@ -278,9 +279,9 @@ Result<Frame> V4l2Camera::do_capture(Nanos timeout) {
     converted = device_error(path_ + ": buffer index " + std::to_string(b.index) + " out of range");
   } else {
     const auto* data = static_cast<const std::uint8_t*>(buffers_[b.index].data);
-    converted = pixel_format_ == V4L2_PIX_FMT_RGB24
-                    ? rgb24_to_rgb(data, b.bytesused, width_, height_, bytes_per_line_, &f.rgb)
-                    : yuyv_to_rgb(data, b.bytesused, width_, height_, bytes_per_line_, &f.rgb);
+    if (pixel_format_ == V4L2_PIX_FMT_RGB24) converted = rgb24_to_rgb(data, b.bytesused, width_, height_, bytes_per_line_, &f.rgb);
+    else if (pixel_format_ == V4L2_PIX_FMT_YUYV) converted = yuyv_to_rgb(data, b.bytesused, width_, height_, bytes_per_line_, &f.rgb);
+    else converted = mjpeg_to_rgb(data, b.bytesused, width_, height_, &f.rgb).with_context(path_);
   }
   // What DQBUF said, before QBUF writes the struct over (it comes back with
   // sequence 0 and the timestamp cleared: seen on vivid).

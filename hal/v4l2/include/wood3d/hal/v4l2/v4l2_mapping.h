@@ -46,5 +46,8 @@ Mapped map_percent(double percent, const ControlRange& range);
 Status yuyv_to_rgb(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t stride, ImageU8* out);
 // RGB24 with the driver's stride to a packed RGB8 image.
 Status rgb24_to_rgb(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t stride, ImageU8* out);
+// One MJPEG frame (a baseline JPEG; Huffman tables may be left out, as UVC
+// cameras do) to RGB8 of the expected size; corrupt data is kCorrupt.
+Status mjpeg_to_rgb(const std::uint8_t* data, std::size_t size, int width, int height, ImageU8* out);
 
 }  // namespace wood3d::hal::v4l2

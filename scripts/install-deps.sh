@@ -15,6 +15,7 @@ packages=(
   # (the kernel packages are fetched by tests/vm/run.sh into its cache)
   qemu-system-x86 busybox-static cpio kmod udev libcamera-ipa xz-utils make gcc
   libsystemd-dev           # sd_notify for the daemon
+  systemd                  # systemd-analyze verifies the unit file in the tests
   libgtest-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libtomlplusplus-dev zlib1g-dev libcpp-httplib-dev curl
   calculix-ccx             # the solver that checks every mesh (ccx)

@@ -144,7 +144,11 @@ add_test(NAME daemon.kill9_resume
 add_test(NAME daemon.control_api
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/control_api.sh $<TARGET_FILE:wood3dd> $<TARGET_FILE:wood3d>
           ${PROJECT_SOURCE_DIR}/config/sim.toml)
-set_tests_properties(daemon.session_end_to_end daemon.kill9_resume daemon.control_api PROPERTIES TIMEOUT 900)
+add_test(NAME daemon.systemd_notify
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/systemd_notify.py $<TARGET_FILE:wood3dd>
+          ${PROJECT_SOURCE_DIR}/config/sim.toml ${PROJECT_SOURCE_DIR}/config/wood3dd.service)
+set_tests_properties(daemon.session_end_to_end daemon.kill9_resume daemon.control_api daemon.systemd_notify
+  PROPERTIES TIMEOUT 900)
 
 # The real backends on kernel virtual devices, in a QEMU guest (tests/vm/run.sh).
 add_subdirectory(vm)

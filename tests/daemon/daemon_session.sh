@@ -39,6 +39,18 @@ assert sum(1 for x in t["sections"] if x["verdict"] == "failed") == 0
 assert len(os.listdir(os.path.join(s, "pipeline/masks"))) == 60
 head = open(os.path.join(s, "pipeline/volume.nrrd"), "rb").read(400).decode("latin-1")
 assert "sizes: 1280 1024 60" in head, head
+# The live hex mesh (config: bin 16, subdivided to cubes) spans the 60 sections: 0.9 mm of stack.
+assert not [f for f in os.listdir(os.path.join(s, "pipeline")) if f.startswith(".")], "temporaries left"
+block, zmax, elements = None, 0.0, 0
+for line in open(os.path.join(s, "pipeline/mesh.inp")):
+    if line.startswith("*"):
+        block = line.split(",")[0].strip().upper()
+    elif block == "*NODE":
+        zmax = max(zmax, float(line.split(",")[3]))
+    elif block == "*ELEMENT":
+        elements += 1
+assert abs(zmax - 0.9) < 1e-9, zmax
+assert elements > 10000, elements
 PY
 
 # --- faults ---------------------------------------------------------------

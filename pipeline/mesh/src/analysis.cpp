@@ -71,7 +71,7 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
   r.nodes = r.mesh.nodes.size();
   r.elements = r.mesh.element_count();
 
-  // Bounding box from the nodes that elements use.
+  // The block: the bounding box of the nodes.
   Point3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
   for (const auto& p : r.mesh.nodes) {
     for (std::size_t k = 0; k < 3; ++k) { lo[k] = std::min(lo[k], p[k]); hi[k] = std::max(hi[k], p[k]); }

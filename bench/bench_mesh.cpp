@@ -7,7 +7,8 @@
 //        with L);
 //   tet: TetGen on a 256 x 256 x 64 spruce ROI (0.47 x 0.47 x 15 µm, binned
 //        4 and subdivided 8 to near-cubic voxels), with its quality figures;
-//   octree: the same ROI, element count against the uniform hex mesh.
+//   octree: the same ROI binned 4 and binned 2, element count against the
+//        uniform hex mesh at the same resolution.
 // Usage: bench_mesh [hex|tet|octree|all] [output dir, default /tmp]
 #include <sys/resource.h>
 
@@ -86,16 +87,16 @@ int bench_hex(const std::filesystem::path& dir) {
   return 0;
 }
 
-mesh::LabelGrid spruce_roi() {
+mesh::LabelGrid spruce_roi(int bin = 4, int subdivide = 8) {
   auto specimen = sim::make_specimen(sim::Species::kSpruce, 1);
   const auto g = sim::centred_grid(256, 256, 64, 0.47, 0.47, 15);
   mesh::LabelGrid fine(256, 256, 64, mesh::VoxelSize{0.47, 0.47, 15});
   fine.labels = sim::sample_labels(*specimen, g);
   mesh::BinCounts counts;
-  mesh::LabelGrid grid = mesh::resample(fine, 4, 8, mesh::BinRule::kPreserve, counts);
-  std::printf("ROI 256 x 256 x 64 at 0.47/15 µm, solid %.3f; binned 4, subdivided 8: %d x %d x %d at %.3f µm, "
+  mesh::LabelGrid grid = mesh::resample(fine, bin, subdivide, mesh::BinRule::kPreserve, counts);
+  std::printf("ROI 256 x 256 x 64 at 0.47/15 µm, solid %.3f; binned %d, subdivided %d: %d x %d x %d at %.3f µm, "
               "binning changed %lu voxels (%.1f %%)\n",
-              fine.solid_fraction(), grid.nx, grid.ny, grid.nz, grid.voxel.x_um, static_cast<unsigned long>(counts.changed_voxels),
+              fine.solid_fraction(), bin, subdivide, grid.nx, grid.ny, grid.nz, grid.voxel.x_um, static_cast<unsigned long>(counts.changed_voxels),
               100.0 * static_cast<double>(counts.changed_voxels) / static_cast<double>(fine.labels.size()));
   return grid;
 }
@@ -128,8 +129,8 @@ int bench_tet() {
   return 0;
 }
 
-int bench_octree() {
-  mesh::LabelGrid grid = spruce_roi();
+int bench_octree(int bin, int subdivide) {
+  mesh::LabelGrid grid = spruce_roi(bin, subdivide);
   const auto t0 = Clock::now();
   mesh::OctreeReport r;
   auto m = mesh::octree_mesh(grid, mesh::OctreeOptions{}, &r);
@@ -154,6 +155,8 @@ int main(int argc, char** argv) {
   int rc = 0;
   if (what == "hex" || what == "all") rc |= bench_hex(dir);
   if (what == "tet" || what == "all") rc |= bench_tet();
-  if (what == "octree" || what == "all") rc |= bench_octree();
+  // The octree at the tet's resolution (1.88 µm) and at twice it (0.94 µm),
+  // where the walls are twice as many voxels thick.
+  if (what == "octree" || what == "all") rc |= bench_octree(4, 8) | bench_octree(2, 16);
   return rc;
 }

@@ -11,6 +11,7 @@
 
 #include "wood3d/base/file_util.h"
 #include "wood3d/daemon/process_command.h"
+#include "wood3d/mesh/components.h"
 #include "wood3d/mesh/export.h"
 #include "wood3d/mesh/hex_mesher.h"
 #include "wood3d/mesh/octree_mesher.h"
@@ -118,11 +119,15 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
     }
     region = Region{roi->x, roi->y, roi->width, roi->height};
   }
+  // One pass over the input: its solid voxels and its components
+  // (26-connected), so that the report says what binning did to them.
   std::uint64_t solid = 0;
   std::vector<std::uint8_t> slice;
+  mesh::ComponentCounter input_components(region.w, region.h, 26);
   for (int z = 0; z < v.depth(); ++z) {
     crop_slice(v, z, region, slice);
     solid += static_cast<std::uint64_t>(std::count(slice.begin(), slice.end(), std::uint8_t{1}));
+    input_components.push_layer(slice);
   }
   const auto voxels = static_cast<std::uint64_t>(region.w) * static_cast<std::uint64_t>(region.h) * static_cast<std::uint64_t>(v.depth());
   if (solid == 0) return invalid_argument(o.volume.string() + ": the volume (in the ROI) has no solid voxel: nothing to mesh");
@@ -184,6 +189,7 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
   mesh::BinCounts bin_counts;
   MeshSummary s;
   s.type = o.type;
+  s.components_input = input_components.count();
   std::optional<mesh::Mesh> whole;
 
   if (o.type == "hex") {
@@ -292,7 +298,9 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
 
   report["nodes"] = s.nodes;
   report["elements"] = s.elements;
-  report["components_before"] = s.components_before;
+  report["components_input"] = input_components.count();  // before binning
+  report["input_solid_volume_mm3"] = static_cast<double>(solid) * fine.x_um * fine.y_um * fine.z_um * 1e-9;
+  report["components_before"] = s.components_before;     // after binning, before the connection rule
   report["components_after"] = s.components_after;
   report["repaired_voxels"] = s.repaired_voxels;
   report["binning_changed_voxels"] = bin_counts.changed_voxels;

@@ -187,8 +187,8 @@ int main(int argc, char** argv) {
     wood3d::cli::MeshSummary done;
     const wood3d::Status s = wood3d::cli::run_mesh(mesh, &done);
     if (s.is_ok())
-      std::printf("%s mesh: %zu nodes, %zu elements, components %zu -> %zu, volume %.6g mm^3 (voxels %.6g), %.1f s; report %s\n",
-                  done.type.c_str(), done.nodes, done.elements, done.components_before, done.components_after,
+      std::printf("%s mesh: %zu nodes, %zu elements, components %zu -> %zu -> %zu (input, binned, mesh), volume %.6g mm^3 (voxels %.6g), %.1f s; report %s\n",
+                  done.type.c_str(), done.nodes, done.elements, done.components_input, done.components_before, done.components_after,
                   done.mesh_volume_mm3, done.voxel_volume_mm3, done.seconds, done.report.c_str());
     return report(s);
   }

@@ -75,9 +75,17 @@ print(f"info  Gibson-Ashby 2.31 (t/l)^3 = {ga:.5f} (t/l = {wall / edge:.4f}); "
 # --- spruce: every mesh type keeps the component count -------------------
 for mesh in ("hex", "tet", "octree"):
     report = load("spruce-" + mesh + ".inp.report.json")
-    check(report["components_before"] == report["components_after"],
-          f"spruce {mesh}: components {report['components_before']} -> {report['components_after']}, "
+    check(report["components_input"] == report["components_before"] == report["components_after"],
+          f"spruce {mesh}: components {report['components_input']} (input) -> {report['components_before']} "
+          f"(binned 2) -> {report['components_after']} (mesh), "
           f"{report['elements']} elements, repaired {report['repaired_voxels']} voxels")
+
+majority = load("spruce-bin8-majority.inp.report.json")
+preserve = load("spruce-bin8-preserve.inp.report.json")
+check(preserve["components_input"] == preserve["components_before"] == 1 and majority["components_before"] > 1,
+      f"binning 8: preserve keeps {preserve['components_input']} -> {preserve['components_before']} component(s) "
+      f"({preserve['binning_kept_thin_walls']} blocks kept by the span rule, {preserve['binning_changed_voxels']} "
+      f"voxels changed); majority gives {majority['components_before']}")
 
 # --- independent reader: meshio sees the same counts and volume ----------
 try:

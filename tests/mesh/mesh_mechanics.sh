@@ -36,6 +36,9 @@ run phantom --specimen spruce --size 128,128,8 --voxel 0.47,0.47,15 --output spr
 for m in hex tet octree; do
   run mesh --volume spruce.nrrd --type $m --bin 2 --output spruce-$m.inp
 done
+# Coarse binning: a majority vote cuts a thin wall here, the preserving rule does not.
+run mesh --volume spruce.nrrd --type hex --bin 8 --bin-rule majority --output spruce-bin8-majority.inp
+run mesh --volume spruce.nrrd --type hex --bin 8 --bin-rule preserve --output spruce-bin8-preserve.inp
 
 # The same meshes in the other formats, for meshio and gmsh (check_mechanics.py).
 run mesh --volume hc.nrrd --type hex --output hex.msh

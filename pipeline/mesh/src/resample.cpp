@@ -10,7 +10,8 @@ namespace {
 // Whether the solid pixels of the block [x0,x1) x [y0,y1) connect its left
 // side to its right side, or its top to its bottom (4-connected flood fill
 // inside the block; blocks are small, at most 16 x 16 in practice).
-bool solid_spans_block(std::span<const std::uint8_t> s, int nx, int x0, int x1, int y0, int y1) {
+// Bit 1: left to right; bit 2: top to bottom.
+int solid_spans_block(std::span<const std::uint8_t> s, int nx, int x0, int x1, int y0, int y1) {
   const int w = x1 - x0, h = y1 - y0;
   std::vector<std::uint8_t> seen(static_cast<std::size_t>(w * h), 0);
   std::vector<int> stack;
@@ -37,7 +38,7 @@ bool solid_spans_block(std::span<const std::uint8_t> s, int nx, int x0, int x1, 
     }
     return false;
   };
-  return flood(true) || flood(false);
+  return (flood(true) ? 1 : 0) | (flood(false) ? 2 : 0);
 }
 
 }  // namespace
@@ -47,6 +48,11 @@ std::vector<std::uint8_t> bin_slice(std::span<const std::uint8_t> s, int nx, int
   if (factor <= 1) return {s.begin(), s.end()};
   const int bx = (nx + factor - 1) / factor, by = (ny + factor - 1) / factor;
   std::vector<std::uint8_t> out(static_cast<std::size_t>(bx) * static_cast<std::size_t>(by), 0);
+  std::vector<int> solid_in(out.size(), 0), total_in(out.size(), 0);
+  auto at = [&](int i, int j) { return static_cast<std::size_t>(j) * static_cast<std::size_t>(bx) + static_cast<std::size_t>(i); };
+  // 1. The vote. Half-solid blocks alternate in a checkerboard: always
+  //    calling them solid would thicken every wall that crosses blocks at
+  //    their middle (+9 % of solid volume on spruce binned 2).
   for (int j = 0; j < by; ++j) {
     const int y0 = j * factor, y1 = std::min(ny, y0 + factor);
     for (int i = 0; i < bx; ++i) {
@@ -57,14 +63,34 @@ std::vector<std::uint8_t> bin_slice(std::span<const std::uint8_t> s, int nx, int
         for (int x = x0; x < x1; ++x) solid += row[x] != 0;
       }
       const int total = (x1 - x0) * (y1 - y0);
-      bool label = 2 * solid >= total;
-      if (!label && rule == BinRule::kPreserve && solid > 0 && solid_spans_block(s, nx, x0, x1, y0, y1)) {
-        label = true;
-        ++counts.kept_by_span;
-      }
-      out[static_cast<std::size_t>(j) * static_cast<std::size_t>(bx) + static_cast<std::size_t>(i)] = label ? 1 : 0;
-      counts.changed_voxels += static_cast<std::uint64_t>(label ? total - solid : solid);
+      solid_in[at(i, j)] = solid;
+      total_in[at(i, j)] = total;
+      out[at(i, j)] = (2 * solid > total || (2 * solid == total && ((i + j) & 1) == 0)) ? 1 : 0;
     }
+  }
+  // 2. Thin walls: a block the vote left void stays solid when a wall
+  //    crosses it and no solid block beside the wall carries it already
+  //    (for a wall crossing left to right, the blocks above and below). So
+  //    the edge of a thick wall does not grow; a one-pixel wall survives.
+  if (rule == BinRule::kPreserve) {
+    const std::vector<std::uint8_t> vote = out;
+    auto voted = [&](int i, int j) { return i >= 0 && j >= 0 && i < bx && j < by && vote[at(i, j)] != 0; };
+    for (int j = 0; j < by; ++j) {
+      for (int i = 0; i < bx; ++i) {
+        if (vote[at(i, j)] != 0 || solid_in[at(i, j)] == 0) continue;
+        const int x0 = i * factor, y0 = j * factor;
+        const int spans = solid_spans_block(s, nx, x0, std::min(nx, x0 + factor), y0, std::min(ny, y0 + factor));
+        const bool across_x = (spans & 1) != 0 && !voted(i, j - 1) && !voted(i, j + 1);
+        const bool across_y = (spans & 2) != 0 && !voted(i - 1, j) && !voted(i + 1, j);
+        if (across_x || across_y) {
+          out[at(i, j)] = 1;
+          ++counts.kept_by_span;
+        }
+      }
+    }
+  }
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    counts.changed_voxels += static_cast<std::uint64_t>(out[k] != 0 ? total_in[k] - solid_in[k] : solid_in[k]);
   }
   return out;
 }

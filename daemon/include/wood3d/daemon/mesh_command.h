@@ -40,7 +40,9 @@ struct MeshOptions {
 struct MeshSummary {
   std::string type;
   std::size_t nodes = 0, elements = 0;
-  std::size_t components_before = 0, components_after = 0;
+  std::size_t components_input = 0;   // of the volume as read (26-connected), before binning
+  std::size_t components_before = 0;  // after binning, before the connection rule (26-connected)
+  std::size_t components_after = 0;   // of the mesh (elements sharing a node)
   std::uint64_t repaired_voxels = 0;
   double voxel_volume_mm3 = 0.0, mesh_volume_mm3 = 0.0;
   double seconds = 0.0;

@@ -9,9 +9,11 @@
 //
 // Binning must not break thin walls: a wall one or two pixels thick covers
 // less than half of a 4 x 4 block and would vanish under a majority vote,
-// cutting the lattice into pieces. The `kPreserve` rule keeps a block solid
-// when its solid pixels cross it from one side to the opposite side, which
-// is what a wall passing through does; isolated specks still go.
+// cutting the lattice into pieces. The `kPreserve` rule keeps such a block
+// solid when its solid pixels cross it from one side to the opposite side
+// (a wall passing through) and no block beside it along the wall is solid
+// already (which would carry the wall: the edge of a thick wall does not
+// grow by half a block); isolated specks still go.
 
 #include <cstdint>
 #include <span>
@@ -22,7 +24,7 @@
 namespace wood3d::mesh {
 
 enum class BinRule : std::uint8_t {
-  kMajority,  // solid when at least half of the block is solid
+  kMajority,  // solid when more than half of the block is solid (exactly half: a checkerboard decides)
   kPreserve,  // majority, or solid pixels spanning the block (thin walls survive)
 };
 

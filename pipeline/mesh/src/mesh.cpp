@@ -79,8 +79,6 @@ Status replay(const Mesh& mesh, MeshSink& sink) {
   return sink.finish();
 }
 
-namespace {
-
 double tet_volume(const Point3& a, const Point3& b, const Point3& c, const Point3& d) {
   const double ux = b[0] - a[0], uy = b[1] - a[1], uz = b[2] - a[2];
   const double vx = c[0] - a[0], vy = c[1] - a[1], vz = c[2] - a[2];
@@ -88,7 +86,6 @@ double tet_volume(const Point3& a, const Point3& b, const Point3& c, const Point
   return (ux * (vy * wz - vz * wy) - uy * (vx * wz - vz * wx) + uz * (vx * wy - vy * wx)) / 6.0;
 }
 
-}  // namespace
 
 double element_volume(const Mesh& mesh, std::size_t e) {
   const auto el = mesh.element(e);

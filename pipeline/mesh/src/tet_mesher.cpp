@@ -211,15 +211,9 @@ Result<Mesh> tet_mesh(LabelGrid& grid, const TetOptions& options, TetReport* rep
   for (std::size_t t = 0; t + 3 < tg->tets.size(); t += 4) {
     NodeId ids[4];
     for (std::size_t k = 0; k < 4; ++k) ids[k] = static_cast<NodeId>(tg->tets[t + k]) + 1;
-    // TetGen orients its tetrahedra negatively for the Abaqus convention
-    // in some versions: enforce positive volume.
-    const auto& a = m.nodes[static_cast<std::size_t>(ids[0] - 1)];
-    const auto& b = m.nodes[static_cast<std::size_t>(ids[1] - 1)];
-    const auto& c = m.nodes[static_cast<std::size_t>(ids[2] - 1)];
-    const auto& d = m.nodes[static_cast<std::size_t>(ids[3] - 1)];
-    const double v = ((b[0] - a[0]) * ((c[1] - a[1]) * (d[2] - a[2]) - (c[2] - a[2]) * (d[1] - a[1])) -
-                      (b[1] - a[1]) * ((c[0] - a[0]) * (d[2] - a[2]) - (c[2] - a[2]) * (d[0] - a[0])) +
-                      (b[2] - a[2]) * ((c[0] - a[0]) * (d[1] - a[1]) - (c[1] - a[1]) * (d[0] - a[0])));
+    // Whatever orientation TetGen gives, the solvers want positive volume.
+    const double v = tet_volume(m.nodes[static_cast<std::size_t>(ids[0] - 1)], m.nodes[static_cast<std::size_t>(ids[1] - 1)],
+                                m.nodes[static_cast<std::size_t>(ids[2] - 1)], m.nodes[static_cast<std::size_t>(ids[3] - 1)]);
     if (v < 0) std::swap(ids[1], ids[2]);
     m.connectivity.insert(m.connectivity.end(), ids, ids + 4);
   }

@@ -111,6 +111,10 @@ class MeshBuilder final : public MeshSink {
 // Replays a whole mesh into a sink (how a Mesh reaches a streaming writer).
 Status replay(const Mesh& mesh, MeshSink& sink);
 
+// Signed volume of the tetrahedron abcd: positive when d lies on the side
+// of abc that a, b, c turn counter-clockwise about (Abaqus's order).
+double tet_volume(const Point3& a, const Point3& b, const Point3& c, const Point3& d);
+
 // Signed volume of one element in mm^3 (positive for correct node order).
 double element_volume(const Mesh& mesh, std::size_t e);
 // Connected pieces of a mesh: elements are joined when they share a node.

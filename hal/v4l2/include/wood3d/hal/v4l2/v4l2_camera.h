@@ -3,8 +3,8 @@
 // A V4L2 capture device (a UVC microscope camera, or vivid) held at fixed
 // settings, through raw ioctls and mmap streaming.
 //
-// configure(): the format (RGB24 preferred, else YUYV, at the requested
-// size exactly), then the controls: exposure_auto = manual,
+// configure(): the format (RGB24 preferred, else YUYV, else MJPEG, at the
+// requested size exactly), then the controls: exposure_auto = manual,
 // exposure_absolute in 100 µs units, autogain = 0, gain, gamma, saturation
 // (relative to the control's default as 1.0), brightness (percent of its
 // range), white_balance_temperature_auto = 0; each control read back after

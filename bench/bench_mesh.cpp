@@ -8,8 +8,9 @@
 //   tet: TetGen on a 256 x 256 x 64 spruce ROI (0.47 x 0.47 x 15 µm, binned
 //        4 and subdivided 8 to near-cubic voxels), with its quality figures;
 //   octree: the same ROI binned 4 and binned 2, element count against the
-//        uniform hex mesh at the same resolution.
-// Usage: bench_mesh [hex|tet|octree|all] [output dir, default /tmp]
+//        uniform hex mesh at the same resolution, face- and fully balanced;
+//   octree-fine: the same ROI at its own 0.47 µm pixel (134 M voxels).
+// Usage: bench_mesh [hex|tet|octree|octree-fine|all] [output dir, default /tmp]
 #include <sys/resource.h>
 
 #include <chrono>
@@ -129,20 +130,21 @@ int bench_tet() {
   return 0;
 }
 
-int bench_octree(int bin, int subdivide) {
+int bench_octree(int bin, int subdivide, mesh::OctreeBalance balance) {
   mesh::LabelGrid grid = spruce_roi(bin, subdivide);
   const auto t0 = Clock::now();
   mesh::OctreeReport r;
-  auto m = mesh::octree_mesh(grid, mesh::OctreeOptions{}, &r);
+  auto m = mesh::octree_mesh(grid, mesh::OctreeOptions{.balance = balance}, &r);
   const double t = seconds_since(t0);
   if (!m.is_ok()) { std::fprintf(stderr, "%s\n", m.status().to_string().c_str()); return 1; }
-  std::printf("octree: %zu elements vs %lu uniform hexahedra (%.2fx fewer), %zu hanging nodes, components %zu -> %zu, %.1f s\n",
-              m->element_count(), static_cast<unsigned long>(r.uniform_elements),
+  std::printf("octree (%s balance): %zu elements vs %lu uniform hexahedra (%.2fx fewer), %zu hanging nodes, components %zu -> %zu, %.1f s\n",
+              balance == mesh::OctreeBalance::kFace ? "face" : "full", m->element_count(),
+              static_cast<unsigned long>(r.uniform_elements),
               static_cast<double>(r.uniform_elements) / static_cast<double>(m->element_count()), r.hanging_nodes,
               r.components_before, r.components_after, t);
   std::printf("  leaves per level:");
   for (int L = 0; L <= 4; ++L) std::printf(" %lu", static_cast<unsigned long>(r.leaves_per_level[L]));
-  std::printf("\n");
+  std::printf("; grid offset %d %d %d voxels\n", r.offset[0], r.offset[1], r.offset[2]);
   return 0;
 }
 
@@ -155,8 +157,13 @@ int main(int argc, char** argv) {
   int rc = 0;
   if (what == "hex" || what == "all") rc |= bench_hex(dir);
   if (what == "tet" || what == "all") rc |= bench_tet();
-  // The octree at the tet's resolution (1.88 µm) and at twice it (0.94 µm),
-  // where the walls are twice as many voxels thick.
-  if (what == "octree" || what == "all") rc |= bench_octree(4, 8) | bench_octree(2, 16);
+  // The octree at the tet's resolution (1.88 µm), at twice it (0.94 µm),
+  // where the walls are twice as many voxels thick, and at the volume's own
+  // pixel (0.47 µm, 134 M voxels: "octree-fine", not in "all").
+  using mesh::OctreeBalance;
+  if (what == "octree" || what == "all") {
+    for (OctreeBalance b : {OctreeBalance::kFace, OctreeBalance::kFull}) rc |= bench_octree(4, 8, b) | bench_octree(2, 16, b);
+  }
+  if (what == "octree-fine") rc |= bench_octree(1, 32, OctreeBalance::kFace);
   return rc;
 }

@@ -50,6 +50,8 @@ Status run_analyze(const AnalyzeOptions& o, mesh::AnalysisResult* out) {
   j["reaction_n"] = r->reaction_n;
   j["apparent_modulus_mpa"] = r->apparent_modulus_mpa;
   j["relative_modulus"] = r->relative_modulus;
+  j["strain_energy_mj"] = r->strain_energy_mj;
+  j["energy_modulus_mpa"] = r->energy_modulus_mpa;
   j["solver_seconds"] = r->solver_seconds;
   j["solver_warnings"] = r->solver_warnings;
   if (Status s = write_file_atomically(dir / "result.json", j.dump(2) + "\n"); !s) return s;

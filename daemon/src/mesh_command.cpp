@@ -95,6 +95,7 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
   }
   auto format = mesh::parse_format(format_name);
   if (!format.is_ok()) return format.status().with_context("--format");
+  if (o.refine < 1 || o.refine > 8) return invalid_argument("--refine " + std::to_string(o.refine) + ": expected 1 to 8");
   if (o.bin < 1 || o.bin > 64) return invalid_argument("--bin " + std::to_string(o.bin) + ": expected 1 to 64");
   if (o.subdivide < 0 || o.subdivide > 256) return invalid_argument("--subdivide " + std::to_string(o.subdivide) + ": expected 0 (auto) to 256");
   mesh::BinRule rule;
@@ -103,6 +104,10 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
   else return invalid_argument("--bin-rule '" + o.bin_rule + "': expected preserve or majority");
   if (o.lumen && o.type != "hex") return invalid_argument("--lumen: only the hex mesh has a lumen material");
   if (o.quadratic && o.type != "tet") return invalid_argument("--quadratic: only for --type tet");
+  if (o.surface_level < -1 || o.surface_level > 15) {
+    return invalid_argument("--surface-level " + std::to_string(o.surface_level) + ": expected -1 (no limit) to 15");
+  }
+  if (o.balance != "face" && o.balance != "full") return invalid_argument("--balance '" + o.balance + "': expected face or full");
   if (fs::exists(o.output) && !o.force) return failed_precondition(o.output.string() + " exists: use --force to replace it");
 
   // ---- the volume ----------------------------------------------------------
@@ -138,9 +143,10 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
   if (Status s = mesh::check_voxel_size(fine); !s) return s.with_context(o.volume.string());
   const double binned_x = fine.x_um * o.bin;
   const int subdivide = o.subdivide > 0 ? o.subdivide : std::max(1, static_cast<int>(std::lround(fine.z_um / binned_x)));
-  const mesh::VoxelSize voxel{fine.x_um * o.bin, fine.y_um * o.bin, fine.z_um / subdivide};
-  const int bx = (region.w + o.bin - 1) / o.bin, by = (region.h + o.bin - 1) / o.bin;
-  const int bz = v.depth() * subdivide;
+  const int n = o.refine;
+  const mesh::VoxelSize voxel{fine.x_um * o.bin / n, fine.y_um * o.bin / n, fine.z_um / subdivide / n};
+  const int bx = (region.w + o.bin - 1) / o.bin * n, by = (region.h + o.bin - 1) / o.bin * n;
+  const int bz = v.depth() * subdivide * n;
 
   // ---- memory estimate: refuse before allocating ---------------------------
   const double fraction = static_cast<double>(solid) / static_cast<double>(voxels);
@@ -174,6 +180,7 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
   prov.add("roi_voxels", std::to_string(region.x) + "," + std::to_string(region.y) + "," + std::to_string(region.w) + "," + std::to_string(region.h));
   prov.add("bin", std::to_string(o.bin) + " (" + o.bin_rule + ")");
   prov.add("subdivide", std::to_string(subdivide));
+  if (n > 1) prov.add("refine", std::to_string(n) + " (elements per voxel edge)");
   prov.add("voxel_um", fmt(voxel.x_um) + "," + fmt(voxel.y_um) + "," + fmt(voxel.z_um));
   prov.add("mesher", o.type);
   prov.add("connection_rule", "connect (edge/corner contacts filled, docs/meshes.md)");
@@ -206,8 +213,9 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
     for (int z = 0; z < v.depth(); ++z) {
       crop_slice(v, z, region, slice);
       const auto binned = mesh::bin_slice(slice, region.w, region.h, o.bin, rule, bin_counts);
-      for (int k = 0; k < subdivide; ++k) {
-        if (Status st = pipe.push_layer(binned); !st) return st;
+      const auto layer = n > 1 ? mesh::refine_slice(binned, bx / n, by / n, n) : binned;
+      for (int k = 0; k < subdivide * n; ++k) {
+        if (Status st = pipe.push_layer(layer); !st) return st;
       }
     }
     auto r = pipe.finish();
@@ -232,7 +240,7 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
       crop_slice(v, z, region, slice);
       std::copy(slice.begin(), slice.end(), fine_grid.slice(z).begin());
     }
-    mesh::LabelGrid grid = mesh::resample(fine_grid, o.bin, subdivide, rule, bin_counts);
+    mesh::LabelGrid grid = mesh::refine(mesh::resample(fine_grid, o.bin, subdivide, rule, bin_counts), n);
     fine_grid = {};
     if (o.type == "tet") {
       // TetGen makes about 5.5 tetrahedra per boundary face of a voxel
@@ -259,7 +267,11 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
       report["boundary_quads"] = tr.boundary_quads;
     } else {
       mesh::OctreeReport orp;
-      auto m = mesh::octree_mesh(grid, mesh::OctreeOptions{.max_level = o.max_level}, &orp);
+      const mesh::OctreeOptions octree{
+          .max_level = o.max_level,
+          .surface_level = o.surface_level < 0 ? 15 : o.surface_level,
+          .balance = o.balance == "full" ? mesh::OctreeBalance::kFull : mesh::OctreeBalance::kFace};
+      auto m = mesh::octree_mesh(grid, octree, &orp);
       if (!m.is_ok()) return m.status();
       whole = std::move(*m);
       s.components_before = orp.components_before;
@@ -272,6 +284,9 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
       json levels = json::array();
       for (int L = 0; L <= o.max_level; ++L) levels.push_back(orp.leaves_per_level[L]);
       report["leaves_per_level"] = levels;
+      report["balance"] = o.balance;
+      report["surface_level"] = o.surface_level;
+      report["grid_offset_voxels"] = json::array({orp.offset[0], orp.offset[1], orp.offset[2]});
     }
     s.nodes = whole->nodes.size();
     s.elements = whole->element_count();

@@ -98,10 +98,17 @@ int main(int argc, char** argv) {
   mesh_cmd->add_option("--bin", mesh.bin, "In-plane binning factor")->capture_default_str();
   mesh_cmd->add_option("--bin-rule", mesh.bin_rule, "preserve (thin walls survive) | majority")->capture_default_str();
   mesh_cmd->add_option("--subdivide", mesh.subdivide, "Layers per section (0: nearest to cubic voxels)")->capture_default_str();
+  mesh_cmd->add_option("--refine", mesh.refine, "Elements per voxel edge: the same solid, a finer mesh (convergence)")
+      ->capture_default_str();
   mesh_cmd->add_flag("--lumen", mesh.lumen, "hex: mesh the lumen too, as material LUMEN");
   mesh_cmd->add_flag("--quadratic", mesh.quadratic, "tet: 10-node tetrahedra");
   mesh_cmd->add_option("--max-edge", mesh.max_edge_um, "tet: largest edge wanted, um (0: no bound)")->capture_default_str();
   mesh_cmd->add_option("--max-level", mesh.max_level, "octree: coarsest leaf is 2^L voxels")->capture_default_str();
+  mesh_cmd->add_option("--surface-level", mesh.surface_level,
+                       "octree: leaves at the solid's surface at most 2^L voxels (-1: no limit; 0: fine surface for bending)")
+      ->capture_default_str();
+  mesh_cmd->add_option("--balance", mesh.balance, "octree: 2:1 across faces (face) or across faces, edges and corners (full)")
+      ->capture_default_str();
   mesh_cmd->add_flag("--c3d8i", mesh.incompatible_modes, "inp: hexahedra as C3D8I (no shear locking in bending)");
   mesh_cmd->add_flag("--orientation", mesh.orientation, "write *ORIENTATION: L along the stack, R and T in the plane");
   mesh_cmd->add_option("--max-memory", mesh.max_memory_gib, "GiB; refuse meshes estimated above (0: 3/4 of available)");

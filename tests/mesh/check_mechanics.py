@@ -72,6 +72,24 @@ check(diff <= 0.05, f"in plane (hex C3D8I, 16 x 8 periods): E_x/E_s = {ex:.5f}, 
 print(f"info  Gibson-Ashby 2.31 (t/l)^3 = {ga:.5f} (t/l = {wall / edge:.4f}); "
       f"E_x/GA = {ex / ga:.3f}, E_y/GA = {ey / ga:.3f}")
 
+# --- the octree in bending: never softer than the uniform mesh it coarsens --
+for t in ("x", "y"):
+    e_hex = load(f"small-hex-{t}/result.json")["relative_modulus"]
+    e_oct = load(f"small-octree-{t}/result.json")["relative_modulus"]
+    check(e_oct >= e_hex * (1 - 1e-6),
+          f"honeycomb 4 x 2 periods, C3D8, E_{t}/E_s: octree {e_oct:.5f} >= hex {e_hex:.5f} "
+          f"({100 * (e_oct - e_hex) / e_hex:+.1f} %: coarse leaves at the surface stiffen bending)")
+
+# --- every analysis: the reaction does the work the strain energy stores --
+for entry in sorted(os.listdir(work)):
+    path = os.path.join(work, entry, "result.json")
+    if not os.path.isfile(path):
+        continue
+    r = load(path)
+    e_f, e_u = r["apparent_modulus_mpa"], r["energy_modulus_mpa"]
+    check(abs(e_f - e_u) <= 1e-4 * abs(e_f),
+          f"{entry}: modulus from the reaction {e_f:.6g} MPa, from the strain energy {e_u:.6g} MPa")
+
 # --- spruce: every mesh type keeps the component count -------------------
 for mesh in ("hex", "tet", "octree"):
     report = load("spruce-" + mesh + ".inp.report.json")

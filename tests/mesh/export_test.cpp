@@ -19,6 +19,7 @@
 #include "mesh_fixtures.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/mesh/export.h"
+#include "wood3d/mesh/inp_reader.h"
 
 namespace wood3d::mesh {
 namespace {
@@ -407,6 +408,35 @@ TEST_F(ExportTest, StreamTieNamingAFutureNodeIsRefused) {
   ASSERT_TRUE((*sink)->add_nodes(std::vector<Point3>(2)));
   const std::vector<NodeTie> ties = {{1, {{2, 0.5}, {3, 0.5}}}};
   EXPECT_FALSE((*sink)->add_ties(ties).is_ok());
+}
+
+}  // namespace
+}  // namespace wood3d::mesh
+
+namespace wood3d::mesh {
+namespace {
+
+// The analysis takes the octree's ties back from the .inp to share each tied
+// node's force out to the corners it hangs on: every equation, every term.
+TEST_F(ExportTest, InpEquationsReadBackWithTheirWeights) {
+  const Mesh m = tied_hexes();
+  ASSERT_FALSE(m.ties.empty());
+  ASSERT_TRUE(write_mesh(m, Format::kInp, dir_ / "tied.inp"));
+  auto back = read_inp(dir_ / "tied.inp");
+  ASSERT_TRUE(back.is_ok()) << back.status().to_string();
+  ASSERT_EQ(back->equations.size(), 3 * m.ties.size());
+  for (std::size_t e = 0; e < back->equations.size(); ++e) {
+    const NodeTie& tie = m.ties[e / 3];
+    const auto& terms = back->equations[e].terms;
+    ASSERT_EQ(terms.size(), tie.independents.size() + 1);
+    const int dof = static_cast<int>(e % 3) + 1;
+    EXPECT_EQ(back->file_node_ids[static_cast<std::size_t>(terms[0].node - 1)], tie.dependent);
+    for (std::size_t t = 0; t < terms.size(); ++t) EXPECT_EQ(terms[t].dof, dof);
+    for (std::size_t t = 1; t < terms.size(); ++t) {
+      EXPECT_EQ(back->file_node_ids[static_cast<std::size_t>(terms[t].node - 1)], tie.independents[t - 1].first);
+      EXPECT_NEAR(-terms[t].coefficient / terms[0].coefficient, tie.independents[t - 1].second, 1e-12);
+    }
+  }
 }
 
 }  // namespace

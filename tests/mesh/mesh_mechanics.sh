@@ -30,6 +30,15 @@ run mesh --volume plane.nrrd --type hex --c3d8i --output plane.inp
 run analyze --mesh plane.inp --test compression-x --E 10000 --nu 0.3 --output plane-x
 run analyze --mesh plane.inp --test compression-y --E 10000 --nu 0.3 --output plane-y
 [[ -s plane-x/displacement.vtu ]] || { echo "FAIL: no displacement.vtu"; exit 1; }
+# The octree's ties in bending: on the same voxels its displacement space is
+# a subspace of the uniform mesh's (coarse leaves tied to their corners), so
+# it can only be as stiff or stiffer; softer would mean a lost force or tie.
+run phantom --specimen honeycomb --size 160,139,2 --voxel 1,0.996864,1 --output small.nrrd
+run mesh --volume small.nrrd --type hex --output small-hex.inp
+run mesh --volume small.nrrd --type octree --output small-octree.inp
+for m in hex octree; do
+  for t in x y; do run analyze --mesh small-$m.inp --test compression-$t --E 10000 --nu 0.3 --output small-$m-$t; done
+done
 
 # Spruce: 128 x 128 pixels x 8 sections at 0.47 x 0.47 x 15 um, binned 2.
 run phantom --specimen spruce --size 128,128,8 --voxel 0.47,0.47,15 --output spruce.nrrd

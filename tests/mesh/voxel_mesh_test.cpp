@@ -162,6 +162,27 @@ Mesh hex_mesh_of(const LabelGrid& g, HexOptions options = {}) {
   return m;
 }
 
+// Refinement keeps the solid and multiplies the elements: the same volume
+// and components, n^3 hexahedra per voxel, every fine voxel its parent's label.
+TEST(Resample, RefinementSplitsEveryVoxelAndKeepsTheSolid) {
+  LabelGrid g(5, 4, 3, VoxelSize{1, 2, 3});
+  std::mt19937 rng(7);
+  for (auto& v : g.labels) v = static_cast<std::uint8_t>(rng() % 2);
+  make_well_composed(g);
+  const LabelGrid r = refine(g, 3);
+  ASSERT_EQ(r.nx, 15);
+  ASSERT_EQ(r.ny, 12);
+  ASSERT_EQ(r.nz, 9);
+  EXPECT_DOUBLE_EQ(r.voxel.y_um, 2.0 / 3);
+  for (int z = 0; z < r.nz; ++z)
+    for (int y = 0; y < r.ny; ++y)
+      for (int x = 0; x < r.nx; ++x) ASSERT_EQ(r.at(x, y, z), g.at(x / 3, y / 3, z / 3)) << x << "," << y << "," << z;
+  const Mesh coarse = hex_mesh_of(g), fine = hex_mesh_of(r);
+  EXPECT_EQ(fine.element_count(), 27 * coarse.element_count());
+  EXPECT_NEAR(mesh_volume(fine), mesh_volume(coarse), 1e-12 * mesh_volume(coarse));
+  EXPECT_EQ(element_components(fine), element_components(coarse));
+}
+
 TEST(HexMesher, SolidBlockSharesEveryNode) {
   LabelGrid g(2, 2, 2, VoxelSize{10, 10, 20});
   std::fill(g.labels.begin(), g.labels.end(), 1);

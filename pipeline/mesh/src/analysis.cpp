@@ -13,6 +13,7 @@
 #include <numeric>
 #include <sstream>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "wood3d/base/file_util.h"
 #include "wood3d/mesh/inp_reader.h"
@@ -87,14 +88,10 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
   // motion follows the corners they hang on, which are on the same face.
   std::vector<std::uint8_t> dependent(r.nodes + 1, 0);
   for (NodeId n : contents->dependent_nodes) dependent[static_cast<std::size_t>(n)] = 1;
-  // The reaction is summed over every node of the loaded face, tied ones
-  // included: ccx reports a node's own internal force as RF, and the force
-  // a tied node takes reaches the corners only through the equation.
-  std::vector<std::int64_t> min_set[3], loaded, loaded_all;
+  std::vector<std::int64_t> min_set[3], loaded;
   for (std::size_t i = 0; i < r.nodes; ++i) {
     const auto& p = r.mesh.nodes[i];
     const std::int64_t id = contents->file_node_ids[i];
-    if (p[a] >= hi[a] - tol) loaded_all.push_back(id);
     if (dependent[i + 1] != 0) continue;
     for (std::size_t k = 0; k < 3; ++k) if (p[k] <= lo[k] + tol) min_set[k].push_back(id);
     if (p[a] >= hi[a] - tol) loaded.push_back(id);
@@ -143,10 +140,38 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
     };
     for (auto& set : min_set) drop(set);
     drop(loaded);
-    drop(loaded_all);
     r.loaded_nodes = loaded.size();
     if (loaded.empty()) return invalid_argument(mesh_inp.string() + ": no component reaches the loaded face and all three symmetry faces");
   }
+
+  // The reaction: ccx reports a node's own internal force as RF. A loaded
+  // node's reaction is its own plus the share, by the equation's weight, of
+  // every tied node that hangs on it (the equation passes that force on),
+  // wherever the tied node lies: a node one voxel inside the face, on the
+  // side of a coarse leaf that reaches the face, passes half its force on.
+  // (Summing only the face's nodes read the octree's in-plane moduli 15 %
+  // low on the honeycomb; the uniaxial z test was exact either way, as its
+  // inner nodes carry no force.)
+  std::unordered_map<std::int64_t, double> reaction_share;  // file id -> weight
+  {
+    const std::unordered_set<std::int64_t> loaded_ids(loaded.begin(), loaded.end());
+    for (std::int64_t id : loaded) reaction_share[id] = 1.0;
+    const int dof = static_cast<int>(a) + 1;
+    for (const InpEquation& eq : contents->equations) {
+      const auto& dep = eq.terms.front();
+      if (dep.dof != dof) continue;
+      double share = 0.0;
+      for (std::size_t t = 1; t < eq.terms.size(); ++t) {
+        const auto& term = eq.terms[t];
+        const std::int64_t id = contents->file_node_ids[static_cast<std::size_t>(term.node - 1)];
+        if (term.dof == dof && loaded_ids.count(id) != 0) share += -term.coefficient / dep.coefficient;
+      }
+      if (share != 0.0) reaction_share[contents->file_node_ids[static_cast<std::size_t>(dep.node - 1)]] += share;
+    }
+  }
+  std::vector<std::int64_t> reacting;
+  for (const auto& [id, w] : reaction_share) reacting.push_back(id);
+  std::sort(reacting.begin(), reacting.end());
 
   std::error_code ec;
   fs::create_directories(work_dir, ec);
@@ -161,7 +186,7 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
   const char* names[3] = {"XMIN", "YMIN", "ZMIN"};
   for (std::size_t k = 0; k < 3; ++k) write_nset(deck, names[k], min_set[k]);
   write_nset(deck, "LOADED", loaded);
-  write_nset(deck, "LOADEDALL", loaded_all);
+  write_nset(deck, "REACTING", reacting);
   if (!floating.empty()) write_nset(deck, "FLOATING", floating);
   deck << "*MATERIAL, NAME=WOOD\n*ELASTIC\n" << o.modulus_mpa << ", " << o.poisson << "\n";
   if (has_lumen) {
@@ -173,8 +198,9 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
   for (std::size_t k = 0; k < 3; ++k) deck << names[k] << ", " << k + 1 << ", " << k + 1 << ", 0.\n";
   if (!floating.empty()) deck << "FLOATING, 1, 3, 0.\n";
   deck << "*STEP\n*STATIC" << (o.solver == "iterative" ? ", SOLVER=ITERATIVE CHOLESKY" : "") << "\n*BOUNDARY\nLOADED, " << a + 1 << ", " << a + 1 << ", " << -o.strain * r.length_mm << "\n"
-       << "*NODE PRINT, NSET=LOADEDALL, TOTALS=ONLY\nRF\n"
+       << "*NODE PRINT, NSET=REACTING\nRF\n"
        << "*NODE PRINT, NSET=NALL\nU\n"
+       << "*EL PRINT, ELSET=EALL, TOTALS=ONLY\nELSE\n"
        << "*END STEP\n";
   if (Status s = write_file_atomically(work_dir / "job.inp", deck.str()); !s) return s;
 
@@ -200,20 +226,29 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
   auto dat = read_file(work_dir / "job.dat");
   if (!dat.is_ok()) return dat.status();
   std::istringstream lines(*dat);
-  enum { kNone, kForce, kDisp } section = kNone;
-  bool have_force = false;
+  enum { kNone, kForce, kDisp, kEnergy } section = kNone;
+  bool have_energy = false;
+  std::size_t forces_read = 0;
+  double reaction = 0.0;
   std::vector<std::int64_t> order(contents->file_node_ids);
   std::unordered_map<std::int64_t, std::size_t> dense;
   for (std::size_t i = 0; i < order.size(); ++i) dense[order[i]] = i;
   r.displacement.assign(r.nodes, Point3{0, 0, 0});
   std::size_t displaced = 0;
   while (std::getline(lines, line)) {
-    if (line.find("total force") != std::string::npos) { section = kForce; continue; }
+    if (line.find("forces (fx,fy,fz)") != std::string::npos) { section = kForce; continue; }
     if (line.find("displacements") != std::string::npos) { section = kDisp; continue; }
+    if (line.find("total internal energy") != std::string::npos) { section = kEnergy; continue; }
     std::istringstream f(line);
     if (section == kForce) {
+      std::int64_t id = 0;
       double v[3];
-      if (f >> v[0] >> v[1] >> v[2]) { r.reaction_n = -v[a]; have_force = true; section = kNone; }
+      if (f >> id >> v[0] >> v[1] >> v[2]) {
+        const auto it = reaction_share.find(id);
+        if (it != reaction_share.end()) { reaction += -v[a] * it->second; ++forces_read; }
+      }
+    } else if (section == kEnergy) {
+      if (f >> r.strain_energy_mj) { have_energy = true; section = kNone; }
     } else if (section == kDisp) {
       std::int64_t id = 0;
       double u[3];
@@ -223,13 +258,27 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
       }
     }
   }
-  if (!have_force) return Status(ErrorCode::kCorrupt, (work_dir / "job.dat").string() + ": no reaction force total");
+  if (forces_read != reacting.size()) {
+    return Status(ErrorCode::kCorrupt, (work_dir / "job.dat").string() + ": forces for " + std::to_string(forces_read) +
+                                           " of " + std::to_string(reacting.size()) + " loaded and tied nodes");
+  }
+  if (!have_energy) return Status(ErrorCode::kCorrupt, (work_dir / "job.dat").string() + ": no total internal energy");
+  r.reaction_n = reaction;
   if (displaced != r.nodes) {
     return Status(ErrorCode::kCorrupt, (work_dir / "job.dat").string() + ": displacements for " + std::to_string(displaced) +
                                            " of " + std::to_string(r.nodes) + " nodes");
   }
   r.apparent_modulus_mpa = r.reaction_n / (r.area_mm2 * o.strain);
   r.relative_modulus = r.apparent_modulus_mpa / o.modulus_mpa;
+  // The same modulus from the work done: the loaded face moves by d against
+  // the reaction F, and F d / 2 is the strain energy U (linear, the other
+  // faces held by symmetry): E = 2 U / (strain^2 * volume of the box).
+  r.energy_modulus_mpa = 2.0 * r.strain_energy_mj / (o.strain * o.strain * r.length_mm * r.area_mm2);
+  const double mismatch = std::abs(r.energy_modulus_mpa - r.apparent_modulus_mpa) / std::abs(r.apparent_modulus_mpa);
+  if (!(mismatch <= 1e-3)) {
+    r.solver_warnings.push_back("wood3d: the reaction gives " + std::to_string(r.apparent_modulus_mpa) + " MPa but the strain energy " +
+                                std::to_string(r.energy_modulus_mpa) + " MPa: the reaction misses a force");
+  }
   return r;
 }
 

@@ -160,20 +160,31 @@ Result<InpContents> read_inp(const std::filesystem::path& path) {
         if (f.size() != 1 || !parse_number(f[0], equation_terms)) return error("*EQUATION: expected the number of terms");
         continue;
       }
-      // Terms come three fields each (node, dof, coefficient); the first is the dependent.
-      std::int64_t node = 0;
-      if (!f.empty() && parse_number(f[0], node)) {
-        const auto it = dense.find(node);
-        if (it == dense.end()) return error("*EQUATION names undefined node " + f[0]);
-        c.dependent_nodes.push_back(it->second);
-      }
-      const int here = static_cast<int>(f.size() / 3);
-      equation_terms -= here;
-      // Continuation lines hold more terms of the same equation.
-      while (equation_terms > 0 && std::getline(in, line)) {
+      // Terms come three fields each (node, dof, coefficient), on this line
+      // and continuation lines; the first is the dependent.
+      InpEquation eq;
+      std::vector<std::string> terms = f;
+      while (static_cast<int>(terms.size() / 3) < equation_terms && std::getline(in, line)) {
         ++line_no;
-        equation_terms -= static_cast<int>(fields(trim(line)).size() / 3);
+        const auto more = fields(trim(line));
+        terms.insert(terms.end(), more.begin(), more.end());
       }
+      if (static_cast<int>(terms.size()) != 3 * equation_terms) {
+        return error("*EQUATION: expected " + std::to_string(equation_terms) + " terms of node, dof, coefficient");
+      }
+      for (std::size_t t = 0; t < terms.size(); t += 3) {
+        std::int64_t node = 0, dof = 0;
+        double coefficient = 0;
+        if (!parse_number(terms[t], node) || !parse_number(terms[t + 1], dof) || !parse_number(terms[t + 2], coefficient)) {
+          return error("*EQUATION: unreadable term '" + terms[t] + ", " + terms[t + 1] + ", " + terms[t + 2] + "'");
+        }
+        const auto it = dense.find(node);
+        if (it == dense.end()) return error("*EQUATION names undefined node " + terms[t]);
+        eq.terms.push_back({it->second, static_cast<int>(dof), coefficient});
+      }
+      if (eq.terms.front().coefficient == 0.0) return error("*EQUATION: the dependent's coefficient is zero");
+      c.dependent_nodes.push_back(eq.terms.front().node);
+      c.equations.push_back(std::move(eq));
       equation_terms = -1;
     }
   }

@@ -108,4 +108,29 @@ LabelGrid resample(const LabelGrid& grid, int factor, int subdivide, BinRule rul
   return out;
 }
 
+std::vector<std::uint8_t> refine_slice(std::span<const std::uint8_t> slice, int nx, int ny, int n) {
+  const auto w = static_cast<std::size_t>(nx) * static_cast<std::size_t>(n);
+  std::vector<std::uint8_t> out(w * static_cast<std::size_t>(ny) * static_cast<std::size_t>(n));
+  for (int y = 0; y < ny; ++y) {
+    std::uint8_t* row = out.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(n) * w;
+    for (int x = 0; x < nx; ++x) {
+      std::fill_n(row + static_cast<std::size_t>(x) * static_cast<std::size_t>(n), n, slice[static_cast<std::size_t>(y) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(x)]);
+    }
+    for (int k = 1; k < n; ++k) std::copy_n(row, w, row + static_cast<std::size_t>(k) * w);
+  }
+  return out;
+}
+
+LabelGrid refine(const LabelGrid& grid, int n) {
+  n = std::max(1, n);
+  if (n == 1) return grid;
+  LabelGrid out(grid.nx * n, grid.ny * n, grid.nz * n,
+                VoxelSize{grid.voxel.x_um / n, grid.voxel.y_um / n, grid.voxel.z_um / n});
+  for (int z = 0; z < grid.nz; ++z) {
+    const auto fine = refine_slice(grid.slice(z), grid.nx, grid.ny, n);
+    for (int k = 0; k < n; ++k) std::copy(fine.begin(), fine.end(), out.slice(z * n + k).begin());
+  }
+  return out;
+}
+
 }  // namespace wood3d::mesh

@@ -29,7 +29,10 @@ struct MeshOptions {
   bool lumen = false;             // hex: lumen as a second material
   bool quadratic = false;         // tet: 10-node
   double max_edge_um = 0.0;       // tet: size bound (0: none)
+  int refine = 1;                 // elements per voxel edge (same solid, finer mesh)
   int max_level = 4;              // octree: coarsest leaf 2^max_level voxels
+  std::string balance = "face";   // octree: face | full (edges and corners too)
+  int surface_level = -1;         // octree: coarsest leaf at the surface (-1: no limit)
   bool incompatible_modes = false;  // hex/octree in .inp: C3D8I
   bool orientation = false;       // write *ORIENTATION (L along the stack)
   double max_memory_gib = 0.0;    // refuse meshes estimated above this; 0: 3/4 of available memory

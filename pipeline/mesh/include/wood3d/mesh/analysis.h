@@ -46,6 +46,8 @@ struct AnalysisResult {
   double length_mm = 0.0;
   double apparent_modulus_mpa = 0.0;
   double relative_modulus = 0.0;  // apparent / solid
+  double strain_energy_mj = 0.0;  // ccx's total internal energy, N mm
+  double energy_modulus_mpa = 0.0;  // 2 U / (strain^2 V): must equal the apparent modulus (a check of the reaction)
   std::size_t nodes = 0, elements = 0;
   std::size_t loaded_nodes = 0;
   std::size_t floating_components = 0;  // held fixed: no symmetry face holds them in every direction

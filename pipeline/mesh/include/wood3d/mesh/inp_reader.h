@@ -16,10 +16,17 @@
 
 namespace wood3d::mesh {
 
+// One linear constraint: sum of coefficient * u(node, dof) = 0.
+struct InpEquation {
+  struct Term { NodeId node; int dof; double coefficient; };
+  std::vector<Term> terms;  // the first is the dependent (dense ids)
+};
+
 struct InpContents {
   Mesh mesh;                              // ids renumbered densely in file order
   std::vector<std::string> element_sets;  // names seen in ELSET= or *ELSET
   std::vector<NodeId> dependent_nodes;    // first node of every *EQUATION (dense ids)
+  std::vector<InpEquation> equations;     // every *EQUATION, in file order
   std::vector<std::int64_t> file_node_ids;  // dense id -> id in the file
 };
 

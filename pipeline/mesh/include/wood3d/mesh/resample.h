@@ -42,4 +42,10 @@ std::vector<std::uint8_t> bin_slice(std::span<const std::uint8_t> slice, int nx,
 // `subdivide` times along the stack; voxel sizes follow.
 LabelGrid resample(const LabelGrid& grid, int factor, int subdivide, BinRule rule, BinCounts& counts);
 
+// Refinement: every voxel split into n x n x n (a slice: n x n in the
+// plane). The same solid, n times finer elements: how a mesh is checked for
+// convergence (walls that bend need several elements through them).
+std::vector<std::uint8_t> refine_slice(std::span<const std::uint8_t> slice, int nx, int ny, int n);
+LabelGrid refine(const LabelGrid& grid, int n);
+
 }  // namespace wood3d::mesh

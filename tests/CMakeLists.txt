@@ -99,6 +99,7 @@ wood3d_test(mesher_tests
     mesh/voxel_mesh_test.cpp
     mesh/tet_mesh_test.cpp
     mesh/octree_mesh_test.cpp
+    mesh/smoothing_test.cpp
   LIBS wood3d_mesh)
 
 wood3d_test(mesh_tests

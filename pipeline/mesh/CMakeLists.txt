@@ -13,6 +13,8 @@ add_library(wood3d_mesh
   src/tetgen_adapter.cpp
   src/tet_mesher.cpp
   src/octree_mesher.cpp
+  src/hex_boundary.cpp
+  src/smoothing.cpp
   # -- files and quality
   src/export.cpp
   src/inp_writer.cpp

@@ -30,6 +30,8 @@ double norm(const Vec& a) { return std::sqrt(dot(a, a)); }
 constexpr int kHexCorner[8][3] = {{1, 3, 4}, {2, 0, 5}, {3, 1, 6}, {0, 2, 7},
                                   {7, 5, 0}, {4, 6, 1}, {5, 7, 2}, {6, 4, 3}};
 
+}  // namespace
+
 double hex_scaled_jacobian(const Mesh& mesh, std::span<const NodeId> el) {
   double worst = 1.0;
   for (const auto& c : kHexCorner) {
@@ -43,6 +45,8 @@ double hex_scaled_jacobian(const Mesh& mesh, std::span<const NodeId> el) {
   }
   return worst;
 }
+
+namespace {
 
 struct TetMeasures {
   double radius_edge;

@@ -11,6 +11,7 @@
 
 #include <cstddef>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,11 @@ struct QualityReport {
 };
 
 QualityReport measure_quality(const Mesh& mesh);
+
+// The scaled Jacobian of one hexahedron of `mesh` (its eight node ids): the
+// measure above, shared with the boundary smoother's guard so that what the
+// smoother promises is what the report shows.
+double hex_scaled_jacobian(const Mesh& mesh, std::span<const NodeId> element);
 
 // The report as JSON text (what write_quality_report writes).
 std::string quality_json(const QualityReport& report);

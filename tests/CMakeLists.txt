@@ -127,6 +127,11 @@ add_test(NAME mesh.mechanics
           ${CMAKE_CURRENT_SOURCE_DIR}/mesh/check_mechanics.py)
 set_tests_properties(mesh.mechanics PROPERTIES TIMEOUT 900)
 
+# `wood3d mesh --smooth` on a phantom: the quality report holds the limit.
+add_test(NAME mesh.smoothing
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/mesh_smoothing.sh $<TARGET_FILE:wood3d>)
+set_tests_properties(mesh.smoothing PROPERTIES TIMEOUT 120)
+
 # The installed command, end to end: exit codes, messages, byte-identical
 # output for the same seed, nothing left behind on bad input.
 add_test(NAME cli.simulate_end_to_end

@@ -2,6 +2,7 @@
 #include "wood3d/daemon/mesh_command.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -17,6 +18,7 @@
 #include "wood3d/mesh/octree_mesher.h"
 #include "wood3d/mesh/quality.h"
 #include "wood3d/mesh/resample.h"
+#include "wood3d/mesh/smoothing.h"
 #include "wood3d/mesh/surface.h"
 #include "wood3d/mesh/tet_mesher.h"
 #include "wood3d/pipeline/volume.h"
@@ -103,6 +105,13 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
   else return invalid_argument("--bin-rule '" + o.bin_rule + "': expected preserve or majority");
   if (o.lumen && o.type != "hex") return invalid_argument("--lumen: only the hex mesh has a lumen material");
   if (o.quadratic && o.type != "tet") return invalid_argument("--quadratic: only for --type tet");
+  if (o.smooth < 0 || o.smooth > 10000) return invalid_argument("--smooth " + std::to_string(o.smooth) + ": expected 0 (off) to 10000 iterations");
+  if (o.smooth > 0 && o.type != "hex") {
+    return invalid_argument("--smooth: only the uniform hex mesh is smoothed (--type hex), not --type " + o.type);
+  }
+  if (!(o.smooth_min_jacobian > 0 && o.smooth_min_jacobian < 1)) {
+    return invalid_argument("--smooth-min-jacobian " + fmt(o.smooth_min_jacobian) + ": expected a scaled Jacobian between 0 and 1");
+  }
   if (fs::exists(o.output) && !o.force) return failed_precondition(o.output.string() + " exists: use --force to replace it");
 
   // ---- the volume ----------------------------------------------------------
@@ -146,9 +155,11 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
   const double fraction = static_cast<double>(solid) / static_cast<double>(voxels);
   const double est_elements = fraction * bx * static_cast<double>(by) * bz * (o.lumen ? 1.0 / fraction : 1.0);
   double est_bytes = 0.0;
-  const bool streamed = o.type == "hex" && *format == mesh::Format::kInp;
+  // Smoothing moves nodes of layers already written: the mesh must be whole.
+  const bool streamed = o.type == "hex" && *format == mesh::Format::kInp && o.smooth == 0;
   if (o.type == "hex") {
-    est_bytes = streamed ? 64.0 * (bx + 1.0) * (by + 1.0) : est_elements * 110.0;
+    // The smoother's faces, rows and positions: about 400 B per element more.
+    est_bytes = streamed ? 64.0 * (bx + 1.0) * (by + 1.0) : est_elements * (o.smooth > 0 ? 510.0 : 110.0);
   } else if (o.type == "octree") {
     est_bytes = 2.0 * bx * static_cast<double>(by) * bz + est_elements * 110.0;
   } else {
@@ -225,6 +236,39 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
       built.provenance = prov;
       built.orientation.enabled = o.orientation;
       whole = std::move(built);
+    }
+    if (o.smooth > 0) {
+      mesh::SmoothingOptions so;
+      so.iterations = o.smooth;
+      so.min_scaled_jacobian = o.smooth_min_jacobian;
+      // The ROI's box in the mesher's coordinates: its faces are the cuts
+      // that stay planar, also where the solid does not reach them.
+      so.box = std::array<mesh::Point3, 2>{mesh::Point3{0, 0, 0},
+                                           mesh::Point3{bx * (voxel.x_um / 1000.0), by * (voxel.y_um / 1000.0),
+                                                        static_cast<double>(bz) * voxel.z_um / 1000.0}};
+      auto sr = mesh::smooth_boundary(*whole, so);
+      if (!sr.is_ok()) return sr.status().with_context("--smooth");
+      s.mesh_volume_mm3 = sr->wall_volume_after_mm3;
+      whole->provenance.add("smoothing", "Taubin lambda " + fmt(so.lambda) + " mu " + fmt(so.mu) + ", " + std::to_string(so.iterations) +
+                                             " iterations, scaled Jacobian >= " + fmt(so.min_scaled_jacobian));
+      report["smoothing"] = {{"iterations", sr->iterations},
+                             {"lambda", so.lambda},
+                             {"mu", so.mu},
+                             {"min_jacobian_limit", so.min_scaled_jacobian},
+                             {"surface_nodes", sr->surface_nodes},
+                             {"box_nodes", sr->box_nodes},
+                             {"pinned_nodes", sr->pinned_nodes},
+                             {"moved_nodes", sr->moved_nodes},
+                             {"moves_rejected", sr->moves_rejected},
+                             {"moves_undone", sr->moves_undone},
+                             {"max_offset_mm", sr->max_offset_mm},
+                             {"min_scaled_jacobian_before", sr->min_scaled_jacobian_before},
+                             {"min_scaled_jacobian_after", sr->min_scaled_jacobian_after},
+                             {"wall_volume_before_mm3", sr->wall_volume_before_mm3},
+                             {"wall_volume_after_mm3", sr->wall_volume_after_mm3},
+                             {"wall_volume_change", sr->wall_volume_after_mm3 / sr->wall_volume_before_mm3 - 1.0},
+                             {"volume_before_mm3", sr->volume_before_mm3},
+                             {"volume_after_mm3", sr->volume_after_mm3}};
     }
   } else {
     mesh::LabelGrid fine_grid(region.w, region.h, v.depth(), fine);

@@ -104,6 +104,13 @@ int main(int argc, char** argv) {
   mesh_cmd->add_option("--max-level", mesh.max_level, "octree: coarsest leaf is 2^L voxels")->capture_default_str();
   mesh_cmd->add_flag("--c3d8i", mesh.incompatible_modes, "inp: hexahedra as C3D8I (no shear locking in bending)");
   mesh_cmd->add_flag("--orientation", mesh.orientation, "write *ORIENTATION: L along the stack, R and T in the plane");
+  mesh_cmd->add_option("--smooth", mesh.smooth,
+                       "hex: N iterations of Taubin smoothing of the boundary (0: off); the mesh is then built whole "
+                       "in memory, not streamed layer by layer, and the ROI's box faces stay planar")
+      ->capture_default_str();
+  mesh_cmd->add_option("--smooth-min-jacobian", mesh.smooth_min_jacobian,
+                       "hex --smooth: moves that would bring an element's scaled Jacobian below this are cut back")
+      ->capture_default_str();
   mesh_cmd->add_option("--max-memory", mesh.max_memory_gib, "GiB; refuse meshes estimated above (0: 3/4 of available)");
   mesh_cmd->add_flag("--force", mesh.force, "Replace an existing output file");
 

@@ -3,7 +3,8 @@
 
 // `wood3d mesh`: a label volume (OUT/volume.nrrd of `wood3d process`, or any
 // uint8 NRRD with 0 = void and 1 = wall) into a finite element mesh file,
-//   --type hex     voxel hexahedra, streamed layer by layer (C3D8 / C3D8I)
+//   --type hex     voxel hexahedra, streamed layer by layer (C3D8 / C3D8I);
+//                  with --smooth N, built whole and its boundary smoothed
 //   --type tet     TetGen quality tetrahedra of the voxel boundary (C3D4 / C3D10)
 //   --type octree  2:1-balanced adaptive hexahedra with hanging-node ties
 // and a report beside it (FILE.report.json: counts, components before and
@@ -32,6 +33,8 @@ struct MeshOptions {
   int max_level = 4;              // octree: coarsest leaf 2^max_level voxels
   bool incompatible_modes = false;  // hex/octree in .inp: C3D8I
   bool orientation = false;       // write *ORIENTATION (L along the stack)
+  int smooth = 0;                 // hex: Taubin boundary smoothing iterations (0: off); builds the whole mesh
+  double smooth_min_jacobian = 0.2;  // hex --smooth: every element keeps at least this scaled Jacobian
   double max_memory_gib = 0.0;    // refuse meshes estimated above this; 0: 3/4 of available memory
   bool force = false;             // replace an existing output
   bool isolate_tetgen = true;

@@ -352,6 +352,7 @@ TEST(BoundarySmoothing, BadInputIsAClearErrorAndLeavesTheMeshAlone) {
   expect_option_error([](SmoothingOptions& o) { o.mu = -0.4; }, "mu -0.4");
   expect_option_error([](SmoothingOptions& o) { o.min_scaled_jacobian = 1.2; }, "minimum scaled Jacobian 1.2");
   expect_option_error([](SmoothingOptions& o) { o.max_offset = 0.7; }, "max_offset 0.7");
+  expect_option_error([](SmoothingOptions& o) { o.box = std::array<Point3, 2>{Point3{0, 0, 1}, Point3{1, 1, 0}}; }, "box z from 1 to 0 mm");
   EXPECT_EQ(m.nodes, before.nodes);
 
   // A mesh that already breaks the limit cannot be promised it.

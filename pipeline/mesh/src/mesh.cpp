@@ -92,7 +92,8 @@ double element_volume(const Mesh& mesh, std::size_t e) {
   auto p = [&](int i) -> const Point3& { return mesh.node(el[static_cast<std::size_t>(i)]); };
   if (mesh.type == ElementType::kHex8) {
     // Six tetrahedra around the 0-6 diagonal: exact for any trilinear hex
-    // whose faces are planar, which is every hex wood3d makes.
+    // whose faces are planar, which is every hex wood3d makes until the
+    // boundary smoother bends a few faces slightly (smoothing.h).
     return tet_volume(p(0), p(1), p(2), p(6)) + tet_volume(p(0), p(2), p(3), p(6)) +
            tet_volume(p(0), p(3), p(7), p(6)) + tet_volume(p(0), p(7), p(4), p(6)) +
            tet_volume(p(0), p(4), p(5), p(6)) + tet_volume(p(0), p(5), p(1), p(6));

@@ -56,6 +56,14 @@ Status check_options(const SmoothingOptions& o) {
     return bad("minimum scaled Jacobian " + number(o.min_scaled_jacobian) + ": expected 0 < J < 1");
   }
   if (!(o.max_offset > 0 && o.max_offset < 0.5)) return bad("max_offset " + number(o.max_offset) + ": expected 0 < f < 0.5");
+  if (o.box) {
+    for (std::size_t a = 0; a < 3; ++a) {
+      if (!(std::isfinite((*o.box)[0][a]) && std::isfinite((*o.box)[1][a]) && (*o.box)[0][a] < (*o.box)[1][a])) {
+        return bad("box " + std::string(1, static_cast<char>('x' + a)) + " from " + number((*o.box)[0][a]) + " to " +
+                   number((*o.box)[1][a]) + " mm: expected finite, min below max");
+      }
+    }
+  }
   return Status::ok();
 }
 

@@ -99,6 +99,7 @@ wood3d_test(mesher_tests
     mesh/voxel_mesh_test.cpp
     mesh/tet_mesh_test.cpp
     mesh/octree_mesh_test.cpp
+    mesh/smoothing_test.cpp
   LIBS wood3d_mesh)
 
 wood3d_test(mesh_tests
@@ -125,6 +126,11 @@ add_test(NAME mesh.mechanics
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/mesh_mechanics.sh $<TARGET_FILE:wood3d>
           ${CMAKE_CURRENT_SOURCE_DIR}/mesh/check_mechanics.py)
 set_tests_properties(mesh.mechanics PROPERTIES TIMEOUT 900)
+
+# `wood3d mesh --smooth` on a phantom: the quality report holds the limit.
+add_test(NAME mesh.smoothing
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/mesh_smoothing.sh $<TARGET_FILE:wood3d>)
+set_tests_properties(mesh.smoothing PROPERTIES TIMEOUT 120)
 
 # The installed command, end to end: exit codes, messages, byte-identical
 # output for the same seed, nothing left behind on bad input.

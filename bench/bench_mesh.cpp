@@ -130,15 +130,15 @@ int bench_tet() {
   return 0;
 }
 
-int bench_octree(int bin, int subdivide, mesh::OctreeBalance balance) {
+int bench_octree(int bin, int subdivide, mesh::OctreeBalance balance, int surface_level = 15) {
   mesh::LabelGrid grid = spruce_roi(bin, subdivide);
   const auto t0 = Clock::now();
   mesh::OctreeReport r;
-  auto m = mesh::octree_mesh(grid, mesh::OctreeOptions{.balance = balance}, &r);
+  auto m = mesh::octree_mesh(grid, mesh::OctreeOptions{.surface_level = surface_level, .balance = balance}, &r);
   const double t = seconds_since(t0);
   if (!m.is_ok()) { std::fprintf(stderr, "%s\n", m.status().to_string().c_str()); return 1; }
-  std::printf("octree (%s balance): %zu elements vs %lu uniform hexahedra (%.2fx fewer), %zu hanging nodes, components %zu -> %zu, %.1f s\n",
-              balance == mesh::OctreeBalance::kFace ? "face" : "full", m->element_count(),
+  std::printf("octree (%s balance, surface level %d): %zu elements vs %lu uniform hexahedra (%.2fx fewer), %zu hanging nodes, components %zu -> %zu, %.1f s\n",
+              balance == mesh::OctreeBalance::kFace ? "face" : "full", surface_level, m->element_count(),
               static_cast<unsigned long>(r.uniform_elements),
               static_cast<double>(r.uniform_elements) / static_cast<double>(m->element_count()), r.hanging_nodes,
               r.components_before, r.components_after, t);
@@ -163,7 +163,10 @@ int main(int argc, char** argv) {
   using mesh::OctreeBalance;
   if (what == "octree" || what == "all") {
     for (OctreeBalance b : {OctreeBalance::kFace, OctreeBalance::kFull}) rc |= bench_octree(4, 8, b) | bench_octree(2, 16, b);
+    rc |= bench_octree(2, 16, OctreeBalance::kFace, 0);
   }
-  if (what == "octree-fine") rc |= bench_octree(1, 32, OctreeBalance::kFace);
+  if (what == "octree-fine") {
+    for (int surface_level : {15, 1, 0}) rc |= bench_octree(1, 32, OctreeBalance::kFace, surface_level);
+  }
   return rc;
 }

@@ -54,6 +54,7 @@ Status run_analyze(const AnalyzeOptions& o, mesh::AnalysisResult* out) {
   j["energy_modulus_mpa"] = r->energy_modulus_mpa;
   j["solver_seconds"] = r->solver_seconds;
   j["solver_warnings"] = r->solver_warnings;
+  j["solver"] = r->solver;
   if (Status s = write_file_atomically(dir / "result.json", j.dump(2) + "\n"); !s) return s;
   if (out != nullptr) *out = std::move(*r);
   return Status::ok();

@@ -210,9 +210,9 @@ int main(int argc, char** argv) {
     wood3d::mesh::AnalysisResult r;
     const wood3d::Status s = wood3d::cli::run_analyze(analyze, &r);
     if (s.is_ok())
-      std::printf("%s: reaction %.6g N on %.6g mm^2, apparent modulus %.6g MPa = %.4f x E_s (%zu elements, ccx %.1f s, %zu warnings)\n",
+      std::printf("%s: reaction %.6g N on %.6g mm^2, apparent modulus %.6g MPa = %.4f x E_s (%zu elements, ccx %.1f s, %s solver, %zu warnings)\n",
                   analyze.test.c_str(), r.reaction_n, r.area_mm2, r.apparent_modulus_mpa, r.relative_modulus, r.elements,
-                  r.solver_seconds, r.solver_warnings.size());
+                  r.solver_seconds, r.solver.c_str(), r.solver_warnings.size());
     return report(s);
   }
   if (phantom_cmd->parsed()) {

@@ -80,6 +80,14 @@ for t in ("x", "y"):
           f"honeycomb 4 x 2 periods, C3D8, E_{t}/E_s: octree {e_oct:.5f} >= hex {e_hex:.5f} "
           f"({100 * (e_oct - e_hex) / e_hex:+.1f} %: coarse leaves at the surface stiffen bending)")
 
+# --- the three mesh types in bending, at about eight elements through the wall
+for t in ("x", "y"):
+    e = {m: load(f"bend-{m}-{t}/result.json")["relative_modulus"] for m in ("hex", "tet", "octree")}
+    spread = (max(e.values()) - min(e.values())) / min(e.values())
+    check(spread <= 0.03, f"honeycomb 2 x 1 periods in bending, E_{t}/E_s: hex C3D8I (refine 2) {e['hex']:.5f}, "
+          f"tet10 {e['tet']:.5f}, octree C3D8I (refine 4, fine surface) {e['octree']:.5f}: "
+          f"spread {100 * spread:.2f} % (limit 3 %)")
+
 # --- every analysis: the reaction does the work the strain energy stores --
 for entry in sorted(os.listdir(work)):
     path = os.path.join(work, entry, "result.json")

@@ -39,6 +39,17 @@ run mesh --volume small.nrrd --type octree --output small-octree.inp
 for m in hex octree; do
   for t in x y; do run analyze --mesh small-$m.inp --test compression-$t --E 10000 --nu 0.3 --output small-$m-$t; done
 done
+# The three mesh types in bending, each with about eight elements through
+# the 4 um wall: hexahedra C3D8I refined 2 x per voxel, TetGen's quadratic
+# tetrahedra, the octree with a fine surface on the voxels refined 4 x
+# (2 x 1 periods, 2 layers: the same solid for all three).
+run phantom --specimen honeycomb --size 80,70,2 --voxel 1,0.996864,1 --output bend.nrrd
+run mesh --volume bend.nrrd --type hex --c3d8i --refine 2 --output bend-hex.inp
+run mesh --volume bend.nrrd --type tet --quadratic --output bend-tet.inp
+run mesh --volume bend.nrrd --type octree --c3d8i --refine 4 --surface-level 0 --output bend-octree.inp
+for m in hex tet octree; do
+  for t in x y; do run analyze --mesh bend-$m.inp --test compression-$t --E 10000 --nu 0.3 --output bend-$m-$t; done
+done
 
 # Spruce: 128 x 128 pixels x 8 sections at 0.47 x 0.47 x 15 um, binned 2.
 run phantom --specimen spruce --size 128,128,8 --voxel 0.47,0.47,15 --output spruce.nrrd

@@ -206,10 +206,23 @@ Result<AnalysisResult> analyze(const fs::path& mesh_inp, const fs::path& work_di
 
   const auto t0 = std::chrono::steady_clock::now();
   auto rc = run_ccx(o.ccx, work_dir, o.threads);
-  r.solver_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!rc.is_ok()) return rc.status();
   auto log = read_file(work_dir / "job.log");
   if (*rc == 127) return not_found("'" + o.ccx + "' could not be started: install calculix-ccx");
+  r.solver = o.solver;
+  // SPOOLES' graph partitioner aborts on some octree systems ("fatal error
+  // in GPart_makeYCmap", exit 255; seen on a spruce octree in x but not in
+  // y): the system is sound, so solve it again iteratively and say so.
+  if (*rc != 0 && o.solver == "direct" && log.is_ok() && log->find("fatal error in GPart") != std::string::npos) {
+    std::string iterative = deck.str();
+    iterative.replace(iterative.find("*STATIC\n"), 8, "*STATIC, SOLVER=ITERATIVE CHOLESKY\n");
+    if (Status s = write_file_atomically(work_dir / "job.inp", iterative); !s) return s;
+    rc = run_ccx(o.ccx, work_dir, o.threads);
+    if (!rc.is_ok()) return rc.status();
+    log = read_file(work_dir / "job.log");
+    r.solver = "iterative (SPOOLES failed: fatal error in GPart_makeYCmap)";
+  }
+  r.solver_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::istringstream log_lines(log.is_ok() ? *log : std::string());
   std::string line;
   std::string errors;

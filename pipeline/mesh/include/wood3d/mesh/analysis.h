@@ -55,6 +55,7 @@ struct AnalysisResult {
   Mesh mesh;                                 // as read from the .inp
   std::vector<Point3> displacement;          // per node, mm
   double solver_seconds = 0.0;
+  std::string solver;  // the solver that gave the result (direct falls back to iterative where SPOOLES aborts)
 };
 
 // Writes the deck into `work_dir` (created; the mesh is included, not

@@ -72,18 +72,27 @@ inline bool sample_bilinear(const cv::Mat& img, double x, double y, float* out) 
   return true;
 }
 
+// The 3x3 Sobel derivatives at (x, y), scaled by 1/8 (the central difference
+// of a smoothed image), away from the border. Evaluated only where a sample
+// may be taken: two full gradient images would cost more than the choice.
+inline void sobel_at(const cv::Mat& img, int x, int y, float* gx, float* gy) {
+  const float* a = img.ptr<float>(y - 1) + x;
+  const float* b = img.ptr<float>(y) + x;
+  const float* c = img.ptr<float>(y + 1) + x;
+  *gx = 0.125f * ((a[1] - a[-1]) + 2.0f * (b[1] - b[-1]) + (c[1] - c[-1]));
+  *gy = 0.125f * ((c[-1] - a[-1]) + 2.0f * (c[0] - a[0]) + (c[1] - a[1]));
+}
+
 }  // namespace
 
 LkRefiner::LkRefiner(const cv::Mat& fixed, MotionModel model, int max_samples)
     : model_(model), params_(parameter_count(model)), cx_(0.5 * (fixed.cols - 1)), cy_(0.5 * (fixed.rows - 1)) {
-  cv::Mat gx, gy;
-  cv::Sobel(fixed, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
-  cv::Sobel(fixed, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
   const int bx = (fixed.cols + kBlock - 1) / kBlock, by = (fixed.rows + kBlock - 1) / kBlock;
   const int per_block = std::max(1, max_samples / (bx * by));
   struct Candidate {
     float magnitude;
     int x, y;
+    float gx, gy;
   };
   std::vector<Candidate> block;
   std::vector<float> jx(static_cast<std::size_t>(params_)), jy(static_cast<std::size_t>(params_));
@@ -93,14 +102,13 @@ LkRefiner::LkRefiner(const cv::Mat& fixed, MotionModel model, int max_samples)
       const int x0 = std::max(kMargin, i * kBlock), x1 = std::min(fixed.cols - kMargin, (i + 1) * kBlock);
       const int y0 = std::max(kMargin, j * kBlock), y1 = std::min(fixed.rows - kMargin, (j + 1) * kBlock);
       // Every other pixel is candidate enough; neighbours carry the same information.
-      for (int y = y0; y < y1; y += 2) {
-        const float* rx = gx.ptr<float>(y);
-        const float* ry = gy.ptr<float>(y);
+      for (int y = y0; y < y1; y += 2)
         for (int x = x0; x < x1; x += 2) {
-          const float m = rx[x] * rx[x] + ry[x] * ry[x];
-          if (m > 1e-6f) block.push_back({m, x, y});
+          float g_x, g_y;
+          sobel_at(fixed, x, y, &g_x, &g_y);
+          const float m = g_x * g_x + g_y * g_y;
+          if (m > 1e-6f) block.push_back({m, x, y, g_x, g_y});
         }
-      }
       const std::size_t keep = std::min(block.size(), static_cast<std::size_t>(per_block));
       std::partial_sort(block.begin(), block.begin() + static_cast<std::ptrdiff_t>(keep), block.end(),
                         [](const Candidate& a, const Candidate& b) { return a.magnitude > b.magnitude; });
@@ -110,8 +118,7 @@ LkRefiner::LkRefiner(const cv::Mat& fixed, MotionModel model, int max_samples)
         ys_.push_back(static_cast<float>(c.y));
         values_.push_back(fixed.at<float>(c.y, c.x));
         jacobian(model_, static_cast<float>(c.x - cx_), static_cast<float>(c.y - cy_), jx.data(), jy.data());
-        const float g_x = gx.at<float>(c.y, c.x), g_y = gy.at<float>(c.y, c.x);
-        for (int p = 0; p < params_; ++p) sd_.push_back(g_x * jx[static_cast<std::size_t>(p)] + g_y * jy[static_cast<std::size_t>(p)]);
+        for (int p = 0; p < params_; ++p) sd_.push_back(c.gx * jx[static_cast<std::size_t>(p)] + c.gy * jy[static_cast<std::size_t>(p)]);
       }
     }
 }

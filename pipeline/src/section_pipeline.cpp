@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <optional>
 
 #include <opencv2/imgproc.hpp>
@@ -69,17 +70,25 @@ cv::Matx23d to_cv(const Affine2& a) {
 }
 
 // Global IoU of the lumen phase (mask == 0) of two masks of the same size,
-// within `where` (all pixels when empty).
+// within `where` (all pixels when empty). One pass that counts: composed
+// from OpenCV's operations it would write four full-size temporaries.
 double lumen_iou(const cv::Mat& a, const cv::Mat& b, const cv::Mat& where) {
-  cv::Mat la = a == 0, lb = b == 0, both, either;
-  cv::bitwise_and(la, lb, both);
-  cv::bitwise_or(la, lb, either);
-  if (!where.empty()) {
-    cv::bitwise_and(both, where, both);
-    cv::bitwise_and(either, where, either);
+  std::int64_t both = 0, either = 0;
+  for (int y = 0; y < a.rows; ++y) {
+    const std::uint8_t* pa = a.ptr<std::uint8_t>(y);
+    const std::uint8_t* pb = b.ptr<std::uint8_t>(y);
+    const std::uint8_t* pw = where.empty() ? nullptr : where.ptr<std::uint8_t>(y);
+    int row_both = 0, row_either = 0;
+    for (int x = 0; x < a.cols; ++x) {
+      const int inside = pw == nullptr || pw[x] != 0;
+      const int la = pa[x] == 0, lb = pb[x] == 0;
+      row_both += inside & la & lb;
+      row_either += inside & (la | lb);
+    }
+    both += row_both;
+    either += row_either;
   }
-  const int u = cv::countNonZero(either);
-  return u == 0 ? 1.0 : static_cast<double>(cv::countNonZero(both)) / u;
+  return either == 0 ? 1.0 : static_cast<double>(both) / static_cast<double>(either);
 }
 
 // A plausible section-to-section motion: anything else is a failed fit.

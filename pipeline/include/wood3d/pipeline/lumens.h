@@ -9,6 +9,7 @@
 //
 // Thread-safety: one thread; the tracker carries the previous labels.
 
+#include <cstdint>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
@@ -29,6 +30,24 @@ class LumenTracker {
   Outcome track(const cv::Mat& mask, bool with_contours = true);
 
  private:
+  // The 4-connected lumen components of a mask, found on horizontal runs of
+  // lumen pixels: component 0 is the walls, 1..n the lumens in raster order
+  // of their first pixel (the order cv::connectedComponents numbers them in).
+  struct Run {
+    int y, x0, x1;  // [x0, x1) in row y
+  };
+  struct Components {
+    std::vector<Run> runs;                   // in raster order
+    std::vector<int> parent;                 // union-find over runs
+    std::vector<int> run_component;          // by run
+    std::vector<int> area;                   // by component, pixels
+    std::vector<std::int64_t> sum_x, sum_y;  // by component: sums of pixel coordinates
+  };
+  void label(const cv::Mat& mask);
+
+  // Kept between sections so that labelling allocates nothing once warm:
+  // fresh pages cost more than the labelling itself.
+  Components components_;
   cv::Mat previous_;
   std::vector<int> previous_area_;  // by id
   int next_id_ = 1;

@@ -62,6 +62,7 @@ int main(int argc, char** argv) {
   const hal::CameraSettings settings;
   pipeline::PipelineConfig config;
   config.keep_registered_rgb = false;
+  config.keep_lumen_labels = false;  // as the daemon runs it
   if (const char* r = std::getenv("EVAL_CLEANUP")) config.threshold.cleanup_radius_px = std::atoi(r);
   pipeline::SectionPipeline pipe(config);
 

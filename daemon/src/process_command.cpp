@@ -233,6 +233,7 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
 
   pipeline::PipelineConfig config = o.pipeline;
   config.keep_registered_rgb = true;
+  config.keep_lumen_labels = false;  // lumens are drawn and counted from their contours
   pipeline::SectionPipeline pipe(config);
 
   // Previews: the first pair and the middle one (by listed file: skipped

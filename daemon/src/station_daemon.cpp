@@ -151,6 +151,7 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
 
   pipeline::PipelineConfig pc;
   pc.keep_registered_rgb = false;
+  pc.keep_lumen_labels = false;  // the worker writes masks; lumens are reported by their contours
   std::unique_ptr<PipelineWorker> worker;
   if (config.pipeline) {
     worker = std::make_unique<PipelineWorker>(

@@ -113,14 +113,11 @@ DensityImage ColourNormaliser::apply(const cv::Mat& rgb) {
     for (int v = 0; v < 256; ++v)
       linear[static_cast<std::size_t>(c)][static_cast<std::size_t>(v)] =
           stain_[static_cast<std::size_t>(c)] / weight_sum * static_cast<float>(std::pow(v / 255.0, inv_gamma));
-  cv::Mat gain(log_i0.size(), CV_32FC3);  // I0^(-1/gamma) per channel, in 255ths
-  for (int y = 0; y < log_i0.rows; ++y) {
-    const auto* l = log_i0.ptr<cv::Vec3f>(y);
-    auto* g = gain.ptr<cv::Vec3f>(y);
-    for (int x = 0; x < log_i0.cols; ++x)
-      for (int c = 0; c < 3; ++c)
-        g[x][c] = static_cast<float>(std::exp(-(l[x][c] - std::log(255.0)) * inv_gamma));
-  }
+  // I0^(-1/gamma) per channel, in 255ths (OpenCV's vectorised exp: a quarter
+  // of a million of them).
+  cv::Mat gain;
+  log_i0.convertTo(gain, CV_32FC3, -inv_gamma, std::log(255.0) * inv_gamma);
+  cv::exp(gain, gain);
   auto signal_at = [&](const cv::Vec3b& p, const cv::Vec3f& g) {
     return 1.0f - (linear[0][p[0]] * g[0] + linear[1][p[1]] * g[1] + linear[2][p[2]] * g[2]);
   };

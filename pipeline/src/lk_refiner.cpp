@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <type_traits>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -62,25 +64,66 @@ Affine2 increment(MotionModel m, const double* p, double cx, double cy) {
   return {{{{a, b, cx + tx - a * cx - b * cy}, {c, d, cy + ty - c * cx - d * cy}}}};
 }
 
+// Registration images are float or 8-bit; 8-bit ones hold 255ths. Each
+// pixel is scaled before any arithmetic, so an 8-bit image gives exactly the
+// values its float conversion would (and the same samples, ties included).
+template <typename T>
+inline float unit_value(T v) {
+  if constexpr (std::is_same_v<T, std::uint8_t>) return static_cast<float>(v) * (1.0f / 255.0f);
+  else return v;
+}
+
+template <typename T>
 inline bool sample_bilinear(const cv::Mat& img, double x, double y, float* out) {
   if (x < 0 || y < 0 || x > img.cols - 1.001 || y > img.rows - 1.001) return false;
   const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
   const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
-  const float* r0 = img.ptr<float>(y0) + x0;
-  const float* r1 = img.ptr<float>(y0 + 1) + x0;
-  *out = (r0[0] * (1 - fx) + r0[1] * fx) * (1 - fy) + (r1[0] * (1 - fx) + r1[1] * fx) * fy;
+  const T* r0 = img.ptr<T>(y0) + x0;
+  const T* r1 = img.ptr<T>(y0 + 1) + x0;
+  *out = (unit_value(r0[0]) * (1 - fx) + unit_value(r0[1]) * fx) * (1 - fy) +
+         (unit_value(r1[0]) * (1 - fx) + unit_value(r1[1]) * fx) * fy;
   return true;
 }
 
-// The 3x3 Sobel derivatives at (x, y), scaled by 1/8 (the central difference
-// of a smoothed image), away from the border. Evaluated only where a sample
-// may be taken: two full gradient images would cost more than the choice.
-inline void sobel_at(const cv::Mat& img, int x, int y, float* gx, float* gy) {
-  const float* a = img.ptr<float>(y - 1) + x;
-  const float* b = img.ptr<float>(y) + x;
-  const float* c = img.ptr<float>(y + 1) + x;
-  *gx = 0.125f * ((a[1] - a[-1]) + 2.0f * (b[1] - b[-1]) + (c[1] - c[-1]));
-  *gy = 0.125f * ((c[-1] - a[-1]) + 2.0f * (c[0] - a[0]) + (c[1] - a[1]));
+inline bool sample_bilinear(const cv::Mat& img, double x, double y, float* out) {
+  return img.depth() == CV_8U ? sample_bilinear<std::uint8_t>(img, x, y, out) : sample_bilinear<float>(img, x, y, out);
+}
+
+// The value and the 3x3 Sobel derivatives at (x, y), scaled by 1/8 (the
+// central difference of a smoothed image), away from the border. Evaluated
+// only where a sample may be taken: two full gradient images would cost more
+// than the choice.
+template <typename T>
+inline float sobel_at(const cv::Mat& img, int x, int y, float* gx, float* gy) {
+  const T* pa = img.ptr<T>(y - 1) + x;
+  const T* pb = img.ptr<T>(y) + x;
+  const T* pc = img.ptr<T>(y + 1) + x;
+  const float a[3] = {unit_value(pa[-1]), unit_value(pa[0]), unit_value(pa[1])};
+  const float b[3] = {unit_value(pb[-1]), unit_value(pb[0]), unit_value(pb[1])};
+  const float c[3] = {unit_value(pc[-1]), unit_value(pc[0]), unit_value(pc[1])};
+  *gx = 0.125f * ((a[2] - a[0]) + 2.0f * (b[2] - b[0]) + (c[2] - c[0]));
+  *gy = 0.125f * ((c[0] - a[0]) + 2.0f * (c[1] - a[1]) + (c[2] - a[2]));
+  return b[1];
+}
+
+// A pixel that may become a sample: where the template has a gradient.
+struct Candidate {
+  float magnitude;
+  int x, y;
+  float value, gx, gy;
+};
+
+// The candidates of one block, [x0, x1) x [y0, y1): every other pixel is
+// candidate enough; neighbours carry the same information.
+template <typename T>
+void block_candidates(const cv::Mat& img, int x0, int x1, int y0, int y1, std::vector<Candidate>* out) {
+  for (int y = y0; y < y1; y += 2)
+    for (int x = x0; x < x1; x += 2) {
+      float gx, gy;
+      const float value = sobel_at<T>(img, x, y, &gx, &gy);
+      const float m = gx * gx + gy * gy;
+      if (m > 1e-6f) out->push_back({m, x, y, value, gx, gy});
+    }
 }
 
 }  // namespace
@@ -89,26 +132,16 @@ LkRefiner::LkRefiner(const cv::Mat& fixed, MotionModel model, int max_samples)
     : model_(model), params_(parameter_count(model)), cx_(0.5 * (fixed.cols - 1)), cy_(0.5 * (fixed.rows - 1)) {
   const int bx = (fixed.cols + kBlock - 1) / kBlock, by = (fixed.rows + kBlock - 1) / kBlock;
   const int per_block = std::max(1, max_samples / (bx * by));
-  struct Candidate {
-    float magnitude;
-    int x, y;
-    float gx, gy;
-  };
   std::vector<Candidate> block;
+  block.reserve(static_cast<std::size_t>(kBlock * kBlock / 4));
   std::vector<float> jx(static_cast<std::size_t>(params_)), jy(static_cast<std::size_t>(params_));
   for (int j = 0; j < by; ++j)
     for (int i = 0; i < bx; ++i) {
       block.clear();
       const int x0 = std::max(kMargin, i * kBlock), x1 = std::min(fixed.cols - kMargin, (i + 1) * kBlock);
       const int y0 = std::max(kMargin, j * kBlock), y1 = std::min(fixed.rows - kMargin, (j + 1) * kBlock);
-      // Every other pixel is candidate enough; neighbours carry the same information.
-      for (int y = y0; y < y1; y += 2)
-        for (int x = x0; x < x1; x += 2) {
-          float g_x, g_y;
-          sobel_at(fixed, x, y, &g_x, &g_y);
-          const float m = g_x * g_x + g_y * g_y;
-          if (m > 1e-6f) block.push_back({m, x, y, g_x, g_y});
-        }
+      if (fixed.depth() == CV_8U) block_candidates<std::uint8_t>(fixed, x0, x1, y0, y1, &block);
+      else block_candidates<float>(fixed, x0, x1, y0, y1, &block);
       const std::size_t keep = std::min(block.size(), static_cast<std::size_t>(per_block));
       std::partial_sort(block.begin(), block.begin() + static_cast<std::ptrdiff_t>(keep), block.end(),
                         [](const Candidate& a, const Candidate& b) { return a.magnitude > b.magnitude; });
@@ -116,7 +149,7 @@ LkRefiner::LkRefiner(const cv::Mat& fixed, MotionModel model, int max_samples)
         const Candidate& c = block[k];
         xs_.push_back(static_cast<float>(c.x));
         ys_.push_back(static_cast<float>(c.y));
-        values_.push_back(fixed.at<float>(c.y, c.x));
+        values_.push_back(c.value);
         jacobian(model_, static_cast<float>(c.x - cx_), static_cast<float>(c.y - cy_), jx.data(), jy.data());
         for (int p = 0; p < params_; ++p) sd_.push_back(c.gx * jx[static_cast<std::size_t>(p)] + c.gy * jy[static_cast<std::size_t>(p)]);
       }

@@ -38,49 +38,64 @@ Affine2 rotation_about(double radians, double cx, double cy) {
 }  // namespace
 
 cv::Mat registration_image(const cv::Mat& density_or_mask, bool is_mask) {
-  cv::Mat f;
   if (is_mask) {
-    // Blurring the 8-bit mask (fixed point, vectorised) then converting is
-    // three times cheaper than blurring floats, and 1/255 steps are plenty.
+    // The blurred mask stays 8-bit (fixed point, vectorised): 1/255 steps
+    // are plenty, and a float copy would be four times the memory traffic.
     cv::Mat blurred;
     cv::GaussianBlur(density_or_mask, blurred, cv::Size(0, 0), 1.5);
-    blurred.convertTo(f, CV_32F, 1.0 / 255.0);
-    return f;
+    return blurred;
   }
+  cv::Mat f;
   cv::min(density_or_mask, 1.5, f);
   cv::GaussianBlur(f, f, cv::Size(0, 0), 1.5);
   return f;
 }
 
+// An image and its 1/4 and 1/8 levels (area averages, as float in the units
+// of registration_image; the 1/8 level from the 1/4 one, which reads a
+// sixteenth of the pixels).
+struct Levels {
+  explicit Levels(const cv::Mat& image) : full(image), quarter(shrunk(image, 4)), eighth(shrunk(quarter, 2)) {}
+  static cv::Mat shrunk(const cv::Mat& image, int factor) {
+    cv::Mat r, f;
+    cv::resize(image, r, cv::Size(image.cols / factor, image.rows / factor), 0, 0, cv::INTER_AREA);
+    r.convertTo(f, CV_32F, image.depth() == CV_8U ? 1.0 / 255.0 : 1.0);
+    return f;
+  }
+  cv::Mat full, quarter, eighth;
+};
+
 struct RegistrationTemplate::Impl {
   MotionModel model;
-  cv::Size full;
-  cv::Mat eighth, quarter;          // template pyramid levels
+  Levels levels;                    // also the moving side when this section is matched
   PhaseCorrelator correlator;       // on the 1/8 level
   LkRefiner quarter_lk, full_lk;    // sparse inverse-compositional Gauss-Newton
 
   Impl(const cv::Mat& image, MotionModel m)
-      : model(m), full(image.size()),
-        eighth(resized(image, 8)), quarter(resized(image, 4)),
-        correlator(eighth), quarter_lk(quarter, m, 2000), full_lk(image, m, 8000) {}
+      : model(m), levels(image), correlator(levels.eighth), quarter_lk(levels.quarter, m, 2000),
+        full_lk(image, m, 8000) {}
 
-  static cv::Mat resized(const cv::Mat& image, int factor) {
-    cv::Mat r;
-    cv::resize(image, r, cv::Size(image.cols / factor, image.rows / factor), 0, 0, cv::INTER_AREA);
-    return r;
-  }
+  Registration align(const Levels& moving, const RegistrationLimits& limits) const;
 };
 
 RegistrationTemplate::RegistrationTemplate(const cv::Mat& image, MotionModel model)
     : impl_(std::make_unique<Impl>(image, model)) {}
 RegistrationTemplate::~RegistrationTemplate() = default;
 
-cv::Size RegistrationTemplate::size() const { return impl_->full; }
+cv::Size RegistrationTemplate::size() const { return impl_->levels.full.size(); }
 
 Registration RegistrationTemplate::align(const cv::Mat& moving, const RegistrationLimits& limits) const {
-  const Impl& t = *impl_;
-  const cv::Mat m8 = Impl::resized(moving, 8);
-  const cv::Mat m4 = Impl::resized(moving, 4);
+  return impl_->align(Levels(moving), limits);
+}
+
+Registration RegistrationTemplate::align(const RegistrationTemplate& moving, const RegistrationLimits& limits) const {
+  return impl_->align(moving.impl_->levels, limits);
+}
+
+Registration RegistrationTemplate::Impl::align(const Levels& moving, const RegistrationLimits& limits) const {
+  const Impl& t = *this;
+  const cv::Mat& m8 = moving.eighth;
+  const cv::Mat& m4 = moving.quarter;
   const double cx8 = 0.5 * (m8.cols - 1), cy8 = 0.5 * (m8.rows - 1);
 
   // Rotation sweep at 1/8: for each angle the strongest correlation peaks.
@@ -116,12 +131,16 @@ Registration RegistrationTemplate::align(const cv::Mat& moving, const Registrati
     if (r.confidence > best.confidence) best = r;
   }
   if (best.confidence < 0) return best;
-  Registration fine = t.full_lk.refine(moving, change_level(best.moving_to_fixed, 4, 1), 30);
+  Registration fine = t.full_lk.refine(moving.full, change_level(best.moving_to_fixed, 4, 1), 30);
   return fine;
 }
 
 Registration RegistrationTemplate::refine(const cv::Mat& moving, const Affine2& initial) const {
   return impl_->full_lk.refine(moving, initial, 30);
+}
+
+Registration RegistrationTemplate::refine(const RegistrationTemplate& moving, const Affine2& initial) const {
+  return refine(moving.impl_->levels.full, initial);
 }
 
 }  // namespace wood3d::pipeline

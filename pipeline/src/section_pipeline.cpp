@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include "wood3d/pipeline/section_pipeline.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -70,25 +71,27 @@ cv::Matx23d to_cv(const Affine2& a) {
 }
 
 // Global IoU of the lumen phase (mask == 0) of two masks of the same size,
-// within `where` (all pixels when empty). One pass that counts: composed
-// from OpenCV's operations it would write four full-size temporaries.
+// within `where` (all pixels when empty). Counted a band of rows at a time,
+// so the intermediate masks stay in the first-level cache instead of being
+// four full-size images.
 double lumen_iou(const cv::Mat& a, const cv::Mat& b, const cv::Mat& where) {
-  std::int64_t both = 0, either = 0;
-  for (int y = 0; y < a.rows; ++y) {
-    const std::uint8_t* pa = a.ptr<std::uint8_t>(y);
-    const std::uint8_t* pb = b.ptr<std::uint8_t>(y);
-    const std::uint8_t* pw = where.empty() ? nullptr : where.ptr<std::uint8_t>(y);
-    int row_both = 0, row_either = 0;
-    for (int x = 0; x < a.cols; ++x) {
-      const int inside = pw == nullptr || pw[x] != 0;
-      const int la = pa[x] == 0, lb = pb[x] == 0;
-      row_both += inside & la & lb;
-      row_either += inside & (la | lb);
+  constexpr int kBand = 16;
+  cv::Mat both, either;
+  std::int64_t n_both = 0, n_either = 0;
+  for (int y0 = 0; y0 < a.rows; y0 += kBand) {
+    const cv::Range rows(y0, std::min(a.rows, y0 + kBand));
+    cv::max(a.rowRange(rows), b.rowRange(rows), both);    // lumen in both: the larger is 0
+    cv::min(a.rowRange(rows), b.rowRange(rows), either);  // lumen in either: the smaller is 0
+    cv::compare(both, 0, both, cv::CMP_EQ);
+    cv::compare(either, 0, either, cv::CMP_EQ);
+    if (!where.empty()) {
+      cv::bitwise_and(both, where.rowRange(rows), both);  // 255 & w is w: non-zero where w is
+      cv::bitwise_and(either, where.rowRange(rows), either);
     }
-    both += row_both;
-    either += row_either;
+    n_both += cv::countNonZero(both);
+    n_either += cv::countNonZero(either);
   }
-  return either == 0 ? 1.0 : static_cast<double>(both) / static_cast<double>(either);
+  return n_either == 0 ? 1.0 : static_cast<double>(n_both) / static_cast<double>(n_either);
 }
 
 // A plausible section-to-section motion: anything else is a failed fit.
@@ -165,17 +168,18 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
     out.timings.threshold_ms = ms_since(t);
 
     const cv::Mat reg = registration_image(config_.prefilter ? pre.mask : density.density, config_.prefilter);
-    std::shared_ptr<RegistrationTemplate> self;
+    // Built before matching: most sections become the next template, and
+    // the match reuses its image levels.
+    const auto self = std::make_shared<RegistrationTemplate>(reg, config_.motion);
     if (s.pushed == 0) {
       out.to_reference = Affine2::identity();
       out.confidence = 1.0;
-      self = std::make_shared<RegistrationTemplate>(reg, config_.motion);
     } else {
-      const Registration to_prev = s.previous->align(reg);
+      const Registration to_prev = s.previous->align(*self);
       const Affine2 chained = s.previous_to_ref * to_prev.moving_to_fixed;
       // Match the keyframe too, starting from the chained estimate: the
       // keyframe path has no error accumulated since the keyframe.
-      const Registration to_key = s.keyframe->refine(reg, s.keyframe_to_ref.inverse() * chained);
+      const Registration to_key = s.keyframe->refine(*self, s.keyframe_to_ref.inverse() * chained);
       // The keyframe's match is taken whenever it is trustworthy and agrees
       // with the chain to within a couple of pixels; its correlation is
       // naturally lower (the wood changes along the fibre), so it is not
@@ -228,7 +232,8 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
       warped8.convertTo(density_ref, CV_32F, 1.0 / kDensityToByte);
       mask_full = s.thresholder.apply_fixed(density_ref, out.threshold);
     }
-    out.mask = mask_full(s.roi).clone();
+    // A compact copy only when the ROI is part of the image.
+    out.mask = s.roi.size() == s.size ? mask_full : mask_full(s.roi).clone();
     // Where this section's image covers the reference frame (what is outside
     // it is void in the volume, and left out of every comparison).
     cv::Mat coverage_full(s.size, CV_8U, cv::Scalar(0));
@@ -252,7 +257,7 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
 
     out.timings.segment_ms = ms_since(t);
 
-    LumenTracker::Outcome lumens = s.lumens.track(out.mask);
+    LumenTracker::Outcome lumens = s.lumens.track(out.mask, true, config_.keep_lumen_labels);
     out.lumen_labels = std::move(lumens.labels);
     out.contours = std::move(lumens.contours);
     out.timings.label_ms = ms_since(t);
@@ -300,11 +305,10 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
     // Only good sections become templates; a failed or doubtful one is kept
     // but the chain continues from the last good section.
     if (s.pushed == 0 || out.verdict == Verdict::kOk) {
-      if (!self) self = std::make_shared<RegistrationTemplate>(reg, config_.motion);
       s.previous = self;
       s.previous_to_ref = out.to_reference;
       s.previous_ref_mask = out.mask;
-      s.previous_coverage = coverage.clone();
+      s.previous_coverage = coverage;  // coverage_full is not written again
       if (s.pushed == 0 || out.index - s.keyframe_index >= config_.keyframe_interval) {
         s.keyframe = self;
         s.keyframe_to_ref = out.to_reference;
@@ -312,7 +316,7 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
       }
     }
     s.previous_raw_mask = pre.mask;
-    out.timings.register_ms += ms_since(t);  // preparing the next template is registration work
+    out.timings.register_ms += ms_since(t);  // keeping the template is registration work
 
     if (config_.keep_registered_rgb) {
       cv::warpAffine(rgb, out.registered_rgb, to_cv(out.to_reference), s.size, cv::INTER_LINEAR, cv::BORDER_CONSTANT,

@@ -125,5 +125,35 @@ TEST(LumenTracker, KeepsIdsOfLumensThatMoveLittle) {
   EXPECT_EQ(second.contours.size(), 5u);
 }
 
+// The run labelling against OpenCV's: on a first section the tracked ids are
+// the components in raster order of their first pixel, as
+// cv::connectedComponents numbers them (noise: many small lumens of odd
+// shapes, some touching the edges); and the label image is optional, the
+// contours carrying the same ids without it.
+TEST(LumenTracker, LabelsLikeConnectedComponentsWithOrWithoutTheLabelImage) {
+  cv::Mat noise(257, 311, CV_8U);
+  cv::randu(noise, 0, 256);
+  const cv::Mat mask = noise > 100;
+  cv::Mat expected;
+  const int n = cv::connectedComponents(mask == 0, expected, 4, CV_32S);
+  LumenTracker with, without;
+  const auto first = with.track(mask);
+  EXPECT_EQ(first.born, n - 1);
+  EXPECT_EQ(cv::countNonZero(first.labels != expected), 0);
+  cv::Mat moved;  // the second section: shifted by a pixel, so some lumens keep their id and some do not
+  cv::warpAffine(mask, moved, cv::Matx23d(1, 0, 1, 0, 1, 0), mask.size(), cv::INTER_NEAREST, cv::BORDER_REPLICATE);
+  const auto second = with.track(moved);
+  EXPECT_GT(second.kept, 0);
+  EXPECT_GT(second.born, 0);
+  EXPECT_TRUE(without.track(mask, true, false).labels.empty());
+  const auto bare = without.track(moved, true, false);
+  EXPECT_EQ(bare.kept, second.kept);
+  ASSERT_EQ(bare.contours.size(), second.contours.size());
+  for (std::size_t i = 0; i < bare.contours.size(); ++i) {
+    EXPECT_EQ(bare.contours[i].label, second.contours[i].label);
+    EXPECT_EQ(bare.contours[i].label, second.labels.at<int>(bare.contours[i].points.front()));
+  }
+}
+
 }  // namespace
 }  // namespace wood3d::pipeline

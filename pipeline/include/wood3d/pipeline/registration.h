@@ -16,8 +16,9 @@
 // The template's part of the work (gradients, sample points, Hessian, spectra)
 // is done once, when a section becomes a template.
 //
-// Images are single-channel float "registration images" (the blurred density
-// or the blurred prefiltered mask), all the size of the first.
+// Images are single-channel "registration images", all the size of the
+// first: the blurred prefiltered mask (8-bit, read as 255ths) or the blurred
+// density (float).
 
 #include <memory>
 #include <string>
@@ -51,9 +52,13 @@ class RegistrationTemplate {
 
   // Full registration: coarse search, then refinement.
   Registration align(const cv::Mat& moving, const RegistrationLimits& limits = {}) const;
+  // The same with the moving section already a template (it becomes the
+  // next one's when it is good): its image levels are not built again.
+  Registration align(const RegistrationTemplate& moving, const RegistrationLimits& limits = {}) const;
   // Refinement only, from an initial moving->template estimate (good to a
   // few pixels): what keyframe matching uses.
   Registration refine(const cv::Mat& moving, const Affine2& initial) const;
+  Registration refine(const RegistrationTemplate& moving, const Affine2& initial) const;
 
   cv::Size size() const;
 
@@ -62,7 +67,7 @@ class RegistrationTemplate {
   std::unique_ptr<Impl> impl_;
 };
 
-// The image registration works on: single channel float, blurred.
+// The image registration works on, blurred: CV_8U from a mask, CV_32F from a density.
 cv::Mat registration_image(const cv::Mat& density_or_mask, bool is_mask);
 
 }  // namespace wood3d::pipeline

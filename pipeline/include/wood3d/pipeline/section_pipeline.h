@@ -66,6 +66,7 @@ struct PipelineConfig {
   int bin = 1;  // in-plane binning of the volume
   Spacing spacing{};
   bool keep_registered_rgb = true;  // fill SectionResult::registered_rgb
+  bool keep_lumen_labels = true;    // fill SectionResult::lumen_labels (a fresh 5 MB image per section)
 };
 
 struct StageTimings {
@@ -94,7 +95,7 @@ struct SectionResult {
   double raw_threshold = 0;          // before smoothing
   cv::Mat registered_rgb;            // CV_8UC3 RGB in the reference frame (full reference size)
   cv::Mat mask;                      // CV_8UC1, 255 wall / 0 lumen, reference frame, ROI
-  cv::Mat lumen_labels;              // CV_32SC1, tracked lumen ids, 0 = wall
+  cv::Mat lumen_labels;              // CV_32SC1, tracked lumen ids, 0 = wall (when kept)
   std::vector<LumenContour> contours;
   double porosity = 0;               // lumen fraction of the ROI
   // Continuity with the previous section (mean IoU of lumen masks): in the

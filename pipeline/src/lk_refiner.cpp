@@ -115,10 +115,24 @@ struct Candidate {
 
 // The candidates of one block, [x0, x1) x [y0, y1): every other pixel is
 // candidate enough; neighbours carry the same information.
+// Whether an 8-bit image is flat around (x, y): both integer Sobel sums are
+// zero, so the float gradient is zero (or rounding, far below the cut).
+// Most of a blurred mask is flat, inside walls and lumens.
+inline bool flat_at(const cv::Mat& img, int x, int y) {
+  const std::uint8_t* a = img.ptr<std::uint8_t>(y - 1) + x;
+  const std::uint8_t* b = img.ptr<std::uint8_t>(y) + x;
+  const std::uint8_t* c = img.ptr<std::uint8_t>(y + 1) + x;
+  const int gx = (a[1] - a[-1]) + 2 * (b[1] - b[-1]) + (c[1] - c[-1]);
+  const int gy = (c[-1] - a[-1]) + 2 * (c[0] - a[0]) + (c[1] - a[1]);
+  return gx == 0 && gy == 0;
+}
+
 template <typename T>
 void block_candidates(const cv::Mat& img, int x0, int x1, int y0, int y1, std::vector<Candidate>* out) {
   for (int y = y0; y < y1; y += 2)
     for (int x = x0; x < x1; x += 2) {
+      if constexpr (std::is_same_v<T, std::uint8_t>)
+        if (flat_at(img, x, y)) continue;
       float gx, gy;
       const float value = sobel_at<T>(img, x, y, &gx, &gy);
       const float m = gx * gx + gy * gy;

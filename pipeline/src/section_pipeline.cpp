@@ -72,10 +72,10 @@ cv::Matx23d to_cv(const Affine2& a) {
 
 // Global IoU of the lumen phase (mask == 0) of two masks of the same size,
 // within `where` (all pixels when empty). Counted a band of rows at a time,
-// so the intermediate masks stay in the first-level cache instead of being
-// four full-size images.
+// so the intermediate masks stay in the cache instead of being four
+// full-size images (bands wide enough that the calls cost nothing).
 double lumen_iou(const cv::Mat& a, const cv::Mat& b, const cv::Mat& where) {
-  constexpr int kBand = 16;
+  constexpr int kBand = 128;
   cv::Mat both, either;
   std::int64_t n_both = 0, n_either = 0;
   for (int y0 = 0; y0 < a.rows; y0 += kBand) {

@@ -72,6 +72,8 @@ int main(int argc, char** argv) {
   const sim::SectionConditions first = planner.at(0);
   const Affine2 ref_from_specimen = first.specimen_to_image(w, h);
   double last_error = 0;
+  // The stack's porosity: wall pixels over compared pixels, summed over the sections.
+  double stack_true_wall = 0, stack_found_wall = 0, stack_compared = 0;
   for (int k = 0; k < sections; ++k) {
     const sim::SectionConditions c = planner.at(k);
     sim::RenderedSection shot;
@@ -138,6 +140,9 @@ int main(int argc, char** argv) {
     if (n_use > 0.2 * w * h) {
       dice.push_back(2 * n_both / (n_t + n_e));
       porosity_error.push_back(100.0 * std::fabs(n_t - n_e) / n_use);
+      stack_true_wall += n_t;
+      stack_found_wall += n_e;
+      stack_compared += n_use;
       if (std::getenv("EVAL_VERBOSE") != nullptr) std::fprintf(stderr, "  wall fraction true %.4f found %.4f dice %.4f\n", n_t / n_use, n_e / n_use, 2 * n_both / (n_t + n_e));
     }
     if (k > 0) {
@@ -177,7 +182,7 @@ int main(int argc, char** argv) {
       "  \"registration_error_px\": {\"median\": %.4f, \"p99\": %.4f, \"max\": %.4f, \"last\": %.4f,"
       " \"over_5px\": %d},\n"
       "  \"dice_wall\": {\"mean\": %.4f, \"min\": %.4f},\n"
-      "  \"porosity_error_points\": {\"mean\": %.3f, \"max\": %.3f},\n"
+      "  \"porosity_error_points\": {\"mean\": %.3f, \"max\": %.3f, \"stack\": %.3f, \"stack_true_porosity\": %.4f},\n"
       "  \"continuity\": {\"registered\": %.4f, \"unregistered\": %.4f},\n"
       "  \"verdicts\": {\"ok\": %d, \"low_confidence\": %d, \"failed\": %d},\n"
       "  \"defects\": {\"sections_with_tear_fold_or_bubble\": %d, \"flagged\": %zu, \"missed\": %zu,"
@@ -187,7 +192,9 @@ int main(int argc, char** argv) {
       quantile(errors, 0.99), quantile(errors, 1.0), last_error,
       static_cast<int>(std::count_if(errors.begin(), errors.end(), [](double e) { return e > 5; })), mean(dice),
       dice.empty() ? NAN : *std::min_element(dice.begin(), dice.end()), mean(porosity_error),
-      porosity_error.empty() ? NAN : *std::max_element(porosity_error.begin(), porosity_error.end()), mean(cont_reg),
+      porosity_error.empty() ? NAN : *std::max_element(porosity_error.begin(), porosity_error.end()),
+      stack_compared > 0 ? 100.0 * std::fabs(stack_true_wall - stack_found_wall) / stack_compared : NAN,
+      stack_compared > 0 ? 1.0 - stack_true_wall / stack_compared : NAN, mean(cont_reg),
       mean(cont_unreg), ok, low, failed, defect_sections, flagged_with_defect.size(), missed_defect.size(),
       flagged_clean.size(), repeated, repeated_flagged, quantile(total_ms, 0.5), quantile(total_ms, 0.95));
   for (int i = 0; i < 7; ++i)

@@ -104,7 +104,7 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
   if (o.bin_rule == "preserve") rule = mesh::BinRule::kPreserve;
   else if (o.bin_rule == "majority") rule = mesh::BinRule::kMajority;
   else return invalid_argument("--bin-rule '" + o.bin_rule + "': expected preserve or majority");
-  if (o.lumen && o.type != "hex") return invalid_argument("--lumen: only the hex mesh has a lumen material");
+  if (o.lumen && o.type == "octree") return invalid_argument("--lumen: the octree meshes the wall only (use --type hex or tet)");
   if (o.quadratic && o.type != "tet") return invalid_argument("--quadratic: only for --type tet");
   if (o.surface_level < -1 || o.surface_level > 15) {
     return invalid_argument("--surface-level " + std::to_string(o.surface_level) + ": expected -1 (no limit) to 15");
@@ -291,10 +291,12 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
       // surface at -q1.4/12 and its peak is about 600 B per tetrahedron
       // (bench_mesh on spruce: docs/meshes.md); the mesh we keep is less.
       const double faces = static_cast<double>(mesh::boundary_face_count(grid));
-      const double tet_bytes = faces * 5.5 * (o.max_edge_um > 0 ? 2.0 : 1.0) * 600.0 + est_bytes;
+      // The lumen (--lumen) fills the cells with about as many again.
+      const double tet_bytes = faces * 5.5 * (o.max_edge_um > 0 ? 2.0 : 1.0) * (o.lumen ? 2.0 : 1.0) * 600.0 + est_bytes;
       if (tet_bytes > limit) return too_large(tet_bytes, fmt(faces) + " boundary faces");
       mesh::TetOptions to;
       to.quadratic = o.quadratic;
+      to.with_lumen = o.lumen;
       to.max_edge_um = o.max_edge_um;
       to.isolate = o.isolate_tetgen;
       to.memory_limit_bytes = static_cast<std::size_t>(limit);
@@ -309,6 +311,12 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
       s.mesh_volume_mm3 = tr.mesh_volume_mm3;
       report["tetgen_switches"] = tr.switches;
       report["boundary_quads"] = tr.boundary_quads;
+      if (o.lumen) {
+        const auto lumen = static_cast<std::size_t>(std::count(whole->materials.begin(), whole->materials.end(), mesh::Material::kLumen));
+        report["wall_elements"] = whole->element_count() - lumen;
+        report["lumen_elements"] = lumen;
+        report["lumen_volume_mm3"] = tr.lumen_volume_mm3;
+      }
     } else {
       mesh::OctreeReport orp;
       const mesh::OctreeOptions octree{

@@ -88,6 +88,15 @@ for t in ("x", "y"):
           f"tet10 {e['tet']:.5f}, octree C3D8I (refine 4, fine surface) {e['octree']:.5f}: "
           f"spread {100 * spread:.2f} % (limit 3 %)")
 
+# --- TetGen with the lumen as a second region: wall + lumen fill the box ----
+r = load("small-tet-lumen.msh.report.json")
+box = r["grid"][0] * r["grid"][1] * r["grid"][2] * r["voxel_um"][0] * r["voxel_um"][1] * r["voxel_um"][2] * 1e-9
+filled = r["mesh_volume_mm3"] + r["lumen_volume_mm3"]
+check(abs(r["mesh_volume_mm3"] - r["voxel_volume_mm3"]) <= 1e-9 * box and abs(filled - box) <= 1e-9 * box
+      and r["lumen_elements"] > 0 and r["wall_elements"] + r["lumen_elements"] == r["elements"],
+      f"tet --lumen: {r['wall_elements']} wall + {r['lumen_elements']} lumen tetrahedra, wall {r['mesh_volume_mm3']:.6g} mm^3 "
+      f"(voxels {r['voxel_volume_mm3']:.6g}), wall + lumen {filled:.6g} of the box's {box:.6g}")
+
 # --- every analysis: the reaction does the work the strain energy stores --
 for entry in sorted(os.listdir(work)):
     path = os.path.join(work, entry, "result.json")

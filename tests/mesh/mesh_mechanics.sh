@@ -36,6 +36,7 @@ run analyze --mesh plane.inp --test compression-y --E 10000 --nu 0.3 --output pl
 run phantom --specimen honeycomb --size 160,139,2 --voxel 1,0.996864,1 --output small.nrrd
 run mesh --volume small.nrrd --type hex --output small-hex.inp
 run mesh --volume small.nrrd --type octree --output small-octree.inp
+run mesh --volume small.nrrd --type tet --lumen --output small-tet-lumen.msh
 for m in hex octree; do
   for t in x y; do run analyze --mesh small-$m.inp --test compression-$t --E 10000 --nu 0.3 --output small-$m-$t; done
 done

@@ -94,6 +94,50 @@ TEST(TetMesher, SeparateComponentsSurviveAndQualityHolds) {
   EXPECT_LE(static_cast<double>(below), 0.005 * static_cast<double>(mesh->element_count()));
 }
 
+// Wall and lumen as two TetGen regions: together they fill the box, the wall
+// keeps the voxels' volume and components, and every tetrahedron lies in a
+// voxel of its own material (its centroid is an interior point of its region).
+TEST(TetMesher, LumenIsASecondRegionFillingTheBox) {
+  for (const bool isolate : {true, false}) {
+    LabelGrid g(9, 7, 5, VoxelSize{1, 1.5, 2});
+    std::mt19937 rng(3);
+    std::bernoulli_distribution solid(0.55);
+    for (auto& v : g.labels) v = solid(rng) ? 1 : 0;
+    make_well_composed(g);
+    const std::size_t components = count_components(g, 26);
+    TetReport report;
+    auto mesh = tet_mesh(g, TetOptions{.with_lumen = true, .isolate = isolate}, &report);
+    ASSERT_TRUE(mesh.is_ok()) << mesh.status().to_string();
+    const double box = 9 * 7 * 5 * 3e-9, wall = static_cast<double>(g.solid_count()) * 3e-9;
+    const Material kWall = Material::kWall, kLumen = Material::kLumen;
+    EXPECT_NEAR(mesh_volume(*mesh), box, box * 1e-9);
+    EXPECT_NEAR(mesh_volume(*mesh, &kWall), wall, box * 1e-9);
+    EXPECT_NEAR(mesh_volume(*mesh, &kLumen), box - wall, box * 1e-9);
+    EXPECT_NEAR(report.mesh_volume_mm3, wall, box * 1e-9);
+    EXPECT_NEAR(report.lumen_volume_mm3, box - wall, box * 1e-9);
+    EXPECT_EQ(report.components_after, components);
+    std::size_t lumen = 0;
+    for (std::size_t e = 0; e < mesh->element_count(); ++e) {
+      Point3 c{0, 0, 0};
+      for (NodeId n : mesh->element(e))
+        for (std::size_t k = 0; k < 3; ++k) c[k] += mesh->node(n)[k] / 4;
+      const int x = static_cast<int>(c[0] * 1000 / 1), y = static_cast<int>(c[1] * 1000 / 1.5), z = static_cast<int>(c[2] * 1000 / 2);
+      const Material expected = g.at(x, y, z) != 0 ? Material::kWall : Material::kLumen;
+      ASSERT_EQ(mesh->materials[e], expected) << "tetrahedron " << e;
+      lumen += mesh->materials[e] == Material::kLumen;
+    }
+    EXPECT_GT(lumen, 0u);
+  }
+}
+
+TEST(TetMesher, AllSolidWithLumenIsAClearError) {
+  LabelGrid g(3, 3, 3, VoxelSize{1, 1, 1});
+  std::fill(g.labels.begin(), g.labels.end(), 1);
+  auto mesh = tet_mesh(g, TetOptions{.with_lumen = true});
+  ASSERT_FALSE(mesh.is_ok());
+  EXPECT_NE(mesh.status().message().find("no lumen"), std::string::npos);
+}
+
 TEST(TetMesher, QuadraticTetsHaveSharedMidEdgeNodes) {
   LabelGrid g(2, 2, 2, VoxelSize{1, 1, 1});
   std::fill(g.labels.begin(), g.labels.end(), 1);

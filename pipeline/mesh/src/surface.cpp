@@ -8,8 +8,10 @@ namespace wood3d::mesh {
 
 namespace {
 
-// Void components of the grid (6-connected, inside the box), one voxel each.
-std::vector<std::array<int, 3>> void_seeds(const LabelGrid& g) {
+// Components of the voxels labelled `label` != 0 (solid) or == 0 (void),
+// 6-connected inside the box: one voxel each.
+std::vector<std::array<int, 3>> component_seeds(const LabelGrid& g, bool solid) {
+  auto in_phase = [&](std::size_t i) { return (g.labels[i] != 0) == solid; };
   std::vector<std::uint8_t> seen(g.labels.size(), 0);
   std::vector<std::array<int, 3>> seeds;
   std::vector<std::array<int, 3>> stack;
@@ -17,7 +19,7 @@ std::vector<std::array<int, 3>> void_seeds(const LabelGrid& g) {
     for (int y = 0; y < g.ny; ++y) {
       for (int x = 0; x < g.nx; ++x) {
         const auto i = g.index(x, y, z);
-        if (g.labels[i] != 0 || seen[i] != 0) continue;
+        if (!in_phase(i) || seen[i] != 0) continue;
         seeds.push_back({x, y, z});
         seen[i] = 1;
         stack.push_back({x, y, z});
@@ -29,13 +31,17 @@ std::vector<std::array<int, 3>> void_seeds(const LabelGrid& g) {
             const int qx = p[0] + o[0], qy = p[1] + o[1], qz = p[2] + o[2];
             if (qx < 0 || qy < 0 || qz < 0 || qx >= g.nx || qy >= g.ny || qz >= g.nz) continue;
             const auto j = g.index(qx, qy, qz);
-            if (g.labels[j] == 0 && seen[j] == 0) { seen[j] = 1; stack.push_back({qx, qy, qz}); }
+            if (in_phase(j) && seen[j] == 0) { seen[j] = 1; stack.push_back({qx, qy, qz}); }
           }
         }
       }
     }
   }
   return seeds;
+}
+
+Point3 centre(const LabelGrid& g, const std::array<int, 3>& v) {
+  return {(v[0] + 0.5) * g.voxel.x_um, (v[1] + 0.5) * g.voxel.y_um, (v[2] + 0.5) * g.voxel.z_um};
 }
 
 }  // namespace
@@ -64,9 +70,40 @@ BoundarySurface voxel_boundary(const LabelGrid& g) {
       }
     }
   }
-  for (const auto& v : void_seeds(g)) {
-    s.holes.push_back({(v[0] + 0.5) * g.voxel.x_um, (v[1] + 0.5) * g.voxel.y_um, (v[2] + 0.5) * g.voxel.z_um});
+  for (const auto& v : component_seeds(g, false)) s.holes.push_back(centre(g, v));
+  return s;
+}
+
+BoundarySurface voxel_interfaces(const LabelGrid& g) {
+  BoundarySurface s;
+  const auto px = static_cast<std::int64_t>(g.nx) + 1, py = static_cast<std::int64_t>(g.ny) + 1;
+  std::unordered_map<std::int64_t, std::int32_t> index;
+  auto point = [&](int x, int y, int z) {
+    const std::int64_t key = (static_cast<std::int64_t>(z) * py + y) * px + x;
+    auto [it, fresh] = index.emplace(key, static_cast<std::int32_t>(s.points.size()));
+    if (fresh) s.points.push_back({x * g.voxel.x_um, y * g.voxel.y_um, z * g.voxel.z_um});
+    return it->second;
+  };
+  // The face of voxel (x, y, z) on its low side along each axis, where the
+  // label changes or the box begins; the high side only at the box's end.
+  auto differs = [&](int x, int y, int z, int qx, int qy, int qz) {
+    if (qx < 0 || qy < 0 || qz < 0 || qx >= g.nx || qy >= g.ny || qz >= g.nz) return true;
+    return (g.at(x, y, z) != 0) != (g.at(qx, qy, qz) != 0);
+  };
+  for (int z = 0; z < g.nz; ++z) {
+    for (int y = 0; y < g.ny; ++y) {
+      for (int x = 0; x < g.nx; ++x) {
+        if (differs(x, y, z, x - 1, y, z)) s.quads.push_back({point(x, y, z), point(x, y, z + 1), point(x, y + 1, z + 1), point(x, y + 1, z)});
+        if (x + 1 == g.nx) s.quads.push_back({point(x + 1, y, z), point(x + 1, y + 1, z), point(x + 1, y + 1, z + 1), point(x + 1, y, z + 1)});
+        if (differs(x, y, z, x, y - 1, z)) s.quads.push_back({point(x, y, z), point(x + 1, y, z), point(x + 1, y, z + 1), point(x, y, z + 1)});
+        if (y + 1 == g.ny) s.quads.push_back({point(x, y + 1, z), point(x, y + 1, z + 1), point(x + 1, y + 1, z + 1), point(x + 1, y + 1, z)});
+        if (differs(x, y, z, x, y, z - 1)) s.quads.push_back({point(x, y, z), point(x, y + 1, z), point(x + 1, y + 1, z), point(x + 1, y, z)});
+        if (z + 1 == g.nz) s.quads.push_back({point(x, y, z + 1), point(x + 1, y, z + 1), point(x + 1, y + 1, z + 1), point(x, y + 1, z + 1)});
+      }
+    }
   }
+  for (const auto& v : component_seeds(g, true)) s.regions.push_back({centre(g, v), Material::kWall});
+  for (const auto& v : component_seeds(g, false)) s.regions.push_back({centre(g, v), Material::kLumen});
   return s;
 }
 

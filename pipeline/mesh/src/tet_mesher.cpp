@@ -48,11 +48,13 @@ void send_result(int fd, const Result<detail::TetgenResult>& r) {
     write_all(fd, m.data(), m.size());
     return;
   }
-  const std::uint64_t np = r->points.size(), nt = r->tets.size();
+  const std::uint64_t np = r->points.size(), nt = r->tets.size(), nr = r->regions.size();
   write_all(fd, &np, sizeof np);
   write_all(fd, &nt, sizeof nt);
+  write_all(fd, &nr, sizeof nr);
   write_all(fd, r->points.data(), np * sizeof(Point3));
   write_all(fd, r->tets.data(), nt * sizeof(std::int32_t));
+  write_all(fd, r->regions.data(), nr * sizeof(std::int32_t));
 }
 
 Result<detail::TetgenResult> decode_result(const std::string& bytes) {
@@ -70,15 +72,17 @@ Result<detail::TetgenResult> decode_result(const std::string& bytes) {
     if (!take(&len, sizeof len) || len > bytes.size() - at) return internal_error("TetGen's error message was cut short");
     return Status(static_cast<ErrorCode>(code), bytes.substr(at, len));
   }
-  std::uint64_t np = 0, nt = 0;
-  if (!take(&np, sizeof np) || !take(&nt, sizeof nt)) return internal_error("TetGen's answer was cut short");
+  std::uint64_t np = 0, nt = 0, nr = 0;
+  if (!take(&np, sizeof np) || !take(&nt, sizeof nt) || !take(&nr, sizeof nr)) return internal_error("TetGen's answer was cut short");
   detail::TetgenResult r;
-  if (np > bytes.size() / sizeof(Point3) || nt > bytes.size() / sizeof(std::int32_t)) {
+  if (np > bytes.size() / sizeof(Point3) || nt > bytes.size() / sizeof(std::int32_t) || nr > bytes.size() / sizeof(std::int32_t)) {
     return internal_error("TetGen's answer names more data than it holds");
   }
   r.points.resize(np);
   r.tets.resize(nt);
-  if (!take(r.points.data(), np * sizeof(Point3)) || !take(r.tets.data(), nt * sizeof(std::int32_t))) {
+  r.regions.resize(nr);
+  if (!take(r.points.data(), np * sizeof(Point3)) || !take(r.tets.data(), nt * sizeof(std::int32_t)) ||
+      !take(r.regions.data(), nr * sizeof(std::int32_t))) {
     return internal_error("TetGen's answer was cut short");
   }
   return r;
@@ -192,7 +196,8 @@ Result<Mesh> tet_mesh(LabelGrid& grid, const TetOptions& options, TetReport* rep
   const std::size_t solid = grid.solid_count();
   if (solid == 0) return invalid_argument("the volume has no solid voxel: nothing to mesh");
   r.voxel_volume_mm3 = static_cast<double>(solid) * grid.voxel.x_um * grid.voxel.y_um * grid.voxel.z_um * 1e-9;
-  const BoundarySurface surface = voxel_boundary(grid);
+  if (options.with_lumen && solid == grid.labels.size()) return invalid_argument("--lumen: the volume has no lumen voxel");
+  const BoundarySurface surface = options.with_lumen ? voxel_interfaces(grid) : voxel_boundary(grid);
   r.boundary_quads = surface.quads.size();
   if (surface.points.size() > static_cast<std::size_t>(INT32_MAX / 4)) {
     return invalid_argument("the boundary has " + std::to_string(surface.points.size()) +
@@ -218,10 +223,38 @@ Result<Mesh> tet_mesh(LabelGrid& grid, const TetOptions& options, TetReport* rep
     m.connectivity.insert(m.connectivity.end(), ids, ids + 4);
   }
   m.materials.assign(m.connectivity.size() / 4, Material::kWall);
+  if (options.with_lumen) {
+    if (tg->regions.size() != m.materials.size()) return internal_error("TetGen's region attributes do not match its tetrahedra");
+    for (std::size_t t = 0; t < m.materials.size(); ++t) {
+      const std::int32_t a = tg->regions[t];
+      if (a != static_cast<std::int32_t>(Material::kWall) && a != static_cast<std::int32_t>(Material::kLumen)) {
+        return internal_error("TetGen gave a tetrahedron region attribute " + std::to_string(a) + ", outside every seeded region");
+      }
+      m.materials[t] = static_cast<Material>(a);
+    }
+  }
   if (m.element_count() == 0) return internal_error("TetGen produced no tetrahedra");
   if (options.quadratic) make_quadratic(m);
-  r.components_after = element_components(m);
-  r.mesh_volume_mm3 = mesh_volume(m);
+  // Components and volume of the wall (the lumen fills the rest of the box).
+  Mesh wall;
+  const Mesh* solid_part = &m;
+  if (options.with_lumen) {
+    wall.type = m.type;
+    wall.nodes = m.nodes;
+    const std::size_t per = m.connectivity.size() / m.element_count();
+    for (std::size_t e = 0; e < m.element_count(); ++e) {
+      if (m.materials[e] != Material::kWall) {
+        r.lumen_volume_mm3 += element_volume(m, e);
+        continue;
+      }
+      const auto el = m.element(e);
+      wall.connectivity.insert(wall.connectivity.end(), el.begin(), el.begin() + static_cast<std::ptrdiff_t>(per));
+      wall.materials.push_back(Material::kWall);
+    }
+    solid_part = &wall;
+  }
+  r.components_after = element_components(*solid_part);
+  r.mesh_volume_mm3 = mesh_volume(*solid_part);
   if (report != nullptr) *report = r;
   return m;
 }

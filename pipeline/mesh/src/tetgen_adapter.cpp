@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include "tetgen_adapter.h"
 
+#include <cmath>
 #include <cstring>
 #include <new>
 #include <vector>
@@ -57,9 +58,21 @@ Result<TetgenResult> run_tetgen(const BoundarySurface& surface, const std::strin
       }
     }
 
+    in.numberofregions = static_cast<int>(surface.regions.size());
+    if (!surface.regions.empty()) {
+      // x, y, z, attribute, volume bound (-1: none of its own).
+      in.regionlist = new REAL[surface.regions.size() * 5];
+      for (std::size_t i = 0; i < surface.regions.size(); ++i) {
+        for (std::size_t k = 0; k < 3; ++k) in.regionlist[5 * i + k] = surface.regions[i].point[k];
+        in.regionlist[5 * i + 3] = static_cast<REAL>(static_cast<int>(surface.regions[i].material));
+        in.regionlist[5 * i + 4] = -1.0;
+      }
+    }
+
     tetgenio out;
     tetgenbehavior behaviour;
-    std::vector<char> sw(switches.begin(), switches.end());
+    const std::string all = surface.regions.empty() ? switches : switches + "A";
+    std::vector<char> sw(all.begin(), all.end());
     sw.push_back('\0');
     if (!behaviour.parse_commandline(sw.data())) return invalid_argument("TetGen rejected the switches '" + switches + "'");
     tetrahedralize(&behaviour, &in, &out);
@@ -72,6 +85,16 @@ Result<TetgenResult> run_tetgen(const BoundarySurface& surface, const std::strin
     if (out.numberofcorners != 4) return internal_error("TetGen returned " + std::to_string(out.numberofcorners) + "-node tetrahedra");
     result.tets.assign(out.tetrahedronlist, out.tetrahedronlist + 4 * static_cast<std::size_t>(out.numberoftetrahedra));
     for (auto& id : result.tets) id -= out.firstnumber;
+    if (!surface.regions.empty()) {
+      if (out.numberoftetrahedronattributes < 1 || out.tetrahedronattributelist == nullptr) {
+        return internal_error("TetGen returned no region attributes");
+      }
+      result.regions.resize(static_cast<std::size_t>(out.numberoftetrahedra));
+      const auto stride = static_cast<std::size_t>(out.numberoftetrahedronattributes);
+      for (std::size_t t = 0; t < result.regions.size(); ++t) {
+        result.regions[t] = static_cast<std::int32_t>(std::lround(out.tetrahedronattributelist[t * stride]));
+      }
+    }
     return result;
   } catch (int code) {
     return Status(ErrorCode::kInternal, "TetGen failed: " + tetgen_error_text(code));

@@ -17,9 +17,12 @@ namespace wood3d::mesh::detail {
 struct TetgenResult {
   std::vector<Point3> points;        // µm
   std::vector<std::int32_t> tets;    // 4 per tetrahedron, 0-based
+  std::vector<std::int32_t> regions; // per tetrahedron, its region's attribute (with region seeds)
 };
 
-// `switches` as on TetGen's command line without the dash (e.g. "pq1.4/12Q").
+// `switches` as on TetGen's command line without the dash (e.g. "pq1.4/12Q");
+// with region seeds in `surface`, "A" is added and each tetrahedron carries
+// its region's attribute, the seed's material number.
 Result<TetgenResult> run_tetgen(const BoundarySurface& surface, const std::string& switches);
 
 }  // namespace wood3d::mesh::detail

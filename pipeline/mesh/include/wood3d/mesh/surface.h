@@ -17,14 +17,30 @@
 
 namespace wood3d::mesh {
 
+// A point inside one region of a multi-material PLC and the material TetGen
+// should give the tetrahedra of that region (its region attribute).
+struct RegionSeed {
+  Point3 point;  // µm
+  Material material;
+};
+
 struct BoundarySurface {
   std::vector<Point3> points;                     // µm
   std::vector<std::array<std::int32_t, 4>> quads; // 0-based point indices, outward-ordered
   std::vector<Point3> holes;                      // µm, one inside each void component
+  std::vector<RegionSeed> regions;                // two materials: one per component of each
 };
 
 // Precondition: `grid` is well-composed (see well_composed.h).
 BoundarySurface voxel_boundary(const LabelGrid& grid);
+
+// Both phases, for a mesh of wall and lumen: the faces between solid and
+// void (each once) and the whole box's faces, so the PLC fills the box and
+// the wall-lumen interface is shared; one region seed in every solid
+// component (kWall) and every void component (kLumen); no holes. Edges where
+// the interface meets the box have three faces: the PLC is not a manifold
+// surface, but TetGen's piecewise linear complex allows it.
+BoundarySurface voxel_interfaces(const LabelGrid& grid);
 
 // Faces between solid and void (or the outside): the size of the surface
 // voxel_boundary would build, counted without building it (for estimates).

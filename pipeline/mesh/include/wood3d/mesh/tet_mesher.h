@@ -25,6 +25,7 @@ struct TetOptions {
   double min_dihedral_deg = 12.0; // TetGen -q second value
   double max_edge_um = 0.0;       // > 0: volume bound of a regular tet with this edge (-a)
   bool quadratic = false;         // 10-node tetrahedra (mid-edge nodes added by wood3d)
+  bool with_lumen = false;        // mesh the lumen too (material kLumen, TetGen region attributes)
   bool isolate = true;            // run TetGen in a child process
   std::size_t memory_limit_bytes = std::size_t{8} << 30;  // of the child (RLIMIT_AS)
 };
@@ -35,7 +36,8 @@ struct TetReport {
   std::size_t components_after = 0;   // tetrahedra sharing a node
   std::size_t boundary_quads = 0;
   double voxel_volume_mm3 = 0.0;
-  double mesh_volume_mm3 = 0.0;
+  double mesh_volume_mm3 = 0.0;   // of the wall
+  double lumen_volume_mm3 = 0.0;  // with_lumen: of the lumen tetrahedra
   std::string switches;
 };
 

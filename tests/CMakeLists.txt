@@ -121,11 +121,12 @@ add_test(NAME mesh.export_readers
 set_tests_properties(mesh.export_readers PROPERTIES TIMEOUT 300)
 
 # Phantom volumes meshed three ways and compressed in CalculiX: the axial
-# modulus equals the solid fraction, in-plane moduli agree, components kept.
+# modulus equals the solid fraction, in-plane moduli agree (also between the
+# three mesh types in bending), components kept.
 add_test(NAME mesh.mechanics
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/mesh_mechanics.sh $<TARGET_FILE:wood3d>
           ${CMAKE_CURRENT_SOURCE_DIR}/mesh/check_mechanics.py)
-set_tests_properties(mesh.mechanics PROPERTIES TIMEOUT 900)
+set_tests_properties(mesh.mechanics PROPERTIES TIMEOUT 1800)
 
 # `wood3d mesh --smooth` on a phantom: the quality report holds the limit.
 add_test(NAME mesh.smoothing

@@ -100,7 +100,7 @@ int main(int argc, char** argv) {
   mesh_cmd->add_option("--subdivide", mesh.subdivide, "Layers per section (0: nearest to cubic voxels)")->capture_default_str();
   mesh_cmd->add_option("--refine", mesh.refine, "Elements per voxel edge: the same solid, a finer mesh (convergence)")
       ->capture_default_str();
-  mesh_cmd->add_flag("--lumen", mesh.lumen, "hex: mesh the lumen too, as material LUMEN");
+  mesh_cmd->add_flag("--lumen", mesh.lumen, "hex, tet: mesh the lumen too, as material LUMEN");
   mesh_cmd->add_flag("--quadratic", mesh.quadratic, "tet: 10-node tetrahedra");
   mesh_cmd->add_option("--max-edge", mesh.max_edge_um, "tet: largest edge wanted, um (0: no bound)")->capture_default_str();
   mesh_cmd->add_option("--max-level", mesh.max_level, "octree: coarsest leaf is 2^L voxels")->capture_default_str();

@@ -224,7 +224,8 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
     for (int z = 0; z < v.depth(); ++z) {
       crop_slice(v, z, region, slice);
       const auto binned = mesh::bin_slice(slice, region.w, region.h, o.bin, rule, bin_counts);
-      const auto layer = n > 1 ? mesh::refine_slice(binned, bx / n, by / n, n) : binned;
+      const auto refined = n > 1 ? mesh::refine_slice(binned, bx / n, by / n, n) : std::vector<std::uint8_t>();
+      const std::vector<std::uint8_t>& layer = n > 1 ? refined : binned;
       for (int k = 0; k < subdivide * n; ++k) {
         if (Status st = pipe.push_layer(layer); !st) return st;
       }

@@ -67,6 +67,7 @@ ordered_json config_json(const pipeline::PipelineConfig& c) {
   j["prefilter"] = c.prefilter;
   j["motion"] = pipeline::motion_model_name(c.motion);
   j["keyframe_interval"] = c.keyframe_interval;
+  j["unmoved_px"] = c.unmoved_px;
   j["confidence_limits"] = {{"low", c.low_confidence}, {"failed", c.failed_confidence}};
   j["roi"] = c.roi.whole() ? ordered_json(nullptr)
                            : ordered_json::array({c.roi.x, c.roi.y, c.roi.width, c.roi.height});

@@ -152,6 +152,9 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
   pipeline::PipelineConfig pc;
   pc.keep_registered_rgb = false;
   pc.keep_lumen_labels = false;  // the worker writes masks; lumens are reported by their contours
+  // A camera on the bench may see every section at the same place; the
+  // station knows a cut that did not happen from the microtome instead.
+  pc.unmoved_px = 0;
   std::unique_ptr<PipelineWorker> worker;
   if (config.pipeline) {
     worker = std::make_unique<PipelineWorker>(

@@ -77,6 +77,9 @@ int main(int argc, char** argv) {
   process->add_option("--keyframe-interval", proc.pipeline.keyframe_interval,
                       "Sections between registration keyframes")
       ->capture_default_str();
+  process->add_option("--unmoved-px", proc.pipeline.unmoved_px,
+                      "Flag a section that moved less than this against the previous one (the same slide again; 0: off)")
+      ->capture_default_str();
 
   wood3d::cli::CtlOptions ctl;
   CLI::App* ctl_cmd = app.add_subcommand("ctl", "Talk to a running wood3dd: status | start | stop | finish | sessions");

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <optional>
 
 #include <opencv2/imgproc.hpp>
@@ -201,6 +202,15 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
       } else if (out.confidence < config_.low_confidence) {
         out.verdict = Verdict::kLowConfidence;
         out.note = "weak match";
+      }
+    }
+    if (out.verdict == Verdict::kOk && s.pushed > 0 && config_.unmoved_px > 0) {
+      const double moved = mean_corner_distance(out.to_reference, s.previous_to_ref, s.size.width, s.size.height);
+      if (moved < config_.unmoved_px) {
+        out.verdict = Verdict::kLowConfidence;
+        char text[160];
+        std::snprintf(text, sizeof text, "moved %.2f px against the previous section: the same slide imaged again?", moved);
+        out.note = text;
       }
     }
     // Dust, a bubble or a fold on the section: registered and kept, but it

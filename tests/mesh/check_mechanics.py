@@ -88,6 +88,17 @@ for t in ("x", "y"):
           f"tet10 {e['tet']:.5f}, octree C3D8I (refine 4, fine surface) {e['octree']:.5f}: "
           f"spread {100 * spread:.2f} % (limit 3 %)")
 
+# --- spruce at 0.47 um: the octree (fine surface) against the uniform mesh ---
+hexr, octr = load("native-hex.inp.report.json"), load("native-octree.inp.report.json")
+ratio = hexr["elements"] / octr["elements"]
+check(ratio >= 3 and octr["uniform_hex_elements"] == hexr["elements"],
+      f"spruce 0.47 um: octree {octr['elements']} elements vs {hexr['elements']} hexahedra ({ratio:.2f}x fewer, 3x asked)")
+for t in ("x", "y", "z"):
+    e_hex = load(f"native-hex-{t}/result.json")["relative_modulus"]
+    e_oct = load(f"native-octree-{t}/result.json")["relative_modulus"]
+    check(abs(e_oct - e_hex) <= 0.03 * e_hex,
+          f"spruce 0.47 um, E_{t}/E_s: octree {e_oct:.5f} vs hex {e_hex:.5f} ({100 * (e_oct - e_hex) / e_hex:+.2f} %, limit 3 %)")
+
 # --- TetGen with the lumen as a second region: wall + lumen fill the box ----
 r = load("small-tet-lumen.msh.report.json")
 box = r["grid"][0] * r["grid"][1] * r["grid"][2] * r["voxel_um"][0] * r["voxel_um"][1] * r["voxel_um"][2] * 1e-9

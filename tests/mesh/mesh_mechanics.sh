@@ -57,6 +57,15 @@ run phantom --specimen spruce --size 128,128,8 --voxel 0.47,0.47,15 --output spr
 for m in hex tet octree; do
   run mesh --volume spruce.nrrd --type $m --bin 2 --output spruce-$m.inp
 done
+# The octree against the uniform mesh at the volume's own pixel (0.47 um,
+# 64 x 64 pixels x 1 section subdivided 32): fewer elements, the same
+# stiffness in x, y and z (C3D8I, the octree with a fine surface).
+run phantom --specimen spruce --size 64,64,1 --voxel 0.47,0.47,15 --seed 2 --output native.nrrd
+run mesh --volume native.nrrd --type hex --c3d8i --output native-hex.inp
+run mesh --volume native.nrrd --type octree --c3d8i --surface-level 0 --output native-octree.inp
+for m in hex octree; do
+  for t in x y z; do run analyze --mesh native-$m.inp --test compression-$t --E 10000 --nu 0.3 --output native-$m-$t; done
+done
 # Coarse binning: a majority vote cuts a thin wall here, the preserving rule does not.
 run mesh --volume spruce.nrrd --type hex --bin 8 --bin-rule majority --output spruce-bin8-majority.inp
 run mesh --volume spruce.nrrd --type hex --bin 8 --bin-rule preserve --output spruce-bin8-preserve.inp

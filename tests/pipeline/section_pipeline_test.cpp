@@ -61,6 +61,37 @@ TEST(SectionPipeline, RegistersAndSegmentsAShortDisturbedStack) {
   EXPECT_DOUBLE_EQ(pipe.volume()->spacing().z_um, 15.0);
 }
 
+// The same slide imaged twice (new camera noise, new lamp gain, no motion):
+// flagged, and the section after it is matched against the one before it.
+// A camera that never moves (unmoved_px = 0) does not flag it.
+TEST(SectionPipeline, FlagsTheSameSlideImagedAgain) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
+  sim::Disturbances d;
+  d.defects = false;
+  sim::SectionPlanner planner(4, d, kW, kH);
+  sim::SectionConditions again = planner.at(1);
+  again.illumination_gain *= 1.05;
+  const sim::RenderedSection shots[4] = {render(*spruce, planner.at(0), 1), render(*spruce, planner.at(1), 2),
+                                         render(*spruce, again, 3), render(*spruce, planner.at(2), 4)};
+  for (const double unmoved : {0.3, 0.0}) {
+    PipelineConfig config;
+    config.keep_registered_rgb = false;
+    config.unmoved_px = unmoved;
+    SectionPipeline pipe(config);
+    std::vector<Verdict> verdicts;
+    for (int k = 0; k < 4; ++k) {
+      Result<SectionResult> r = pipe.push(as_mat(shots[k].rgb), "s" + std::to_string(k));
+      ASSERT_TRUE(r.is_ok()) << r.status().to_string();
+      verdicts.push_back(r->verdict);
+      if (k == 2 && unmoved > 0) {
+        EXPECT_NE(r->note.find("same slide"), std::string::npos) << r->note;
+      }
+    }
+    const Verdict second_time = unmoved > 0 ? Verdict::kLowConfidence : Verdict::kOk;
+    EXPECT_EQ(verdicts, (std::vector<Verdict>{Verdict::kOk, Verdict::kOk, second_time, Verdict::kOk}));
+  }
+}
+
 TEST(SectionPipeline, RejectsASectionOfAnotherSizeNamingIt) {
   SectionPipeline pipe(PipelineConfig{});
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 1);

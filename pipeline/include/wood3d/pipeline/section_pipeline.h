@@ -62,6 +62,12 @@ struct PipelineConfig {
   MotionModel motion = MotionModel::kSimilarity;
   int keyframe_interval = 8;  // also match the latest keyframe, so errors do not accumulate
   double low_confidence = 0.5, failed_confidence = 0.25;
+  // A section whose pose is within this (mean corner motion, px) of the
+  // previous section's was not moved between the two pictures: the same
+  // slide imaged again, flagged low_confidence. Slides are placed by hand and
+  // land tens of pixels apart; 0 turns the check off (a camera fixed on
+  // the block face, where no section moves).
+  double unmoved_px = 0.3;
   Roi roi{};
   int bin = 1;  // in-plane binning of the volume
   Spacing spacing{};

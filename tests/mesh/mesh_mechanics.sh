@@ -8,6 +8,7 @@
 # Usage: mesh_mechanics.sh WOOD3D CHECK_MECHANICS_PY
 set -euo pipefail
 wood3d=$(realpath "$1")
+source "$(dirname "$(realpath "${BASH_SOURCE[0]}")")/expect_error.sh"
 checker=$(realpath "$2")
 command -v ccx >/dev/null || { echo "FAIL: ccx is missing (calculix-ccx)"; exit 1; }
 work=$(mktemp -d)
@@ -109,13 +110,6 @@ sys.exit(0 if ok else 1)
 PY
 
 # ---- bad input: a clear error naming the problem, and no output file -----
-expect_error() {  # expect_error "text in the message" wood3d-args...
-  local want=$1; shift
-  local out
-  if out=$("$wood3d" "$@" 2>&1); then echo "FAIL: wood3d $* succeeded"; exit 1; fi
-  [[ $out == *"$want"* ]] || { echo "FAIL: wood3d $*: expected '$want' in: $out"; exit 1; }
-  echo "expected error: $out"
-}
 /usr/bin/python3 - <<'PY'
 import re
 def nrrd(path, data, spacing="(1,0,0) (0,1,0) (0,0,1)"):

@@ -7,6 +7,7 @@
 # Usage: mesh_smoothing.sh WOOD3D
 set -euo pipefail
 wood3d=$(realpath "$1")
+source "$(dirname "$(realpath "${BASH_SOURCE[0]}")")/expect_error.sh"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
@@ -50,13 +51,6 @@ check("** smoothing: Taubin" in smooth and smooth.count("*NODE") == 1,
 sys.exit(1 if failed else 0)
 PY
 
-expect_error() {  # expect_error "text in the message" wood3d-args...
-  local want=$1; shift
-  local out
-  if out=$("$wood3d" "$@" 2>&1); then echo "FAIL: wood3d $* succeeded"; exit 1; fi
-  [[ $out == *"$want"* ]] || { echo "FAIL: wood3d $*: expected '$want' in: $out"; exit 1; }
-  echo "expected error: $out"
-}
 expect_error "--smooth: only the uniform hex mesh" mesh --volume spruce.nrrd --type tet --smooth 10 --output out.inp
 expect_error "--smooth: only the uniform hex mesh" mesh --volume spruce.nrrd --type octree --smooth 10 --output out.inp
 expect_error "--smooth-min-jacobian 1.5" mesh --volume spruce.nrrd --type hex --smooth 10 --smooth-min-jacobian 1.5 --output out.inp

@@ -44,29 +44,56 @@ Point3 centre(const LabelGrid& g, const std::array<int, 3>& v) {
   return {(v[0] + 0.5) * g.voxel.x_um, (v[1] + 0.5) * g.voxel.y_um, (v[2] + 0.5) * g.voxel.z_um};
 }
 
+// Quadrilaterals on the voxel grid's faces, sharing their corner points.
+class FaceWriter {
+ public:
+  FaceWriter(const LabelGrid& g, BoundarySurface& s)
+      : g_(g), s_(s), px_(static_cast<std::int64_t>(g.nx) + 1), py_(static_cast<std::int64_t>(g.ny) + 1) {}
+
+  enum Side { kLowX, kHighX, kLowY, kHighY, kLowZ, kHighZ };
+  // The face of voxel (x, y, z) on `side`, corners ordered outward from the
+  // voxel (right-handed).
+  void face(int x, int y, int z, Side side) {
+    switch (side) {
+      case kLowX: s_.quads.push_back({point(x, y, z), point(x, y, z + 1), point(x, y + 1, z + 1), point(x, y + 1, z)}); break;
+      case kHighX: s_.quads.push_back({point(x + 1, y, z), point(x + 1, y + 1, z), point(x + 1, y + 1, z + 1), point(x + 1, y, z + 1)}); break;
+      case kLowY: s_.quads.push_back({point(x, y, z), point(x + 1, y, z), point(x + 1, y, z + 1), point(x, y, z + 1)}); break;
+      case kHighY: s_.quads.push_back({point(x, y + 1, z), point(x, y + 1, z + 1), point(x + 1, y + 1, z + 1), point(x + 1, y + 1, z)}); break;
+      case kLowZ: s_.quads.push_back({point(x, y, z), point(x, y + 1, z), point(x + 1, y + 1, z), point(x + 1, y, z)}); break;
+      case kHighZ: s_.quads.push_back({point(x, y, z + 1), point(x + 1, y, z + 1), point(x + 1, y + 1, z + 1), point(x, y + 1, z + 1)}); break;
+    }
+  }
+
+ private:
+  std::int32_t point(int x, int y, int z) {
+    const std::int64_t key = (static_cast<std::int64_t>(z) * py_ + y) * px_ + x;
+    auto [it, fresh] = index_.emplace(key, static_cast<std::int32_t>(s_.points.size()));
+    if (fresh) s_.points.push_back({x * g_.voxel.x_um, y * g_.voxel.y_um, z * g_.voxel.z_um});
+    return it->second;
+  }
+
+  const LabelGrid& g_;
+  BoundarySurface& s_;
+  std::int64_t px_, py_;
+  std::unordered_map<std::int64_t, std::int32_t> index_;
+};
+
 }  // namespace
 
 BoundarySurface voxel_boundary(const LabelGrid& g) {
   BoundarySurface s;
-  const auto px = static_cast<std::int64_t>(g.nx) + 1, py = static_cast<std::int64_t>(g.ny) + 1;
-  std::unordered_map<std::int64_t, std::int32_t> index;
-  auto point = [&](int x, int y, int z) {
-    const std::int64_t key = (static_cast<std::int64_t>(z) * py + y) * px + x;
-    auto [it, fresh] = index.emplace(key, static_cast<std::int32_t>(s.points.size()));
-    if (fresh) s.points.push_back({x * g.voxel.x_um, y * g.voxel.y_um, z * g.voxel.z_um});
-    return it->second;
-  };
+  FaceWriter w(g, s);
   for (int z = 0; z < g.nz; ++z) {
     for (int y = 0; y < g.ny; ++y) {
       for (int x = 0; x < g.nx; ++x) {
         if (g.at(x, y, z) == 0) continue;
-        // Faces towards void neighbours, corners ordered outward (right-handed).
-        if (g.get(x - 1, y, z) == 0) s.quads.push_back({point(x, y, z), point(x, y, z + 1), point(x, y + 1, z + 1), point(x, y + 1, z)});
-        if (g.get(x + 1, y, z) == 0) s.quads.push_back({point(x + 1, y, z), point(x + 1, y + 1, z), point(x + 1, y + 1, z + 1), point(x + 1, y, z + 1)});
-        if (g.get(x, y - 1, z) == 0) s.quads.push_back({point(x, y, z), point(x + 1, y, z), point(x + 1, y, z + 1), point(x, y, z + 1)});
-        if (g.get(x, y + 1, z) == 0) s.quads.push_back({point(x, y + 1, z), point(x, y + 1, z + 1), point(x + 1, y + 1, z + 1), point(x + 1, y + 1, z)});
-        if (g.get(x, y, z - 1) == 0) s.quads.push_back({point(x, y, z), point(x, y + 1, z), point(x + 1, y + 1, z), point(x + 1, y, z)});
-        if (g.get(x, y, z + 1) == 0) s.quads.push_back({point(x, y, z + 1), point(x + 1, y, z + 1), point(x + 1, y + 1, z + 1), point(x, y + 1, z + 1)});
+        // Faces towards void neighbours (or the outside).
+        if (g.get(x - 1, y, z) == 0) w.face(x, y, z, FaceWriter::kLowX);
+        if (g.get(x + 1, y, z) == 0) w.face(x, y, z, FaceWriter::kHighX);
+        if (g.get(x, y - 1, z) == 0) w.face(x, y, z, FaceWriter::kLowY);
+        if (g.get(x, y + 1, z) == 0) w.face(x, y, z, FaceWriter::kHighY);
+        if (g.get(x, y, z - 1) == 0) w.face(x, y, z, FaceWriter::kLowZ);
+        if (g.get(x, y, z + 1) == 0) w.face(x, y, z, FaceWriter::kHighZ);
       }
     }
   }
@@ -76,29 +103,22 @@ BoundarySurface voxel_boundary(const LabelGrid& g) {
 
 BoundarySurface voxel_interfaces(const LabelGrid& g) {
   BoundarySurface s;
-  const auto px = static_cast<std::int64_t>(g.nx) + 1, py = static_cast<std::int64_t>(g.ny) + 1;
-  std::unordered_map<std::int64_t, std::int32_t> index;
-  auto point = [&](int x, int y, int z) {
-    const std::int64_t key = (static_cast<std::int64_t>(z) * py + y) * px + x;
-    auto [it, fresh] = index.emplace(key, static_cast<std::int32_t>(s.points.size()));
-    if (fresh) s.points.push_back({x * g.voxel.x_um, y * g.voxel.y_um, z * g.voxel.z_um});
-    return it->second;
-  };
-  // The face of voxel (x, y, z) on its low side along each axis, where the
+  FaceWriter w(g, s);
+  // The face of voxel (x, y, z) on its low side along each axis where the
   // label changes or the box begins; the high side only at the box's end.
   auto differs = [&](int x, int y, int z, int qx, int qy, int qz) {
-    if (qx < 0 || qy < 0 || qz < 0 || qx >= g.nx || qy >= g.ny || qz >= g.nz) return true;
+    if (qx < 0 || qy < 0 || qz < 0) return true;
     return (g.at(x, y, z) != 0) != (g.at(qx, qy, qz) != 0);
   };
   for (int z = 0; z < g.nz; ++z) {
     for (int y = 0; y < g.ny; ++y) {
       for (int x = 0; x < g.nx; ++x) {
-        if (differs(x, y, z, x - 1, y, z)) s.quads.push_back({point(x, y, z), point(x, y, z + 1), point(x, y + 1, z + 1), point(x, y + 1, z)});
-        if (x + 1 == g.nx) s.quads.push_back({point(x + 1, y, z), point(x + 1, y + 1, z), point(x + 1, y + 1, z + 1), point(x + 1, y, z + 1)});
-        if (differs(x, y, z, x, y - 1, z)) s.quads.push_back({point(x, y, z), point(x + 1, y, z), point(x + 1, y, z + 1), point(x, y, z + 1)});
-        if (y + 1 == g.ny) s.quads.push_back({point(x, y + 1, z), point(x, y + 1, z + 1), point(x + 1, y + 1, z + 1), point(x + 1, y + 1, z)});
-        if (differs(x, y, z, x, y, z - 1)) s.quads.push_back({point(x, y, z), point(x, y + 1, z), point(x + 1, y + 1, z), point(x + 1, y, z)});
-        if (z + 1 == g.nz) s.quads.push_back({point(x, y, z + 1), point(x + 1, y, z + 1), point(x + 1, y + 1, z + 1), point(x, y + 1, z + 1)});
+        if (differs(x, y, z, x - 1, y, z)) w.face(x, y, z, FaceWriter::kLowX);
+        if (x + 1 == g.nx) w.face(x, y, z, FaceWriter::kHighX);
+        if (differs(x, y, z, x, y - 1, z)) w.face(x, y, z, FaceWriter::kLowY);
+        if (y + 1 == g.ny) w.face(x, y, z, FaceWriter::kHighY);
+        if (differs(x, y, z, x, y, z - 1)) w.face(x, y, z, FaceWriter::kLowZ);
+        if (z + 1 == g.nz) w.face(x, y, z, FaceWriter::kHighZ);
       }
     }
   }

@@ -95,6 +95,65 @@ double lumen_iou(const cv::Mat& a, const cv::Mat& b, const cv::Mat& where) {
   return n_either == 0 ? 1.0 : static_cast<double>(n_both) / static_cast<double>(n_either);
 }
 
+// A tear takes the tissue out of a patch: there the lumens of the previous
+// section run together into one void. Lumens never merge between sound
+// sections (the walls between cells persist), so a lumen of this section
+// that swallows two or more whole lumens of the previous one, with enough of
+// the previous wall gone between them, is a tear. At quarter resolution (a
+// wall stays where any of its 4 x 4 pixels is wall, so walls thicken and
+// lumens never join by the scaling), with the uncovered border counted as
+// wall so that a tear cut by the image edge stays one region.
+struct Merge { int lumens = 0; int lost_wall_px = 0; };
+Merge largest_lumen_merge(const cv::Mat& mask, const cv::Mat& previous, const cv::Mat& common) {
+  constexpr int kScale = 4;
+  const cv::Size small(mask.cols / kScale, mask.rows / kScale);
+  cv::Mat cur_wall, prev_wall, inside;
+  cv::resize(mask, cur_wall, small, 0, 0, cv::INTER_AREA);
+  cv::resize(previous, prev_wall, small, 0, 0, cv::INTER_AREA);
+  cv::resize(common, inside, small, 0, 0, cv::INTER_AREA);
+  const cv::Mat cur_lumen = (cur_wall == 0) & (inside == 255), prev_lumen = (prev_wall == 0) & (inside == 255);
+  cv::Mat cur_id, prev_id, prev_stats, centroids;
+  const int n_cur = cv::connectedComponents(cur_lumen, cur_id, 4, CV_32S);
+  const int n_prev = cv::connectedComponentsWithStats(prev_lumen, prev_id, prev_stats, centroids, 4, CV_32S);
+  // Where each previous lumen went: a majority vote per lumen, then a count.
+  std::vector<int> candidate(static_cast<std::size_t>(n_prev), 0), votes(static_cast<std::size_t>(n_prev), 0);
+  std::vector<int> lost(static_cast<std::size_t>(n_cur), 0);
+  for (int y = 0; y < small.height; ++y) {
+    const int* c = cur_id.ptr<int>(y);
+    const int* p = prev_id.ptr<int>(y);
+    const std::uint8_t* w = prev_wall.ptr<std::uint8_t>(y);
+    for (int x = 0; x < small.width; ++x) {
+      if (c[x] == 0) continue;
+      if (w[x] != 0) ++lost[static_cast<std::size_t>(c[x])];
+      if (p[x] == 0) continue;
+      const auto j = static_cast<std::size_t>(p[x]);
+      if (votes[j] == 0) candidate[j] = c[x];
+      votes[j] += candidate[j] == c[x] ? 1 : -1;
+    }
+  }
+  std::vector<int> inside_candidate(static_cast<std::size_t>(n_prev), 0);
+  for (int y = 0; y < small.height; ++y) {
+    const int* c = cur_id.ptr<int>(y);
+    const int* p = prev_id.ptr<int>(y);
+    for (int x = 0; x < small.width; ++x)
+      if (p[x] != 0 && c[x] == candidate[static_cast<std::size_t>(p[x])]) ++inside_candidate[static_cast<std::size_t>(p[x])];
+  }
+  std::vector<int> swallowed(static_cast<std::size_t>(n_cur), 0);
+  for (int j = 1; j < n_prev; ++j) {
+    const int area = prev_stats.at<int>(j, cv::CC_STAT_AREA);
+    // Whole lumens of a real cell (300 px at full size).
+    if (area * kScale * kScale >= 300 && candidate[static_cast<std::size_t>(j)] != 0 && 10 * inside_candidate[static_cast<std::size_t>(j)] >= 9 * area)
+      ++swallowed[static_cast<std::size_t>(candidate[static_cast<std::size_t>(j)])];
+  }
+  Merge worst;
+  for (int c = 1; c < n_cur; ++c) {
+    const auto k = static_cast<std::size_t>(c);
+    const int lost_px = kScale * kScale * lost[k];
+    if (swallowed[k] >= 2 && lost_px > worst.lost_wall_px) worst = {swallowed[k], lost_px};
+  }
+  return worst;
+}
+
 // A plausible section-to-section motion: anything else is a failed fit.
 bool plausible(const Affine2& a, cv::Size size) {
   const double sx = std::hypot(a.m[0][0], a.m[1][0]), sy = std::hypot(a.m[0][1], a.m[1][1]);
@@ -298,6 +357,11 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
           out.verdict = Verdict::kLowConfidence;
           out.note = "a region of " + std::to_string(largest) +
                      " px disagrees with the previous section (tear, fold or bubble?)";
+        } else if (const Merge merge = largest_lumen_merge(out.mask, s.previous_ref_mask, common);
+                   merge.lumens >= 2 && merge.lost_wall_px >= 1000) {
+          out.verdict = Verdict::kLowConfidence;
+          out.note = std::to_string(merge.lumens) + " lumens of the previous section run into one, " +
+                     std::to_string(merge.lost_wall_px) + " px of wall gone between them (a tear?)";
         }
       }
     }

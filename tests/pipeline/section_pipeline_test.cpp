@@ -92,6 +92,31 @@ TEST(SectionPipeline, FlagsTheSameSlideImagedAgain) {
   }
 }
 
+// A small tear (tissue gone over 70 px) runs several lumens of the previous
+// section into one: flagged, while the sound sections around it are not.
+TEST(SectionPipeline, FlagsASmallTearThatJoinsLumens) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
+  sim::Disturbances d;
+  d.defects = false;
+  sim::SectionPlanner planner(4, d, kW, kH);
+  PipelineConfig config;
+  config.keep_registered_rgb = false;
+  SectionPipeline pipe(config);
+  for (int k = 0; k < 4; ++k) {
+    sim::SectionConditions c = planner.at(k);
+    if (k == 2) c.defects.push_back(sim::Defect{sim::DefectKind::kTorn, 500, 600, 70, 0.4, 9});
+    const sim::RenderedSection shot = render(*spruce, c, 20 + static_cast<std::uint64_t>(k));
+    Result<SectionResult> r = pipe.push(as_mat(shot.rgb), "s" + std::to_string(k));
+    ASSERT_TRUE(r.is_ok()) << r.status().to_string();
+    if (k == 2) {
+      EXPECT_EQ(r->verdict, Verdict::kLowConfidence);
+      EXPECT_NE(r->note.find("lumens of the previous section run into one"), std::string::npos) << r->note;
+    } else {
+      EXPECT_EQ(r->verdict, Verdict::kOk) << k << " " << r->note;
+    }
+  }
+}
+
 TEST(SectionPipeline, RejectsASectionOfAnotherSizeNamingIt) {
   SectionPipeline pipe(PipelineConfig{});
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 1);

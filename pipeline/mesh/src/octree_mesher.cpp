@@ -169,7 +169,8 @@ Result<Mesh> octree_mesh(LabelGrid& grid, const OctreeOptions& options, OctreeRe
 
   // The grid's origin decides which 2-voxel cubes are whole: of the eight
   // shifts by one voxel, take the one with the fewest leaves before balancing
-  // (balancing changes few of them; the shift saved 5-8 % on spruce).
+  // (balancing changes few of them; on spruce binned 2 a shift saved 10 %
+  // on one ROI and nothing on another).
   Offset offset;
   if (options.search_offset && options.max_level > 0) {
     std::uint64_t best = UINT64_MAX;

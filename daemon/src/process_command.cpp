@@ -64,7 +64,7 @@ Status validate(const ProcessOptions& o) {
   if (c.keyframe_interval < 1 || c.keyframe_interval > 100000)
     return invalid_argument("--keyframe-interval = " + std::to_string(c.keyframe_interval) + ": must be in 1..100000");
   if (!std::isfinite(c.unmoved_px) || c.unmoved_px < 0 || c.unmoved_px > 50)
-    return invalid_argument("--unmoved-px = " + std::to_string(c.unmoved_px) + ": must be in 0..50 (0: off)");
+    return invalid_argument("--unmoved-px = " + shortest(c.unmoved_px) + ": must be in 0..50 (0: off)");
   for (double v : {c.spacing.x_um, c.spacing.y_um, c.spacing.z_um})
     if (!std::isfinite(v) || v <= 0) return invalid_argument("--spacing: every spacing must be a positive number of um");
   if (!c.roi.whole() && (c.roi.x < 0 || c.roi.y < 0))

@@ -77,6 +77,7 @@ expect_error "unknown motion model 'wobbly'" process --input "$work/s" --output 
 expect_error "--roi '1,2,3': expected x,y,w,h" process --input "$work/s" --output "$work/x" --roi 1,2,3
 expect_error "use them with --threshold binary" process --input "$work/s" --output "$work/x" --th2 0.5
 expect_error "lies outside" process --input "$work/s" --output "$work/x" --roi 300,0,100,100
+expect_error "--unmoved-px = -1: must be in 0..50" process --input "$work/s" --output "$work/x" --unmoved-px -1
 mkdir "$work/bad" && cp "$work/s"/000[0-4].png "$work/bad/"
 head -c 200 "$work/s/0002.png" >"$work/bad/0002.png"
 expect_error "$work/bad/0002.png" process --input "$work/bad" --output "$work/x"

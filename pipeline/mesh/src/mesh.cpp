@@ -101,7 +101,7 @@ double element_volume(const Mesh& mesh, std::size_t e) {
   return tet_volume(p(0), p(1), p(2), p(3));  // corners of a tet4 or tet10
 }
 
-std::size_t element_components(const Mesh& m) {
+std::size_t element_components(const Mesh& m, const Material* material) {
   std::vector<std::size_t> parent(m.nodes.size());
   std::iota(parent.begin(), parent.end(), 0);
   auto find = [&](std::size_t a) {
@@ -110,6 +110,7 @@ std::size_t element_components(const Mesh& m) {
   };
   std::vector<std::uint8_t> used(m.nodes.size(), 0);
   for (std::size_t e = 0; e < m.element_count(); ++e) {
+    if (material != nullptr && m.materials[e] != *material) continue;
     const auto el = m.element(e);
     const auto first = static_cast<std::size_t>(el[0] - 1);
     for (NodeId n : el) {

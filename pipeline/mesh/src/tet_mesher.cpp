@@ -236,25 +236,10 @@ Result<Mesh> tet_mesh(LabelGrid& grid, const TetOptions& options, TetReport* rep
   if (m.element_count() == 0) return internal_error("TetGen produced no tetrahedra");
   if (options.quadratic) make_quadratic(m);
   // Components and volume of the wall (the lumen fills the rest of the box).
-  Mesh wall;
-  const Mesh* solid_part = &m;
-  if (options.with_lumen) {
-    wall.type = m.type;
-    wall.nodes = m.nodes;
-    const std::size_t per = m.connectivity.size() / m.element_count();
-    for (std::size_t e = 0; e < m.element_count(); ++e) {
-      if (m.materials[e] != Material::kWall) {
-        r.lumen_volume_mm3 += element_volume(m, e);
-        continue;
-      }
-      const auto el = m.element(e);
-      wall.connectivity.insert(wall.connectivity.end(), el.begin(), el.begin() + static_cast<std::ptrdiff_t>(per));
-      wall.materials.push_back(Material::kWall);
-    }
-    solid_part = &wall;
-  }
-  r.components_after = element_components(*solid_part);
-  r.mesh_volume_mm3 = mesh_volume(*solid_part);
+  constexpr Material kWall = Material::kWall, kLumen = Material::kLumen;
+  r.components_after = element_components(m, &kWall);
+  r.mesh_volume_mm3 = mesh_volume(m, &kWall);
+  if (options.with_lumen) r.lumen_volume_mm3 = mesh_volume(m, &kLumen);
   if (report != nullptr) *report = r;
   return m;
 }

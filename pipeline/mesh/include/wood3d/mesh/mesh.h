@@ -118,7 +118,7 @@ double tet_volume(const Point3& a, const Point3& b, const Point3& c, const Point
 // Signed volume of one element in mm^3 (positive for correct node order).
 double element_volume(const Mesh& mesh, std::size_t e);
 // Connected pieces of a mesh: elements are joined when they share a node.
-std::size_t element_components(const Mesh& mesh);
+std::size_t element_components(const Mesh& mesh, const Material* material = nullptr);  // of one material, when given
 
 // Sum of element volumes of one material, or of all when `material` is null.
 double mesh_volume(const Mesh& mesh, const Material* material = nullptr);

@@ -10,6 +10,10 @@
 //   (lumen IoU of consecutive sections) registered and as captured;
 //   per-section time, median and p95.
 // Usage: eval_pipeline SPECIES SECTIONS SEED [REPORT.json]
+// Environment, for looking into single sections (stderr): EVAL_VERBOSE,
+// EVAL_ANOMALIES, EVAL_CONTINUITY, EVAL_POROSITY (per-section porosity error
+// with the section's conditions), EVAL_DUMP=K (writes section K as captured
+// to /tmp/eval_dump_K.png).
 
 #include <algorithm>
 #include <cmath>
@@ -80,6 +84,8 @@ int main(int argc, char** argv) {
     sim::RenderOptions options;
     options.noise_seed = static_cast<std::uint64_t>(k) + 1000;
     renderer.render(c, settings, options, &shot);
+    if (const char* dump = std::getenv("EVAL_DUMP"); dump != nullptr && std::atoi(dump) == k)
+      (void)pipeline::write_png("/tmp/eval_dump_" + std::to_string(k) + ".png", shot.rgb);
     Result<pipeline::SectionResult> r = pipe.push(pipeline::as_mat(shot.rgb), "slide " + std::to_string(k));
     if (!r.is_ok()) {
       std::fprintf(stderr, "%s\n", r.status().to_string().c_str());
@@ -144,6 +150,10 @@ int main(int argc, char** argv) {
       stack_found_wall += n_e;
       stack_compared += n_use;
       if (std::getenv("EVAL_VERBOSE") != nullptr) std::fprintf(stderr, "  wall fraction true %.4f found %.4f dice %.4f\n", n_t / n_use, n_e / n_use, 2 * n_both / (n_t + n_e));
+      if (std::getenv("EVAL_POROSITY") != nullptr)
+        std::fprintf(stderr, "porosity %3d err %+.3f dice %.4f defocus %.2f gain %.3f stain %.3f wb %.3f %.3f %.3f covered %.3f z %.0f true_wall %.4f saturated %.4f matched %d threshold %.3f raw %.3f\n", k,
+                     100.0 * (n_t - n_e) / n_use, 2 * n_both / (n_t + n_e), c.defocus_sigma_px, c.illumination_gain,
+                     c.stain_intensity, c.white_balance[0], c.white_balance[1], c.white_balance[2], n_use / (w * h), c.z_um, n_t / n_use, r->saturated_share, r->threshold_matched ? 1 : 0, r->threshold, r->raw_threshold);
     }
     if (k > 0) {
       cont_reg.push_back(r->continuity_registered);

@@ -83,21 +83,7 @@ Status PipelineWorker::process(const acquisition::StoredSection& section) {
     WOOD3D_RETURN_IF_ERROR(mesh_->push(r->mask, spacing).with_context("live mesh"));
   }
 
-  cli::SectionRecord rec;
-  rec.index = section.index;
-  rec.file = "sections/" + section.png.filename().string();
-  rec.to_reference = r->to_reference;
-  rec.confidence = r->confidence;
-  rec.verdict = r->verdict;
-  rec.note = r->note;
-  rec.anomalies = r->anomalies;
-  rec.threshold = r->threshold;
-  rec.raw_threshold = r->raw_threshold;
-  rec.porosity = r->porosity;
-  rec.continuity_registered = r->continuity_registered;
-  rec.continuity_unregistered = r->continuity_unregistered;
-  rec.lumens = static_cast<int>(r->contours.size());
-  rec.timings = r->timings;
+  cli::SectionRecord rec = cli::section_record(*r, section.index, "sections/" + section.png.filename().string());
   records_.push_back(rec);
 
   const std::lock_guard<std::mutex> lock(mutex_);

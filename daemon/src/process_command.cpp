@@ -298,21 +298,7 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
                                   pipeline::verdict_name(r.verdict) + ")"})));
     if (starts_pair(k)) held = HeldSection{k, std::move(*image), r.mask, r.threshold, file, r.to_reference};
 
-    SectionRecord rec;
-    rec.index = k;
-    rec.file = file;
-    rec.to_reference = r.to_reference;
-    rec.confidence = r.confidence;
-    rec.verdict = r.verdict;
-    rec.note = r.note;
-    rec.anomalies = r.anomalies;
-    rec.threshold = r.threshold;
-    rec.raw_threshold = r.raw_threshold;
-    rec.porosity = r.porosity;
-    rec.continuity_registered = r.continuity_registered;
-    rec.continuity_unregistered = r.continuity_unregistered;
-    rec.lumens = static_cast<int>(r.contours.size());
-    rec.timings = r.timings;
+    SectionRecord rec = section_record(r, k, file);
     rec.read_ms = ms_between(t0, t1);
     rec.write_ms = ms_between(t2, t3);
     records.push_back(std::move(rec));

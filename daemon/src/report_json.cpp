@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "json_forms.h"
 
@@ -78,6 +79,27 @@ ordered_json config_json(const pipeline::PipelineConfig& c) {
 
 }  // namespace
 
+SectionRecord section_record(const pipeline::SectionResult& r, int index, std::string file) {
+  SectionRecord rec;
+  rec.index = index;
+  rec.file = std::move(file);
+  rec.to_reference = r.to_reference;
+  rec.confidence = r.confidence;
+  rec.verdict = r.verdict;
+  rec.note = r.note;
+  rec.anomalies = r.anomalies;
+  rec.threshold = r.threshold;
+  rec.raw_threshold = r.raw_threshold;
+  rec.saturated_share = r.saturated_share;
+  rec.threshold_matched = r.threshold_matched;
+  rec.porosity = r.porosity;
+  rec.continuity_registered = r.continuity_registered;
+  rec.continuity_unregistered = r.continuity_unregistered;
+  rec.lumens = static_cast<int>(r.contours.size());
+  rec.timings = r.timings;
+  return rec;
+}
+
 ordered_json transforms_json(const std::vector<SectionRecord>& sections) {
   ordered_json j;
   j["reference"] = 0;
@@ -122,7 +144,8 @@ ordered_json report_json(const RunFacts& run) {
                            {"serious", a.serious}});
     e["anomalies"] = std::move(anomalies);
     e["confidence"] = s.confidence;
-    e["threshold"] = {{"raw", s.raw_threshold}, {"smoothed", s.threshold}};
+    e["threshold"] = {{"raw", s.raw_threshold}, {"smoothed", s.threshold}, {"matched_to_previous", s.threshold_matched}};
+    e["saturated_share"] = s.saturated_share;
     e["porosity"] = s.porosity;
     e["lumens"] = s.lumens;
     // The first section has no previous one to be continuous with.

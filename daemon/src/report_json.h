@@ -27,6 +27,8 @@ struct SectionRecord {
   std::string note;
   std::vector<pipeline::Anomaly> anomalies;  // in the section's own pixels
   double threshold = 0, raw_threshold = 0;
+  double saturated_share = 0;     // pixels at the white point
+  bool threshold_matched = false;  // saturated: cut matched to the last good section
   double porosity = 0;
   double continuity_registered = 0, continuity_unregistered = 0;
   int lumens = 0;
@@ -59,6 +61,10 @@ double median(std::vector<double> values);
 double percentile_nearest_rank(std::vector<double> values, double p);
 
 // {"reference": 0, "sections": [{"index", "file", "matrix", "confidence", "verdict"}]}
+// What a run keeps of a pipeline result: index and file as the caller
+// names them; the command's own read and write times stay 0.
+SectionRecord section_record(const pipeline::SectionResult& r, int index, std::string file);
+
 nlohmann::ordered_json transforms_json(const std::vector<SectionRecord>& sections);
 nlohmann::ordered_json report_json(const RunFacts& run);
 

@@ -2,6 +2,7 @@
 #include "wood3d/pipeline/colour.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -24,6 +25,37 @@ const std::array<float, 256>& neg_log_table() {
     return a;
   }();
   return t;
+}
+
+// The share of sampled pixels whose three channels all take the most common
+// bright value of their channel. Sensor noise is independent per channel
+// and spreads an unclipped lumen over several counts in each, so hardly any
+// pixel hits all three modes at once; a clipped lumen sits exactly there
+// (the sensor's well, through the ISP's fixed tone curve). The maximum
+// would not do: the ISP's saturation pushes a wall edge's red above the
+// white point.
+double white_point_share(const cv::Mat& rgb) {
+  std::array<std::array<int, 256>, 3> counts{};
+  std::size_t n = 0;
+  for (int y = 0; y < rgb.rows; y += kSampleStep) {
+    const auto* p = rgb.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < rgb.cols; x += kSampleStep, ++n)
+      for (int c = 0; c < 3; ++c) ++counts[static_cast<std::size_t>(c)][p[x][c]];
+  }
+  int mode[3] = {0, 0, 0};
+  for (int c = 0; c < 3; ++c) {
+    const auto& h = counts[static_cast<std::size_t>(c)];
+    mode[c] = 128;
+    for (int v = 129; v < 256; ++v)
+      if (h[static_cast<std::size_t>(v)] > h[static_cast<std::size_t>(mode[c])]) mode[c] = v;
+  }
+  std::size_t at_mode = 0;
+  for (int y = 0; y < rgb.rows; y += kSampleStep) {
+    const auto* p = rgb.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < rgb.cols; x += kSampleStep)
+      at_mode += p[x][0] == mode[0] && p[x][1] == mode[1] && p[x][2] == mode[2];
+  }
+  return n > 0 ? static_cast<double>(at_mode) / static_cast<double>(n) : 0.0;
 }
 
 }  // namespace
@@ -73,6 +105,8 @@ DensityImage ColourNormaliser::apply(const cv::Mat& rgb) {
       od.push_back({l0[0] + nlog[p[x][0]], l0[1] + nlog[p[x][1]], l0[2] + nlog[p[x][2]]});
     }
   }
+
+  out.saturated_share = white_point_share(rgb);
 
   // The stain direction: the mean OD of the most absorbing quarter of the
   // samples (walls), normalised; tracked across sections so that one bad

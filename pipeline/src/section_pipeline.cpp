@@ -2,10 +2,12 @@
 #include "wood3d/pipeline/section_pipeline.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <optional>
 
 #include <opencv2/imgproc.hpp>
@@ -60,6 +62,73 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr double kDensityToByte = 100.0;
+// A section with this share of its pixels at the white point has its lumens
+// clipped (colour.h); an unclipped one has almost none there.
+constexpr double kSaturatedShare = 0.02;
+
+// Pixel counts of a region by density (in 1/kDensityToByte), and how many of
+// them another mask calls wall.
+struct ShareHistogram {
+  std::array<std::int64_t, 256> counts{};
+  std::int64_t n = 0, walls = 0;
+
+  // The cut c at which `density > c` covers as many pixels as `walls`.
+  int matching_cut() const {
+    std::int64_t above = n - counts[0];  // pixels with density > c, falling as c rises
+    int best = 0;
+    std::int64_t best_gap = std::llabs(above - walls);
+    for (int c = 1; c < 255; ++c) {
+      above -= counts[static_cast<std::size_t>(c)];
+      const std::int64_t gap = std::llabs(above - walls);
+      if (gap < best_gap) best = c, best_gap = gap;
+    }
+    return best;
+  }
+};
+
+// The cut c (density in 1/kDensityToByte) at which `density8 > c` covers,
+// inside `where`, the share of pixels that `wall` covers there. The wall
+// share moves only slowly with the cut (edge pixels are a minority), so the
+// match wants many pixels; but a tear or a fold must not move it. So: a cut
+// per tile of a 4 x 4 grid, the tiles whose cut is among the quarter highest
+// or lowest left out, and the match made on the rest together. Empty when
+// too little overlaps.
+std::optional<int> cut_for_wall_share(const cv::Mat& density8, const cv::Mat& where, const cv::Mat& wall) {
+  constexpr int kTiles = 4;
+  std::vector<ShareHistogram> tiles;
+  for (int ty = 0; ty < kTiles; ++ty)
+    for (int tx = 0; tx < kTiles; ++tx) {
+      const int x0 = density8.cols * tx / kTiles, x1 = density8.cols * (tx + 1) / kTiles;
+      const int y0 = density8.rows * ty / kTiles, y1 = density8.rows * (ty + 1) / kTiles;
+      ShareHistogram h;
+      for (int y = y0; y < y1; ++y) {
+        const std::uint8_t* d = density8.ptr<std::uint8_t>(y);
+        const std::uint8_t* m = where.ptr<std::uint8_t>(y);
+        const std::uint8_t* v = wall.ptr<std::uint8_t>(y);
+        for (int x = x0; x < x1; ++x)
+          if (m[x] != 0) {
+            ++h.counts[d[x]];
+            ++h.n;
+            h.walls += v[x] != 0;
+          }
+      }
+      if (4 * h.n >= static_cast<std::int64_t>(x1 - x0) * (y1 - y0)) tiles.push_back(h);  // mostly inside the overlap
+    }
+  if (tiles.size() < 4) return std::nullopt;
+  std::vector<std::pair<int, std::size_t>> by_cut;
+  for (std::size_t i = 0; i < tiles.size(); ++i) by_cut.emplace_back(tiles[i].matching_cut(), i);
+  std::sort(by_cut.begin(), by_cut.end());
+  const std::size_t drop = by_cut.size() / 4;
+  ShareHistogram kept;
+  for (std::size_t j = drop; j + drop < by_cut.size(); ++j) {
+    const ShareHistogram& h = tiles[by_cut[j].second];
+    for (std::size_t c = 0; c < h.counts.size(); ++c) kept.counts[c] += h.counts[c];
+    kept.n += h.n;
+    kept.walls += h.walls;
+  }
+  return kept.matching_cut();
+}
+
 double ms_since(Clock::time_point& t) {
   const auto now = Clock::now();
   const double ms = std::chrono::duration<double, std::milli>(now - t).count();
@@ -222,7 +291,11 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
       out.anomalies = s.anomalies.find(rgb, density.log_background, s.colour.stain_vector(), config_.input_gamma);
     out.timings.inspect_ms = ms_since(t);
 
-    const Thresholder::Outcome pre = s.thresholder.apply(density.density, density.wall_od);
+    // A saturated section's own threshold is off (see below): it does not
+    // join the history the next sections' thresholds are smoothed with.
+    out.saturated_share = density.saturated_share;
+    const bool saturated = density.saturated_share >= kSaturatedShare;
+    const Thresholder::Outcome pre = s.thresholder.apply(density.density, density.wall_od, !saturated);
     out.raw_threshold = pre.raw;
     out.threshold = pre.smoothed;
     out.timings.threshold_ms = ms_since(t);
@@ -293,16 +366,6 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
     density.density.convertTo(density8, CV_8U, kDensityToByte);
     cv::warpAffine(density8, warped8, to_cv(out.to_reference), s.size, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
                    cv::Scalar(0));
-    cv::Mat mask_full;
-    if (config_.threshold.method == ThresholdMethod::kOtsu) {
-      // A plain cut compares as well in hundredths: no float image needed.
-      cv::compare(warped8, out.threshold * kDensityToByte, mask_full, cv::CMP_GT);
-    } else {
-      warped8.convertTo(density_ref, CV_32F, 1.0 / kDensityToByte);
-      mask_full = s.thresholder.apply_fixed(density_ref, out.threshold);
-    }
-    // A compact copy only when the ROI is part of the image.
-    out.mask = s.roi.size() == s.size ? mask_full : mask_full(s.roi).clone();
     // Where this section's image covers the reference frame (what is outside
     // it is void in the volume, and left out of every comparison).
     cv::Mat coverage_full(s.size, CV_8U, cv::Scalar(0));
@@ -316,6 +379,37 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
       cv::fillConvexPoly(coverage_full, corners, cv::Scalar(255));
     }
     const cv::Mat coverage = coverage_full(s.roi);
+    // Lumens at the white point: the light a clear pixel would have given is
+    // cut off, so the flat field reads too dark, and a wall edge pixel
+    // mostly clear reads as clear as a lumen. The half-covered level cannot
+    // be placed from this section's own pixels. 15 µm away, the previous
+    // good section shows nearly the same walls, so the cut is the one that
+    // gives this section that section's wall share where the two overlap
+    // (measured in docs/pipeline.md: the matched sections' porosity errors
+    // are those of the unclipped ones). Not for a
+    // failed section, whose place in the reference frame is not known; a
+    // doubtful one (the same slide again, a bubble) still matches: the
+    // median over tiles ignores a defect's tile.
+    if (saturated && out.verdict != Verdict::kFailed && s.pushed > 0 && config_.threshold.method == ThresholdMethod::kOtsu) {
+      cv::Mat common;
+      cv::bitwise_and(coverage, s.previous_coverage, common);
+      // Clipping only ever makes edge pixels read clearer, so the matched cut
+      // may lower the section's own threshold, never raise it.
+      if (const std::optional<int> cut = cut_for_wall_share(warped8(s.roi), common, s.previous_ref_mask)) {
+        out.threshold = std::min(out.threshold, *cut / kDensityToByte);
+        out.threshold_matched = true;
+      }
+    }
+    cv::Mat mask_full;
+    if (config_.threshold.method == ThresholdMethod::kOtsu) {
+      // A plain cut compares as well in hundredths: no float image needed.
+      cv::compare(warped8, out.threshold * kDensityToByte, mask_full, cv::CMP_GT);
+    } else {
+      warped8.convertTo(density_ref, CV_32F, 1.0 / kDensityToByte);
+      mask_full = s.thresholder.apply_fixed(density_ref, out.threshold);
+    }
+    // A compact copy only when the ROI is part of the image.
+    out.mask = s.roi.size() == s.size ? mask_full : mask_full(s.roi).clone();
     // Porosity of what the section shows: the void outside its image is not lumen.
     {
       cv::Mat shown_wall;

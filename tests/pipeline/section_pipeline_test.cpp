@@ -92,6 +92,56 @@ TEST(SectionPipeline, FlagsTheSameSlideImagedAgain) {
   }
 }
 
+// The wall share of `mask` (255 = wall) inside a margin of 40 px.
+double wall_share(const cv::Mat& mask) {
+  const cv::Mat inner = mask(cv::Rect(40, 40, mask.cols - 80, mask.rows - 80));
+  return static_cast<double>(cv::countNonZero(inner)) / static_cast<double>(inner.total());
+}
+
+// A lamp 25 % brighter clips the lumens at the sensor's white point: the
+// section's own threshold thins the walls (a wall edge pixel mostly clear
+// reads as clear as a lumen). The pipeline sees the clipping and matches
+// the wall share of the section before; the walls come out as thick as the
+// truth. Motion off, so that the truth is in the reference frame as drawn.
+TEST(SectionPipeline, ASectionWithClippedLumensKeepsItsWallsThick) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
+  sim::Disturbances d;
+  d.defects = false;
+  d.motion = false;
+  sim::SectionPlanner planner(4, d, kW, kH);
+  PipelineConfig config;
+  config.keep_registered_rgb = false;
+  config.unmoved_px = 0;  // nothing moves here
+  SectionPipeline pipe(config);
+  for (int k = 0; k < 4; ++k) {
+    sim::SectionConditions c = planner.at(k);
+    c.illumination_gain = k == 3 ? 1.25 : 1.0;
+    const sim::RenderedSection shot = render(*spruce, c, 40 + static_cast<std::uint64_t>(k));
+    Result<SectionResult> r = pipe.push(as_mat(shot.rgb), "s" + std::to_string(k));
+    ASSERT_TRUE(r.is_ok()) << r.status().to_string();
+    EXPECT_EQ(r->verdict, Verdict::kOk) << k << " " << r->note;
+    const double error_points = 100 * (wall_share(r->mask) - wall_share(as_mat(shot.labels)));
+    if (k < 3) {
+      EXPECT_LT(r->saturated_share, 0.005) << k;
+      EXPECT_FALSE(r->threshold_matched) << k;
+    } else {
+      EXPECT_GT(r->saturated_share, 0.1);
+      EXPECT_TRUE(r->threshold_matched);
+      EXPECT_LT(r->threshold, r->raw_threshold - 0.03);  // its own cut thins the walls
+    }
+    EXPECT_LT(std::fabs(error_points), 0.5) << "section " << k << " wall share off by " << error_points << " points";
+  }
+  // The same clipped section first, with nothing to match: its own cut.
+  SectionPipeline alone(config);
+  sim::SectionConditions c = planner.at(3);
+  c.illumination_gain = 1.25;
+  const sim::RenderedSection shot = render(*spruce, c, 43);
+  Result<SectionResult> r = alone.push(as_mat(shot.rgb), "s3");
+  ASSERT_TRUE(r.is_ok()) << r.status().to_string();
+  EXPECT_FALSE(r->threshold_matched);
+  EXPECT_LT(100 * (wall_share(r->mask) - wall_share(as_mat(shot.labels))), -0.8);
+}
+
 // A small tear (tissue gone over 70 px) runs several lumens of the previous
 // section into one: flagged, while the sound sections around it are not.
 TEST(SectionPipeline, FlagsASmallTearThatJoinsLumens) {

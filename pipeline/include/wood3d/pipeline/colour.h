@@ -29,6 +29,12 @@ struct DensityImage {
   // log of the unstained light per channel (CV_32FC3, 1/4 resolution), the
   // flat field the density was computed against; empty in grey mode.
   cv::Mat log_background;
+  // Share of the pixels at the camera's white point in all three channels:
+  // lumens brighter than the sensor can record. Their light is cut off, so
+  // the flat field reads too dark and thin wall edges pass for lumen; the
+  // pipeline then cannot place the half-covered level from this section
+  // alone (section_pipeline.cpp).
+  double saturated_share = 0;
 };
 
 class ColourNormaliser {

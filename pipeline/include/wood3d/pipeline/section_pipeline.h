@@ -99,6 +99,8 @@ struct SectionResult {
   std::vector<Anomaly> anomalies;    // dust, bubbles, folds found on the section (its own pixels)
   double threshold = 0;              // the (smoothed) threshold used
   double raw_threshold = 0;          // before smoothing
+  double saturated_share = 0;        // pixels at the white point (colour.h)
+  bool threshold_matched = false;    // saturated: threshold matched to the last good section
   cv::Mat registered_rgb;            // CV_8UC3 RGB in the reference frame (full reference size)
   cv::Mat mask;                      // CV_8UC1, 255 wall / 0 lumen, reference frame, ROI
   cv::Mat lumen_labels;              // CV_32SC1, tracked lumen ids, 0 = wall (when kept)

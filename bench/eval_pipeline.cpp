@@ -151,9 +151,9 @@ int main(int argc, char** argv) {
       stack_compared += n_use;
       if (std::getenv("EVAL_VERBOSE") != nullptr) std::fprintf(stderr, "  wall fraction true %.4f found %.4f dice %.4f\n", n_t / n_use, n_e / n_use, 2 * n_both / (n_t + n_e));
       if (std::getenv("EVAL_POROSITY") != nullptr)
-        std::fprintf(stderr, "porosity %3d err %+.3f dice %.4f defocus %.2f gain %.3f stain %.3f wb %.3f %.3f %.3f covered %.3f z %.0f true_wall %.4f saturated %.4f matched %d threshold %.3f raw %.3f\n", k,
+        std::fprintf(stderr, "porosity %3d err %+.3f dice %.4f defocus %.2f gain %.3f stain %.3f wb %.3f %.3f %.3f covered %.3f z %.0f true_wall %.4f saturated %.4f matched %d threshold %.3f raw %.3f segment_ms %.2f total_ms %.2f\n", k,
                      100.0 * (n_t - n_e) / n_use, 2 * n_both / (n_t + n_e), c.defocus_sigma_px, c.illumination_gain,
-                     c.stain_intensity, c.white_balance[0], c.white_balance[1], c.white_balance[2], n_use / (w * h), c.z_um, n_t / n_use, r->saturated_share, r->threshold_matched ? 1 : 0, r->threshold, r->raw_threshold);
+                     c.stain_intensity, c.white_balance[0], c.white_balance[1], c.white_balance[2], n_use / (w * h), c.z_um, n_t / n_use, r->saturated_share, r->threshold_matched ? 1 : 0, r->threshold, r->raw_threshold, r->timings.segment_ms, r->timings.total_ms());
     }
     if (k > 0) {
       cont_reg.push_back(r->continuity_registered);

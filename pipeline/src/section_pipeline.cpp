@@ -101,7 +101,7 @@ std::optional<int> cut_for_wall_share(const cv::Mat& density8, const cv::Mat& wh
       const int x0 = density8.cols * tx / kTiles, x1 = density8.cols * (tx + 1) / kTiles;
       const int y0 = density8.rows * ty / kTiles, y1 = density8.rows * (ty + 1) / kTiles;
       ShareHistogram h;
-      for (int y = y0; y < y1; ++y) {
+      for (int y = y0; y < y1; y += 2) {  // every other row: plenty of pixels, half the time
         const std::uint8_t* d = density8.ptr<std::uint8_t>(y);
         const std::uint8_t* m = where.ptr<std::uint8_t>(y);
         const std::uint8_t* v = wall.ptr<std::uint8_t>(y);
@@ -112,7 +112,7 @@ std::optional<int> cut_for_wall_share(const cv::Mat& density8, const cv::Mat& wh
             h.walls += v[x] != 0;
           }
       }
-      if (4 * h.n >= static_cast<std::int64_t>(x1 - x0) * (y1 - y0)) tiles.push_back(h);  // mostly inside the overlap
+      if (8 * h.n >= static_cast<std::int64_t>(x1 - x0) * (y1 - y0)) tiles.push_back(h);  // mostly inside the overlap
     }
   if (tiles.size() < 4) return std::nullopt;
   std::vector<std::pair<int, std::size_t>> by_cut;

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include "pipeline_worker.h"
 
+#include <algorithm>
+
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/log.h"
 #include "wood3d/pipeline/image_io.h"
@@ -67,8 +69,21 @@ void PipelineWorker::loop() {
 Status PipelineWorker::process(const acquisition::StoredSection& section) {
   Result<ImageU8> rgb = pipeline::read_image(section.png, 3);
   if (!rgb.is_ok()) return rgb.status();
+  // Cuts that were never imaged come before this section: one repeated
+  // slice each, once there is a slice to repeat.
+  for (int gap = std::max(next_index_, 0); gap < section.index; ++gap) {
+    gaps_.push_back(gap);
+    if (next_index_ < 0) continue;  // before the first image: the volume starts there
+    WOOD3D_RETURN_IF_ERROR(pipeline_.append_gap().with_context("section " + std::to_string(gap) + " (cut, not imaged)"));
+    if (mesh_) {
+      const pipeline::Spacing spacing = pipeline_.volume()->spacing();
+      WOOD3D_RETURN_IF_ERROR(mesh_->push(last_mask_, spacing).with_context("live mesh"));
+    }
+  }
+  next_index_ = section.index + 1;
   Result<pipeline::SectionResult> r = pipeline_.push(pipeline::as_mat(*rgb), section.png.filename().string());
   if (!r.is_ok()) return r.status();
+  last_mask_ = r->mask;
   const std::string stem = acquisition::SessionStore::section_stem(section.index);
   std::error_code ec;
   fs::create_directories(out_dir_ / "masks", ec);
@@ -108,6 +123,11 @@ Status PipelineWorker::finish(const std::string& session_id) {
   if (const pipeline::Volume* v = pipeline_.volume(); v != nullptr) {
     pipeline::NrrdProvenance p;
     p.fields = {{"software", "wood3dd"}, {"session", session_id}, {"sections", std::to_string(records_.size())}};
+    if (!gaps_.empty()) {
+      std::string list;
+      for (int g : gaps_) list += (list.empty() ? "" : " ") + acquisition::SessionStore::section_stem(g);
+      p.fields.emplace_back("cut_not_imaged", list + " (each repeats the slice before it; none before the first image)");
+    }
     WOOD3D_RETURN_IF_ERROR(pipeline::write_nrrd(out_dir_ / "volume.nrrd", *v, p));
   }
   if (mesh_ && mesh_->sections() > 0) {

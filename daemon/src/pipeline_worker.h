@@ -7,6 +7,9 @@
 // pipeline/ folder):
 //   masks/NNNN.png     as each section is processed
 //   transforms.json    and volume.nrrd at finish()
+// A section the store recorded as cut but not imaged (its index skipped)
+// repeats the slice before it in the volume and the mesh, so that every
+// later slice keeps its z; volume.nrrd's header lists these gaps.
 //   mesh.inp           the hex mesh grown section by section, when enabled
 //                      (live_mesh.h), published at finish()
 // On resume the daemon pushes every section already stored first: the
@@ -60,6 +63,11 @@ class PipelineWorker final : public acquisition::SectionSink {
   std::filesystem::path out_dir_;
   std::optional<LiveHexMesh> mesh_;  // worker thread only, until joined
   std::vector<cli::SectionRecord> records_;  // worker thread only, until joined
+  // Sections cut but never imaged: their index, and whether the volume holds
+  // a repeated slice for it (not before the first image). Worker thread only.
+  std::vector<int> gaps_;
+  int next_index_ = -1;  // the index the next section should have; -1 before the first
+  cv::Mat last_mask_;    // the last section's mask, repeated in the live mesh for a gap
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;

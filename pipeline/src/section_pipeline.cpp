@@ -259,6 +259,11 @@ SectionPipeline::~SectionPipeline() = default;
 
 const Volume* SectionPipeline::volume() const { return state_->volume ? &*state_->volume : nullptr; }
 
+Status SectionPipeline::append_gap() {
+  if (!state_->volume) return failed_precondition("a gap before the first section: the volume starts at the first image");
+  return state_->volume->repeat_last();
+}
+
 Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::string& name) {
   State& s = *state_;
   if (rgb.empty() || rgb.type() != CV_8UC3) return invalid_argument(name + ": expected an 8-bit RGB image");

@@ -2,6 +2,7 @@
 #include "wood3d/pipeline/volume.h"
 
 #include <string>
+#include <utility>
 
 namespace wood3d::pipeline {
 
@@ -24,6 +25,14 @@ Status Volume::append(const cv::Mat& mask) {
     const std::uint8_t* in = mask.ptr<std::uint8_t>(y);
     for (std::size_t x = 0; x < w; ++x) out[x] = in[x] != 0 ? 1 : 0;
   }
+  ++depth_;
+  return Status::ok();
+}
+
+Status Volume::repeat_last() {
+  if (slices_.empty()) return failed_precondition("volume: no slice to repeat yet");
+  std::vector<std::uint8_t> copy = slices_.back();  // copied first: the push may reallocate what it reads
+  slices_.push_back(std::move(copy));
   ++depth_;
   return Status::ok();
 }

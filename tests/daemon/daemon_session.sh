@@ -72,6 +72,13 @@ five = json.load(open(os.path.join(s, "sections/0005.json")))["verdicts"]
 assert len(five["rejected_frames"]) == 1 and "frozen" in five["rejected_frames"][0], five
 seven = json.load(open(os.path.join(s, "sections/0007.json")))["verdicts"]
 assert seven["sequence_gap"] == 1, seven
+# Section 3 was cut but never imaged: the volume repeats slice 2 for it, so
+# that the 11 images fill 12 slices at their own z.
+t = json.load(open(os.path.join(s, "pipeline/transforms.json")))
+assert len(t["sections"]) == 11, len(t["sections"])
+head = open(os.path.join(s, "pipeline/volume.nrrd"), "rb").read(1000).decode("latin-1")
+assert "sizes: 1280 1024 12" in head, head
+assert "# cut_not_imaged: 0003 " in head, head
 PY
 
 # --- bad configs ------------------------------------------------------------

@@ -51,6 +51,20 @@ TEST(Volume, AppendStoresOneBitLabelsXFastest) {
   EXPECT_EQ(v.labels()[static_cast<std::size_t>(1 * 20 + 2 * 5 + 3)], v.at(3, 2, 1));
 }
 
+// A section cut but never imaged: the slice before it stands in for it, so
+// the next slice lands at its own z.
+TEST(Volume, RepeatLastCopiesTheSliceBeforeAndNeedsOne) {
+  Volume v(5, 4, Spacing{});
+  EXPECT_EQ(v.repeat_last().code(), ErrorCode::kFailedPrecondition);
+  ASSERT_TRUE(v.append(pattern(5, 4, 0)).is_ok());
+  ASSERT_TRUE(v.repeat_last().is_ok());
+  ASSERT_TRUE(v.append(pattern(5, 4, 2)).is_ok());
+  ASSERT_EQ(v.depth(), 3);
+  EXPECT_EQ(v.slice(1), v.slice(0));
+  EXPECT_NE(v.slice(2), v.slice(1));
+  EXPECT_EQ(v.at(3, 1, 2), (3 + 2 * 1 + 3 * 2) % 5 < 2 ? 1 : 0);
+}
+
 TEST(Volume, AppendRejectsWrongSizeAndTypeAndTakesViews) {
   Volume v(5, 4, Spacing{});
   const Status size = v.append(pattern(6, 4, 0));

@@ -125,6 +125,12 @@ class SectionPipeline {
   // good section.
   Result<SectionResult> push(const cv::Mat& rgb, const std::string& name);
 
+  // A section that was cut but never imaged (the acquisition knows: the
+  // microtome stepped, no frame came). The volume repeats its last slice so
+  // that every later slice keeps its z; registration goes on from the last
+  // good section. Fails before the first section.
+  Status append_gap();
+
   const Volume* volume() const;  // null before the first section
   const PipelineConfig& config() const { return config_; }
 

@@ -37,6 +37,9 @@ class Volume {
 
   // Appends one slice: a CV_8UC1 mask, 255 (or any non-zero) = wall.
   Status append(const cv::Mat& mask);
+  // Appends a copy of the last slice (a section cut but never imaged: the
+  // slices after it keep their z). Fails on an empty volume.
+  Status repeat_last();
 
   int width() const { return width_; }
   int height() const { return height_; }

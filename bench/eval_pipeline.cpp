@@ -12,7 +12,8 @@
 // Usage: eval_pipeline SPECIES SECTIONS SEED [REPORT.json]
 // Environment, for looking into single sections (stderr): EVAL_VERBOSE,
 // EVAL_ANOMALIES, EVAL_CONTINUITY, EVAL_POROSITY (per-section porosity error
-// with the section's conditions), EVAL_DUMP=K (writes section K as captured
+// with the section's conditions), EVAL_LUMENS (tracked lumen ids and areas),
+// EVAL_DUMP=K (writes section K as captured
 // to /tmp/eval_dump_K.png).
 
 #include <algorithm>
@@ -166,6 +167,11 @@ int main(int argc, char** argv) {
     if (std::getenv("EVAL_CONTINUITY") != nullptr)
       std::fprintf(stderr, "continuity %3d %.4f %.4f %s%s\n", k, r->continuity_registered, r->confidence, c.repeated ? "repeated" : "",
                    c.skipped_one ? "skipped" : "");
+    if (std::getenv("EVAL_LUMENS") != nullptr) {
+      std::fprintf(stderr, "lumens %d %d %d %s", k, c.skipped_one ? 1 : 0, c.repeated ? 1 : 0, pipeline::verdict_name(r->verdict));
+      for (const pipeline::LumenContour& l : r->contours) std::fprintf(stderr, " %d:%.0f", l.label, l.area_px);
+      std::fprintf(stderr, "\n");
+    }
     if (std::getenv("EVAL_ANOMALIES") != nullptr && (!r->anomalies.empty() || !c.defects.empty())) {
       std::string truth;
       for (const sim::Defect& d : c.defects)

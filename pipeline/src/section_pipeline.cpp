@@ -391,24 +391,29 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
     // good section shows nearly the same walls, so the cut is the one that
     // gives this section that section's wall share where the two overlap
     // (measured in docs/pipeline.md: the matched sections' porosity errors
-    // are those of the unclipped ones). Not for a
-    // failed section, whose place in the reference frame is not known; a
-    // doubtful one (the same slide again, a bubble) still matches: the
-    // median over tiles ignores a defect's tile.
+    // are those of the unclipped ones). Not for a failed section, whose
+    // place in the reference frame is not known; a doubtful one (the same
+    // slide again, a bubble) still matches: the tiles a defect moves are
+    // left out. Otsu only: the binary filter's and Sauvola's limits are the
+    // user's or their own statistics'.
+    double cut_in_bytes = out.threshold * kDensityToByte;
     if (saturated && out.verdict != Verdict::kFailed && s.pushed > 0 && config_.threshold.method == ThresholdMethod::kOtsu) {
       cv::Mat common;
       cv::bitwise_and(coverage, s.previous_coverage, common);
       // Clipping only ever makes edge pixels read clearer, so the matched cut
       // may lower the section's own threshold, never raise it.
       if (const std::optional<int> cut = cut_for_wall_share(warped8(s.roi), common, s.previous_ref_mask)) {
-        out.threshold = std::min(out.threshold, *cut / kDensityToByte);
         out.threshold_matched = true;
+        if (*cut < cut_in_bytes) {
+          cut_in_bytes = *cut;  // exactly the matched count: cut / 100 * 100 need not be
+          out.threshold = *cut / kDensityToByte;
+        }
       }
     }
     cv::Mat mask_full;
     if (config_.threshold.method == ThresholdMethod::kOtsu) {
       // A plain cut compares as well in hundredths: no float image needed.
-      cv::compare(warped8, out.threshold * kDensityToByte, mask_full, cv::CMP_GT);
+      cv::compare(warped8, cut_in_bytes, mask_full, cv::CMP_GT);
     } else {
       warped8.convertTo(density_ref, CV_32F, 1.0 / kDensityToByte);
       mask_full = s.thresholder.apply_fixed(density_ref, out.threshold);

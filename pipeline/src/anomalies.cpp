@@ -131,7 +131,8 @@ std::vector<Anomaly> AnomalyDetector::find(const cv::Mat& rgb, const cv::Mat& lo
 }
 
 bool AnomalyDetector::serious(const Anomaly& a) const {
-  if (a.kind == AnomalyKind::kDoubleLayer) return a.area_px >= config_.large_double_layer_px;
+  if (a.kind == AnomalyKind::kDoubleLayer)
+    return a.area_px >= config_.large_double_layer_px || a.parts >= config_.double_layer_pieces;
   return a.area_px >= config_.large_opaque_px || std::max(a.box.width, a.box.height) >= config_.large_opaque_extent_px;
 }
 

@@ -95,23 +95,36 @@ double lumen_iou(const cv::Mat& a, const cv::Mat& b, const cv::Mat& where) {
   return n_either == 0 ? 1.0 : static_cast<double>(n_both) / static_cast<double>(n_either);
 }
 
+// The tear test below works at quarter resolution: a block reads 0 only
+// where all of its 4 x 4 pixels are lumen (an area mean of a 255 = wall
+// mask), so walls thicken and lumens never join by the scaling.
+constexpr int kTearScale = 4;
+constexpr int kMinLumenPx = 4 * kTearScale * kTearScale;
+cv::Mat quarter_wall(const cv::Mat& mask) {
+  cv::Mat q;
+  cv::resize(mask, q, cv::Size(mask.cols / kTearScale, mask.rows / kTearScale), 0, 0, cv::INTER_AREA);
+  return q;
+}
+
+// `a` (full-resolution pixels) on quarter-resolution pixels: block centres
+// sit at 4 x + 1.5 of the full image.
+cv::Matx23d to_quarter(const Affine2& a) {
+  constexpr double c = 0.5 * (kTearScale - 1);
+  const auto t = [&](int i) { return (a.m[i][2] + c * (a.m[i][0] + a.m[i][1]) - c) / kTearScale; };
+  return {a.m[0][0], a.m[0][1], t(0), a.m[1][0], a.m[1][1], t(1)};
+}
+
 // A tear takes the tissue out of a patch: there the lumens of the previous
 // section run together into one void. Lumens never merge between sound
 // sections (the walls between cells persist), so a lumen of this section
 // that swallows two or more whole lumens of the previous one, with enough of
-// the previous wall gone between them, is a tear. At quarter resolution (a
-// wall stays where any of its 4 x 4 pixels is wall, so walls thicken and
-// lumens never join by the scaling), with the uncovered border counted as
-// wall so that a tear cut by the image edge stays one region.
+// the previous wall gone between them, is a tear. All three images are
+// quarter-resolution wall images of one frame; only `inside` is compared,
+// the rest counted as wall, so that a tear cut by an edge stays one region.
 struct Merge { int lumens = 0; int lost_wall_px = 0; };
-Merge largest_lumen_merge(const cv::Mat& mask, const cv::Mat& previous, const cv::Mat& common) {
-  constexpr int kScale = 4;
-  const cv::Size small(mask.cols / kScale, mask.rows / kScale);
-  cv::Mat cur_wall, prev_wall, inside;
-  cv::resize(mask, cur_wall, small, 0, 0, cv::INTER_AREA);
-  cv::resize(previous, prev_wall, small, 0, 0, cv::INTER_AREA);
-  cv::resize(common, inside, small, 0, 0, cv::INTER_AREA);
-  const cv::Mat cur_lumen = (cur_wall == 0) & (inside == 255), prev_lumen = (prev_wall == 0) & (inside == 255);
+Merge largest_lumen_merge(const cv::Mat& cur_wall, const cv::Mat& prev_wall, const cv::Mat& inside) {
+  const cv::Size small = cur_wall.size();
+  const cv::Mat cur_lumen = (cur_wall == 0) & inside, prev_lumen = (prev_wall == 0) & inside;
   cv::Mat cur_id, prev_id, prev_stats, centroids;
   const int n_cur = cv::connectedComponents(cur_lumen, cur_id, 4, CV_32S);
   const int n_prev = cv::connectedComponentsWithStats(prev_lumen, prev_id, prev_stats, centroids, 4, CV_32S);
@@ -124,7 +137,9 @@ Merge largest_lumen_merge(const cv::Mat& mask, const cv::Mat& previous, const cv
     const std::uint8_t* w = prev_wall.ptr<std::uint8_t>(y);
     for (int x = 0; x < small.width; ++x) {
       if (c[x] == 0) continue;
-      if (w[x] != 0) ++lost[static_cast<std::size_t>(c[x])];
+      // Lost wall: blocks that were mostly wall (the previous section is
+      // resampled, so its lumen edges read in between).
+      if (w[x] > 127) ++lost[static_cast<std::size_t>(c[x])];
       if (p[x] == 0) continue;
       const auto j = static_cast<std::size_t>(p[x]);
       if (votes[j] == 0) candidate[j] = c[x];
@@ -138,20 +153,41 @@ Merge largest_lumen_merge(const cv::Mat& mask, const cv::Mat& previous, const cv
     for (int x = 0; x < small.width; ++x)
       if (p[x] != 0 && c[x] == candidate[static_cast<std::size_t>(p[x])]) ++inside_candidate[static_cast<std::size_t>(p[x])];
   }
+  constexpr int kBlock = kTearScale * kTearScale;
   std::vector<int> swallowed(static_cast<std::size_t>(n_cur), 0);
   for (int j = 1; j < n_prev; ++j) {
     const int area = prev_stats.at<int>(j, cv::CC_STAT_AREA);
-    // Whole lumens of a real cell (300 px at full size).
-    if (area * kScale * kScale >= 300 && candidate[static_cast<std::size_t>(j)] != 0 && 10 * inside_candidate[static_cast<std::size_t>(j)] >= 9 * area)
+    // Whole lumens of a real cell: 2 x 2 blocks at least. A walnut fibre's
+    // lumen is only some 100-250 px, and a tear through the fibre matrix
+    // runs those together; a smaller speck could be a lumen cut in two by
+    // a noisy block, which the lost-wall floor below rules out anyway.
+    if (area * kBlock >= kMinLumenPx && candidate[static_cast<std::size_t>(j)] != 0 && 10 * inside_candidate[static_cast<std::size_t>(j)] >= 9 * area)
       ++swallowed[static_cast<std::size_t>(candidate[static_cast<std::size_t>(j)])];
   }
   Merge worst;
   for (int c = 1; c < n_cur; ++c) {
     const auto k = static_cast<std::size_t>(c);
-    const int lost_px = kScale * kScale * lost[k];
+    const int lost_px = kBlock * lost[k];
     if (swallowed[k] >= 2 && lost_px > worst.lost_wall_px) worst = {swallowed[k], lost_px};
   }
   return worst;
+}
+
+// The tear test on the sections as captured, not in the reference frame:
+// the previous section's quarter wall image is mapped into this section's
+// image, and all that both images show is compared. A tear at the image
+// edge often lies mostly outside the reference frame (the first section's
+// field of view), where the registered masks do not reach.
+Merge lumen_merge_as_captured(const cv::Mat& cur_wall, const cv::Mat& prev_wall, const Affine2& cur_to_ref,
+                              const Affine2& prev_to_ref) {
+  const cv::Matx23d prev_to_cur = to_quarter(cur_to_ref.inverse() * prev_to_ref);
+  cv::Mat prev_here, inside;
+  cv::warpAffine(prev_wall, prev_here, prev_to_cur, cur_wall.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(255));
+  // Where the previous image reaches, with a block's margin for the resampling.
+  cv::warpAffine(cv::Mat(prev_wall.size(), CV_8U, cv::Scalar(255)), inside, prev_to_cur, cur_wall.size(), cv::INTER_LINEAR,
+                 cv::BORDER_CONSTANT, cv::Scalar(0));
+  inside = inside == 255;
+  return largest_lumen_merge(cur_wall, prev_here, inside);
 }
 
 // A plausible section-to-section motion: anything else is a failed fit.
@@ -179,6 +215,7 @@ struct SectionPipeline::State {
   Affine2 previous_to_ref, keyframe_to_ref;
   int keyframe_index = 0;
   cv::Mat previous_raw_mask;   // as captured, for the unregistered continuity
+  cv::Mat previous_good_wall;  // the last good section as captured, quarter_wall() (the tear test)
   cv::Mat previous_ref_mask;   // last good section in the reference frame (ROI)
   cv::Mat previous_coverage;   // where that section's image lies in the reference frame (ROI)
   std::optional<Volume> volume;
@@ -331,6 +368,10 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
     out.contours = std::move(lumens.contours);
     out.timings.label_ms = ms_since(t);
 
+    // This section as captured, for the tear test now and, if it is good,
+    // for the next section's.
+    const cv::Mat own_wall = quarter_wall(pre.mask);
+
     // Continuity with the previous section, registered and as captured; and
     // a local disagreement large enough to be a tear, a fold or a bubble.
     if (s.pushed > 0) {
@@ -357,7 +398,7 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
           out.verdict = Verdict::kLowConfidence;
           out.note = "a region of " + std::to_string(largest) +
                      " px disagrees with the previous section (tear, fold or bubble?)";
-        } else if (const Merge merge = largest_lumen_merge(out.mask, s.previous_ref_mask, common);
+        } else if (const Merge merge = lumen_merge_as_captured(own_wall, s.previous_good_wall, out.to_reference, s.previous_to_ref);
                    merge.lumens >= 2 && merge.lost_wall_px >= 1000) {
           out.verdict = Verdict::kLowConfidence;
           out.note = std::to_string(merge.lumens) + " lumens of the previous section run into one, " +
@@ -383,6 +424,7 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
       s.previous_to_ref = out.to_reference;
       s.previous_ref_mask = out.mask;
       s.previous_coverage = coverage;  // coverage_full is not written again
+      s.previous_good_wall = own_wall;
       if (s.pushed == 0 || out.index - s.keyframe_index >= config_.keyframe_interval) {
         s.keyframe = self;
         s.keyframe_to_ref = out.to_reference;

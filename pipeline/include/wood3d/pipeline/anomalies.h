@@ -50,6 +50,12 @@ struct AnomalyConfig {
   int large_opaque_px = 800;
   int large_opaque_extent_px = 40;
   int large_double_layer_px = 1500;
+  // ... or double layers in this many separate pieces, however small the
+  // sum: a fold crossed by the image's edge or corner shows only a short
+  // stretch of its band, but still one piece wherever a wall of the flap
+  // lies over a wall. An unusually dark wall or a stain blotch is one place;
+  // several separate places at twice a wall's density are a second layer.
+  int double_layer_pieces = 3;
 };
 
 class AnomalyDetector {

@@ -111,6 +111,24 @@ TEST(AnomalyDetector, AFoldIsASeriousDoubleLayerAlongItsBand) {
   EXPECT_LT(a.box.height, 0.45 * kW);
 }
 
+// A fold whose band only crosses the image's corner: too little double layer
+// for the area rule, but several separate wall-over-wall pieces. (Of such
+// corner folds some show only one or two pieces and stay below the rule.)
+TEST(AnomalyDetector, AFoldInACornerIsSeriousByItsPieces) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
+  sim::SectionConditions c = disturbed(4, 3);
+  c.defects = {defect(sim::DefectKind::kFold, 1190, 950, 14, 2.0)};
+  const std::vector<Anomaly> found = inspect(*spruce, c);
+  ASSERT_EQ(found.size(), 1u) << AnomalyDetector::describe(found);
+  const Anomaly& a = found.front();
+  EXPECT_EQ(a.kind, AnomalyKind::kDoubleLayer);
+  EXPECT_GE(a.parts, 3) << AnomalyDetector::describe(found);
+  EXPECT_LT(a.area_px, AnomalyConfig{}.large_double_layer_px) << AnomalyDetector::describe(found);
+  EXPECT_TRUE(a.serious);
+  EXPECT_GT(a.box.x, kW / 2);
+  EXPECT_GT(a.box.y, kH / 2);
+}
+
 TEST(SectionPipeline, FlagsABubbleAndTheNextSectionStillRegisters) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 5);
   PipelineConfig config;

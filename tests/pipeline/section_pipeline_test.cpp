@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -115,6 +116,54 @@ TEST(SectionPipeline, FlagsASmallTearThatJoinsLumens) {
       EXPECT_EQ(r->verdict, Verdict::kOk) << k << " " << r->note;
     }
   }
+}
+
+// Sections placed so that the top strip of sections 1-3 lies above the
+// reference frame (section 0's field of view): section 2's image starts
+// 60 px above it, section 1's 90 px, so section 1 shows what section 2 shows
+// there. A tear at section 2's top edge when `torn`.
+std::vector<SectionResult> push_with_edge_tear(bool torn) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
+  sim::Disturbances d;
+  d.defects = false;
+  sim::SectionPlanner planner(4, d, kW, kH);
+  PipelineConfig config;
+  config.keep_registered_rgb = false;
+  SectionPipeline pipe(config);
+  const double shift_y[4] = {0, 90, 60, 75};
+  std::vector<SectionResult> out;
+  for (int k = 0; k < 4; ++k) {
+    sim::SectionConditions c = planner.at(k);
+    c.pose.shift_y_px = planner.at(0).pose.shift_y_px + shift_y[k];
+    // Radius 61 px, centred 4 px below the edge: half of it is in the image,
+    // and all but a few rows of that half lie outside the reference frame.
+    if (torn && k == 2) c.defects.push_back(sim::Defect{sim::DefectKind::kTorn, 500, 4, 61, 0.4, 9});
+    const sim::RenderedSection shot = render(*spruce, c, 30 + static_cast<std::uint64_t>(k));
+    Result<SectionResult> r = pipe.push(as_mat(shot.rgb), "s" + std::to_string(k));
+    EXPECT_TRUE(r.is_ok()) << r.status().to_string();
+    if (!r.is_ok()) break;
+    out.push_back(std::move(*r));
+  }
+  return out;
+}
+
+// A tear cut in half by the image's top edge, almost all of it outside the
+// reference frame, still runs the previous section's lumens into one: the
+// tear test compares the sections as captured.
+TEST(SectionPipeline, FlagsATearCutByTheImageEdge) {
+  const std::vector<SectionResult> r = push_with_edge_tear(true);
+  ASSERT_EQ(r.size(), 4u);
+  EXPECT_EQ(r[2].verdict, Verdict::kLowConfidence);
+  EXPECT_NE(r[2].note.find("lumens of the previous section run into one"), std::string::npos) << r[2].note;
+  for (const int k : {0, 1, 3}) EXPECT_EQ(r[static_cast<std::size_t>(k)].verdict, Verdict::kOk) << k << " " << r[static_cast<std::size_t>(k)].note;
+}
+
+// The same sections without the tear: the edge strip that only the sections
+// as captured show is sound wood, and no section is doubted.
+TEST(SectionPipeline, KeepsTheSameSectionsWithoutTheTearOk) {
+  const std::vector<SectionResult> r = push_with_edge_tear(false);
+  ASSERT_EQ(r.size(), 4u);
+  for (std::size_t k = 0; k < r.size(); ++k) EXPECT_EQ(r[k].verdict, Verdict::kOk) << k << " " << r[k].note;
 }
 
 TEST(SectionPipeline, RejectsASectionOfAnotherSizeNamingIt) {

@@ -369,8 +369,9 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
     out.timings.label_ms = ms_since(t);
 
     // This section as captured, for the tear test now and, if it is good,
-    // for the next section's.
-    const cv::Mat own_wall = quarter_wall(pre.mask);
+    // for the next section's: cut where its registered mask was cut.
+    const cv::Mat own_wall = quarter_wall(out.threshold == pre.smoothed ? pre.mask
+                                                                        : s.thresholder.apply_fixed(density.density, out.threshold));
 
     // Continuity with the previous section, registered and as captured; and
     // a local disagreement large enough to be a tear, a fold or a bubble.

@@ -49,7 +49,9 @@ const char* anomaly_name(AnomalyKind kind) {
 
 std::vector<Anomaly> AnomalyDetector::find(const cv::Mat& rgb, const cv::Mat& log_background,
                                            const std::array<float, 3>& stain, double input_gamma) const {
-  cv::Mat half, background;
+  Scratch& k = scratch_;
+  cv::Mat& half = k.half;
+  cv::Mat& background = k.background;
   cv::resize(rgb, half, cv::Size(rgb.cols / kShrink, rgb.rows / kShrink), 0, 0, cv::INTER_AREA);
   cv::resize(log_background, background, half.size(), 0, 0, cv::INTER_LINEAR);
 
@@ -69,7 +71,10 @@ std::vector<Anomaly> AnomalyDetector::find(const cv::Mat& rgb, const cv::Mat& lo
   const float inv_gamma = static_cast<float>(1.0 / std::max(0.05, input_gamma));
   std::array<float, 256> nlog{};
   for (int v = 0; v < 256; ++v) nlog[static_cast<std::size_t>(v)] = -std::log(std::max(0.5f, static_cast<float>(v)));
-  cv::Mat stain_od(half.size(), CV_32F), neutral_od(half.size(), CV_32F);
+  cv::Mat& stain_od = k.stain_od;
+  cv::Mat& neutral_od = k.neutral_od;
+  stain_od.create(half.size(), CV_32F);
+  neutral_od.create(half.size(), CV_32F);
   for (int y = 0; y < half.rows; ++y) {
     const auto* p = half.ptr<cv::Vec3b>(y);
     const auto* b = background.ptr<cv::Vec3f>(y);
@@ -84,7 +89,8 @@ std::vector<Anomaly> AnomalyDetector::find(const cv::Mat& rgb, const cv::Mat& lo
   }
 
   // The typical single wall: median stain density of what Otsu calls wall.
-  std::vector<float> samples;
+  std::vector<float>& samples = k.samples;
+  samples.clear();
   samples.reserve(stain_od.total() / 4 + 1);
   for (int y = 0; y < stain_od.rows; y += 2) {
     const auto* s = stain_od.ptr<float>(y);
@@ -93,20 +99,23 @@ std::vector<Anomaly> AnomalyDetector::find(const cv::Mat& rgb, const cv::Mat& lo
   const float top = *std::max_element(samples.begin(), samples.end());
   if (!(top > 0)) return {};
   const double split = otsu_threshold(samples, 0.0, top, 256);
-  std::vector<float> walls;
+  std::vector<float>& walls = k.walls;
+  walls.clear();
   for (float v : samples)
     if (v > split) walls.push_back(v);
   if (walls.empty()) return {};
   std::nth_element(walls.begin(), walls.begin() + static_cast<std::ptrdiff_t>(walls.size() / 2), walls.end());
   const double wall = walls[walls.size() / 2];
 
-  cv::Mat opaque = neutral_od > config_.opaque_od;
-  cv::Mat dense = stain_od > config_.double_layer_ratio * wall;
+  cv::Mat& opaque = k.opaque;
+  cv::Mat& dense = k.dense;
+  cv::Mat& near_opaque = k.near_opaque;
+  cv::compare(neutral_od, config_.opaque_od, opaque, cv::CMP_GT);
+  cv::compare(stain_od, config_.double_layer_ratio * wall, dense, cv::CMP_GT);
   // Dust is dense along the stain vector too: a double layer is dense
   // wood, away from anything opaque.
-  cv::Mat near_opaque;
   cv::dilate(opaque, near_opaque, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
-  dense &= ~near_opaque;
+  cv::subtract(dense, near_opaque, dense);  // saturating: dense and not near opaque
 
   // Opaque things are kept as they are: a bubble's rim is only a few
   // pixels wide. Double layers are opened first (the noise of the darkest

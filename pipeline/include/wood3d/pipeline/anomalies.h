@@ -75,6 +75,16 @@ class AnomalyDetector {
  private:
   bool serious(const Anomaly& a) const;
   AnomalyConfig config_;
+  // Half-size images kept from one section to the next (some 8 MB): the
+  // first touch of a fresh page is dear, and whether freed blocks come
+  // back depends on the heap's layout (this stage measured 2.3 or 6.3 ms
+  // from the same code in two builds). So find() is not for two threads
+  // at once on one detector.
+  struct Scratch {
+    cv::Mat half, background, stain_od, neutral_od, opaque, dense, near_opaque;
+    std::vector<float> samples, walls;
+  };
+  mutable Scratch scratch_;
 };
 
 }  // namespace wood3d::pipeline

@@ -118,9 +118,10 @@ cv::Matx23d to_quarter(const Affine2& a) {
 // section run together into one void. Lumens never merge between sound
 // sections (the walls between cells persist), so a lumen of this section
 // that swallows two or more whole lumens of the previous one, with enough of
-// the previous wall gone between them, is a tear. All three images are
-// quarter-resolution wall images of one frame; only `inside` is compared,
-// the rest counted as wall, so that a tear cut by an edge stays one region.
+// the previous wall gone between them, is a tear. cur_wall and prev_wall
+// are quarter_wall() images of one frame, `inside` a mask of it: only that
+// is compared, the rest counted as wall, so that a tear cut by an edge
+// stays one region.
 struct Merge { int lumens = 0; int lost_wall_px = 0; };
 Merge largest_lumen_merge(const cv::Mat& cur_wall, const cv::Mat& prev_wall, const cv::Mat& inside) {
   const cv::Size small = cur_wall.size();

@@ -50,6 +50,12 @@ struct AnomalyConfig {
   int large_opaque_px = 800;
   int large_opaque_extent_px = 40;
   int large_double_layer_px = 1500;
+  // ... or double layers in this many separate pieces, however small the
+  // sum: a fold crossed by the image's edge or corner shows only a short
+  // stretch of its band, but still one piece wherever a wall of the flap
+  // lies over a wall. An unusually dark wall or a stain blotch is one place;
+  // several separate places at twice a wall's density are a second layer.
+  int double_layer_pieces = 3;
 };
 
 class AnomalyDetector {
@@ -69,6 +75,16 @@ class AnomalyDetector {
  private:
   bool serious(const Anomaly& a) const;
   AnomalyConfig config_;
+  // Half-size images kept from one section to the next (some 8 MB): the
+  // first touch of a fresh page is dear, and whether freed blocks come
+  // back depends on the heap's layout (this stage measured 2.3 or 6.3 ms
+  // from the same code in two builds). So find() is not for two threads
+  // at once on one detector.
+  struct Scratch {
+    cv::Mat half, background, stain_od, neutral_od, opaque, dense, near_opaque;
+    std::vector<float> samples, walls;
+  };
+  mutable Scratch scratch_;
 };
 
 }  // namespace wood3d::pipeline

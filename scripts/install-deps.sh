@@ -5,6 +5,7 @@ set -euo pipefail
 
 packages=(
   cmake ninja-build g++ pkg-config python3
+  ccache                   # compiler cache under ~/.cache/ccache (CI keeps it between runs)
   libopencv-dev            # image processing (core, imgproc, imgcodecs)
   libtet1.5-dev            # TetGen 1.5, AGPL-3.0: tetrahedral meshes
   libcamera-dev            # libcamera 0.0.3 camera backend

@@ -9,7 +9,14 @@
 //   defects and outside what the section's image covered); continuity
 //   (lumen IoU of consecutive sections) registered and as captured;
 //   per-section time, median and p95.
-// Usage: eval_pipeline SPECIES SECTIONS SEED [REPORT.json]
+//   With the sections distorted (the simulator's default), the registration
+//   error is that of the whole map (affine and field) on a 32 px grid of
+//   reference pixels, against the true map through the block; the drift is
+//   the stack's mean residual over a window of 20 sections, the largest
+//   along the stack.
+// Usage: eval_pipeline SPECIES SECTIONS SEED [REPORT.json] [--no-distortion]
+//        [--deformation none|elastic] [--spacing PX] [--regularisation W]
+//        [--window N] [--motion MODEL] [--max-compression C] [--max-wave-px PX]
 // Environment, for looking into single sections (stderr): EVAL_VERBOSE,
 // EVAL_ANOMALIES, EVAL_CONTINUITY, EVAL_POROSITY (per-section porosity error
 // with the section's conditions), EVAL_LUMENS (tracked lumen ids and areas),
@@ -36,6 +43,39 @@ using namespace wood3d;
 
 namespace {
 
+// Where reference pixel r lies in the image of section c, truly: through
+// the block, from section 0's image (the reference frame) to section c's.
+Point2 true_source(const sim::SectionConditions& first, const sim::SectionConditions& c, Point2 r, int w, int h) {
+  return c.block_to_image(first.image_to_block(r, w, h), w, h);
+}
+
+// The same for every reference pixel, exact on an 8 px grid and bilinear in
+// between (the map is smooth over tens of pixels), for masks.
+cv::Mat true_source_map(const sim::SectionConditions& first, const sim::SectionConditions& c, int w, int h) {
+  constexpr int kStep = 8;
+  const int gx = w / kStep + 2, gy = h / kStep + 2;
+  std::vector<Point2> grid(static_cast<std::size_t>(gx * gy));
+  for (int j = 0; j < gy; ++j)
+    for (int i = 0; i < gx; ++i) grid[static_cast<std::size_t>(j * gx + i)] = true_source(first, c, {i * 8.0, j * 8.0}, w, h);
+  cv::Mat map(h, w, CV_32FC2);
+  for (int y = 0; y < h; ++y) {
+    const int j = y / kStep;
+    const double fy = (y - j * kStep) / static_cast<double>(kStep);
+    float* m = map.ptr<float>(y);
+    for (int x = 0; x < w; ++x) {
+      const int i = x / kStep;
+      const double fx = (x - i * kStep) / static_cast<double>(kStep);
+      const Point2& a = grid[static_cast<std::size_t>(j * gx + i)];
+      const Point2& b = grid[static_cast<std::size_t>(j * gx + i + 1)];
+      const Point2& c2 = grid[static_cast<std::size_t>((j + 1) * gx + i)];
+      const Point2& d = grid[static_cast<std::size_t>((j + 1) * gx + i + 1)];
+      m[2 * x] = static_cast<float>((a.x * (1 - fx) + b.x * fx) * (1 - fy) + (c2.x * (1 - fx) + d.x * fx) * fy);
+      m[2 * x + 1] = static_cast<float>((a.y * (1 - fx) + b.y * fx) * (1 - fy) + (c2.y * (1 - fx) + d.y * fx) * fy);
+    }
+  }
+  return map;
+}
+
 double quantile(std::vector<double> v, double q) {
   if (v.empty()) return NAN;
   std::sort(v.begin(), v.end());
@@ -61,17 +101,42 @@ int main(int argc, char** argv) {
   const std::uint64_t seed = std::strtoull(argv[3], nullptr, 10);
   const int w = 1280, h = 1024;
 
-  const auto specimen = sim::make_specimen(*species, seed);
-  sim::SectionPlanner planner(seed, sim::Disturbances{}, w, h);
-  const sim::SectionRenderer renderer(*specimen);
-  const hal::CameraSettings settings;
+  sim::Disturbances disturbances;
   pipeline::PipelineConfig config;
   config.keep_registered_rgb = false;
   config.keep_lumen_labels = false;  // as the daemon runs it
+  const char* report_path = nullptr;
+  for (int i = 4; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool has_value = i + 1 < argc;
+    if (a == "--no-distortion") disturbances.distortion = false;
+    else if (a == "--max-compression" && has_value) disturbances.max_compression = std::atof(argv[++i]);
+    else if (a == "--max-wave-px" && has_value) disturbances.max_wave_amplitude_px = std::atof(argv[++i]);
+    else if (a == "--deformation" && has_value) config.elastic.mode = *pipeline::parse_deformation(argv[++i]);
+    else if (a == "--spacing" && has_value) config.elastic.grid_spacing_px = std::atof(argv[++i]);
+    else if (a == "--regularisation" && has_value) config.elastic.regularisation = std::atof(argv[++i]);
+    else if (a == "--window" && has_value) config.elastic.window_sections = std::atoi(argv[++i]);
+    else if (a == "--motion" && has_value) config.motion = *pipeline::parse_motion_model(argv[++i]);
+    else if (a.rfind("--", 0) != 0 && report_path == nullptr) report_path = argv[i];
+    else {
+      std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  const auto specimen = sim::make_specimen(*species, seed);
+  sim::SectionPlanner planner(seed, disturbances, w, h);
+  const sim::SectionRenderer renderer(*specimen);
+  const hal::CameraSettings settings;
   if (const char* r = std::getenv("EVAL_CLEANUP")) config.threshold.cleanup_radius_px = std::atoi(r);
   pipeline::SectionPipeline pipe(config);
 
-  std::vector<double> errors, dice, porosity_error, cont_reg, cont_unreg, total_ms, stage_ms[7];
+  std::vector<double> errors, point_errors, corner_errors, dice, porosity_error, cont_reg, cont_unreg, total_ms, stage_ms[8];
+  std::vector<double> field_mean, field_max, field_min_jacobian;
+  // The stack's mean residual per grid point over the last kDriftWindow sections.
+  constexpr int kGrid = 32, kDriftWindow = 20;
+  const int grid_n = (w / kGrid) * (h / kGrid);
+  std::vector<std::vector<Point2>> residuals;  // per section, per grid point (NaN: not compared)
+  double drift = 0;
   std::vector<int> flagged_with_defect, flagged_clean, missed_defect;
   int ok = 0, low = 0, failed = 0, defect_sections = 0, repeated = 0, repeated_flagged = 0;
   const sim::SectionConditions first = planner.at(0);
@@ -93,9 +158,50 @@ int main(int argc, char** argv) {
       return 1;
     }
     const Affine2 truth = ref_from_specimen * shot.specimen_to_image.inverse();
-    const double err = mean_corner_distance(r->to_reference, truth, w, h);
+    corner_errors.push_back(mean_corner_distance(r->to_reference, truth, w, h));
+    // The whole map against the true one on a grid of reference pixels that
+    // this section's image shows outside its defects.
+    std::vector<Point2> res(static_cast<std::size_t>(grid_n), Point2{NAN, NAN});
+    double sum = 0;
+    int used = 0;
+    const Affine2 back = r->to_reference.inverse();
+    for (int gy = 0; gy < h / kGrid; ++gy)
+      for (int gx = 0; gx < w / kGrid; ++gx) {
+        const Point2 ref{gx * kGrid + kGrid / 2.0, gy * kGrid + kGrid / 2.0};
+        const Point2 t = true_source(first, c, ref, w, h);
+        if (t.x < 2 || t.y < 2 || t.x > w - 3 || t.y > h - 3) continue;
+        if (shot.defect_mask.at(static_cast<int>(t.x), static_cast<int>(t.y)) != 0) continue;
+        const Point2 v = r->field.at(ref);
+        const Point2 e = back.apply({ref.x + v.x, ref.y + v.y});
+        res[static_cast<std::size_t>(gy * (w / kGrid) + gx)] = {e.x - t.x, e.y - t.y};
+        const double d = std::hypot(e.x - t.x, e.y - t.y);
+        point_errors.push_back(d);
+        sum += d;
+        ++used;
+      }
+    const double err = used > 0 ? sum / used : NAN;
     errors.push_back(err);
     last_error = err;
+    residuals.push_back(std::move(res));
+    if (k + 1 >= kDriftWindow) {
+      double magnitude = 0;
+      int points = 0;
+      for (int g = 0; g < grid_n; ++g) {
+        double mx = 0, my = 0;
+        int n = 0;
+        for (int j = k + 1 - kDriftWindow; j <= k; ++j) {
+          const Point2 q = residuals[static_cast<std::size_t>(j)][static_cast<std::size_t>(g)];
+          if (!std::isnan(q.x)) mx += q.x, my += q.y, ++n;
+        }
+        if (n >= kDriftWindow / 2) magnitude += std::hypot(mx / n, my / n), ++points;
+      }
+      if (points > 0) drift = std::max(drift, magnitude / points);
+    }
+    if (!r->field.empty()) {
+      field_mean.push_back(r->field_stats.mean_px);
+      field_max.push_back(r->field_stats.max_px);
+      field_min_jacobian.push_back(r->field_stats.min_jacobian);
+    }
     switch (r->verdict) {
       case pipeline::Verdict::kOk: ++ok; break;
       case pipeline::Verdict::kLowConfidence: ++low; break;
@@ -132,11 +238,11 @@ int main(int argc, char** argv) {
     // Where this section's image covered the reference frame, outside defects.
     cv::Mat valid(h, w, CV_8U, cv::Scalar(255)), defects_ref;
     cv::Mat covered;
-    const cv::Matx23d m(truth.m[0][0], truth.m[0][1], truth.m[0][2], truth.m[1][0], truth.m[1][1], truth.m[1][2]);
-    cv::warpAffine(valid, covered, m, cv::Size(w, h), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+    const cv::Mat source = true_source_map(first, c, w, h);
+    cv::remap(valid, covered, source, cv::noArray(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
     cv::erode(covered, covered, cv::Mat(), cv::Point(-1, -1), 3);
-    cv::warpAffine(pipeline::as_mat(shot.defect_mask), defects_ref, m, cv::Size(w, h), cv::INTER_NEAREST,
-                   cv::BORDER_CONSTANT, 0);
+    cv::remap(pipeline::as_mat(shot.defect_mask), defects_ref, source, cv::noArray(), cv::INTER_NEAREST,
+              cv::BORDER_CONSTANT, 0);
     cv::dilate(defects_ref, defects_ref, cv::Mat(), cv::Point(-1, -1), 3);
     cv::Mat use = covered & ~defects_ref;
     const cv::Mat t = pipeline::as_mat(truth_ref.labels);
@@ -162,8 +268,9 @@ int main(int argc, char** argv) {
     }
     const pipeline::StageTimings& st = r->timings;
     total_ms.push_back(st.total_ms());
-    const double parts[7] = {st.normalise_ms, st.inspect_ms, st.threshold_ms, st.register_ms, st.segment_ms, st.label_ms, st.append_ms};
-    for (int i = 0; i < 7; ++i) stage_ms[i].push_back(parts[i]);
+    const double parts[8] = {st.normalise_ms, st.inspect_ms, st.threshold_ms, st.register_ms, st.elastic_ms,
+                             st.segment_ms, st.label_ms, st.append_ms};
+    for (int i = 0; i < 8; ++i) stage_ms[i].push_back(parts[i]);
     if (std::getenv("EVAL_CONTINUITY") != nullptr)
       std::fprintf(stderr, "continuity %3d %.4f %.4f %s%s\n", k, r->continuity_registered, r->confidence, c.repeated ? "repeated" : "",
                    c.skipped_one ? "skipped" : "");
@@ -180,8 +287,8 @@ int main(int argc, char** argv) {
                    pipeline::AnomalyDetector::describe(r->anomalies).c_str(), pipeline::verdict_name(r->verdict));
     }
     if (std::getenv("EVAL_VERBOSE") != nullptr || k % 10 == 0 || err > 2)
-      std::fprintf(stderr, "section %3d  error %.3f px  confidence %.3f  %.1f ms (register %.1f)  %s %s\n", k, err,
-                   r->confidence, r->timings.total_ms(), r->timings.register_ms, pipeline::verdict_name(r->verdict),
+      std::fprintf(stderr, "section %3d  error %.3f px  confidence %.3f (affine %.3f)  field %.1f/%.1f px  %.1f ms (register %.1f elastic %.1f)  %s %s\n", k, err,
+                   r->confidence, r->affine_confidence, r->field_stats.mean_px, r->field_stats.max_px, r->timings.total_ms(), r->timings.register_ms, r->timings.elastic_ms, pipeline::verdict_name(r->verdict),
                    r->note.c_str());
   }
 
@@ -190,13 +297,16 @@ int main(int argc, char** argv) {
     for (double x : v) s += x;
     return v.empty() ? NAN : s / static_cast<double>(v.size());
   };
-  const char* names[7] = {"normalise", "inspect", "threshold", "register", "segment", "label", "append"};
+  const char* names[8] = {"normalise", "inspect", "threshold", "register", "elastic", "segment", "label", "append"};
   char buf[4096];
   int len = std::snprintf(
       buf, sizeof buf,
       "{\n  \"species\": \"%s\", \"sections\": %d, \"seed\": %llu,\n"
-      "  \"registration_error_px\": {\"median\": %.4f, \"p99\": %.4f, \"max\": %.4f, \"last\": %.4f,"
-      " \"over_5px\": %d},\n"
+      "  \"distortion\": %s, \"deformation\": \"%s\", \"spacing_px\": %.0f, \"regularisation\": %.3f,\n"
+      "  \"registration_error_px\": {\"points_median\": %.4f, \"points_p99\": %.4f, \"section_median\": %.4f,"
+      " \"section_max\": %.4f, \"last\": %.4f, \"sections_over_5px\": %d, \"drift\": %.4f,"
+      " \"affine_corners_median\": %.4f, \"affine_corners_p99\": %.4f},\n"
+      "  \"field\": {\"mean_px\": %.3f, \"max_px\": %.3f, \"min_jacobian\": %.3f},\n"
       "  \"dice_wall\": {\"mean\": %.4f, \"min\": %.4f},\n"
       "  \"porosity_error_points\": {\"mean\": %.3f, \"max\": %.3f, \"stack\": %.3f, \"stack_true_porosity\": %.4f},\n"
       "  \"continuity\": {\"registered\": %.4f, \"unregistered\": %.4f},\n"
@@ -204,21 +314,25 @@ int main(int argc, char** argv) {
       "  \"defects\": {\"sections_with_tear_fold_or_bubble\": %d, \"flagged\": %zu, \"missed\": %zu,"
       " \"clean_sections_flagged\": %zu, \"repeated\": %d, \"repeated_flagged\": %d},\n"
       "  \"time_ms\": {\"median\": %.2f, \"p95\": %.2f",
-      sim::species_name(*species), sections, static_cast<unsigned long long>(seed), quantile(errors, 0.5),
-      quantile(errors, 0.99), quantile(errors, 1.0), last_error,
-      static_cast<int>(std::count_if(errors.begin(), errors.end(), [](double e) { return e > 5; })), mean(dice),
+      sim::species_name(*species), sections, static_cast<unsigned long long>(seed),
+      disturbances.distortion ? "true" : "false", pipeline::deformation_name(config.elastic.mode),
+      config.elastic.grid_spacing_px, config.elastic.regularisation, quantile(point_errors, 0.5),
+      quantile(point_errors, 0.99), quantile(errors, 0.5), quantile(errors, 1.0), last_error,
+      static_cast<int>(std::count_if(errors.begin(), errors.end(), [](double e) { return e > 5; })), drift,
+      quantile(corner_errors, 0.5), quantile(corner_errors, 0.99), mean(field_mean), quantile(field_max, 1.0),
+      field_min_jacobian.empty() ? NAN : *std::min_element(field_min_jacobian.begin(), field_min_jacobian.end()), mean(dice),
       dice.empty() ? NAN : *std::min_element(dice.begin(), dice.end()), mean(porosity_error),
       porosity_error.empty() ? NAN : *std::max_element(porosity_error.begin(), porosity_error.end()),
       stack_compared > 0 ? 100.0 * std::fabs(stack_true_wall - stack_found_wall) / stack_compared : NAN,
       stack_compared > 0 ? 1.0 - stack_true_wall / stack_compared : NAN, mean(cont_reg),
       mean(cont_unreg), ok, low, failed, defect_sections, flagged_with_defect.size(), missed_defect.size(),
       flagged_clean.size(), repeated, repeated_flagged, quantile(total_ms, 0.5), quantile(total_ms, 0.95));
-  for (int i = 0; i < 7; ++i)
+  for (int i = 0; i < 8; ++i)
     len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), ", \"%s_median\": %.2f", names[i],
                          quantile(stage_ms[i], 0.5));
   len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), "},\n  \"volume_bytes\": %zu\n}\n",
                        pipe.volume()->bytes());
   std::fputs(buf, stdout);
-  if (argc > 4) std::ofstream(argv[4]) << buf;
+  if (report_path != nullptr) std::ofstream(report_path) << buf;
   return 0;
 }

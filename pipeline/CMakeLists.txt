@@ -1,4 +1,4 @@
-# pipeline: pure computation on images and volumes (OpenCV, later TetGen).
+# pipeline: pure computation on images and volumes (OpenCV).
 # Never includes hal or sim: it is fed plain images and can be tested from PNGs.
 add_library(wood3d_pipeline
   src/image_io.cpp
@@ -7,6 +7,8 @@ add_library(wood3d_pipeline
   src/phase_correlation.cpp
   src/lk_refiner.cpp
   src/registration.cpp
+  src/deformation.cpp
+  src/elastic.cpp
   src/lumens.cpp
   src/anomalies.cpp
   src/section_pipeline.cpp
@@ -22,5 +24,6 @@ target_link_libraries(wood3d_pipeline
 # dominate a section's processing time (docs/pipeline.md): -O3 for them, as
 # for the simulator's hot files.
 set_source_files_properties(src/colour.cpp src/anomalies.cpp src/lumens.cpp src/lk_refiner.cpp
+  src/deformation.cpp src/elastic.cpp
   PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3;-fno-math-errno>")
 add_subdirectory(mesh)

@@ -19,6 +19,7 @@ add_library(wood3d_sim
   src/walnut.cpp
   src/honeycomb.cpp
   src/truth_volume.cpp
+  src/distortion.cpp
   src/section_plan.cpp
   src/section_renderer.cpp
   src/defects.cpp

@@ -89,6 +89,7 @@ wood3d_test(pipeline_tests
     pipeline/volume_nrrd_test.cpp
     pipeline/threshold_test.cpp
     pipeline/registration_test.cpp
+    pipeline/elastic_test.cpp
     pipeline/section_pipeline_test.cpp
     pipeline/anomalies_test.cpp
   LIBS wood3d_pipeline wood3d_sim opencv_imgproc)

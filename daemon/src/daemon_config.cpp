@@ -200,6 +200,22 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   if (c.live_mesh_bin < 1 || c.live_mesh_bin > 64) pipeline.bad("live_mesh_bin", std::to_string(c.live_mesh_bin), "expected 1 to 64");
   if (c.live_mesh_subdivide < 0 || c.live_mesh_subdivide > 256)
     pipeline.bad("live_mesh_subdivide", std::to_string(c.live_mesh_subdivide), "expected 0 (auto) to 256");
+  std::string deformation = pipeline::deformation_name(c.elastic.mode);
+  pipeline.get("deformation", &deformation);
+  if (Result<pipeline::Deformation> d = pipeline::parse_deformation(deformation); d.is_ok()) c.elastic.mode = *d;
+  else pipeline.bad("deformation", "\"" + deformation + "\"", "expected \"none\" or \"elastic\"");
+  pipeline.get("grid_spacing_px", &c.elastic.grid_spacing_px);
+  pipeline.get("regularisation", &c.elastic.regularisation);
+  pipeline.get("window_sections", &c.elastic.window_sections);
+  pipeline.get("max_distortion_px", &c.elastic.max_displacement_px);
+  if (!(c.elastic.grid_spacing_px >= 8 && c.elastic.grid_spacing_px <= 1024))
+    pipeline.bad("grid_spacing_px", std::to_string(c.elastic.grid_spacing_px), "expected 8 to 1024");
+  if (!(c.elastic.regularisation >= 0 && c.elastic.regularisation <= 1e6))
+    pipeline.bad("regularisation", std::to_string(c.elastic.regularisation), "expected 0 to 1e6");
+  if (c.elastic.window_sections < 1 || c.elastic.window_sections > 64)
+    pipeline.bad("window_sections", std::to_string(c.elastic.window_sections), "expected 1 to 64");
+  if (!(c.elastic.max_displacement_px > 0 && c.elastic.max_displacement_px <= 1000))
+    pipeline.bad("max_distortion_px", std::to_string(c.elastic.max_displacement_px), "expected more than 0, up to 1000");
   pipeline.reject_unknown();
 
   TableReader control = top.sub("control");

@@ -15,6 +15,7 @@
 #include "wood3d/acquisition/session.h"
 #include "wood3d/base/status.h"
 #include "wood3d/hal/camera_settings.h"
+#include "wood3d/pipeline/section_pipeline.h"
 #include "wood3d/sim/specimen.h"
 
 namespace wood3d::daemon {
@@ -60,6 +61,7 @@ struct DaemonConfig {
   // [pipeline]
   bool pipeline = true;
   bool live_mesh = false;    // grow pipeline/mesh.inp section by section
+  pipeline::ElasticConfig elastic{};  // deformation, grid_spacing_px, regularisation, window_sections, max_distortion_px
   int live_mesh_bin = 4;
   int live_mesh_subdivide = 0;
 

@@ -23,6 +23,14 @@ ordered_json disturbances_json(const sim::Disturbances& d) {
   j["defects"] = {{"on", d.defects},         {"torn_rate", d.torn_rate},       {"fold_rate", d.fold_rate},
                   {"dust_rate", d.dust_rate}, {"bubble_rate", d.bubble_rate},   {"missing_rate", d.missing_rate},
                   {"repeated_rate", d.repeated_rate}};
+  j["distortion"] = {{"on", d.distortion},
+                     {"max_compression", d.max_compression},
+                     {"max_wave_amplitude_px", d.max_wave_amplitude_px},
+                     {"wave_amplitude_per_wavelength", d.wave_amplitude_per_wavelength},
+                     {"wavelength_px", {d.min_wavelength_px, d.max_wavelength_px}},
+                     {"waves", d.waves},
+                     {"wrinkle_rate", d.wrinkle_rate},
+                     {"max_wrinkle_amplitude_px", d.max_wrinkle_amplitude_px}};
   return j;
 }
 
@@ -46,6 +54,17 @@ ordered_json conditions_json(const sim::SectionConditions& c) {
                        {"angle_rad", d.angle_rad}});
   }
   j["defects"] = defects;
+  // The section as mounted -> the block face, in specimen µm (sim/distortion.h).
+  const sim::SectionDistortion& s = c.distortion;
+  ordered_json waves = ordered_json::array(), wrinkles = ordered_json::array(), stretches = ordered_json::array();
+  for (const sim::Wave& w : s.waves)
+    waves.push_back({{"amplitude_um", {w.ax_um, w.ay_um}}, {"wave_vector_rad_per_um", {w.kx, w.ky}}, {"phase_rad", w.phase}});
+  for (const sim::Wrinkle& w : s.wrinkles)
+    wrinkles.push_back({{"point_um", {w.cx_um, w.cy_um}}, {"normal", {w.nx, w.ny}}, {"width_um", w.width_um}, {"amplitude_um", w.amp_um}});
+  for (const sim::Stretch& t : s.stretches)
+    stretches.push_back({{"centre_um", {t.cx_um, t.cy_um}}, {"radius_um", t.radius_um}, {"amplitude_um", t.amp_um}});
+  j["distortion"] = {{"compression", s.compression}, {"knife_angle_rad", s.knife_angle_rad}, {"waves", waves},
+                     {"wrinkles", wrinkles}, {"stretches", stretches}};
   return j;
 }
 

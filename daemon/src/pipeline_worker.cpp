@@ -99,6 +99,12 @@ Status PipelineWorker::process(const acquisition::StoredSection& section) {
   }
 
   cli::SectionRecord rec = cli::section_record(*r, section.index, "sections/" + section.png.filename().string());
+  if (!r->field.empty()) {
+    fs::create_directories(out_dir_ / "fields", ec);
+    if (ec) return io_error("create " + (out_dir_ / "fields").string() + ": " + ec.message());
+    rec.field_file = "fields/" + stem + ".nrrd";
+    WOOD3D_RETURN_IF_ERROR(pipeline::write_field((out_dir_ / rec.field_file).string(), r->field));
+  }
   records_.push_back(rec);
 
   const std::lock_guard<std::mutex> lock(mutex_);

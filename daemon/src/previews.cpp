@@ -194,6 +194,36 @@ Result<ImageU8> segmentation_image(const cv::Mat& registered_rgb, const cv::Rect
   }
 }
 
+Result<ImageU8> field_image(const pipeline::DisplacementField& field, double scale_px,
+                            const std::vector<std::string>& caption) {
+  if (field.empty()) return invalid_argument("field preview: the section has no field");
+  try {
+    // At a quarter of the frame: the field is smooth over tens of pixels.
+    constexpr int kStep = 4;
+    const int w = field.width() / kStep, h = field.height() / kStep;
+    cv::Mat magnitude(h, w, CV_8U);
+    const double limit = scale_px > 0 ? scale_px : 1.0;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const Point2 v = field.at({x * static_cast<double>(kStep), y * static_cast<double>(kStep)});
+        magnitude.at<std::uint8_t>(y, x) = cv::saturate_cast<std::uint8_t>(255.0 * std::hypot(v.x, v.y) / limit);
+      }
+    cv::Mat bgr, rgb;
+    cv::applyColorMap(magnitude, bgr, cv::COLORMAP_VIRIDIS);
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    constexpr int kArrowGrid = 16;  // preview pixels: every 64 frame pixels
+    for (int y = kArrowGrid / 2; y < h; y += kArrowGrid)
+      for (int x = kArrowGrid / 2; x < w; x += kArrowGrid) {
+        const Point2 v = field.at({x * static_cast<double>(kStep), y * static_cast<double>(kStep)});
+        const cv::Point tip(x + static_cast<int>(std::lround(10.0 * v.x / kStep)), y + static_cast<int>(std::lround(10.0 * v.y / kStep)));
+        cv::arrowedLine(rgb, cv::Point(x, y), tip, kWhite, 1, cv::LINE_AA, 0, 0.25);
+      }
+    return image_from_mat(with_caption(rgb, caption));
+  } catch (const cv::Exception& e) {
+    return opencv_error("field preview", e);
+  }
+}
+
 Result<ImageU8> stack_plot_image(const std::vector<StackPoint>& points, double low_confidence,
                                  double failed_confidence, const std::string& threshold_label) {
   if (points.empty()) return invalid_argument("stack plot: no sections");

@@ -59,6 +59,12 @@ Result<ImageU8> segmentation_image(const cv::Mat& registered_rgb, const cv::Rect
                                    const std::vector<pipeline::LumenContour>& contours,
                                    const std::vector<std::string>& caption);
 
+// A section's displacement field beyond the affine: its magnitude as a
+// colour map (0 to `scale_px`, viridis-like), arrows on a coarse grid
+// (drawn 10 times longer than they are) and a scale bar in the caption.
+Result<ImageU8> field_image(const pipeline::DisplacementField& field, double scale_px,
+                            const std::vector<std::string>& caption);
+
 struct StackPoint {
   double confidence = 0;
   double threshold = 0;      // the smoothed one the section used

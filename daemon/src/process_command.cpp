@@ -78,6 +78,15 @@ Status validate(const ProcessOptions& o) {
     return invalid_argument("--th1 = " + shortest(*c.threshold.th1) + " must be below --th2 = " +
                             shortest(*c.threshold.th2));
   if (!std::isfinite(c.threshold.k)) return invalid_argument("--k: must be a finite number");
+  const pipeline::ElasticConfig& e = c.elastic;
+  if (!std::isfinite(e.grid_spacing_px) || e.grid_spacing_px < 8 || e.grid_spacing_px > 1024)
+    return invalid_argument("--grid-spacing = " + shortest(e.grid_spacing_px) + ": must be in 8..1024 px");
+  if (!std::isfinite(e.regularisation) || e.regularisation < 0 || e.regularisation > 1e6)
+    return invalid_argument("--regularisation = " + shortest(e.regularisation) + ": must be in 0..1e6");
+  if (e.window_sections < 1 || e.window_sections > 64)
+    return invalid_argument("--window = " + std::to_string(e.window_sections) + ": must be in 1..64");
+  if (!std::isfinite(e.max_displacement_px) || e.max_displacement_px <= 0 || e.max_displacement_px > 1000)
+    return invalid_argument("--max-distortion-px = " + shortest(e.max_displacement_px) + ": must be in (0, 1000]");
   return Status::ok();
 }
 
@@ -225,7 +234,7 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
   Result<StagedDirectory> staged = StagedDirectory::create(o.output, o.force);
   if (!staged.is_ok()) return staged.status().with_context("--output");
   const fs::path dir = staged->path();
-  for (const char* sub : {"registered", "masks", "preview"}) {
+  for (const char* sub : {"registered", "masks", "fields", "preview"}) {
     std::error_code ec;
     if (!fs::create_directory(dir / sub, ec)) return errno_status("create directory", dir / sub, ec.value());
   }
@@ -281,6 +290,8 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
     const std::string name = index_name(k) + ".png";
     WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "registered" / name, image_from_mat(r.registered_rgb)));
     WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "masks" / name, image_from_mat(r.mask)));
+    const std::string field_file = r.field.empty() ? std::string() : "fields/" + index_name(k) + ".nrrd";
+    if (!field_file.empty()) WOOD3D_RETURN_IF_ERROR(pipeline::write_field((dir / field_file).string(), r.field));
     const hal::Nanos t3 = clock.now();
 
     if (held.index >= 0 && held.index + 1 == k) {
@@ -296,9 +307,18 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
                               std::to_string(r.contours.size()) + " lumens, porosity " + fixed(r.porosity) +
                                   ", threshold " + fixed(r.threshold) + ", confidence " + fixed(r.confidence) + " (" +
                                   pipeline::verdict_name(r.verdict) + ")"})));
+    if (!r.field.empty())
+      WOOD3D_RETURN_IF_ERROR(write_preview(
+          dir / "preview" / ("field_" + index_name(k) + ".png"),
+          field_image(r.field, std::max(1.0, r.field_stats.max_px),
+                      {"section " + std::to_string(k) + " (" + file + "): displacement beyond the affine, 0 (dark) to " +
+                           fixed(std::max(1.0, r.field_stats.max_px), 1) + " px (yellow); arrows 10x",
+                       "mean " + fixed(r.field_stats.mean_px, 2) + " px, max " + fixed(r.field_stats.max_px, 2) +
+                           " px; Jacobian of the map >= " + fixed(r.field_stats.min_jacobian, 3)})));
     if (starts_pair(k)) held = HeldSection{k, std::move(*image), r.mask, r.threshold, file, r.to_reference};
 
     SectionRecord rec = section_record(r, k, file);
+    rec.field_file = field_file;
     rec.read_ms = ms_between(t0, t1);
     rec.write_ms = ms_between(t2, t3);
     records.push_back(std::move(rec));

@@ -72,6 +72,11 @@ ordered_json config_json(const pipeline::PipelineConfig& c) {
   j["confidence_limits"] = {{"low", c.low_confidence}, {"failed", c.failed_confidence}};
   j["roi"] = c.roi.whole() ? ordered_json(nullptr)
                            : ordered_json::array({c.roi.x, c.roi.y, c.roi.width, c.roi.height});
+  j["deformation"] = {{"mode", pipeline::deformation_name(c.elastic.mode)},
+                      {"grid_spacing_px", c.elastic.grid_spacing_px},
+                      {"regularisation", c.elastic.regularisation},
+                      {"window_sections", c.elastic.window_sections},
+                      {"max_displacement_px", c.elastic.max_displacement_px}};
   j["bin"] = c.bin;
   j["pixel_spacing_um"] = {{"x", c.spacing.x_um}, {"y", c.spacing.y_um}, {"z", c.spacing.z_um}};
   return j;
@@ -84,6 +89,8 @@ SectionRecord section_record(const pipeline::SectionResult& r, int index, std::s
   rec.index = index;
   rec.file = std::move(file);
   rec.to_reference = r.to_reference;
+  rec.field_stats = r.field_stats;
+  rec.affine_confidence = r.affine_confidence;
   rec.confidence = r.confidence;
   rec.verdict = r.verdict;
   rec.note = r.note;
@@ -103,12 +110,17 @@ SectionRecord section_record(const pipeline::SectionResult& r, int index, std::s
 ordered_json transforms_json(const std::vector<SectionRecord>& sections) {
   ordered_json j;
   j["reference"] = 0;
+  j["field_format"] =
+      "matrix: section pixels -> reference pixels (affine). field: a file of the displacement v beyond it, "
+      "reference pixel r showing section pixel matrix^-1 (r + v(r)); NRRD float 2 x nx x ny, cubic B-spline "
+      "coefficients, control point (i, j) at ((i - 1) h, (j - 1) h) with h = spacing_px (docs/pipeline.md)";
   ordered_json list = ordered_json::array();
   for (const SectionRecord& s : sections) {
     ordered_json e;
     e["index"] = s.index;
     e["file"] = s.file;
     e["matrix"] = affine_json(s.to_reference);
+    e["field"] = s.field_file.empty() ? ordered_json(nullptr) : ordered_json(s.field_file);
     e["confidence"] = s.confidence;
     e["verdict"] = pipeline::verdict_name(s.verdict);
     list.push_back(std::move(e));
@@ -144,6 +156,13 @@ ordered_json report_json(const RunFacts& run) {
                            {"serious", a.serious}});
     e["anomalies"] = std::move(anomalies);
     e["confidence"] = s.confidence;
+    e["affine_confidence"] = s.affine_confidence;
+    e["field"] = s.field_file.empty()
+                     ? ordered_json(nullptr)
+                     : ordered_json{{"file", s.field_file},
+                                    {"mean_px", s.field_stats.mean_px},
+                                    {"max_px", s.field_stats.max_px},
+                                    {"min_jacobian", s.field_stats.min_jacobian}};
     e["threshold"] = {{"raw", s.raw_threshold}, {"smoothed", s.threshold}, {"matched_to_previous", s.threshold_matched}};
     e["saturated_share"] = s.saturated_share;
     e["porosity"] = s.porosity;
@@ -154,7 +173,7 @@ ordered_json report_json(const RunFacts& run) {
                                                   {"unregistered", s.continuity_unregistered}};
     const pipeline::StageTimings& t = s.timings;
     e["timings_ms"] = {{"read", s.read_ms},         {"normalise", t.normalise_ms}, {"inspect", t.inspect_ms}, {"threshold", t.threshold_ms},
-                       {"register", t.register_ms}, {"segment", t.segment_ms},     {"label", t.label_ms},
+                       {"register", t.register_ms}, {"elastic", t.elastic_ms}, {"segment", t.segment_ms},     {"label", t.label_ms},
                        {"append", t.append_ms},     {"pipeline", t.total_ms()},    {"write", s.write_ms}};
     list.push_back(std::move(e));
     pipeline_ms.push_back(t.total_ms());

@@ -22,6 +22,9 @@ struct SectionRecord {
   int index = 0;
   std::string file;
   Affine2 to_reference;
+  std::string field_file;           // the displacement field beyond the affine, relative to the output; "": none
+  pipeline::FieldStats field_stats;
+  double affine_confidence = 0;
   double confidence = 0;
   pipeline::Verdict verdict = pipeline::Verdict::kOk;
   std::string note;
@@ -60,7 +63,7 @@ const char* colour_mode_name(pipeline::ColourMode m);
 double median(std::vector<double> values);
 double percentile_nearest_rank(std::vector<double> values, double p);
 
-// {"reference": 0, "sections": [{"index", "file", "matrix", "confidence", "verdict"}]}
+// {"reference": 0, "field_format", "sections": [{"index", "file", "matrix", "field", "confidence", "verdict"}]}
 // What a run keeps of a pipeline result: index and file as the caller
 // names them; the command's own read and write times stay 0.
 SectionRecord section_record(const pipeline::SectionResult& r, int index, std::string file);

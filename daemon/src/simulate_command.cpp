@@ -70,10 +70,11 @@ Status disable_disturbances(const std::string& list, sim::Disturbances* d) {
     else if (name == "noise") d->noise = false;
     else if (name == "defocus") d->defocus = false;
     else if (name == "defects") d->defects = false;
+    else if (name == "distortion") d->distortion = false;
     else
       return invalid_argument("--disable: unknown disturbance '" + name +
                               "' (known: all, motion, illumination, stain, white_balance, vignetting, noise, "
-                              "defocus, defects)");
+                              "defocus, defects, distortion)");
   }
   return Status::ok();
 }
@@ -122,7 +123,12 @@ Status run_simulate(const SimulateOptions& o) {
   manifest["conventions"] = {
       {"pixels", "x right, y down, pixel centres at integer coordinates"},
       {"specimen_to_image", "maps specimen coordinates in um (x radial, y tangential) to pixels of this image"},
-      {"image_to_reference", "maps pixels of this image to pixels of section 0"},
+      {"image_to_reference",
+       "maps pixels of this image to pixels of section 0: exact without distortion; with it, the affine part "
+       "(the slides' poses), and the whole map is through conditions.distortion (docs/simulator.md)"},
+      {"distortion",
+       "the section as mounted -> the block face: image pixel p shows block point q + u(q), q = "
+       "specimen_to_image^-1 (p), u the sum of the compression, waves, wrinkles and stretches listed (sim/distortion.h)"},
       {"labels", "255 = cell wall, 0 = lumen"}};
   ordered_json sections = ordered_json::array();
 

@@ -155,6 +155,7 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
   // A camera on the bench may see every section at the same place; the
   // station knows a cut that did not happen from the microtome instead.
   pc.unmoved_px = 0;
+  pc.elastic = config.elastic;
   std::unique_ptr<PipelineWorker> worker;
   if (config.pipeline) {
     worker = std::make_unique<PipelineWorker>(

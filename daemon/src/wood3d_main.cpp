@@ -43,13 +43,13 @@ int main(int argc, char** argv) {
   simulate->add_option("--height", sim.height, "Image height in pixels")->default_val(1024);
   simulate->add_option("--disable", disable,
                        "Comma-separated disturbances to switch off: all, motion, illumination, stain, "
-                       "white_balance, vignetting, noise, defocus, defects");
+                       "white_balance, vignetting, noise, defocus, defects, distortion");
   simulate->add_flag("--clean", clean, "Switch every disturbance off (same as --disable all)");
   simulate->add_option("--press-interval-ms", sim.press_interval_ms, "Virtual time between pedal presses")
       ->default_val(2000);
 
   wood3d::cli::ProcessOptions proc;
-  std::string colour = "stain", threshold = "otsu", motion = "similarity", roi, spacing;
+  std::string colour = "stain", threshold = "otsu", motion = "affine", deformation = "elastic", roi, spacing;
   double th1 = 0, th2 = 0;
   bool no_prefilter = false;
   CLI::App* process = app.add_subcommand("process", "Register and segment a directory of sections into a volume");
@@ -71,6 +71,20 @@ int main(int argc, char** argv) {
                            ->capture_default_str();
   process->add_flag("--no-prefilter", no_prefilter, "Register the density image instead of the thresholded one");
   process->add_option("--motion", motion, "translation | rigid | similarity | affine")->capture_default_str();
+  process->add_option("--deformation", deformation,
+                      "none | elastic: a smooth field beyond the affine against the last good sections")
+      ->capture_default_str();
+  process->add_option("--grid-spacing", proc.pipeline.elastic.grid_spacing_px, "Elastic: control point spacing, px")
+      ->capture_default_str();
+  process->add_option("--regularisation", proc.pipeline.elastic.regularisation,
+                      "Elastic: bending weight relative to the data (larger: smoother)")
+      ->capture_default_str();
+  process->add_option("--window", proc.pipeline.elastic.window_sections,
+                      "Elastic: the reference is the mean of this many last good sections")
+      ->capture_default_str();
+  process->add_option("--max-distortion-px", proc.pipeline.elastic.max_displacement_px,
+                      "Elastic: a larger field beyond the affine is flagged as implausible")
+      ->capture_default_str();
   process->add_option("--roi", roi, "x,y,w,h: region of the reference frame in the volume (default: all)");
   process->add_option("--bin", proc.pipeline.bin, "In-plane binning of the volume")->capture_default_str();
   process->add_option("--spacing", spacing, "sx,sy,sz: pixel size and section thickness in um (default 0.47,0.47,15)");
@@ -179,6 +193,9 @@ int main(int argc, char** argv) {
     wood3d::Result<wood3d::pipeline::MotionModel> mm = wood3d::pipeline::parse_motion_model(motion);
     if (!mm.is_ok()) return report(mm.status().with_context("--motion"));
     c.motion = *mm;
+    wood3d::Result<wood3d::pipeline::Deformation> dm = wood3d::pipeline::parse_deformation(deformation);
+    if (!dm.is_ok()) return report(dm.status().with_context("--deformation"));
+    c.elastic.mode = *dm;
     c.prefilter = !no_prefilter;
     if (!roi.empty()) {
       wood3d::Result<wood3d::pipeline::Roi> r = wood3d::cli::parse_roi(roi);

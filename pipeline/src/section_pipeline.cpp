@@ -17,6 +17,7 @@
 #include "wood3d/pipeline/lumens.h"
 #include "wood3d/pipeline/registration.h"
 #include "wood3d/pipeline/threshold.h"
+#include "wood3d/pipeline/elastic.h"
 
 namespace wood3d::pipeline {
 
@@ -50,6 +51,14 @@ Result<ThresholdMethod> parse_threshold_method(const std::string& name) {
   if (name == "binary") return ThresholdMethod::kBinary;
   if (name == "sauvola") return ThresholdMethod::kSauvola;
   return invalid_argument("unknown threshold method '" + name + "' (expected otsu, binary or sauvola)");
+}
+
+const char* deformation_name(Deformation d) { return d == Deformation::kNone ? "none" : "elastic"; }
+
+Result<Deformation> parse_deformation(const std::string& name) {
+  if (name == "none") return Deformation::kNone;
+  if (name == "elastic") return Deformation::kElastic;
+  return invalid_argument("unknown deformation '" + name + "' (expected none or elastic)");
 }
 
 Result<ColourMode> parse_colour_mode(const std::string& name) {
@@ -270,8 +279,62 @@ bool plausible(const Affine2& a, cv::Size size) {
 
 }  // namespace
 
+namespace {
+
+// The whole map of a section into the reference frame, as resampling uses
+// it. Its tables are kept from one section to the next: on a virtual
+// machine a fresh 10 MB of page faults costs more than filling them.
+struct Resampler {
+  Affine2 affine;
+  bool has_field = false;
+  cv::Mat source, map1, map2;  // the field's backward map and its fixed-point remap tables
+  cv::Mat coverage;            // CV_8U, full reference size: where the section's image lies
+
+  void set(const SectionResult& r, cv::Size size) {
+    affine = r.to_reference;
+    has_field = !r.field.empty();
+    coverage.create(size, CV_8U);
+    if (!has_field) {
+      coverage.setTo(0);
+      const double w = size.width - 1.0, h = size.height - 1.0;
+      std::vector<cv::Point> corners;
+      for (const Point2 c : {Point2{0, 0}, Point2{w, 0}, Point2{w, h}, Point2{0, h}}) {
+        const Point2 p = affine.apply(c);
+        corners.emplace_back(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
+      }
+      cv::fillConvexPoly(coverage, corners, cv::Scalar(255));
+      return;
+    }
+    r.field.source_map(affine, &source);
+    const float xmax = static_cast<float>(size.width - 1), ymax = static_cast<float>(size.height - 1);
+    for (int y = 0; y < size.height; ++y) {
+      const float* m = source.ptr<float>(y);
+      std::uint8_t* c = coverage.ptr<std::uint8_t>(y);
+      for (int x = 0; x < size.width; ++x)
+        c[x] = m[2 * x] >= 0 && m[2 * x] <= xmax && m[2 * x + 1] >= 0 && m[2 * x + 1] <= ymax ? 255 : 0;
+    }
+    cv::convertMaps(source, cv::noArray(), map1, map2, CV_16SC2);
+  }
+
+  void warp(const cv::Mat& image, cv::Mat& out, const cv::Scalar& outside = cv::Scalar::all(0)) const {
+    if (!has_field)
+      cv::warpAffine(image, out, to_cv(affine), image.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, outside);
+    else
+      cv::remap(image, out, map1, map2, cv::INTER_LINEAR, cv::BORDER_CONSTANT, outside);
+  }
+};
+
+std::string fixed(double v, int digits) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.*f", digits, v);
+  return text;
+}
+
+}  // namespace
+
 struct SectionPipeline::State {
-  explicit State(const PipelineConfig& c) : colour(c.colour, c.input_gamma), thresholder(c.threshold) {}
+  explicit State(const PipelineConfig& c)
+      : colour(c.colour, c.input_gamma), thresholder(c.threshold), window(std::max(1, c.elastic.window_sections)) {}
   ColourNormaliser colour;
   AnomalyDetector anomalies;
   Thresholder thresholder;
@@ -284,6 +347,11 @@ struct SectionPipeline::State {
   std::shared_ptr<RegistrationTemplate> previous, keyframe;
   Affine2 previous_to_ref, keyframe_to_ref;
   int keyframe_index = 0;
+  WindowReference window;      // the last good sections as registered: the elastic stage's reference
+  cv::Mat window_mean, window_valid;  // its mean, kept between sections (as the buffers below)
+  std::unique_ptr<ElasticTemplate> elastic;  // its buffers are reused
+  Resampler resample;
+  cv::Mat density8, warped8, registered_reg;
   cv::Mat previous_raw_mask;   // as captured, for the unregistered continuity
   cv::Mat previous_good_wall;  // the last good section as captured, quarter_wall() (the tear test)
   cv::Mat previous_ref_mask;   // last good section in the reference frame (ROI)
@@ -302,253 +370,325 @@ Status SectionPipeline::append_gap() {
   return state_->volume->repeat_last();
 }
 
+// The affine stage: a match with the previous good section, checked against
+// the keyframe; the verdict of a failed or doubtful match.
+void SectionPipeline::register_affine(const RegistrationTemplate& self, SectionResult& out) {
+  State& s = *state_;
+  const Registration to_prev = s.previous->align(self);
+  const Affine2 chained = s.previous_to_ref * to_prev.moving_to_fixed;
+  // Match the keyframe too, starting from the chained estimate: the
+  // keyframe path has no error accumulated since the keyframe.
+  const Registration to_key = s.keyframe->refine(self, s.keyframe_to_ref.inverse() * chained);
+  // The keyframe's match is taken whenever it is trustworthy and agrees
+  // with the chain to within a couple of pixels; its correlation is
+  // naturally lower (the wood changes along the fibre), so it is not
+  // compared with the previous section's.
+  const Affine2 via_key = s.keyframe_to_ref * to_key.moving_to_fixed;
+  if (to_key.confidence >= config_.failed_confidence && mean_corner_distance(via_key, chained, s.size.width, s.size.height) < 2.0) {
+    out.to_reference = via_key;
+    out.confidence = std::max(to_key.confidence, to_prev.confidence);
+  } else {
+    out.to_reference = chained;
+    out.confidence = to_prev.confidence;
+    out.note = "matched the previous section only";
+  }
+  out.affine_confidence = out.confidence;
+  // With the elastic stage to come, a weak affine match is not yet a failed
+  // one: a distorted section matches well only with its field (judge()).
+  const bool weak = config_.elastic.mode == Deformation::kNone && out.confidence < config_.failed_confidence;
+  if (!plausible(out.to_reference.inverse() * s.previous_to_ref, s.size) || weak) {
+    out.verdict = Verdict::kFailed;
+    out.note = "no reliable match with section " + std::string(to_prev.converged ? "(converged)" : "(did not converge)") +
+               "; kept with the transform of the last good section";
+    out.to_reference = s.previous_to_ref;
+  }
+}
+
+// The elastic stage, against the window of last good sections. The
+// confidence of the whole map replaces the affine one: a sound section that
+// the knife compressed or the mounting waved matches well only now.
+void SectionPipeline::register_elastic(const cv::Mat& reg, SectionResult& out) {
+  State& s = *state_;
+  const ElasticConfig& e = config_.elastic;
+  if (e.mode == Deformation::kNone || out.verdict == Verdict::kFailed || s.window.empty()) return;
+  s.window.mean(&s.window_mean, &s.window_valid);
+  if (!s.elastic) s.elastic = std::make_unique<ElasticTemplate>(ElasticParams{e.grid_spacing_px, e.regularisation});
+  ElasticTemplate& tmpl = *s.elastic;
+  tmpl.reset(s.window_mean, s.window_valid);
+  ElasticResult fit = tmpl.estimate(reg, out.to_reference);
+  const FieldStats stats = fit.field.stats();
+  if (stats.min_jacobian <= 0) {
+    out.verdict = Verdict::kLowConfidence;
+    out.note = "the section's field folds (least Jacobian " + fixed(stats.min_jacobian, 2) + "): left affine";
+    return;
+  }
+  if (stats.max_px > e.max_displacement_px) {
+    out.verdict = Verdict::kLowConfidence;
+    out.note = "a distortion of " + fixed(stats.max_px, 1) + " px beyond the affine (plausible: up to " +
+               fixed(e.max_displacement_px, 1) + "): left affine";
+    return;
+  }
+  out.field = std::move(fit.field);
+  out.field_stats = stats;
+  out.confidence = fit.confidence;
+}
+
+// Verdicts that need the registered section: a weak match, the same slide
+// imaged again, a bubble, dust or a fold.
+void SectionPipeline::judge(SectionResult& out) {
+  State& s = *state_;
+  if (out.verdict != Verdict::kOk) return;
+  if (out.confidence < config_.failed_confidence) {
+    out.verdict = Verdict::kFailed;
+    out.note = "no reliable match after the elastic stage (confidence " + fixed(out.confidence, 2) +
+               "); kept with the transform of the last good section";
+    out.to_reference = s.previous_to_ref;
+    out.field = DisplacementField();
+    out.field_stats = {};
+    return;
+  }
+  if (out.confidence < config_.low_confidence) {
+    out.verdict = Verdict::kLowConfidence;
+    out.note = "weak match";
+    return;
+  }
+  if (config_.unmoved_px > 0) {
+    const double moved = mean_corner_distance(out.to_reference, s.previous_to_ref, s.size.width, s.size.height);
+    if (moved < config_.unmoved_px) {
+      out.verdict = Verdict::kLowConfidence;
+      out.note = "moved " + fixed(moved, 2) + " px against the previous section: the same slide imaged again?";
+      return;
+    }
+  }
+  // Dust, a bubble or a fold on the section: registered and kept, but it
+  // must not become the template the next section is matched against.
+  std::vector<Anomaly> serious;
+  for (const Anomaly& a : out.anomalies)
+    if (a.serious) serious.push_back(a);
+  if (!serious.empty()) {
+    out.verdict = Verdict::kLowConfidence;
+    out.note = "not stained wood: " + AnomalyDetector::describe(serious) + " (a bubble, dust or a fold?)";
+  }
+}
+
+Status SectionPipeline::start_stack(const cv::Mat& rgb, const std::string& name) {
+  State& s = *state_;
+  s.size = rgb.size();
+  const Roi& r = config_.roi;
+  s.roi = r.whole() ? cv::Rect(0, 0, rgb.cols, rgb.rows) : cv::Rect(r.x, r.y, r.width, r.height);
+  if ((s.roi & cv::Rect(0, 0, rgb.cols, rgb.rows)) != s.roi)
+    return invalid_argument(name + ": ROI " + std::to_string(r.x) + "," + std::to_string(r.y) + "," +
+                            std::to_string(r.width) + "," + std::to_string(r.height) + " lies outside the " +
+                            std::to_string(rgb.cols) + "x" + std::to_string(rgb.rows) + " reference image");
+  if (config_.bin < 1 || config_.bin > 64) return invalid_argument("bin = " + std::to_string(config_.bin) + ": must be in 1..64");
+  Spacing sp = config_.spacing;
+  sp.x_um *= config_.bin;
+  sp.y_um *= config_.bin;
+  s.volume.emplace(s.roi.width / config_.bin, s.roi.height / config_.bin, sp);
+  return Status::ok();
+}
+
+// Lumens at the white point: the light a clear pixel would have given is
+// cut off, so the flat field reads too dark, and a wall edge pixel mostly
+// clear reads as clear as a lumen. The half-covered level cannot be placed
+// from this section's own pixels. 15 µm away, the previous good section
+// shows nearly the same walls, so the cut is the one that gives this section
+// that section's wall share where the two overlap (measured in
+// docs/pipeline.md: the matched sections' porosity errors are those of the
+// unclipped ones). Not for a failed section, whose place in the reference
+// frame is not known; a doubtful one (the same slide again, a bubble) still
+// matches: the tiles a defect moves are left out. Otsu only: the binary
+// filter's and Sauvola's limits are the user's or their own statistics'.
+// Returns the cut in 1/kDensityToByte.
+double SectionPipeline::matched_cut(const cv::Mat& warped8, const cv::Mat& coverage, bool saturated, SectionResult& out) {
+  State& s = *state_;
+  double cut_in_bytes = out.threshold * kDensityToByte;
+  if (!saturated || out.verdict == Verdict::kFailed || s.pushed == 0 || config_.threshold.method != ThresholdMethod::kOtsu)
+    return cut_in_bytes;
+  cv::Mat common;
+  cv::bitwise_and(coverage, s.previous_coverage, common);
+  // Clipping only ever makes edge pixels read clearer, so the matched cut
+  // may lower the section's own threshold, never raise it.
+  if (const std::optional<int> cut = cut_for_wall_share(warped8(s.roi), common, s.previous_ref_mask)) {
+    out.threshold_matched = true;
+    if (*cut < cut_in_bytes) {
+      cut_in_bytes = *cut;  // exactly the matched count: cut / 100 * 100 need not be
+      out.threshold = *cut / kDensityToByte;
+    }
+  }
+  return cut_in_bytes;
+}
+
+// Continuity with the previous section, registered and as captured; and a
+// local disagreement large enough to be a tear, a fold or a bubble.
+void SectionPipeline::compare_with_previous(const cv::Mat& coverage, const cv::Mat& raw_mask, const cv::Mat& own_wall,
+                                            SectionResult& out) {
+  State& s = *state_;
+  cv::Mat common;
+  cv::bitwise_and(coverage, s.previous_coverage, common);
+  out.continuity_registered = lumen_iou(out.mask, s.previous_ref_mask, common);
+  out.continuity_unregistered = lumen_iou(raw_mask, s.previous_raw_mask, cv::Mat());
+  if (out.verdict != Verdict::kOk) return;
+  // At 1/4 resolution: a 9 px opening there removes the thin slivers that
+  // every wall edge contributes, and costs 1/16 of full size.
+  cv::Mat differ, small;
+  cv::bitwise_xor(out.mask, s.previous_ref_mask, differ);
+  cv::bitwise_and(differ, common, differ);
+  cv::resize(differ, small, cv::Size(differ.cols / 4, differ.rows / 4), 0, 0, cv::INTER_AREA);
+  small = small > 127;
+  cv::morphologyEx(small, small, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(3, 3)));
+  cv::Mat cc, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(small, cc, stats, centroids, 8, CV_32S);
+  int largest = 0;
+  for (int c = 1; c < n; ++c) largest = std::max(largest, 16 * stats.at<int>(c, cv::CC_STAT_AREA));
+  // A tapering tracheid closing its lumen changes ~4000 px; tears, folds
+  // and bubbles are larger.
+  if (largest > 9000) {
+    out.verdict = Verdict::kLowConfidence;
+    out.note = "a region of " + std::to_string(largest) + " px disagrees with the previous section (tear, fold or bubble?)";
+  } else if (const Merge merge = lumen_merge_as_captured(own_wall, s.previous_good_wall, out.to_reference, s.previous_to_ref);
+             merge.lumens >= 2 && merge.lost_wall_px >= 1000) {
+    out.verdict = Verdict::kLowConfidence;
+    out.note = std::to_string(merge.lumens) + " lumens of the previous section run into one, " +
+               std::to_string(merge.lost_wall_px) + " px of wall gone between them (a tear?)";
+  }
+}
+
 Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::string& name) {
   State& s = *state_;
   if (rgb.empty() || rgb.type() != CV_8UC3) return invalid_argument(name + ": expected an 8-bit RGB image");
   if (s.pushed == 0) {
-    s.size = rgb.size();
-    const Roi& r = config_.roi;
-    s.roi = r.whole() ? cv::Rect(0, 0, rgb.cols, rgb.rows) : cv::Rect(r.x, r.y, r.width, r.height);
-    if ((s.roi & cv::Rect(0, 0, rgb.cols, rgb.rows)) != s.roi)
-      return invalid_argument(name + ": ROI " + std::to_string(r.x) + "," + std::to_string(r.y) + "," +
-                              std::to_string(r.width) + "," + std::to_string(r.height) + " lies outside the " +
-                              std::to_string(rgb.cols) + "x" + std::to_string(rgb.rows) + " reference image");
-    if (config_.bin < 1 || config_.bin > 64) return invalid_argument("bin = " + std::to_string(config_.bin) + ": must be in 1..64");
-    Spacing sp = config_.spacing;
-    sp.x_um *= config_.bin;
-    sp.y_um *= config_.bin;
-    s.volume.emplace(s.roi.width / config_.bin, s.roi.height / config_.bin, sp);
+    WOOD3D_RETURN_IF_ERROR(start_stack(rgb, name));
   } else if (rgb.size() != s.size) {
     return invalid_argument(name + ": image is " + std::to_string(rgb.cols) + "x" + std::to_string(rgb.rows) +
                             ", the first section was " + std::to_string(s.size.width) + "x" + std::to_string(s.size.height));
   }
-
   SectionResult out;
   out.index = s.pushed;
   out.name = name;
   try {
-    auto t = Clock::now();
-    const DensityImage density = s.colour.apply(rgb);
-    out.timings.normalise_ms = ms_since(t);
-    if (!density.log_background.empty())
-      out.anomalies = s.anomalies.find(rgb, density.log_background, s.colour.stain_vector(), config_.input_gamma);
-    out.timings.inspect_ms = ms_since(t);
-
-    // A saturated section's own threshold is off (see below): it does not
-    // join the history the next sections' thresholds are smoothed with.
-    out.saturated_share = density.saturated_share;
-    const bool saturated = density.saturated_share >= kSaturatedShare;
-    const Thresholder::Outcome pre = s.thresholder.apply(density.density, density.wall_od, !saturated);
-    out.raw_threshold = pre.raw;
-    out.threshold = pre.smoothed;
-    out.timings.threshold_ms = ms_since(t);
-
-    const cv::Mat reg = registration_image(config_.prefilter ? pre.mask : density.density, config_.prefilter);
-    // Built before matching: most sections become the next template, and
-    // the match reuses its image levels.
-    const auto self = std::make_shared<RegistrationTemplate>(reg, config_.motion);
-    if (s.pushed == 0) {
-      out.to_reference = Affine2::identity();
-      out.confidence = 1.0;
-    } else {
-      const Registration to_prev = s.previous->align(*self);
-      const Affine2 chained = s.previous_to_ref * to_prev.moving_to_fixed;
-      // Match the keyframe too, starting from the chained estimate: the
-      // keyframe path has no error accumulated since the keyframe.
-      const Registration to_key = s.keyframe->refine(*self, s.keyframe_to_ref.inverse() * chained);
-      // The keyframe's match is taken whenever it is trustworthy and agrees
-      // with the chain to within a couple of pixels; its correlation is
-      // naturally lower (the wood changes along the fibre), so it is not
-      // compared with the previous section's.
-      const Affine2 via_key = s.keyframe_to_ref * to_key.moving_to_fixed;
-      if (to_key.confidence >= config_.failed_confidence && mean_corner_distance(via_key, chained, s.size.width, s.size.height) < 2.0) {
-        out.to_reference = via_key;
-        out.confidence = std::max(to_key.confidence, to_prev.confidence);
-      } else {
-        out.to_reference = chained;
-        out.confidence = to_prev.confidence;
-        out.note = "matched the previous section only";
-      }
-      if (!plausible(out.to_reference.inverse() * s.previous_to_ref, s.size) || out.confidence < config_.failed_confidence) {
-        out.verdict = Verdict::kFailed;
-        out.note = "no reliable match with section " + std::string(to_prev.converged ? "(converged)" : "(did not converge)") +
-                   "; kept with the transform of the last good section";
-        out.to_reference = s.previous_to_ref;
-      } else if (out.confidence < config_.low_confidence) {
-        out.verdict = Verdict::kLowConfidence;
-        out.note = "weak match";
-      }
-    }
-    if (out.verdict == Verdict::kOk && s.pushed > 0 && config_.unmoved_px > 0) {
-      const double moved = mean_corner_distance(out.to_reference, s.previous_to_ref, s.size.width, s.size.height);
-      if (moved < config_.unmoved_px) {
-        out.verdict = Verdict::kLowConfidence;
-        char text[160];
-        std::snprintf(text, sizeof text, "moved %.2f px against the previous section: the same slide imaged again?", moved);
-        out.note = text;
-      }
-    }
-    // Dust, a bubble or a fold on the section: registered and kept, but it
-    // must not become the template the next section is matched against.
-    if (out.verdict == Verdict::kOk) {
-      std::vector<Anomaly> serious;
-      for (const Anomaly& a : out.anomalies)
-        if (a.serious) serious.push_back(a);
-      if (!serious.empty()) {
-        out.verdict = Verdict::kLowConfidence;
-        out.note = "not stained wood: " + AnomalyDetector::describe(serious) + " (a bubble, dust or a fold?)";
-      }
-    }
-    out.timings.register_ms = ms_since(t);
-
-    // Segment in the reference frame, with the section's own threshold.
-    // Warped as 8-bit (density x 100, so 0..2.55): OpenCV's fixed-point
-    // bilinear warp is several times faster than the float one, and a step
-    // of 0.01 of a wall's density is far below the noise.
-    cv::Mat density8, warped8, density_ref;
-    density.density.convertTo(density8, CV_8U, kDensityToByte);
-    cv::warpAffine(density8, warped8, to_cv(out.to_reference), s.size, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
-                   cv::Scalar(0));
-    // Where this section's image covers the reference frame (what is outside
-    // it is void in the volume, and left out of every comparison).
-    cv::Mat coverage_full(s.size, CV_8U, cv::Scalar(0));
-    {
-      const double w = s.size.width - 1.0, h = s.size.height - 1.0;
-      std::vector<cv::Point> corners;
-      for (const Point2 c : {Point2{0, 0}, Point2{w, 0}, Point2{w, h}, Point2{0, h}}) {
-        const Point2 p = out.to_reference.apply(c);
-        corners.emplace_back(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
-      }
-      cv::fillConvexPoly(coverage_full, corners, cv::Scalar(255));
-    }
-    const cv::Mat coverage = coverage_full(s.roi);
-    // Lumens at the white point: the light a clear pixel would have given is
-    // cut off, so the flat field reads too dark, and a wall edge pixel
-    // mostly clear reads as clear as a lumen. The half-covered level cannot
-    // be placed from this section's own pixels. 15 µm away, the previous
-    // good section shows nearly the same walls, so the cut is the one that
-    // gives this section that section's wall share where the two overlap
-    // (measured in docs/pipeline.md: the matched sections' porosity errors
-    // are those of the unclipped ones). Not for a failed section, whose
-    // place in the reference frame is not known; a doubtful one (the same
-    // slide again, a bubble) still matches: the tiles a defect moves are
-    // left out. Otsu only: the binary filter's and Sauvola's limits are the
-    // user's or their own statistics'.
-    double cut_in_bytes = out.threshold * kDensityToByte;
-    if (saturated && out.verdict != Verdict::kFailed && s.pushed > 0 && config_.threshold.method == ThresholdMethod::kOtsu) {
-      cv::Mat common;
-      cv::bitwise_and(coverage, s.previous_coverage, common);
-      // Clipping only ever makes edge pixels read clearer, so the matched cut
-      // may lower the section's own threshold, never raise it.
-      if (const std::optional<int> cut = cut_for_wall_share(warped8(s.roi), common, s.previous_ref_mask)) {
-        out.threshold_matched = true;
-        if (*cut < cut_in_bytes) {
-          cut_in_bytes = *cut;  // exactly the matched count: cut / 100 * 100 need not be
-          out.threshold = *cut / kDensityToByte;
-        }
-      }
-    }
-    cv::Mat mask_full;
-    if (config_.threshold.method == ThresholdMethod::kOtsu) {
-      // A plain cut compares as well in hundredths: no float image needed.
-      cv::compare(warped8, cut_in_bytes, mask_full, cv::CMP_GT);
-    } else {
-      warped8.convertTo(density_ref, CV_32F, 1.0 / kDensityToByte);
-      mask_full = s.thresholder.apply_fixed(density_ref, out.threshold);
-    }
-    // A compact copy only when the ROI is part of the image.
-    out.mask = s.roi.size() == s.size ? mask_full : mask_full(s.roi).clone();
-    // Porosity of what the section shows: the void outside its image is not lumen.
-    {
-      cv::Mat shown_wall;
-      cv::bitwise_and(out.mask, coverage, shown_wall);
-      const int shown = cv::countNonZero(coverage);
-      out.porosity = shown > 0 ? 1.0 - static_cast<double>(cv::countNonZero(shown_wall)) / shown : 0.0;
-    }
-
-    out.timings.segment_ms = ms_since(t);
-
-    LumenTracker::Outcome lumens = s.lumens.track(out.mask, true, config_.keep_lumen_labels);
-    out.lumen_labels = std::move(lumens.labels);
-    out.contours = std::move(lumens.contours);
-    out.timings.label_ms = ms_since(t);
-
-    // This section as captured, for the tear test now and, if it is good,
-    // for the next section's: cut where its registered mask was cut.
-    const cv::Mat own_wall = quarter_wall(out.threshold == pre.smoothed ? pre.mask
-                                                                        : s.thresholder.apply_fixed(density.density, out.threshold));
-
-    // Continuity with the previous section, registered and as captured; and
-    // a local disagreement large enough to be a tear, a fold or a bubble.
-    if (s.pushed > 0) {
-      cv::Mat common;
-      cv::bitwise_and(coverage, s.previous_coverage, common);
-      out.continuity_registered = lumen_iou(out.mask, s.previous_ref_mask, common);
-      out.continuity_unregistered = lumen_iou(pre.mask, s.previous_raw_mask, cv::Mat());
-      if (out.verdict == Verdict::kOk) {
-        // At 1/4 resolution: a 9 px opening there removes the thin slivers
-        // that every wall edge contributes, and costs 1/16 of full size.
-        cv::Mat differ, small;
-        cv::bitwise_xor(out.mask, s.previous_ref_mask, differ);
-        cv::bitwise_and(differ, common, differ);
-        cv::resize(differ, small, cv::Size(differ.cols / 4, differ.rows / 4), 0, 0, cv::INTER_AREA);
-        small = small > 127;
-        cv::morphologyEx(small, small, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(3, 3)));
-        cv::Mat cc, stats, centroids;
-        const int n = cv::connectedComponentsWithStats(small, cc, stats, centroids, 8, CV_32S);
-        int largest = 0;
-        for (int c = 1; c < n; ++c) largest = std::max(largest, 16 * stats.at<int>(c, cv::CC_STAT_AREA));
-        // A tapering tracheid closing its lumen changes ~4000 px; tears,
-        // folds and bubbles are larger.
-        if (largest > 9000) {
-          out.verdict = Verdict::kLowConfidence;
-          out.note = "a region of " + std::to_string(largest) +
-                     " px disagrees with the previous section (tear, fold or bubble?)";
-        } else if (const Merge merge = lumen_merge_as_captured(own_wall, s.previous_good_wall, out.to_reference, s.previous_to_ref);
-                   merge.lumens >= 2 && merge.lost_wall_px >= 1000) {
-          out.verdict = Verdict::kLowConfidence;
-          out.note = std::to_string(merge.lumens) + " lumens of the previous section run into one, " +
-                     std::to_string(merge.lost_wall_px) + " px of wall gone between them (a tear?)";
-        }
-      }
-    }
-
-    cv::Mat slice = out.mask;
-    if (config_.bin > 1) {
-      cv::Mat f;
-      out.mask.convertTo(f, CV_32F, 1.0 / 255.0);
-      cv::resize(f, f, cv::Size(s.volume->width(), s.volume->height()), 0, 0, cv::INTER_AREA);
-      slice = f > 0.5;
-    }
-    WOOD3D_RETURN_IF_ERROR(s.volume->append(slice));
-    out.timings.append_ms = ms_since(t);
-
-    // Only good sections become templates; a failed or doubtful one is kept
-    // but the chain continues from the last good section.
-    if (s.pushed == 0 || out.verdict == Verdict::kOk) {
-      s.previous = self;
-      s.previous_to_ref = out.to_reference;
-      s.previous_ref_mask = out.mask;
-      s.previous_coverage = coverage;  // coverage_full is not written again
-      s.previous_good_wall = own_wall;
-      if (s.pushed == 0 || out.index - s.keyframe_index >= config_.keyframe_interval) {
-        s.keyframe = self;
-        s.keyframe_to_ref = out.to_reference;
-        s.keyframe_index = out.index;
-      }
-    }
-    s.previous_raw_mask = pre.mask;
-    out.timings.register_ms += ms_since(t);  // keeping the template is registration work
-
-    if (config_.keep_registered_rgb) {
-      cv::warpAffine(rgb, out.registered_rgb, to_cv(out.to_reference), s.size, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
-                     cv::Scalar(0, 0, 0));
-    }
+    WOOD3D_RETURN_IF_ERROR(process(rgb, out));
   } catch (const cv::Exception& e) {
     return internal_error(name + ": OpenCV: " + e.what());
   }
   ++s.pushed;
   return out;
+}
+
+// The stages in order (section_pipeline.h), each timed.
+Status SectionPipeline::process(const cv::Mat& rgb, SectionResult& out) {
+  State& s = *state_;
+  auto t = Clock::now();
+  const DensityImage density = s.colour.apply(rgb);
+  out.timings.normalise_ms = ms_since(t);
+  if (!density.log_background.empty())
+    out.anomalies = s.anomalies.find(rgb, density.log_background, s.colour.stain_vector(), config_.input_gamma);
+  out.timings.inspect_ms = ms_since(t);
+
+  // A saturated section's own threshold is off (matched_cut): it does not
+  // join the history the next sections' thresholds are smoothed with.
+  out.saturated_share = density.saturated_share;
+  const bool saturated = density.saturated_share >= kSaturatedShare;
+  const Thresholder::Outcome pre = s.thresholder.apply(density.density, density.wall_od, !saturated);
+  out.raw_threshold = pre.raw;
+  out.threshold = pre.smoothed;
+  out.timings.threshold_ms = ms_since(t);
+
+  const cv::Mat reg = registration_image(config_.prefilter ? pre.mask : density.density, config_.prefilter);
+  // The elastic stage and its window work in 8 bits (a density of 1.5, the
+  // registration image's cap, as 255).
+  cv::Mat reg8 = reg;
+  if (reg.depth() != CV_8U) reg.convertTo(reg8, CV_8U, 255.0 / 1.5);
+  // Built before matching: most sections become the next template, and
+  // the match reuses its image levels.
+  const auto self = std::make_shared<RegistrationTemplate>(reg, config_.motion);
+  if (s.pushed == 0) {
+    out.to_reference = Affine2::identity();
+    out.confidence = out.affine_confidence = 1.0;
+  } else {
+    register_affine(*self, out);
+  }
+  out.timings.register_ms = ms_since(t);
+  register_elastic(reg8, out);
+  if (s.pushed > 0) judge(out);
+  Resampler& resample = s.resample;
+  resample.set(out, s.size);
+  out.timings.elastic_ms = ms_since(t);
+
+  // Segment in the reference frame, with the section's own threshold.
+  // Resampled as 8-bit (density x 100, so 0..2.55): OpenCV's fixed-point
+  // bilinear warp is several times faster than the float one, and a step
+  // of 0.01 of a wall's density is far below the noise.
+  cv::Mat& density8 = s.density8;
+  cv::Mat& warped8 = s.warped8;
+  density.density.convertTo(density8, CV_8U, kDensityToByte);
+  resample.warp(density8, warped8);
+  const cv::Mat coverage = resample.coverage(s.roi);
+  const double cut_in_bytes = matched_cut(warped8, coverage, saturated, out);
+  cv::Mat mask_full;
+  if (config_.threshold.method == ThresholdMethod::kOtsu) {
+    // A plain cut compares as well in hundredths: no float image needed.
+    cv::compare(warped8, cut_in_bytes, mask_full, cv::CMP_GT);
+  } else {
+    cv::Mat density_ref;
+    warped8.convertTo(density_ref, CV_32F, 1.0 / kDensityToByte);
+    mask_full = s.thresholder.apply_fixed(density_ref, out.threshold);
+  }
+  // A compact copy only when the ROI is part of the image.
+  out.mask = s.roi.size() == s.size ? mask_full : mask_full(s.roi).clone();
+  // Porosity of what the section shows: the void outside its image is not lumen.
+  {
+    cv::Mat shown_wall;
+    cv::bitwise_and(out.mask, coverage, shown_wall);
+    const int shown = cv::countNonZero(coverage);
+    out.porosity = shown > 0 ? 1.0 - static_cast<double>(cv::countNonZero(shown_wall)) / shown : 0.0;
+  }
+  out.timings.segment_ms = ms_since(t);
+
+  LumenTracker::Outcome lumens = s.lumens.track(out.mask, true, config_.keep_lumen_labels);
+  out.lumen_labels = std::move(lumens.labels);
+  out.contours = std::move(lumens.contours);
+  out.timings.label_ms = ms_since(t);
+
+  // This section as captured, for the tear test now and, if it is good,
+  // for the next section's: cut where its registered mask was cut.
+  const cv::Mat own_wall = quarter_wall(out.threshold == pre.smoothed ? pre.mask
+                                                                      : s.thresholder.apply_fixed(density.density, out.threshold));
+  if (s.pushed > 0) compare_with_previous(coverage, pre.mask, own_wall, out);
+
+  cv::Mat slice = out.mask;
+  if (config_.bin > 1) {
+    cv::Mat f;
+    out.mask.convertTo(f, CV_32F, 1.0 / 255.0);
+    cv::resize(f, f, cv::Size(s.volume->width(), s.volume->height()), 0, 0, cv::INTER_AREA);
+    slice = f > 0.5;
+  }
+  WOOD3D_RETURN_IF_ERROR(s.volume->append(slice));
+  out.timings.append_ms = ms_since(t);
+
+  // Only good sections become templates; a failed or doubtful one is kept
+  // but the chain continues from the last good section.
+  if (s.pushed == 0 || out.verdict == Verdict::kOk) {
+    s.previous = self;
+    s.previous_to_ref = out.to_reference;
+    s.previous_ref_mask = out.mask;
+    coverage.copyTo(s.previous_coverage);  // resample.coverage is written again by the next section
+    s.previous_good_wall = own_wall;
+    if (s.pushed == 0 || out.index - s.keyframe_index >= config_.keyframe_interval) {
+      s.keyframe = self;
+      s.keyframe_to_ref = out.to_reference;
+      s.keyframe_index = out.index;
+    }
+    if (config_.elastic.mode != Deformation::kNone) {
+      resample.warp(reg8, s.registered_reg);
+      s.window.add(s.registered_reg, resample.coverage);
+    }
+  }
+  s.previous_raw_mask = pre.mask;
+  out.timings.register_ms += ms_since(t);  // keeping the template is registration work
+
+  if (config_.keep_registered_rgb) resample.warp(rgb, out.registered_rgb);
+  return Status::ok();
 }
 
 }  // namespace wood3d::pipeline

@@ -97,7 +97,8 @@ void paint_bubble(const Defect& d, OpticalImage& o, ImageU8& mask) {
 
 // The band within `radius` of the crease line carries a second layer: the
 // flap from the far side of the band, mirrored across the crease.
-void paint_fold(const Defect& d, const SpecimenSlice& slice, const Affine2& to_specimen, double px_per_um,
+void paint_fold(const Defect& d, const SpecimenSlice& slice, const Affine2& to_specimen,
+                const SectionDistortion& distortion, double px_per_um,
                 double sigma_px, OpticalImage& o, ImageU8& mask) {
   o.ensure_factor();
   const CoverageTable coverage(sigma_px);
@@ -114,7 +115,7 @@ void paint_fold(const Defect& d, const SpecimenSlice& slice, const Affine2& to_s
       if (s < -half || s > half) continue;
       // The crease is at s = +half; the flap came from s' = 2*half - s beyond it.
       const double mx = x + (2 * half - 2 * s) * nx, my = y + (2 * half - 2 * s) * ny;
-      const Point2 p = to_specimen.apply({mx, my});
+      const Point2 p = distortion.to_block(to_specimen.apply({mx, my}));
       const float cov = coverage(slice.wall_distance(p.x, p.y) * static_cast<float>(px_per_um));
       float* f = &o.factor[index(o, x, y) * 3];
       for (int c = 0; c < 3; ++c) f[c] *= tl[c] + cov * (tw[c] - tl[c]);
@@ -125,11 +126,11 @@ void paint_fold(const Defect& d, const SpecimenSlice& slice, const Affine2& to_s
 }  // namespace
 
 void paint_defects(const std::vector<Defect>& defects, const SpecimenSlice& slice, const Affine2& to_specimen,
-                   double px_per_um, double sigma_px, OpticalImage& optical, ImageU8& defect_mask) {
+                   const SectionDistortion& distortion, double px_per_um, double sigma_px, OpticalImage& optical, ImageU8& defect_mask) {
   for (const Defect& d : defects) {
     switch (d.kind) {
       case DefectKind::kTorn: paint_torn(d, optical, defect_mask); break;
-      case DefectKind::kFold: paint_fold(d, slice, to_specimen, px_per_um, sigma_px, optical, defect_mask); break;
+      case DefectKind::kFold: paint_fold(d, slice, to_specimen, distortion, px_per_um, sigma_px, optical, defect_mask); break;
       case DefectKind::kDust: paint_dust(d, optical, defect_mask); break;
       case DefectKind::kBubble: paint_bubble(d, optical, defect_mask); break;
     }

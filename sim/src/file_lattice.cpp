@@ -112,12 +112,15 @@ float LatticeSlice::distance(double x, double y) const {
   return cell_distance(file.cells[static_cast<std::size_t>(c)], file.y0, file.y1, x, y);
 }
 
-void LatticeSlice::distance_row(double x0, double y0, double dx, double dy, int n, float* out) const {
+// Along a path of points that mostly stay in one cell from one to the next:
+// the file and cell of the last point are tried first.
+template <typename PointAt>
+void LatticeSlice::distance_along(PointAt point_at, int n, float* out) const {
   const File* file = nullptr;
   const Cell* cell = nullptr;
   for (int i = 0; i < n; ++i) {
-    const double x = x0 + i * dx;
-    const double y = y0 + i * dy;
+    double x, y;
+    point_at(i, x, y);
     if (file == nullptr || y < file->y0 || y >= file->y1) {
       const int f = find_file(y);
       file = f < 0 ? nullptr : &files_[static_cast<std::size_t>(f)];
@@ -133,6 +136,14 @@ void LatticeSlice::distance_row(double x0, double y0, double dx, double dy, int 
     }
     out[i] = cell == nullptr ? kFarInsideWall : cell_distance(*cell, file->y0, file->y1, x, y);
   }
+}
+
+void LatticeSlice::distance_row(double x0, double y0, double dx, double dy, int n, float* out) const {
+  distance_along([&](int i, double& x, double& y) { x = x0 + i * dx, y = y0 + i * dy; }, n, out);
+}
+
+void LatticeSlice::distance_points(const double* xs, const double* ys, int n, float* out) const {
+  distance_along([&](int i, double& x, double& y) { x = xs[i], y = ys[i]; }, n, out);
 }
 
 }  // namespace wood3d::sim

@@ -62,6 +62,7 @@ class LatticeSlice {
   LatticeSlice(const FileLattice& lattice, double z_um);
   float distance(double x, double y) const;
   void distance_row(double x0, double y0, double dx, double dy, int n, float* out) const;
+  void distance_points(const double* xs, const double* ys, int n, float* out) const;
 
  private:
   struct Cell {
@@ -77,6 +78,8 @@ class LatticeSlice {
   };
   int find_file(double y) const;
   int find_cell(const File& f, double x) const;
+  template <typename PointAt>
+  void distance_along(PointAt point_at, int n, float* out) const;
   static float cell_distance(const Cell& c, float y0, float y1, double x, double y);
 
   double origin_ = -kSpecimenHalfExtentUm;

@@ -37,7 +37,7 @@ struct OpticalImage {
 // `slice` and `image_to_specimen` serve the fold, which shows a flap of the
 // section laid over itself.
 void paint_defects(const std::vector<Defect>& defects, const SpecimenSlice& slice,
-                   const Affine2& image_to_specimen, double px_per_um, double sigma_px, OpticalImage& optical,
+                   const Affine2& image_to_specimen, const SectionDistortion& distortion, double px_per_um, double sigma_px, OpticalImage& optical,
                    ImageU8& defect_mask);
 
 // Coverage of a pixel whose centre lies d pixels inside the wall, for an edge

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "wood3d/sim/random.h"
+#include "wood3d/sim/specimen.h"
 
 namespace wood3d::sim {
 namespace {
@@ -16,6 +17,16 @@ constexpr std::uint64_t kPoseStream = 0x504F5345;     // "POSE"
 constexpr std::uint64_t kSequenceStream = 0x53455155;  // "SEQU"
 constexpr std::uint64_t kLightStream = 0x4C494748;     // "LIGH"
 constexpr std::uint64_t kDefectStream = 0x44454643;    // "DEFC"
+constexpr std::uint64_t kKnifeStream = 0x4B4E4946;     // "KNIF": one per session
+constexpr std::uint64_t kDistortionStream = 0x44495354;  // "DIST"
+
+double min_jacobian(const SectionDistortion& d) {
+  double lowest = 1e9;
+  for (double y = -kSpecimenHalfExtentUm; y <= kSpecimenHalfExtentUm; y += 8)
+    for (double x = -kSpecimenHalfExtentUm; x <= kSpecimenHalfExtentUm; x += 8)
+      lowest = std::min(lowest, d.jacobian({x, y}).det());
+  return lowest;
+}
 
 bool pose_step_ok(const SectionPose& a, const SectionPose& b, const Disturbances& d) {
   if (std::hypot(a.shift_x_px - b.shift_x_px, a.shift_y_px - b.shift_y_px) > d.max_shift_px) return false;
@@ -42,6 +53,15 @@ Affine2 SectionConditions::specimen_to_image(int width, int height) const {
   const double cx = 0.5 * (width - 1) + pose.shift_x_px;
   const double cy = 0.5 * (height - 1) + pose.shift_y_px;
   return Affine2::similarity(s, theta, cx, cy);
+}
+
+Point2 SectionConditions::image_to_block(Point2 p, int width, int height) const {
+  const Point2 q = specimen_to_image(width, height).inverse().apply(p);
+  return distortion.active() ? distortion.to_block(q) : q;
+}
+
+Point2 SectionConditions::block_to_image(Point2 b, int width, int height) const {
+  return specimen_to_image(width, height).apply(distortion.active() ? distortion.to_mounted(b) : b);
 }
 
 SectionPlanner::SectionPlanner(std::uint64_t seed, const Disturbances& d, int width, int height)
@@ -106,6 +126,50 @@ std::vector<Defect> SectionPlanner::draw_defects(int slide) const {
   return out;
 }
 
+// Drawn in a fixed order, whatever the section's defects, so that a tear
+// elsewhere does not reshuffle the waves.
+SectionDistortion SectionPlanner::draw_distortion(int slide, const SectionConditions& c) const {
+  const Disturbances& d = disturbances_;
+  SectionDistortion out;
+  if (!d.distortion) return out;
+  constexpr double um = kPixelSizeUm;  // the section's own scale: µm per pixel
+  out.knife_angle_rad = Rng(stream_seed(seed_, kKnifeStream)).uniform(0, kPi);
+  Rng rng(stream_seed(seed_, kDistortionStream, static_cast<std::uint64_t>(slide)));
+  out.compression = rng.uniform(0, d.max_compression);
+  double amplitude_sum = 0;
+  for (int i = 0; i < d.waves; ++i) {
+    const double lambda_px = d.min_wavelength_px * std::pow(d.max_wavelength_px / d.min_wavelength_px, rng.uniform());
+    const double amp_um = um * rng.uniform(0.3, 1.0) *
+                          std::min(d.max_wave_amplitude_px, d.wave_amplitude_per_wavelength * lambda_px);
+    const double along = rng.uniform(0, 2 * kPi), towards = rng.uniform(0, 2 * kPi);
+    const double k = 2 * kPi / (lambda_px * um);
+    out.waves.push_back({amp_um * std::cos(towards), amp_um * std::sin(towards), k * std::cos(along),
+                         k * std::sin(along), rng.uniform(0, 2 * kPi)});
+    amplitude_sum += amp_um / um;
+  }
+  if (amplitude_sum > d.max_wave_amplitude_px)  // the waves together stay within the largest amplitude
+    for (Wave& w : out.waves) w.ax_um *= d.max_wave_amplitude_px / amplitude_sum, w.ay_um *= d.max_wave_amplitude_px / amplitude_sum;
+  const bool wrinkled = rng.chance(d.wrinkle_rate);
+  const double wx = rng.uniform(-0.5, 0.5) * width_ * um, wy = rng.uniform(-0.5, 0.5) * height_ * um;
+  const double normal = rng.uniform(0, kPi), width_px = rng.uniform(40, 120), amp_px = rng.uniform(1, d.max_wrinkle_amplitude_px);
+  if (wrinkled) out.wrinkles.push_back({wx, wy, std::cos(normal), std::sin(normal), width_px * um, amp_px * um});
+  const double pull = rng.uniform(0.04, 0.1);  // b / R of the stretch around a tear: at most 10 % strain
+  const Affine2 to_section = c.specimen_to_image(width_, height_).inverse();
+  for (const Defect& f : c.defects)
+    if (f.kind == DefectKind::kTorn) {
+      const Point2 centre = to_section.apply({f.cx, f.cy});
+      const double radius_um = 2 * f.radius * um;
+      out.stretches.push_back({centre.x, centre.y, radius_um, pull * radius_um});
+    }
+  // Waves and wrinkles together could fold the section where they add up
+  // steeply: scaled down until the map is comfortably invertible.
+  for (int i = 0; i < 20 && min_jacobian(out) < kMinJacobian; ++i) {
+    for (Wave& w : out.waves) w.ax_um *= 0.8, w.ay_um *= 0.8;
+    for (Wrinkle& w : out.wrinkles) w.amp_um *= 0.8;
+  }
+  return out;
+}
+
 SectionConditions SectionPlanner::draw(int slide, const SectionConditions* previous) const {
   const Disturbances& d = disturbances_;
   SectionConditions c;
@@ -134,6 +198,7 @@ SectionConditions SectionPlanner::draw(int slide, const SectionConditions* previ
   if (d.defocus) c.defocus_sigma_px = d.min_defocus_px + (d.max_defocus_px - d.min_defocus_px) * blur;
   if (d.vignetting) c.vignetting_corner_loss = d.vignetting_corner_loss;
   c.defects = draw_defects(slide);
+  c.distortion = c.repeated ? previous->distortion : draw_distortion(slide, c);
   return c;
 }
 

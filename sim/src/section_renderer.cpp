@@ -52,20 +52,32 @@ void SectionRenderer::render(const SectionConditions& conditions, const hal::Cam
     const std::unique_ptr<SpecimenSlice> slice = specimen_.slice(conditions.z_um);
     const CoverageTable coverage(conditions.defocus_sigma_px);
     std::vector<float> distance(static_cast<std::size_t>(w));
+    std::vector<double> xs, ys;
+    const SectionDistortion& distortion = conditions.distortion;
+    const bool distorted = distortion.active();
+    if (distorted) xs.resize(static_cast<std::size_t>(w)), ys.resize(static_cast<std::size_t>(w));
     const double dx = to_specimen.m[0][0], dy = to_specimen.m[1][0];  // one pixel to the right
+    // Anti-aliasing only: a block µm covers sqrt(1 - c) as many pixels across
+    // a compressed section on average. The labels' sign is exact either way.
+    const float px_per_block_um = static_cast<float>(px_per_um * std::sqrt(1.0 - distortion.compression));
     for (int y = 0; y < h; ++y) {
       const Point2 start = to_specimen.apply({0.0, static_cast<double>(y)});
-      slice->wall_distance_row(start.x, start.y, dx, dy, w, distance.data());
+      if (distorted) {
+        distortion.to_block_row(start, {dx, dy}, w, xs.data(), ys.data());
+        slice->wall_distance_points(xs.data(), ys.data(), w, distance.data());
+      } else {
+        slice->wall_distance_row(start.x, start.y, dx, dy, w, distance.data());
+      }
       float* cov = optical.coverage.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(w);
       std::uint8_t* label = out->labels.row(y);
       for (int x = 0; x < w; ++x) {
-        const float d_px = distance[static_cast<std::size_t>(x)] * static_cast<float>(px_per_um);
+        const float d_px = distance[static_cast<std::size_t>(x)] * px_per_block_um;
         cov[x] = coverage(d_px);
         label[x] = d_px > 0 ? 255 : 0;
       }
     }
     if (!conditions.defects.empty()) {
-      paint_defects(conditions.defects, *slice, to_specimen, px_per_um, conditions.defocus_sigma_px, optical,
+      paint_defects(conditions.defects, *slice, to_specimen, distortion, px_per_um, conditions.defocus_sigma_px, optical,
                     out->defect_mask);
     }
   }

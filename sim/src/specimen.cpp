@@ -23,6 +23,10 @@ Result<Species> parse_species(std::string_view name) {
   return invalid_argument("unknown specimen '" + std::string(name) + "' (expected spruce, walnut or honeycomb)");
 }
 
+void SpecimenSlice::wall_distance_points(const double* xs, const double* ys, int n, float* out) const {
+  for (int i = 0; i < n; ++i) out[i] = wall_distance(xs[i], ys[i]);
+}
+
 void SpecimenSlice::wall_distance_row(double x0, double y0, double dx, double dy, int n, float* out) const {
   for (int i = 0; i < n; ++i) out[i] = wall_distance(x0 + i * dx, y0 + i * dy);
 }

@@ -43,6 +43,9 @@ class SpruceSlice final : public SpecimenSlice {
   void wall_distance_row(double x0, double y0, double dx, double dy, int n, float* out) const override {
     slice_.distance_row(x0, y0, dx, dy, n, out);
   }
+  void wall_distance_points(const double* xs, const double* ys, int n, float* out) const override {
+    slice_.distance_points(xs, ys, n, out);
+  }
 
  private:
   LatticeSlice slice_;

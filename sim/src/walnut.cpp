@@ -77,6 +77,10 @@ class WalnutSlice final : public SpecimenSlice {
   float wall_distance(double x, double y) const override {
     return combine(fibres_.distance(x, y), x, y);
   }
+  void wall_distance_points(const double* xs, const double* ys, int n, float* out) const override {
+    fibres_.distance_points(xs, ys, n, out);
+    for (int i = 0; i < n; ++i) out[i] = combine(out[i], xs[i], ys[i]);
+  }
   // Along a row only the few vessels whose reach the row crosses matter, and
   // only over the stretch where it does: solve |p0 + i d - c|^2 <= reach^2
   // for i, then apply exactly the per-point rule inside that stretch.

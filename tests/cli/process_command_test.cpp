@@ -14,7 +14,9 @@
 #include "wood3d/base/file_util.h"
 #include "wood3d/daemon/input_listing.h"
 #include "wood3d/daemon/simulate_command.h"
+#include "wood3d/pipeline/deformation.h"
 #include "wood3d/pipeline/image_io.h"
+#include "wood3d/sim/section_plan.h"
 #include "wood3d/pipeline/volume.h"
 
 namespace wood3d::cli {
@@ -258,6 +260,30 @@ TEST_F(Process, AnInterruptedRunLeavesNothing) {
   EXPECT_EQ(entries_containing(o.output.parent_path(), "out-interrupted"), 0) << "no partial directory";
 }
 
+// A section's true conditions, as the simulator's manifest lists them: the
+// slide's pose and the section's distortion.
+sim::SectionConditions conditions_from(const json& c) {
+  sim::SectionConditions out;
+  const json& p = c["pose"];
+  out.pose = {p["shift_x_px"].get<double>(), p["shift_y_px"].get<double>(), p["rotation_deg"].get<double>(),
+              p["scale"].get<double>()};
+  const json& d = c["distortion"];
+  out.distortion.compression = d["compression"].get<double>();
+  out.distortion.knife_angle_rad = d["knife_angle_rad"].get<double>();
+  for (const json& w : d["waves"])
+    out.distortion.waves.push_back({w["amplitude_um"][0].get<double>(), w["amplitude_um"][1].get<double>(),
+                                    w["wave_vector_rad_per_um"][0].get<double>(),
+                                    w["wave_vector_rad_per_um"][1].get<double>(), w["phase_rad"].get<double>()});
+  for (const json& w : d["wrinkles"])
+    out.distortion.wrinkles.push_back({w["point_um"][0].get<double>(), w["point_um"][1].get<double>(),
+                                       w["normal"][0].get<double>(), w["normal"][1].get<double>(),
+                                       w["width_um"].get<double>(), w["amplitude_um"].get<double>()});
+  for (const json& t : d["stretches"])
+    out.distortion.stretches.push_back({t["centre_um"][0].get<double>(), t["centre_um"][1].get<double>(),
+                                        t["radius_um"].get<double>(), t["amplitude_um"].get<double>()});
+  return out;
+}
+
 TEST_F(Process, TransformsFollowTheSchemaAndMatchTheGroundTruth) {
   ProcessOptions o = options(*session_, "out-schema");
   ProcessSummary summary;
@@ -265,14 +291,17 @@ TEST_F(Process, TransformsFollowTheSchemaAndMatchTheGroundTruth) {
   EXPECT_EQ(summary.sections, kSections);
   const json t = load(o.output / "transforms.json");
   const json truth = load(*session_ / "manifest.json");
-  ASSERT_EQ(t.size(), 2u);
+  ASSERT_EQ(t.size(), 3u);
   EXPECT_EQ(t["reference"], 0);
+  EXPECT_TRUE(t["field_format"].is_string());
   ASSERT_EQ(t["sections"].size(), static_cast<std::size_t>(kSections));
+  const sim::SectionConditions first = conditions_from(truth["sections"][0]["conditions"]);
+  int checked = 0;
   for (int k = 0; k < kSections; ++k) {
     const json& s = t["sections"][static_cast<std::size_t>(k)];
     std::vector<std::string> keys;
     for (auto it = s.begin(); it != s.end(); ++it) keys.push_back(it.key());
-    EXPECT_EQ(keys, (std::vector<std::string>{"index", "file", "matrix", "confidence", "verdict"}));
+    EXPECT_EQ(keys, (std::vector<std::string>{"index", "file", "matrix", "field", "confidence", "verdict"}));
     EXPECT_EQ(s["index"], k);
     EXPECT_EQ(s["file"], truth["sections"][static_cast<std::size_t>(k)]["file"]);
     const double c = s["confidence"].get<double>();
@@ -283,24 +312,40 @@ TEST_F(Process, TransformsFollowTheSchemaAndMatchTheGroundTruth) {
     ASSERT_EQ(s["matrix"].size(), 2u);
     ASSERT_EQ(s["matrix"][0].size(), 3u);
     ASSERT_EQ(s["matrix"][1].size(), 3u);
-    if (v != "ok") continue;
-    // Where the image corners and centre land in the reference frame, against
-    // the simulator's exact image_to_reference.
+    if (v != "ok" || k == 0) continue;
+    // The whole map, read back from the field's file: where reference
+    // pixels come from in this section's image, against the simulator's
+    // truth through the block (the sections are distorted).
+    ASSERT_TRUE(s["field"].is_string()) << "section " << k;
+    const Result<pipeline::DisplacementField> field = pipeline::read_field((o.output / s["field"].get<std::string>()).string());
+    ASSERT_TRUE(field.is_ok()) << field.status().to_string();
     const json& m = s["matrix"];
-    const json& g = truth["sections"][static_cast<std::size_t>(k)]["image_to_reference"];
-    double worst = 0;
-    for (const auto& [x, y] : {std::pair{0.0, 0.0}, {kWidth - 1.0, 0.0}, {0.0, kHeight - 1.0},
-                              {kWidth - 1.0, kHeight - 1.0}, {kWidth / 2.0, kHeight / 2.0}}) {
-      auto apply = [&](const json& a, int row) {
-        return a[row][0].get<double>() * x + a[row][1].get<double>() * y + a[row][2].get<double>();
-      };
-      worst = std::max(worst, std::hypot(apply(m, 0) - apply(g, 0), apply(m, 1) - apply(g, 1)));
-    }
-    EXPECT_LT(worst, 3.0) << "section " << k << ": registration off by " << worst << " px";
+    Affine2 a;
+    for (int row = 0; row < 2; ++row)
+      for (int col = 0; col < 3; ++col) a.m[static_cast<std::size_t>(row)][static_cast<std::size_t>(col)] = m[row][col].get<double>();
+    const Affine2 back = a.inverse();
+    const sim::SectionConditions here = conditions_from(truth["sections"][static_cast<std::size_t>(k)]["conditions"]);
+    std::vector<double> errors;
+    for (int y = 16; y < kHeight - 16; y += 16)
+      for (int x = 16; x < kWidth - 16; x += 16) {
+        const Point2 r{double(x), double(y)};
+        const Point2 t_src = here.block_to_image(first.image_to_block(r, kWidth, kHeight), kWidth, kHeight);
+        if (t_src.x < 0 || t_src.y < 0 || t_src.x > kWidth - 1 || t_src.y > kHeight - 1) continue;
+        const Point2 v2 = field->at(r);
+        const Point2 e = back.apply({r.x + v2.x, r.y + v2.y});
+        errors.push_back(std::hypot(e.x - t_src.x, e.y - t_src.y));
+      }
+    ASSERT_GT(errors.size(), 50u);
+    std::sort(errors.begin(), errors.end());
+    EXPECT_LT(errors[errors.size() / 2], 1.0) << "section " << k << ": median error of the whole map";
+    EXPECT_LT(errors.back(), 4.0) << "section " << k << ": largest error of the whole map";
+    ++checked;
   }
+  EXPECT_GE(checked, 3);
   const json& m0 = t["sections"][0]["matrix"];
   EXPECT_EQ(m0, json::parse("[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]"));
   EXPECT_EQ(t["sections"][0]["confidence"], 1.0);
+  EXPECT_TRUE(t["sections"][0]["field"].is_null());
 }
 
 TEST_F(Process, TheReportAddsUp) {
@@ -315,7 +360,7 @@ TEST_F(Process, TheReportAddsUp) {
   for (const json& s : sections) {
     const json& t = s["timings_ms"];
     const double sum = t["normalise"].get<double>() + t["inspect"].get<double>() + t["threshold"].get<double>() + t["register"].get<double>() +
-                       t["segment"].get<double>() + t["label"].get<double>() + t["append"].get<double>();
+                       t["elastic"].get<double>() + t["segment"].get<double>() + t["label"].get<double>() + t["append"].get<double>();
     EXPECT_NEAR(t["pipeline"].get<double>(), sum, 1e-9);
     ASSERT_TRUE(s["anomalies"].is_array());
     for (const json& a : s["anomalies"]) {
@@ -411,7 +456,7 @@ TEST_F(Process, TheVolumeMatchesTheMasksWithBinningAndRoi) {
   const std::string header = read_file(b.output / "volume.nrrd")->substr(0, 2000);
   EXPECT_NE(header.find("# roi (x y w h, reference pixels): 40 32 200 160\n"), std::string::npos) << header;
   EXPECT_NE(header.find("# bin: 2\n"), std::string::npos);
-  EXPECT_NE(header.find("# motion model: similarity\n"), std::string::npos);
+  EXPECT_NE(header.find("# motion model: affine\n"), std::string::npos);
   EXPECT_NE(header.find("# sections: 6\n"), std::string::npos);
 }
 
@@ -419,9 +464,18 @@ TEST_F(Process, PreviewsShowTheRegistrationImproving) {
   ProcessOptions o = options(*session_, "out-preview");
   ASSERT_TRUE(run_process(o).is_ok());
   // Six sections: pairs (0, 1) and the middle (2, 3); sections 0 and 2.
-  std::vector<std::string> names;
-  for (const auto& e : fs::directory_iterator(o.output / "preview")) names.push_back(e.path().filename().string());
+  // And one picture of the field of every section that has one.
+  std::vector<std::string> names, fields;
+  for (const auto& e : fs::directory_iterator(o.output / "preview"))
+    (e.path().filename().string().rfind("field_", 0) == 0 ? fields : names).push_back(e.path().filename().string());
   std::sort(names.begin(), names.end());
+  std::sort(fields.begin(), fields.end());
+  std::vector<std::string> with_field;
+  const json transforms = load(o.output / "transforms.json");
+  for (const json& s : transforms["sections"])
+    if (s["field"].is_string()) with_field.push_back("field_000" + std::to_string(s["index"].get<int>()) + ".png");
+  EXPECT_EQ(fields, with_field);
+  EXPECT_GE(fields.size(), 3u);
   EXPECT_EQ(names, (std::vector<std::string>{"overlay_after_0000.png", "overlay_after_0002.png",
                                              "overlay_before_0000.png", "overlay_before_0002.png",
                                              "segmentation_0000.png", "segmentation_0002.png", "stack_plot.png"}));

@@ -38,12 +38,26 @@ assert fields['space units'] == '"um" "um" "um"'
 assert len(body) == w * h * d, (len(body), w * h * d)
 assert set(body) <= {0, 1}, set(body)
 t = json.load(open(out + '/transforms.json'))
-assert list(t) == ['reference', 'sections'] and t['reference'] == 0
+assert list(t) == ['reference', 'field_format', 'sections'] and t['reference'] == 0
 assert [s['file'] for s in t['sections']] == ['%04d.png' % k for k in range(d)]
+fields = 0
 for s in t['sections']:
-    assert list(s) == ['index', 'file', 'matrix', 'confidence', 'verdict'], list(s)
+    assert list(s) == ['index', 'file', 'matrix', 'field', 'confidence', 'verdict'], list(s)
     assert len(s['matrix']) == 2 and all(len(r) == 3 for r in s['matrix'])
     assert s['verdict'] in ('ok', 'low_confidence', 'failed')
+    if s['field'] is None:
+        continue
+    # The field's file, read as its format says: float, 2 x nx x ny, a B-spline on the frame.
+    raw = open(out + '/' + s['field'], 'rb').read()
+    head, _, body = raw.partition(b'\n\n')
+    f = dict(l.split(':', 1) for l in head.decode().split('\n')[1:] if not l.startswith('#'))
+    two, nx, ny = [int(x) for x in f['sizes'].split()]
+    step = float(f['spacing_px'].lstrip('='))
+    assert f['type'].strip() == 'float' and two == 2 and len(body) == 8 * nx * ny, (f, len(body))
+    assert nx == -(-(w - 1) // step) + 3 and [int(x) for x in f['frame_px'].lstrip('=').split()] == [w, h], f
+    assert all(abs(v) < 50 for v in struct.unpack('<%df' % (2 * nx * ny), body))
+    fields += 1
+assert fields >= d // 2, fields
 r = json.load(open(out + '/report.json'))
 assert r['summary']['volume']['voxels'] == w * h * d
 assert sum(r['summary']['verdicts'].values()) == d

@@ -35,6 +35,7 @@ sim::RenderedSection render(const sim::Specimen& s, const sim::SectionConditions
 TEST(SectionPipeline, RegistersAndSegmentsAShortDisturbedStack) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
   sim::Disturbances d;
+  d.distortion = false;  // rigid sections: the affine truth is exact (elastic_test.cpp and the distorted stack below have the rest)
   d.defects = false;  // defects have their own evaluation (bench/eval_pipeline)
   sim::SectionPlanner planner(4, d, kW, kH);
   PipelineConfig config;
@@ -68,6 +69,7 @@ TEST(SectionPipeline, RegistersAndSegmentsAShortDisturbedStack) {
 TEST(SectionPipeline, FlagsTheSameSlideImagedAgain) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
   sim::Disturbances d;
+  d.distortion = false;  // rigid sections: the affine truth is exact (elastic_test.cpp and the distorted stack below have the rest)
   d.defects = false;
   sim::SectionPlanner planner(4, d, kW, kH);
   sim::SectionConditions again = planner.at(1);
@@ -107,6 +109,7 @@ double wall_share(const cv::Mat& mask) {
 TEST(SectionPipeline, ASectionWithClippedLumensKeepsItsWallsThick) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
   sim::Disturbances d;
+  d.distortion = false;  // rigid sections: the affine truth is exact (elastic_test.cpp and the distorted stack below have the rest)
   d.defects = false;
   d.motion = false;
   sim::SectionPlanner planner(4, d, kW, kH);
@@ -148,6 +151,7 @@ TEST(SectionPipeline, ASectionWithClippedLumensKeepsItsWallsThick) {
 TEST(SectionPipeline, FlagsASmallTearThatJoinsLumens) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
   sim::Disturbances d;
+  d.distortion = false;  // rigid sections: the affine truth is exact (elastic_test.cpp and the distorted stack below have the rest)
   d.defects = false;
   sim::SectionPlanner planner(4, d, kW, kH);
   PipelineConfig config;
@@ -175,6 +179,7 @@ TEST(SectionPipeline, FlagsASmallTearThatJoinsLumens) {
 std::vector<SectionResult> push_with_edge_tear(bool torn) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
   sim::Disturbances d;
+  d.distortion = false;  // rigid sections: the affine truth is exact (elastic_test.cpp and the distorted stack below have the rest)
   d.defects = false;
   sim::SectionPlanner planner(4, d, kW, kH);
   PipelineConfig config;

@@ -7,7 +7,8 @@
 // the lumen tracker, and the volume itself.
 //
 //   normalise colour -> threshold (prefilter) -> register to previous/keyframe
-//   -> warp into the reference frame -> segment walls and lumens -> label
+//   (affine) -> elastic field against the window of last good sections
+//   -> resample into the reference frame -> segment walls and lumens -> label
 //   lumens through the stack -> append to the volume
 //
 // Thread-safety: one thread pushes; nothing is shared.
@@ -23,20 +24,39 @@
 #include "wood3d/base/affine2.h"
 #include "wood3d/base/status.h"
 #include "wood3d/pipeline/anomalies.h"
+#include "wood3d/pipeline/deformation.h"
 #include "wood3d/pipeline/volume.h"
 
 namespace wood3d::pipeline {
+
+class RegistrationTemplate;
 
 enum class ColourMode { kStainDensity, kGrey };      // kGrey: the paper's plain conversion
 enum class ThresholdMethod { kOtsu, kBinary, kSauvola };
 enum class MotionModel { kTranslation, kRigid, kSimilarity, kAffine };
 enum class Verdict { kOk, kLowConfidence, kFailed };
+enum class Deformation { kNone, kElastic };
 
 const char* verdict_name(Verdict v);
 const char* motion_model_name(MotionModel m);
 Result<MotionModel> parse_motion_model(const std::string& name);
 Result<ThresholdMethod> parse_threshold_method(const std::string& name);
 Result<ColourMode> parse_colour_mode(const std::string& name);
+const char* deformation_name(Deformation d);
+Result<Deformation> parse_deformation(const std::string& name);
+
+// The elastic stage (deformation.h): a section is not the block face moved
+// rigidly but compressed by the knife and wavy where it was mounted. The
+// defaults are chosen by measurement (docs/pipeline.md).
+struct ElasticConfig {
+  Deformation mode = Deformation::kElastic;
+  double grid_spacing_px = 24;   // control point spacing of the field (its finest level)
+  double regularisation = 0.1;   // bending weight, relative to the data
+  int window_sections = 8;       // the reference: mean of this many last good sections
+  // A field beyond the affine larger than this (px) is not a plausible
+  // distortion of a section: the section is flagged and left affine.
+  double max_displacement_px = 30;
+};
 
 struct ThresholdConfig {
   ThresholdMethod method = ThresholdMethod::kOtsu;
@@ -59,7 +79,9 @@ struct PipelineConfig {
   double input_gamma = 0.6;
   ThresholdConfig threshold{};
   bool prefilter = true;  // threshold each section before registration (the paper's prefiltering)
-  MotionModel motion = MotionModel::kSimilarity;
+  // Affine: the knife compresses a section along its travel, which no
+  // similarity holds (docs/pipeline.md).
+  MotionModel motion = MotionModel::kAffine;
   int keyframe_interval = 8;  // also match the latest keyframe, so errors do not accumulate
   double low_confidence = 0.5, failed_confidence = 0.25;
   // A section whose pose is within this (mean corner motion, px) of the
@@ -68,6 +90,7 @@ struct PipelineConfig {
   // land tens of pixels apart; 0 turns the check off (a camera fixed on
   // the block face, where no section moves).
   double unmoved_px = 0.3;
+  ElasticConfig elastic{};
   Roi roi{};
   int bin = 1;  // in-plane binning of the volume
   Spacing spacing{};
@@ -76,10 +99,10 @@ struct PipelineConfig {
 };
 
 struct StageTimings {
-  double normalise_ms = 0, inspect_ms = 0, threshold_ms = 0, register_ms = 0, segment_ms = 0, label_ms = 0,
-         append_ms = 0;
+  double normalise_ms = 0, inspect_ms = 0, threshold_ms = 0, register_ms = 0, elastic_ms = 0, segment_ms = 0,
+         label_ms = 0, append_ms = 0;
   double total_ms() const {
-    return normalise_ms + inspect_ms + threshold_ms + register_ms + segment_ms + label_ms + append_ms;
+    return normalise_ms + inspect_ms + threshold_ms + register_ms + elastic_ms + segment_ms + label_ms + append_ms;
   }
 };
 
@@ -92,8 +115,11 @@ struct LumenContour {
 struct SectionResult {
   int index = 0;                     // push order
   std::string name;                  // what the caller called it (file name)
-  Affine2 to_reference;              // input pixels -> reference-frame pixels
-  double confidence = 0;             // 0..1
+  Affine2 to_reference;              // input pixels -> reference-frame pixels (the affine part)
+  DisplacementField field;           // beyond the affine (deformation.h); empty: none
+  FieldStats field_stats;            // its mean and largest displacement and least Jacobian
+  double affine_confidence = 0;      // 0..1, of the affine match alone
+  double confidence = 0;             // 0..1, of the whole map (after the elastic stage)
   Verdict verdict = Verdict::kOk;
   std::string note;                  // why it is not ok, when it is not
   std::vector<Anomaly> anomalies;    // dust, bubbles, folds found on the section (its own pixels)
@@ -135,6 +161,16 @@ class SectionPipeline {
   const PipelineConfig& config() const { return config_; }
 
  private:
+  // The stages of push(), in the order of the diagram above.
+  Status start_stack(const cv::Mat& rgb, const std::string& name);
+  Status process(const cv::Mat& rgb, SectionResult& out);
+  void register_affine(const RegistrationTemplate& self, SectionResult& out);
+  void register_elastic(const cv::Mat& reg8, SectionResult& out);
+  void judge(SectionResult& out);
+  double matched_cut(const cv::Mat& warped8, const cv::Mat& coverage, bool saturated, SectionResult& out);
+  void compare_with_previous(const cv::Mat& coverage, const cv::Mat& raw_mask, const cv::Mat& own_wall,
+                             SectionResult& out);
+
   struct State;
   PipelineConfig config_;
   std::unique_ptr<State> state_;

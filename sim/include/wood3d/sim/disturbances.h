@@ -27,6 +27,18 @@ struct Disturbances {
   bool defocus = true;            // Gaussian blur per section, sigma in pixels
   double min_defocus_px = 0.4, max_defocus_px = 1.3;
 
+  // The section as cut and mounted is not the block face moved rigidly
+  // (distortion.h): compression across the cut, waviness, wrinkles and
+  // stretching around tears, drawn per section.
+  bool distortion = true;
+  double max_compression = 0.08;        // fraction lost along the knife's travel, uniform 0..max
+  double max_wave_amplitude_px = 10.0;  // the largest wave's amplitude (long waves)
+  double wave_amplitude_per_wavelength = 0.016;  // caps short waves: strain <= 2 pi x this
+  double min_wavelength_px = 100.0, max_wavelength_px = 1000.0;
+  int waves = 3;
+  double wrinkle_rate = 0.3;            // probability of a wrinkle per section
+  double max_wrinkle_amplitude_px = 4.0;
+
   // Rare defects, probability per section.
   bool defects = true;
   double torn_rate = 0.015;
@@ -40,7 +52,7 @@ struct Disturbances {
   static Disturbances none() {
     Disturbances d;
     d.motion = d.illumination = d.stain = d.white_balance = false;
-    d.vignetting = d.noise = d.defocus = d.defects = false;
+    d.vignetting = d.noise = d.defocus = d.defects = d.distortion = false;
     return d;
   }
 };

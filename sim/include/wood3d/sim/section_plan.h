@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "wood3d/base/affine2.h"
+#include "wood3d/sim/distortion.h"
 #include "wood3d/sim/disturbances.h"
 
 namespace wood3d::sim {
@@ -55,9 +56,15 @@ struct SectionConditions {
   double defocus_sigma_px = 0;
   double vignetting_corner_loss = 0;
   std::vector<Defect> defects;
+  SectionDistortion distortion;  // the section as mounted -> the block face (µm)
 
-  // Specimen µm -> image pixels: the ground-truth transform of this slide.
+  // Specimen µm -> image pixels: the rigid part of the ground truth (the
+  // pose of the slide), exact when the section is not distorted.
   Affine2 specimen_to_image(int width, int height) const;
+  // The whole ground truth: the block point (µm) that image pixel p shows,
+  // and the image pixel that shows block point b (the inverse).
+  Point2 image_to_block(Point2 p, int width, int height) const;
+  Point2 block_to_image(Point2 b, int width, int height) const;
 };
 
 class SectionPlanner {
@@ -73,6 +80,7 @@ class SectionPlanner {
   SectionConditions draw(int slide, const SectionConditions* previous) const;
   SectionPose draw_pose(int slide, const SectionPose* previous) const;
   std::vector<Defect> draw_defects(int slide) const;
+  SectionDistortion draw_distortion(int slide, const SectionConditions& c) const;
 
   std::uint64_t seed_;
   Disturbances disturbances_;

@@ -41,6 +41,10 @@ class SpecimenSlice {
   // renderer asks for, one image row at a time. Implementations cache the
   // cell they are in, since neighbouring pixels almost always share it.
   virtual void wall_distance_row(double x0, double y0, double dx, double dy, int n, float* out) const;
+  // The same at `n` arbitrary points (xs[i], ys[i]), for a distorted section
+  // whose pixels do not lie on a line of the block; neighbours still share
+  // cells.
+  virtual void wall_distance_points(const double* xs, const double* ys, int n, float* out) const;
 };
 
 class Specimen {

@@ -182,6 +182,9 @@ int main(int argc, char** argv) {
     const double err = used > 0 ? sum / used : NAN;
     errors.push_back(err);
     last_error = err;
+    // The drift is the shape the stack keeps: flagged sections (left out of
+    // the window reference too) do not count.
+    if (r->verdict != pipeline::Verdict::kOk) std::fill(res.begin(), res.end(), Point2{NAN, NAN});
     residuals.push_back(std::move(res));
     if (k + 1 >= kDriftWindow) {
       double magnitude = 0;

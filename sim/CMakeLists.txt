@@ -35,5 +35,5 @@ target_link_libraries(wood3d_sim PUBLIC wood3d_hal PRIVATE wood3d_warnings)
 # (docs/benchmarks.md): -O3 lets g++ unswitch and vectorise them, which -O2's
 # "very cheap" vectoriser does not, and without errno a square root is one
 # instruction. Only these files, to keep the build lean.
-set_source_files_properties(src/sensor.cpp src/section_renderer.cpp src/file_lattice.cpp src/walnut.cpp
+set_source_files_properties(src/sensor.cpp src/section_renderer.cpp src/file_lattice.cpp src/walnut.cpp src/distortion.cpp
   PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3;-fno-math-errno>")

@@ -13,6 +13,13 @@ namespace {
 
 // Reads one table, remembering which keys were read so that the rest can
 // be reported as unknown.
+// A number as the user would write it (2, not 2.000000).
+std::string shortest(double v) {
+  std::ostringstream out;
+  out << v;
+  return out.str();
+}
+
 class TableReader {
  public:
   TableReader(const toml::table* table, std::string prefix, std::string file, Status* error)
@@ -209,13 +216,13 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   pipeline.get("window_sections", &c.elastic.window_sections);
   pipeline.get("max_distortion_px", &c.elastic.max_displacement_px);
   if (!(c.elastic.grid_spacing_px >= 8 && c.elastic.grid_spacing_px <= 1024))
-    pipeline.bad("grid_spacing_px", std::to_string(c.elastic.grid_spacing_px), "expected 8 to 1024");
+    pipeline.bad("grid_spacing_px", shortest(c.elastic.grid_spacing_px), "expected 8 to 1024");
   if (!(c.elastic.regularisation >= 0 && c.elastic.regularisation <= 1e6))
-    pipeline.bad("regularisation", std::to_string(c.elastic.regularisation), "expected 0 to 1e6");
+    pipeline.bad("regularisation", shortest(c.elastic.regularisation), "expected 0 to 1e6");
   if (c.elastic.window_sections < 1 || c.elastic.window_sections > 64)
     pipeline.bad("window_sections", std::to_string(c.elastic.window_sections), "expected 1 to 64");
   if (!(c.elastic.max_displacement_px > 0 && c.elastic.max_displacement_px <= 1000))
-    pipeline.bad("max_distortion_px", std::to_string(c.elastic.max_displacement_px), "expected more than 0, up to 1000");
+    pipeline.bad("max_distortion_px", shortest(c.elastic.max_displacement_px), "expected more than 0, up to 1000");
   pipeline.reject_unknown();
 
   TableReader control = top.sub("control");

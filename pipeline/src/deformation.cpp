@@ -153,6 +153,56 @@ FieldStats DisplacementField::stats(int step) const {
   return s;
 }
 
+// The map is r -> A^-1 (r + v(r)). With v = L + w, L(r) = G r - r an affine
+// field (G = [M | t]), r + v(r) = G (r + M^-1 w(r)); so A' = G^-1 A and
+// v' = M^-1 w, a linear map of the coefficients.
+void DisplacementField::absorb_affine(Affine2* to_reference) {
+  if (empty()) return;
+  // Least squares of v(r) = a r_x + b r_y + c per component, on a grid.
+  double s[3][3] = {}, bx[3] = {}, by[3] = {};
+  for (int y = 0; y < height_; y += 16)
+    for (int x = 0; x < width_; x += 16) {
+      const Point2 v = at({double(x), double(y)});
+      const double f[3] = {double(x), double(y), 1.0};
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) s[i][j] += f[i] * f[j];
+        bx[i] += f[i] * v.x, by[i] += f[i] * v.y;
+      }
+    }
+  // Cramer's rule on the 3 x 3 normal equations.
+  auto det3 = [](const double m[3][3]) {
+    return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+           m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+  };
+  const double d = det3(s);
+  if (!(std::fabs(d) > 0)) return;
+  auto solve = [&](const double b[3], double out[3]) {
+    for (int c = 0; c < 3; ++c) {
+      double m[3][3];
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) m[i][j] = j == c ? b[i] : s[i][j];
+      out[c] = det3(m) / d;
+    }
+  };
+  double px[3], py[3];
+  solve(bx, px);
+  solve(by, py);
+  const Affine2 g{{{{1 + px[0], px[1], px[2]}, {py[0], 1 + py[1], py[2]}}}};
+  if (!(std::fabs(g.determinant()) > 1e-6)) return;
+  const Affine2 m_inv = Affine2{{{{g.m[0][0], g.m[0][1], 0}, {g.m[1][0], g.m[1][1], 0}}}}.inverse();
+  for (int j = 0; j < ny_; ++j)
+    for (int i = 0; i < nx_; ++i) {
+      const std::size_t k = static_cast<std::size_t>(j) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(i);
+      const double x = (i - 1) * spacing_, y = (j - 1) * spacing_;
+      // w at the control point's coefficient: v - L (L holds exactly on the spline's coefficients).
+      const double wx = cx_[k] - (px[0] * x + px[1] * y + px[2]);
+      const double wy = cy_[k] - (py[0] * x + py[1] * y + py[2]);
+      cx_[k] = static_cast<float>(m_inv.m[0][0] * wx + m_inv.m[0][1] * wy);
+      cy_[k] = static_cast<float>(m_inv.m[1][0] * wx + m_inv.m[1][1] * wy);
+    }
+  *to_reference = g.inverse() * *to_reference;
+}
+
 Status write_field(const std::string& path, const DisplacementField& f) {
   std::ostringstream header;
   header << "NRRD0004\n"

@@ -416,6 +416,10 @@ void SectionPipeline::register_elastic(const cv::Mat& reg, SectionResult& out) {
   ElasticTemplate& tmpl = *s.elastic;
   tmpl.reset(s.window_mean, s.window_valid);
   ElasticResult fit = tmpl.estimate(reg, out.to_reference);
+  // The matrix stays the best affine of the whole map, and the limit below
+  // applies to what no affine holds (not to what the affine stage missed).
+  Affine2 affine = out.to_reference;
+  fit.field.absorb_affine(&affine);
   const FieldStats stats = fit.field.stats();
   if (stats.min_jacobian <= 0) {
     out.verdict = Verdict::kLowConfidence;
@@ -428,6 +432,7 @@ void SectionPipeline::register_elastic(const cv::Mat& reg, SectionResult& out) {
                fixed(e.max_displacement_px, 1) + "): left affine";
     return;
   }
+  out.to_reference = affine;
   out.field = std::move(fit.field);
   out.field_stats = stats;
   out.confidence = fit.confidence;

@@ -37,7 +37,9 @@ void add_wave(const Wave& w, Point2 q, Point2& u, Jacobian2* j) {
 
 void add_wrinkle(const Wrinkle& w, Point2 q, Point2& u, Jacobian2* j) {
   const double d = (q.x - w.cx_um) * w.nx + (q.y - w.cy_um) * w.ny;
-  const double t = std::tanh(d / w.width_um);
+  // Beyond 20 widths tanh is +-1 to double precision: no call needed.
+  const double s = d / w.width_um;
+  const double t = s > 20 ? 1.0 : s < -20 ? -1.0 : std::tanh(s);
   u.x += w.amp_um * t * w.nx;
   u.y += w.amp_um * t * w.ny;
   if (j != nullptr) {

@@ -105,6 +105,10 @@ derive "$work/v4l2_dev.toml" 's/^backend = "sim" .*v4l2.*/backend = "v4l2"/' 's/
 expect_error "/dev/wood3d-no-video" "$work/v4l2_dev.toml"
 derive "$work/port.toml" 's/^port = 0$/port = 4294975029/'
 expect_error "control.port = 4294975029: out of range" "$work/port.toml"
+derive "$work/deformation.toml" 's/^deformation = .*/deformation = "wavy"/'
+expect_error 'pipeline.deformation = "wavy": expected "none" or "elastic"' "$work/deformation.toml"
+derive "$work/grid.toml" 's/^grid_spacing_px = .*/grid_spacing_px = 2/'
+expect_error "pipeline.grid_spacing_px = 2" "$work/grid.toml"
 printf '[camera\nwidth = 3\n' >"$work/syntax.toml"
 expect_error "syntax.toml:1" "$work/syntax.toml"
 expect_error "No such file" "$work/absent.toml"

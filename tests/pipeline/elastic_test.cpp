@@ -53,6 +53,33 @@ TEST(DisplacementField, ReproducesConstantAndLinearFieldsExactly) {
   EXPECT_NEAR(m[1], 512 - 2 + 10.24 - 7, 1e-3);
 }
 
+TEST(DisplacementField, HandsItsAffinePartToTheMatrixAndKeepsTheWholeMap) {
+  DisplacementField f(kW, kH, 24);
+  for (int j = 0; j < f.ny(); ++j)
+    for (int i = 0; i < f.nx(); ++i) {
+      const std::size_t k = static_cast<std::size_t>(j * f.nx() + i);
+      const double x = (i - 1) * 24.0, y = (j - 1) * 24.0;
+      // An affine part (2 % along x, a shear, a shift) and a wave no affine holds.
+      f.cx()[k] = static_cast<float>(0.02 * x - 0.01 * y + 4 + 3 * std::sin(x / 80));
+      f.cy()[k] = static_cast<float>(0.015 * x - 2 + 2 * std::cos(y / 60));
+    }
+  const Affine2 a = Affine2::similarity(1.01, 0.02, -7, 5);
+  cv::Mat before, after;
+  f.source_map(a, &before);
+  Affine2 moved = a;
+  f.absorb_affine(&moved);
+  f.source_map(moved, &after);
+  double worst = 0;
+  for (int y = 0; y < kH; y += 7)
+    for (int x = 0; x < kW; x += 7) {
+      const cv::Vec2f p = before.at<cv::Vec2f>(y, x), q = after.at<cv::Vec2f>(y, x);
+      worst = std::max(worst, std::hypot(double(p[0] - q[0]), double(p[1] - q[1])));
+    }
+  EXPECT_LT(worst, 1e-3);  // the same whole map
+  EXPECT_LT(f.stats().max_px, 5.5);  // the waves (3 and 2 px) are left; the 2 % (25 px) went to the matrix
+  EXPECT_NEAR(moved.determinant() / a.determinant(), 1.0 / (1.02 * 1.0 + 0.01 * 0.015), 0.01);
+}
+
 TEST(DisplacementField, ItsFileIsReadBackUnchangedAndABadOneIsRefusedByName) {
   DisplacementField f(kW, kH, 64);
   for (std::size_t k = 0; k < f.cx().size(); ++k) f.cx()[k] = 0.25f * static_cast<float>(k % 7), f.cy()[k] = -0.5f * static_cast<float>(k % 5);

@@ -55,6 +55,11 @@ class DisplacementField {
   void source_map(const Affine2& to_reference, cv::Mat* map) const;
   // |v| and det(I + dv/dr) over the image, on a grid of `step` pixels.
   FieldStats stats(int step = 8) const;
+  // Moves the field's affine part (least squares over the frame) into the
+  // affine map, leaving the same whole map: afterwards *to_reference is the
+  // best affine of it and v what no affine holds. A B-spline holds affine
+  // fields exactly, so nothing is approximated.
+  void absorb_affine(Affine2* to_reference);
 
  private:
   int width_ = 0, height_ = 0, nx_ = 0, ny_ = 0;

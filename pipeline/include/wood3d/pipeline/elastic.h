@@ -14,8 +14,9 @@
 // The fit: Gauss-Newton on a sparse set of the reference's strongest-gradient
 // pixels (as the affine refinement, lk_refiner.h), with the reference's
 // gradients standing in for the warped section's (they agree at the
-// solution), coarse to fine over three levels (1/4, 1/2, full) so that a
-// displacement of ~10 px is caught by the blurred coarse images. Each
+// solution), coarse to fine over four levels (1/8, 1/4, 1/2, full), each
+// with a control grid twice as fine as the last, so that a displacement of
+// tens of pixels is caught by the blurred coarse images. Each
 // Gauss-Newton step is solved with the data's 2 x 2 blocks lumped onto the
 // control points and a bending penalty (second differences of the
 // coefficients, which leave an affine field free), by conjugate gradients;

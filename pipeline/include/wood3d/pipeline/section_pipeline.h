@@ -52,7 +52,7 @@ struct ElasticConfig {
   Deformation mode = Deformation::kElastic;
   double grid_spacing_px = 24;   // control point spacing of the field (its finest level)
   double regularisation = 0.1;   // bending weight, relative to the data
-  int window_sections = 8;       // the reference: mean of this many last good sections
+  int window_sections = 16;      // the reference: mean of this many last good sections
   // A field beyond the affine larger than this (px) is not a plausible
   // distortion of a section: the section is flagged and left affine.
   double max_displacement_px = 30;

@@ -5,6 +5,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include <string>
+
 #include "wood3d/pipeline/image_io.h"
 #include "wood3d/sim/section_plan.h"
 #include "wood3d/sim/section_renderer.h"
@@ -17,7 +19,11 @@ using namespace wood3d;
 void BM_RenderSection(benchmark::State& state) {
   const auto species = static_cast<sim::Species>(state.range(0));
   const auto specimen = sim::make_specimen(species, 1);
-  sim::SectionPlanner planner(1, sim::Disturbances{}, 1280, 1024);
+  // Arg 1: the section's distortion (rendered per pixel through its map);
+  // without it, the reference the other timings are compared against.
+  sim::Disturbances disturbances;
+  disturbances.distortion = state.range(1) != 0;
+  sim::SectionPlanner planner(1, disturbances, 1280, 1024);
   const sim::SectionRenderer renderer(*specimen);
   const hal::CameraSettings settings;
   sim::RenderOptions options;
@@ -29,9 +35,11 @@ void BM_RenderSection(benchmark::State& state) {
     benchmark::DoNotOptimize(out.rgb.pixels.data());
     ++slide;
   }
-  state.SetLabel(sim::species_name(species));
+  state.SetLabel(std::string(sim::species_name(species)) + (disturbances.distortion ? ", distorted" : ""));
 }
-BENCHMARK(BM_RenderSection)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(3.0);
+BENCHMARK(BM_RenderSection)
+    ->Args({0, 0})->Args({1, 0})->Args({2, 0})->Args({0, 1})->Args({1, 1})
+    ->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
 void BM_EncodePng(benchmark::State& state) {
   const auto specimen = sim::make_specimen(sim::Species::kSpruce, 1);

@@ -24,7 +24,7 @@ constexpr int kW = 1280, kH = 1024;
 
 sim::SectionConditions disturbed(std::uint64_t seed, int slide) {
   sim::Disturbances d;
-  d.distortion = false;  // rigid sections: the affine truth is exact (elastic_test.cpp and the distorted stack below have the rest)
+  d.distortion = false;  // rigid sections: the affine truth is exact (distorted stacks: section_pipeline_test.cpp)
   d.defects = false;
   return sim::SectionPlanner(seed, d, kW, kH).at(slide);
 }

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -35,7 +36,7 @@ sim::RenderedSection render(const sim::Specimen& s, const sim::SectionConditions
 TEST(SectionPipeline, RegistersAndSegmentsAShortDisturbedStack) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
   sim::Disturbances d;
-  d.distortion = false;  // rigid sections: the affine truth is exact (elastic_test.cpp and the distorted stack below have the rest)
+  d.distortion = false;  // rigid sections: the affine truth is exact (the distorted stack is the next test)
   d.defects = false;  // defects have their own evaluation (bench/eval_pipeline)
   sim::SectionPlanner planner(4, d, kW, kH);
   PipelineConfig config;
@@ -63,13 +64,79 @@ TEST(SectionPipeline, RegistersAndSegmentsAShortDisturbedStack) {
   EXPECT_DOUBLE_EQ(pipe.volume()->spacing().z_um, 15.0);
 }
 
+// The whole map's error of a section on a 32 px grid of reference pixels
+// its image shows: median over the grid.
+double whole_map_error(const SectionResult& r, const sim::SectionConditions& first, const sim::SectionConditions& c) {
+  std::vector<double> errors;
+  const Affine2 back = r.to_reference.inverse();
+  for (int y = 16; y < kH; y += 32)
+    for (int x = 16; x < kW; x += 32) {
+      const Point2 t = c.block_to_image(first.image_to_block({double(x), double(y)}, kW, kH), kW, kH);
+      if (t.x < 2 || t.y < 2 || t.x > kW - 3 || t.y > kH - 3) continue;
+      const Point2 v = r.field.at({double(x), double(y)});
+      const Point2 e = back.apply({x + v.x, y + v.y});
+      errors.push_back(std::hypot(e.x - t.x, e.y - t.y));
+    }
+  std::sort(errors.begin(), errors.end());
+  return errors.empty() ? 1e9 : errors[errors.size() / 2];
+}
+
+TEST(SectionPipeline, RegistersADistortedStackThroughTheWholeMap) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 6);
+  sim::Disturbances d;  // the sections compressed, wavy and wrinkled
+  d.defects = false;
+  sim::SectionPlanner planner(6, d, kW, kH);
+  PipelineConfig config;
+  config.keep_registered_rgb = false;
+  PipelineConfig affine_only = config;
+  affine_only.elastic.mode = Deformation::kNone;
+  SectionPipeline pipe(config), plain(affine_only);
+  const sim::SectionConditions first = planner.at(0);
+  double affine_worst = 0;
+  for (int k = 0; k < 6; ++k) {
+    const sim::SectionConditions c = planner.at(k);
+    const sim::RenderedSection shot = render(*spruce, c, 30 + static_cast<std::uint64_t>(k));
+    Result<SectionResult> r = pipe.push(as_mat(shot.rgb), "s" + std::to_string(k));
+    Result<SectionResult> a = plain.push(as_mat(shot.rgb), "s" + std::to_string(k));
+    ASSERT_TRUE(r.is_ok() && a.is_ok());
+    if (k == 0) continue;
+    EXPECT_EQ(r->verdict, Verdict::kOk) << k << " " << r->note;
+    EXPECT_GT(r->confidence, 0.7) << "section " << k << ": measured after the elastic stage";
+    ASSERT_FALSE(r->field.empty());
+    EXPECT_GT(r->field_stats.min_jacobian, 0.5);
+    EXPECT_LT(whole_map_error(*r, first, c), 0.6) << "section " << k;
+    affine_worst = std::max(affine_worst, a->verdict == Verdict::kFailed ? 1e9 : whole_map_error(*a, first, c));
+  }
+  EXPECT_GT(affine_worst, 3.0) << "the affine map alone cannot follow these sections";
+}
+
+TEST(SectionPipeline, AFieldBeyondThePlausibleDistortionIsFlaggedWithItsReasonAndLeftAffine) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 6);
+  sim::Disturbances d;
+  d.defects = false;
+  sim::SectionPlanner planner(6, d, kW, kH);
+  PipelineConfig config;
+  config.keep_registered_rgb = false;
+  config.elastic.max_displacement_px = 0.5;  // these sections are distorted by several pixels
+  SectionPipeline pipe(config);
+  for (int k = 0; k < 3; ++k) {
+    const sim::RenderedSection shot = render(*spruce, planner.at(k), 30 + static_cast<std::uint64_t>(k));
+    Result<SectionResult> r = pipe.push(as_mat(shot.rgb), "s" + std::to_string(k));
+    ASSERT_TRUE(r.is_ok());
+    if (k == 0) continue;
+    EXPECT_EQ(r->verdict, Verdict::kLowConfidence) << k;
+    EXPECT_NE(r->note.find("beyond the affine (plausible: up to 0.5)"), std::string::npos) << r->note;
+    EXPECT_TRUE(r->field.empty()) << "left affine";
+  }
+}
+
 // The same slide imaged twice (new camera noise, new lamp gain, no motion):
 // flagged, and the section after it is matched against the one before it.
 // A camera that never moves (unmoved_px = 0) does not flag it.
 TEST(SectionPipeline, FlagsTheSameSlideImagedAgain) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
   sim::Disturbances d;
-  d.distortion = false;  // rigid sections: the affine truth is exact (elastic_test.cpp and the distorted stack below have the rest)
+  d.distortion = false;  // rigid sections: the affine truth is exact (the distorted stack is the next test)
   d.defects = false;
   sim::SectionPlanner planner(4, d, kW, kH);
   sim::SectionConditions again = planner.at(1);
@@ -109,7 +176,7 @@ double wall_share(const cv::Mat& mask) {
 TEST(SectionPipeline, ASectionWithClippedLumensKeepsItsWallsThick) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
   sim::Disturbances d;
-  d.distortion = false;  // rigid sections: the affine truth is exact (elastic_test.cpp and the distorted stack below have the rest)
+  d.distortion = false;  // rigid sections: the affine truth is exact (the distorted stack is the next test)
   d.defects = false;
   d.motion = false;
   sim::SectionPlanner planner(4, d, kW, kH);
@@ -151,7 +218,7 @@ TEST(SectionPipeline, ASectionWithClippedLumensKeepsItsWallsThick) {
 TEST(SectionPipeline, FlagsASmallTearThatJoinsLumens) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
   sim::Disturbances d;
-  d.distortion = false;  // rigid sections: the affine truth is exact (elastic_test.cpp and the distorted stack below have the rest)
+  d.distortion = false;  // rigid sections: the affine truth is exact (the distorted stack is the next test)
   d.defects = false;
   sim::SectionPlanner planner(4, d, kW, kH);
   PipelineConfig config;
@@ -179,7 +246,7 @@ TEST(SectionPipeline, FlagsASmallTearThatJoinsLumens) {
 std::vector<SectionResult> push_with_edge_tear(bool torn) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
   sim::Disturbances d;
-  d.distortion = false;  // rigid sections: the affine truth is exact (elastic_test.cpp and the distorted stack below have the rest)
+  d.distortion = false;  // rigid sections: the affine truth is exact (the distorted stack is the next test)
   d.defects = false;
   sim::SectionPlanner planner(4, d, kW, kH);
   PipelineConfig config;

@@ -155,7 +155,7 @@ double solve_step(const Normal& eq, double lambda, double mu, int nx, int ny, st
   px = zx, py = zy;
   double rz = dot(rx, ry, zx, zy);
   const double r0 = rz;
-  for (int it = 0; it < 100 && rz > 1e-6 * r0; ++it) {
+  for (int it = 0; it < 40 && rz > 1e-4 * r0; ++it) {
     a.apply(px, py, qx, qy);
     const double alpha = rz / dot(px, py, qx, qy);
     for (std::size_t k = 0; k < n; ++k) {
@@ -321,7 +321,7 @@ void ElasticTemplate::fit_level(const Level& level, const cv::Mat& image, const 
   const int fac = level.factor;
   std::vector<float> residual, magnitude;
   double lambda = -1;
-  for (int iteration = 0; iteration < (fac == 1 ? 3 : 5); ++iteration) {
+  for (int iteration = 0; iteration < (fac == 1 ? 2 : 4); ++iteration) {
     residual.assign(level.samples.size(), NAN);
     magnitude.clear();
     for (std::size_t s = 0; s < level.samples.size(); ++s) {

@@ -228,6 +228,7 @@ int main(int argc, char** argv) {
                        d.cx, d.cy, pipeline::verdict_name(r->verdict));
     } else if (r->verdict != pipeline::Verdict::kOk && !has_defect) {
       flagged_clean.push_back(k);
+      std::fprintf(stderr, "clean section %d flagged: %s\n", k, r->note.c_str());
     }
 
     // True labels of this section's z, drawn in the reference frame.

@@ -415,27 +415,47 @@ void SectionPipeline::register_elastic(const cv::Mat& reg, SectionResult& out) {
   if (!s.elastic) s.elastic = std::make_unique<ElasticTemplate>(ElasticParams{e.grid_spacing_px, e.regularisation});
   ElasticTemplate& tmpl = *s.elastic;
   tmpl.reset(s.window_mean, s.window_valid);
-  ElasticResult fit = tmpl.estimate(reg, out.to_reference);
-  // The matrix stays the best affine of the whole map, and the limit below
-  // applies to what no affine holds (not to what the affine stage missed).
-  Affine2 affine = out.to_reference;
-  fit.field.absorb_affine(&affine);
-  const FieldStats stats = fit.field.stats();
-  if (stats.min_jacobian <= 0) {
+  ElasticFit fit = fit_field(reg, out.to_reference);
+  if (!fit.plausible) {
+    // The affine match with the previous section can lock a cell off where
+    // a distortion bends the section; matched afresh against the window
+    // (the mean the field is fitted to), it usually does not.
+    cv::Mat mean8;
+    s.window_mean.convertTo(mean8, CV_8U, 255.0);
+    const RegistrationTemplate window(mean8, config_.motion);
+    const Registration again = window.align(reg);
+    if (plausible(again.moving_to_fixed.inverse() * s.previous_to_ref, s.size)) {
+      ElasticFit second = fit_field(reg, again.moving_to_fixed);
+      if (second.plausible) fit = std::move(second);
+    }
+  }
+  if (!fit.plausible) {
     out.verdict = Verdict::kLowConfidence;
-    out.note = "the section's field folds (least Jacobian " + fixed(stats.min_jacobian, 2) + "): left affine";
+    out.note = fit.stats.min_jacobian <= 0
+                   ? "the section's field folds (least Jacobian " + fixed(fit.stats.min_jacobian, 2) + "): left affine"
+                   : "a distortion of " + fixed(fit.stats.max_px, 1) + " px beyond the affine (plausible: up to " +
+                         fixed(e.max_displacement_px, 1) + "): left affine";
     return;
   }
-  if (stats.max_px > e.max_displacement_px) {
-    out.verdict = Verdict::kLowConfidence;
-    out.note = "a distortion of " + fixed(stats.max_px, 1) + " px beyond the affine (plausible: up to " +
-               fixed(e.max_displacement_px, 1) + "): left affine";
-    return;
-  }
-  out.to_reference = affine;
+  out.to_reference = fit.affine;
   out.field = std::move(fit.field);
-  out.field_stats = stats;
+  out.field_stats = fit.stats;
   out.confidence = fit.confidence;
+}
+
+// One elastic fit from an affine estimate. The matrix becomes the best
+// affine of the whole map, and the limit applies to what no affine holds
+// (not to what the affine stage missed).
+SectionPipeline::ElasticFit SectionPipeline::fit_field(const cv::Mat& reg, const Affine2& to_reference) {
+  ElasticResult r = state_->elastic->estimate(reg, to_reference);
+  ElasticFit fit;
+  fit.affine = to_reference;
+  r.field.absorb_affine(&fit.affine);
+  fit.stats = r.field.stats();
+  fit.plausible = fit.stats.min_jacobian > 0 && fit.stats.max_px <= config_.elastic.max_displacement_px;
+  fit.field = std::move(r.field);
+  fit.confidence = r.confidence;
+  return fit;
 }
 
 // Verdicts that need the registered section: a weak match, the same slide

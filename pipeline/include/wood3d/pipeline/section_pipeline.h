@@ -166,6 +166,14 @@ class SectionPipeline {
   Status process(const cv::Mat& rgb, SectionResult& out);
   void register_affine(const RegistrationTemplate& self, SectionResult& out);
   void register_elastic(const cv::Mat& reg8, SectionResult& out);
+  struct ElasticFit {
+    Affine2 affine;
+    DisplacementField field;
+    FieldStats stats;
+    double confidence = 0;
+    bool plausible = false;
+  };
+  ElasticFit fit_field(const cv::Mat& reg8, const Affine2& to_reference);
   void judge(SectionResult& out);
   double matched_cut(const cv::Mat& warped8, const cv::Mat& coverage, bool saturated, SectionResult& out);
   void compare_with_previous(const cv::Mat& coverage, const cv::Mat& raw_mask, const cv::Mat& own_wall,

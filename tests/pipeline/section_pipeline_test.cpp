@@ -130,6 +130,76 @@ TEST(SectionPipeline, AFieldBeyondThePlausibleDistortionIsFlaggedWithItsReasonAn
   }
 }
 
+// Each motion model on a stack whose slides move only as that model can:
+// the registration error against the exact affine truth, the elastic stage
+// off (the affine stage alone is under test).
+struct MotionCase {
+  MotionModel model;
+  double max_rotation_deg;
+  double min_scale, max_scale;
+  bool representable = true;  // then every section must be ok
+};
+
+double worst_affine_error(const MotionCase& m) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 8);
+  sim::Disturbances d;
+  d.distortion = d.defects = false;
+  d.max_rotation_deg = m.max_rotation_deg;
+  d.min_scale = m.min_scale, d.max_scale = m.max_scale;
+  sim::SectionPlanner planner(8, d, kW, kH);
+  PipelineConfig config;
+  config.keep_registered_rgb = false;
+  config.motion = m.model;
+  config.elastic.mode = Deformation::kNone;
+  SectionPipeline pipe(config);
+  const Affine2 ref = planner.at(0).specimen_to_image(kW, kH);
+  double worst = 0;
+  for (int k = 0; k < 5; ++k) {
+    const sim::RenderedSection shot = render(*spruce, planner.at(k), 50 + static_cast<std::uint64_t>(k));
+    Result<SectionResult> r = pipe.push(as_mat(shot.rgb), "s" + std::to_string(k));
+    if (!r.is_ok()) return 1e9;
+    if (m.representable) {
+      EXPECT_EQ(r->verdict, Verdict::kOk) << motion_model_name(m.model) << " section " << k << ": " << r->note;
+    }
+    worst = std::max(worst, mean_corner_distance(r->to_reference, ref * shot.specimen_to_image.inverse(), kW, kH));
+  }
+  return worst;
+}
+
+TEST(SectionPipeline, EachMotionModelRegistersTheMotionItCanRepresent) {
+  EXPECT_LT(worst_affine_error({MotionModel::kTranslation, 0.0, 1.0, 1.0}), 0.3);
+  EXPECT_LT(worst_affine_error({MotionModel::kRigid, 3.0, 1.0, 1.0}), 0.3);
+  EXPECT_LT(worst_affine_error({MotionModel::kSimilarity, 3.0, 0.98, 1.02}), 0.4);
+  EXPECT_LT(worst_affine_error({MotionModel::kAffine, 3.0, 0.98, 1.02}), 0.4);
+  // And one that cannot: translation alone on rotated slides is off by pixels.
+  EXPECT_GT(worst_affine_error({MotionModel::kTranslation, 3.0, 1.0, 1.0, false}), 2.0);
+}
+
+TEST(SectionPipeline, SauvolaSegmentsAStackAgainstTheTruth) {
+  const auto walnut = sim::make_specimen(sim::Species::kWalnut, 3);
+  sim::Disturbances d;
+  d.distortion = d.defects = false;
+  sim::SectionPlanner planner(3, d, kW, kH);
+  PipelineConfig config;
+  config.keep_registered_rgb = false;
+  config.threshold.method = ThresholdMethod::kSauvola;
+  SectionPipeline pipe(config);
+  for (int k = 0; k < 3; ++k) {
+    const sim::SectionConditions c = planner.at(k);
+    const sim::RenderedSection shot = render(*walnut, c, 70 + static_cast<std::uint64_t>(k));
+    Result<SectionResult> r = pipe.push(as_mat(shot.rgb), "s" + std::to_string(k));
+    ASSERT_TRUE(r.is_ok()) << r.status().to_string();
+    EXPECT_EQ(r->verdict, Verdict::kOk) << k << " " << r->note;
+    // Dice of the wall against the truth, in the section's own frame for section 0 (the reference).
+    if (k != 0) continue;
+    const cv::Mat truth = as_mat(shot.labels) > 0, found = r->mask > 0;
+    const double both = cv::countNonZero(truth & found), sum = cv::countNonZero(truth) + cv::countNonZero(found);
+    EXPECT_GT(2 * both / sum, 0.9) << "Sauvola's wall against the true labels";
+    EXPECT_GT(r->porosity, 0.3);
+    EXPECT_LT(r->porosity, 0.7);
+  }
+}
+
 // The same slide imaged twice (new camera noise, new lamp gain, no motion):
 // flagged, and the section after it is matched against the one before it.
 // A camera that never moves (unmoved_px = 0) does not flag it.

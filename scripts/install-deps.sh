@@ -21,6 +21,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev libtomlplusplus-dev zlib1g-dev libcpp-httplib-dev curl
   calculix-ccx             # the solver that checks every mesh (ccx)
   python3-meshio gmsh      # independent readers of the mesh exports, in the tests
+  teem-apps                # teem-unu, the NRRD format's reference tool: reads volume.nrrd back in the tests
 )
 
 missing=()

@@ -65,6 +65,17 @@ png = open(out + '/preview/stack_plot.png', 'rb').read(26)
 assert png[:8] == b'\x89PNG\r\n\x1a\n' and struct.unpack('>II', png[16:24]) == (960, 480)
 PY
 
+# teem's unu (the NRRD format's reference implementation, Debian's teem-apps)
+# reads volume.nrrd: its sizes, and the voxels unchanged when it writes them back.
+command -v teem-unu >/dev/null || fail "teem-unu is missing (scripts/install-deps.sh installs teem-apps)"
+teem-unu head "$work/p/volume.nrrd" | grep -q "^sizes: 320 256 8" || fail "unu head: $(teem-unu head "$work/p/volume.nrrd" 2>&1)"
+teem-unu save -i "$work/p/volume.nrrd" -f nrrd -e raw -o "$work/unu.nrrd" || fail "unu could not read volume.nrrd"
+python3 - "$work/p/volume.nrrd" "$work/unu.nrrd" <<'PY' || fail "unu's copy of volume.nrrd differs"
+import sys
+a, b = (open(f, 'rb').read().partition(b'\n\n')[2] for f in sys.argv[1:3])
+assert len(a) == 320 * 256 * 8 and a == b, (len(a), len(b))
+PY
+
 # ROI and binning change the volume's sizes and spacing, not the transforms.
 "$wood3d" process --input "$work/s" --output "$work/b" --roi 40,32,200,160 --bin 2 --spacing 0.5,0.5,20 \
   --motion rigid --threshold binary --k 1.5 >/dev/null || fail "process with --roi --bin"

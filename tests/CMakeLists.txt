@@ -13,6 +13,7 @@ endfunction()
 wood3d_test(base_hal_tests
   SOURCES
     base/status_test.cpp
+    base/file_util_test.cpp
     hal/camera_settings_test.cpp
     hal/output_line_test.cpp
   LIBS wood3d_hal)
@@ -79,7 +80,6 @@ wood3d_test(acquisition_tests
 
 wood3d_test(cli_tests
   SOURCES
-    base/file_util_test.cpp
     cli/simulate_command_test.cpp
     cli/process_command_test.cpp
   LIBS wood3d_cli opencv_imgcodecs opencv_imgproc)

@@ -13,8 +13,7 @@ endif()
 
 # Real hardware backends: each is optional so that a machine without the
 # package still builds everything else (the simulated station needs none).
-# The backends themselves land with the daemon (issue 5) in hal/<backend>/;
-# until then these options only reserve the names.
+# The backends live in hal/<backend>/ (docs/real-drivers.md).
 option(WOOD3D_WITH_LIBCAMERA "Build the libcamera camera backend" ON)
 option(WOOD3D_WITH_V4L2 "Build the V4L2 camera backend" ON)
 option(WOOD3D_WITH_LIBGPIOD "Build the libgpiod GPIO backend" ON)

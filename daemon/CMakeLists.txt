@@ -1,4 +1,4 @@
-# daemon: the `wood3d` command-line tool (and, later, the `wood3dd` daemon).
+# daemon: the `wood3d` command-line tool and the `wood3dd` daemon.
 # The commands live in a library so the tests can call them directly.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)

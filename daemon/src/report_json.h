@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #pragma once
 
-// transforms.json and report.json of `wood3d process`. Internal to the
-// command-line tool (nlohmann/json is compiled here only).
+// transforms.json and report.json: written by `wood3d process` and, the
+// transforms, by the daemon's pipeline worker.
 
 #include <cstddef>
 #include <filesystem>

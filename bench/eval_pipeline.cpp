@@ -20,6 +20,7 @@
 // Environment, for looking into single sections (stderr): EVAL_VERBOSE,
 // EVAL_ANOMALIES, EVAL_CONTINUITY, EVAL_POROSITY (per-section porosity error
 // with the section's conditions), EVAL_LUMENS (tracked lumen ids and areas),
+// EVAL_POINTS (grid points of the whole map off by more than 4 px),
 // EVAL_DUMP=K (writes section K as captured
 // to /tmp/eval_dump_K.png).
 
@@ -176,6 +177,8 @@ int main(int argc, char** argv) {
         res[static_cast<std::size_t>(gy * (w / kGrid) + gx)] = {e.x - t.x, e.y - t.y};
         const double d = std::hypot(e.x - t.x, e.y - t.y);
         point_errors.push_back(d);
+        if (d > 4 && std::getenv("EVAL_POINTS") != nullptr)
+          std::fprintf(stderr, "point %d %.0f %.0f err %.2f %s\n", k, ref.x, ref.y, d, pipeline::verdict_name(r->verdict));
         sum += d;
         ++used;
       }

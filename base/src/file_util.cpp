@@ -8,9 +8,11 @@
 
 #include <atomic>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
-#include <fstream>
-#include <sstream>
+#include <vector>
+
+#include "wood3d/base/unique_fd.h"
 
 namespace wood3d {
 namespace fs = std::filesystem;
@@ -24,29 +26,7 @@ Status errno_status(const std::string& what, const fs::path& path, int err) {
 
 namespace {
 
-// Owns a file descriptor; closes it exactly once.
-class Fd {
- public:
-  explicit Fd(int fd) : fd_(fd) {}
-  ~Fd() { reset(); }
-  Fd(const Fd&) = delete;
-  Fd& operator=(const Fd&) = delete;
-  int get() const { return fd_; }
-  bool valid() const { return fd_ >= 0; }
-  // Close now and report the error close() gives (NFS reports late write errors there).
-  int close_now() {
-    const int r = fd_ >= 0 ? ::close(fd_) : 0;
-    fd_ = -1;
-    return r;
-  }
-
- private:
-  void reset() {
-    if (fd_ >= 0) ::close(fd_);
-    fd_ = -1;
-  }
-  int fd_;
-};
+using Fd = UniqueFd;
 
 std::string temp_name_for(const fs::path& path) {
   static std::atomic<unsigned> counter{0};
@@ -139,13 +119,85 @@ Status write_file_atomically(const fs::path& path, const std::string& text) {
       path, std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
 }
 
-Result<std::string> read_file(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return errno_status("open", path, errno == 0 ? ENOENT : errno);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return io_error(path.string() + ": read failed");
-  return ss.str();
+namespace {
+
+const char* file_kind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  if (S_ISLNK(mode)) return "a symbolic link";
+  return "not a regular file";
+}
+
+std::string mode_octal(mode_t mode) {
+  char text[16];
+  std::snprintf(text, sizeof text, "%04o", static_cast<unsigned>(mode & 07777));
+  return text;
+}
+
+// The fd is opened non-blocking (a FIFO must not stall the caller); reads of
+// a regular file ignore O_NONBLOCK, so it stays as it is.
+Result<OpenedFile> checked_open(int dirfd, const fs::path& name, const fs::path& shown) {
+  struct stat st {};
+  if (::fstatat(dirfd, name.c_str(), &st, AT_SYMLINK_NOFOLLOW) != 0) return errno_status("stat", shown, errno);
+  if (!S_ISREG(st.st_mode))
+    return invalid_argument(shown.string() + ": " + file_kind(st.st_mode) + " (mode " + mode_octal(st.st_mode) +
+                            "), expected a regular file");
+  Fd fd(::openat(dirfd, name.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_NOCTTY | O_CLOEXEC));
+  if (!fd.valid()) return errno_status("open", shown, errno);
+  // Checked again on the open file: it may have been replaced in between.
+  if (::fstat(fd.get(), &st) != 0) return errno_status("stat", shown, errno);
+  if (!S_ISREG(st.st_mode)) return invalid_argument(shown.string() + ": " + file_kind(st.st_mode) + ", expected a regular file");
+  return OpenedFile{std::move(fd), static_cast<std::uint64_t>(st.st_size)};
+}
+
+}  // namespace
+
+Result<OpenedFile> open_regular_file(const fs::path& path) { return checked_open(AT_FDCWD, path, path); }
+
+Result<OpenedFile> open_regular_beneath(const fs::path& root, const fs::path& rel) {
+  if (rel.empty() || rel.is_absolute()) return invalid_argument(rel.string() + ": expected a relative path");
+  std::vector<fs::path> parts;
+  for (const fs::path& part : rel) {
+    if (part.empty() || part == ".." || part == ".") return invalid_argument(rel.string() + ": expected a plain relative path");
+    parts.push_back(part);
+  }
+  Fd dir(::open(root.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
+  if (!dir.valid()) return errno_status("open directory", root, errno);
+  fs::path shown = root;
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    shown /= parts[i];
+    Fd next(::openat(dir.get(), parts[i].c_str(), O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC));
+    if (!next.valid()) {
+      const int err = errno;
+      if (err == ENOTDIR || err == ELOOP) return invalid_argument(shown.string() + ": not a directory (or a symbolic link)");
+      return errno_status("open directory", shown, err);
+    }
+    dir = std::move(next);
+  }
+  return checked_open(dir.get(), parts.back(), shown / parts.back());
+}
+
+Result<std::string> read_file(const fs::path& path, std::uint64_t max_bytes) {
+  Result<OpenedFile> file = open_regular_file(path);
+  if (!file.is_ok()) return file.status();
+  if (file->size > max_bytes)
+    return invalid_argument(path.string() + ": " + std::to_string(file->size) + " bytes, more than the " +
+                            std::to_string(max_bytes) + " allowed");
+  std::string data;
+  char buffer[65536];
+  for (;;) {
+    const ssize_t n = ::read(file->fd.get(), buffer, sizeof buffer);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) return errno_status("read", path, errno);
+    if (n == 0) break;
+    if (data.size() + static_cast<std::size_t>(n) > max_bytes)
+      return invalid_argument(path.string() + ": grew beyond the " + std::to_string(max_bytes) + " bytes allowed");
+    data.append(buffer, static_cast<std::size_t>(n));
+  }
+  return data;
 }
 
 }  // namespace wood3d

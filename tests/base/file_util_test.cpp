@@ -2,6 +2,7 @@
 #include "wood3d/base/file_util.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <array>
 #include <filesystem>
@@ -89,6 +90,43 @@ TEST(StagedDirectory, AnExistingOutputNeedsForceAndIsThenReplacedWhole) {
   EXPECT_TRUE(fs::exists(dir / "out" / "new"));
   EXPECT_EQ(entries(dir), 1u);
   fs::remove_all(dir);
+}
+
+TEST(FileUtil, OpenBeneathServesOnlyRegularFilesInside) {
+  const fs::path dir = fresh_dir("beneath");
+  fs::create_directories(dir / "root" / "sub");
+  ASSERT_TRUE(write_file_atomically(dir / "root" / "sub" / "a.txt", std::string("inside\n")).is_ok());
+  ASSERT_TRUE(write_file_atomically(dir / "secret", std::string("outside\n")).is_ok());
+  fs::create_symlink(dir / "secret", dir / "root" / "link");
+  fs::create_directory_symlink(dir, dir / "root" / "up");
+  fs::create_symlink("/dev/zero", dir / "root" / "zero");
+  ASSERT_EQ(::mkfifo((dir / "root" / "fifo").c_str(), 0600), 0);
+
+  Result<OpenedFile> ok = open_regular_beneath(dir / "root", "sub/a.txt");
+  ASSERT_TRUE(ok.is_ok()) << ok.status().to_string();
+  EXPECT_EQ(ok->size, 7u);
+  for (const char* rel : {"link", "up/secret", "zero", "fifo", "sub", "../secret", "/etc/passwd", "sub/../sub/a.txt", ""}) {
+    const Result<OpenedFile> r = open_regular_beneath(dir / "root", rel);
+    EXPECT_FALSE(r.is_ok()) << rel;
+    EXPECT_EQ(r.status().code(), ErrorCode::kInvalidArgument) << rel << ": " << r.status().to_string();
+  }
+  EXPECT_EQ(open_regular_beneath(dir / "root", "sub/none").status().code(), ErrorCode::kNotFound);
+  // The FIFO is refused at once (nobody writes to it), naming what it is.
+  const Result<OpenedFile> fifo = open_regular_beneath(dir / "root", "fifo");
+  EXPECT_NE(fifo.status().message().find("a FIFO (mode 0600)"), std::string::npos) << fifo.status().message();
+}
+
+TEST(FileUtil, ReadFileRefusesDevicesAndOversizedFiles) {
+  const fs::path dir = fresh_dir("readfile");
+  const Result<std::string> zero = read_file("/dev/zero");
+  EXPECT_EQ(zero.status().code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(zero.status().message().find("/dev/zero: a character device"), std::string::npos) << zero.status().message();
+  EXPECT_EQ(read_file(dir).status().code(), ErrorCode::kInvalidArgument);
+  ASSERT_TRUE(write_file_atomically(dir / "f", std::string(100, 'x')).is_ok());
+  EXPECT_TRUE(read_file(dir / "f", 100).is_ok());
+  const Result<std::string> big = read_file(dir / "f", 99);
+  EXPECT_EQ(big.status().code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(big.status().message().find("100 bytes, more than the 99 allowed"), std::string::npos) << big.status().message();
 }
 
 }  // namespace

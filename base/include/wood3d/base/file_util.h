@@ -10,6 +10,7 @@
 #include <string>
 
 #include "wood3d/base/status.h"
+#include "wood3d/base/unique_fd.h"
 
 namespace wood3d {
 
@@ -39,6 +40,26 @@ Result<std::uint64_t> free_bytes(const std::filesystem::path& path);
 // fsync a directory so that renames inside it survive a power cut.
 Status fsync_directory(const std::filesystem::path& dir);
 
-Result<std::string> read_file(const std::filesystem::path& path);
+// A file opened for reading, and its size when it was opened.
+struct OpenedFile {
+  UniqueFd fd;
+  std::uint64_t size = 0;
+};
+
+// Opens `path` for reading when it is a regular file. A directory, FIFO,
+// device or socket is refused (kInvalidArgument, naming what it is and its
+// mode) without blocking and without reading it.
+Result<OpenedFile> open_regular_file(const std::filesystem::path& path);
+
+// The same for `rel` inside the directory `root`, which cannot be left: `rel`
+// must be relative and plain (no "..", ".", empty parts), and no component of
+// it may be a symbolic link (each is opened with O_NOFOLLOW under the fd of
+// the one before). kNotFound when a part is missing, kInvalidArgument when it
+// is a link, not a directory where one is needed, or not a regular file.
+Result<OpenedFile> open_regular_beneath(const std::filesystem::path& root, const std::filesystem::path& rel);
+
+// The whole of a regular file (see open_regular_file), refused with
+// kInvalidArgument before reading when it is larger than `max_bytes`.
+Result<std::string> read_file(const std::filesystem::path& path, std::uint64_t max_bytes = UINT64_MAX);
 
 }  // namespace wood3d

@@ -6,7 +6,9 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
 #include <fstream>
+#include <string_view>
 
 #include <httplib.h>
 
@@ -57,7 +59,15 @@ std::optional<PendingCommand> ControlState::take() {
 Result<std::string> load_or_create_token(const fs::path& path) {
   std::error_code ec;
   if (fs::exists(path, ec)) {
-    Result<std::string> text = read_file(path);
+    // A token others can read is no secret: refused, not used quietly.
+    const fs::perms p = fs::status(path, ec).permissions();
+    if (!ec && (p & (fs::perms::group_all | fs::perms::others_all)) != fs::perms::none) {
+      char mode[8];
+      std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(p) & 0777u);
+      return failed_precondition("token file " + path.string() + ": mode " + mode +
+                                 " lets group or others read it; expected 0600 (chmod 600 " + path.string() + ")");
+    }
+    Result<std::string> text = read_file(path, 4096);
     if (!text.is_ok()) return text.status();
     std::string t = *text;
     while (!t.empty() && (t.back() == '\n' || t.back() == '\r' || t.back() == ' ')) t.pop_back();
@@ -129,22 +139,69 @@ std::optional<fs::path> inside(const fs::path& root, const std::string& rel) {
   return root / p;
 }
 
-void send_file(httplib::Response& res, const fs::path& path) {
-  Result<std::string> data = read_file(path);
-  if (!data.is_ok()) return error(res, 404, path.filename().string() + ": not found");
-  const std::string ext = path.extension().string();
+// Equal or not in a time that depends only on the secret's length, so that
+// timing replies tells nothing about how much of a guess was right.
+bool same_secret(std::string_view given, std::string_view secret) {
+  unsigned char diff = given.size() == secret.size() ? 0 : 1;
+  for (std::size_t i = 0; i < secret.size(); ++i)
+    diff |= static_cast<unsigned char>((i < given.size() ? given[i] : 0) ^ secret[i]);
+  return diff == 0;
+}
+
+// Streams the regular file `rel` inside `root` (see open_regular_beneath: no
+// symlink leaves it, devices, FIFOs and directories are refused) in pieces,
+// never holding it whole in memory.
+void send_file(httplib::Response& res, const fs::path& root, const fs::path& rel) {
+  Result<OpenedFile> file = open_regular_beneath(root, rel);
+  if (!file.is_ok()) {
+    if (file.status().code() == ErrorCode::kNotFound) return error(res, 404, rel.string() + ": not found");
+    return error(res, 403, rel.string() + ": not served (only regular files inside the session are)");
+  }
+  const std::string ext = rel.extension().string();
   const char* type = ext == ".png" ? "image/png" : ext == ".json" || ext == ".jsonl" ? "application/json" : "application/octet-stream";
+  auto fd = std::make_shared<UniqueFd>(std::move(file->fd));
+  const std::uint64_t size = file->size;
   res.status = 200;
-  res.set_content(*data, type);
+  res.set_content_provider(
+      static_cast<std::size_t>(size), type, [fd, size](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+        char buffer[65536];
+        const std::size_t want = std::min({length, sizeof buffer, static_cast<std::size_t>(size - offset)});
+        ssize_t n;
+        do {
+          n = ::pread(fd->get(), buffer, want, static_cast<off_t>(offset));
+        } while (n < 0 && errno == EINTR);
+        // Shrunk or unreadable since it was opened: the length promised
+        // cannot be kept, so the connection is closed rather than padded.
+        if (n <= 0) return false;
+        return sink.write(buffer, static_cast<std::size_t>(n));
+      });
 }
 
 }  // namespace
 
+bool is_loopback(const std::string& host) {
+  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+std::string control_url(const std::string& host, int port) {
+  const bool v6 = host.find(':') != std::string::npos;
+  return "http://" + (v6 ? "[" + host + "]" : host) + ":" + std::to_string(port);
+}
+
 ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string token) : impl_(std::make_unique<Impl>()) {
   httplib::Server& s = impl_->server;
+  // A client that stays silent for 2 s between reads is dropped, bodies (only
+  // small JSON is ever posted) are capped, and the pool is larger than any
+  // plausible number of honest clients, so slow or large requests cannot
+  // leave none to answer GET /v1/status.
+  s.set_read_timeout(kReadTimeoutSeconds, 0);
+  s.set_write_timeout(10, 0);
+  s.set_keep_alive_timeout(kReadTimeoutSeconds);
+  s.set_payload_max_length(kMaxBodyBytes);
+  s.new_task_queue = [] { return new httplib::ThreadPool(kWorkers); };
   const std::string bearer = "Bearer " + token;
   s.set_pre_routing_handler([bearer](const httplib::Request& req, httplib::Response& res) {
-    if (req.get_header_value("Authorization") != bearer) {
+    if (!same_secret(req.get_header_value("Authorization"), bearer)) {
       error(res, 401, "missing or wrong bearer token (see the daemon's token file)");
       return httplib::Server::HandlerResponse::Handled;
     }
@@ -189,9 +246,11 @@ ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string
     const std::string id = req.matches[1];
     const std::optional<fs::path> session = inside(data_dir / "sessions", id);
     if (!session) return error(res, 400, "session id '" + id + "': not a plain name");
-    const std::optional<fs::path> file = inside(*session, req.matches[2]);
-    if (!file) return error(res, 400, "path '" + std::string(req.matches[2]) + "': must be relative, without '..'");
-    send_file(res, *file);
+    const std::string rel = req.matches[2];
+    if (!inside(*session, rel)) return error(res, 400, "path '" + rel + "': must be relative, without '..'");
+    // The session is opened under sessions/ like any other part: a session
+    // id that is a symbolic link is refused as well.
+    send_file(res, data_dir / "sessions", fs::path(id) / rel);
   });
   s.Get("/v1/preview/latest.png", [&state, data_dir](const httplib::Request&, httplib::Response& res) {
     const ordered_json st = state.status();
@@ -202,7 +261,7 @@ ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string
     for (const fs::directory_entry& e : fs::directory_iterator(masks, ec))
       if (e.path().extension() == ".png" && e.path().filename().string()[0] != '.' && e.path() > newest) newest = e.path();
     if (newest.empty()) return error(res, 404, "no section processed yet");
-    send_file(res, newest);
+    send_file(res, masks, newest.filename());
   });
   // cpp-httplib calls this outside its exception guard: nothing in it may
   // throw, and nothing from the request is echoed.
@@ -212,6 +271,8 @@ ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string
                        : res.status == 400 ? "malformed request"
                        : res.status == 405 ? "method not allowed here"
                        : res.status == 416 ? "range not satisfiable"
+                       : res.status == 413 ? "request body too large"
+                       : res.status == 414 ? "request URI too long"
                                            : "request refused";
     try {
       res.set_content(std::string("{\"error\": \"") + what + "\"}\n", "application/json");
@@ -234,6 +295,10 @@ ControlServer::~ControlServer() { stop(); }
 
 Status ControlServer::start(const std::string& host, int port) {
   httplib::Server& s = impl_->server;
+  if (!is_loopback(host))
+    log_warning("control", "the control API listens on " + host +
+                           ", beyond loopback: anyone who can reach this address and read the token can drive the station, "
+                           "and the traffic is not encrypted");
   if (port == 0) {
     port_ = s.bind_to_any_port(host.c_str());
     if (port_ < 0) return Status(ErrorCode::kUnavailable, "control API: cannot bind " + host);

@@ -11,7 +11,8 @@
 //   POST /v1/sessions   {"species","specimen","notes"}   start one (409 while one is active)
 //   POST /v1/session/stop                stop acquiring; the session stays open
 //   POST /v1/session/finish              finish it (volume and outputs written)
-//   GET  /v1/sessions/<id>/files/<path>  a file of a session (sections/0003.png, pipeline/volume.nrrd, ...)
+//   GET  /v1/sessions/<id>/files/<path>  a regular file inside a session (sections/0003.png, pipeline/volume.nrrd, ...),
+//                                        streamed; symbolic links, devices, FIFOs and directories are refused (403)
 //   GET  /v1/preview/latest.png          the newest mask of the active session
 // Errors are 4xx with {"error": "..."}; cpp-httplib's exceptions stop here.
 //
@@ -52,7 +53,18 @@ class ControlState {
   std::optional<PendingCommand> pending_;
 };
 
-// Reads the token file, or creates it (mode 0600, 32 random hex digits).
+// "http://HOST:PORT", with an IPv6 address in brackets ("http://[::1]:8080").
+std::string control_url(const std::string& host, int port);
+// 127.0.0.0/8, ::1 and localhost.
+bool is_loopback(const std::string& host);
+
+// The server's limits: silence allowed between reads of a request, the
+// largest body accepted (413 beyond), and the worker threads.
+inline constexpr int kReadTimeoutSeconds = 2;
+inline constexpr std::size_t kMaxBodyBytes = 64 * 1024;
+inline constexpr std::size_t kWorkers = 32;
+
+// Reads the token file (refused when group or others may read it), or creates it (mode 0600, 32 random hex digits).
 Result<std::string> load_or_create_token(const std::filesystem::path& path);
 
 class ControlServer {

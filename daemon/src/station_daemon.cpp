@@ -297,7 +297,7 @@ Status run_daemon(const DaemonOptions& options) {
     if (!token.is_ok()) return token.status();
     server = std::make_unique<ControlServer>(control, config.data_dir, *token);
     WOOD3D_RETURN_IF_ERROR(server->start(config.listen, config.port));
-    const std::string url = "http://" + config.listen + ":" + std::to_string(server->port());
+    const std::string url = control_url(config.listen, server->port());
     WOOD3D_RETURN_IF_ERROR(write_file_atomically(
         config.data_dir / "control.json",
         ordered_json{{"url", url}, {"token_file", fs::absolute(token_file).string()}, {"pid", ::getpid()}}.dump(2) + "\n"));

@@ -58,6 +58,65 @@ curl -s -o /dev/null -H "Range: bytes=abc" "$url/%FF%FE" || true
 curl -s -o /dev/null -H "Range: bytes=abc" -H "Authorization: Bearer $token" "$url/v1/sessions/$id/files/%FF" || true
 kill -0 "$pid" 2>/dev/null || fail "the daemon died on a malformed request"
 ctl status >/dev/null || fail "status after a malformed request"
+# Exposure: only regular files inside the session are served. Symlinks out of
+# it (a file, a session id), devices, directories and FIFOs are refused at once.
+sess="$data/sessions/$id"
+ln -s /etc/passwd "$sess/x"
+ln -s / "$data/sessions/evil"
+ln -s /dev/zero "$sess/zero"
+mkfifo "$sess/fifo"
+get() { curl -s -m 5 -o "$work/e.json" -w '%{http_code}' -H "Authorization: Bearer $token" "$url/v1/sessions/$1"; }
+for path in "$id/files/x" "evil/files/etc/passwd" "$id/files/zero" "$id/files/sections" "$id/files/fifo"; do
+  code=$(get "$path")
+  [ "$code" = 403 ] || [ "$code" = 404 ] || fail "$path: served with $code"
+  grep -q "root:" "$work/e.json" && fail "$path: the password file leaked"
+  grep -q '"error"' "$work/e.json" || fail "$path: no JSON error: $(cat "$work/e.json")"
+done
+code=$(get "$id/files/fifo"); [ "$code" = 403 ] && grep -q "not served" "$work/e.json" || fail "fifo: $code $(cat "$work/e.json")"
+fifo_pids=()
+for _ in $(seq 12); do get "$id/files/fifo" >/dev/null & fifo_pids+=($!); done
+wait "${fifo_pids[@]}"
+t0=$(date +%s%N); ctl status >/dev/null || fail "status after FIFO requests"
+[ $(( ($(date +%s%N) - t0) / 1000000 )) -lt 2000 ] || fail "status slow after FIFO requests"
+rm -f "$sess/x" "$sess/zero" "$sess/fifo" "$data/sessions/evil"
+# Large files are streamed: a 300 MB file does not grow the daemon by its size.
+truncate -s 300M "$sess/big.bin"
+hwm() { awk '/VmHWM/ {print $2}' "/proc/$pid/status"; }
+before=$(hwm)
+curl -sf -H "Authorization: Bearer $token" "$url/v1/sessions/$id/files/big.bin" -o "$work/big.bin" || fail "fetch big.bin"
+[ "$(stat -c %s "$work/big.bin")" = 314572800 ] || fail "big.bin: $(stat -c %s "$work/big.bin") bytes"
+grew=$(( $(hwm) - before ))
+[ "$grew" -lt 65536 ] || fail "fetching 300 MB grew the daemon's peak by $grew kB"
+rm -f "$sess/big.bin" "$work/big.bin"
+# A body beyond the limit is refused without being buffered.
+head -c 1048576 /dev/zero | tr '\0' x >"$work/big.json"
+code=$(curl -s -o "$work/e.json" -w '%{http_code}' -X POST -H "Authorization: Bearer $token" --data-binary @"$work/big.json" "$url/v1/sessions")
+[ "$code" = 413 ] || fail "1 MB body: $code $(cat "$work/e.json")"
+# Slow clients (a header line every 3 s) are dropped and do not starve the workers.
+hostport=${url#http://}
+python3 - "${hostport%:*}" "${hostport##*:}" <<'PY' &
+import socket, sys, time
+socks = []
+for _ in range(40):
+    s = socket.create_connection((sys.argv[1], int(sys.argv[2])))
+    s.sendall(b"GET /v1/status HTTP/1.1\r\n")
+    socks.append(s)
+for i in range(3):
+    time.sleep(3)
+    for s in socks:
+        try: s.sendall(b"X-Slow-%d: 1\r\n" % i)
+        except OSError: pass
+PY
+slow=$!
+sleep 1
+for _ in 1 2 3; do
+  t0=$(date +%s%N)
+  curl -sf -m 10 -H "Authorization: Bearer $token" "$url/v1/status" >/dev/null || fail "status with slow clients connected"
+  ms=$(( ($(date +%s%N) - t0) / 1000000 ))
+  [ "$ms" -lt 3000 ] || fail "status took $ms ms with slow clients connected"
+  sleep 2
+done
+wait "$slow"
 # Finish: the session is closed with its outputs; sessions lists it.
 ctl finish | grep -q '"accepted": "finish"' || fail "finish"
 for _ in $(seq 100); do ctl status | grep -q '"state": "idle"' && break; sleep 0.2; done
@@ -68,4 +127,28 @@ kill -TERM "$pid"; wait "$pid"; rc=$?; pid=
 [ "$rc" = 0 ] || fail "SIGTERM exit $rc"
 out=$("$wood3d" ctl status --data-dir "$data" 2>&1) && fail "status with the daemon gone succeeded"
 grep -q "is wood3dd running" <<<"$out" || fail "daemon-gone message: $out"
+# A token file others can read is refused, naming the file and its mode.
+chmod 644 "$data/token"
+out=$("$wood3dd" --config "$work/c.toml" --data-dir "$data" 2>&1) && fail "a 0644 token file was used"
+grep -q "token file $data/token: mode 0644 lets group or others read it" <<<"$out" || fail "token mode message: $out"
+chmod 600 "$data/token"
+# IPv6: the URL has brackets and ctl reaches it; beyond loopback a warning is logged.
+sed -i 's/^listen = .*/listen = "::1"/' "$work/c.toml"
+rm -f "$data/control.json"
+"$wood3dd" --config "$work/c.toml" --data-dir "$data" >"$work/log" 2>&1 &
+pid=$!
+for _ in $(seq 50); do [ -f "$data/control.json" ] && break; sleep 0.1; done
+grep -q '"url": "http://\[::1\]:[0-9]*"' "$data/control.json" || fail "IPv6 URL: $(cat "$data/control.json")"
+ctl status | grep -q '"state": "idle"' || fail "ctl over IPv6"
+grep -qi "warn" "$work/log" && fail "a warning for loopback: $(cat "$work/log")"
+kill -TERM "$pid"; wait "$pid"; pid=
+sed -i 's/^listen = .*/listen = "::"/' "$work/c.toml"
+rm -f "$data/control.json"
+"$wood3dd" --config "$work/c.toml" --data-dir "$data" >"$work/log" 2>&1 &
+pid=$!
+for _ in $(seq 50); do [ -f "$data/control.json" ] && break; sleep 0.1; done
+grep -q '"url": "http://\[::\]:[0-9]*"' "$data/control.json" || fail "IPv6 any URL: $(cat "$data/control.json")"
+grep -q "beyond loopback" "$work/log" || fail "no warning when listening on ::: $(cat "$work/log")"
+ctl status | grep -q '"state": "idle"' || fail "ctl to ::"
+kill -TERM "$pid"; wait "$pid"; pid=
 echo "control_api: all checks passed"

@@ -4,6 +4,7 @@
 
 #include <limits>
 #include <set>
+#include <tuple>
 #include <sstream>
 
 #include <toml++/toml.h>
@@ -50,6 +51,9 @@ class TableReader {
       for (const toml::node& e : *a) {
         const auto v = e.value_exact<std::int64_t>();
         if (!v) return fail(key, *node, "expected a list of integers");
+        // Section indices: never wrapped into another section's.
+        if (*v < 0 || *v > std::numeric_limits<int>::max())
+          return fail(key, *node, "expected section indices from 0 to 2147483647");
         out->push_back(static_cast<int>(*v));
       }
     }
@@ -95,6 +99,11 @@ class TableReader {
 };
 
 std::chrono::milliseconds msec(std::int64_t v) { return std::chrono::milliseconds(v); }
+
+// Ranges of the integers that size or index something.
+constexpr int kMaxGpioLine = 65535;
+constexpr int kMaxPresses = 1000000;                      // a block of 15 mm at 15 µm is 1000
+constexpr std::int64_t kMaxScriptMs = 365LL * 86400000;  // a year of presses
 
 }  // namespace
 
@@ -155,7 +164,8 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
     camera.bad("capture_timeout_ms", std::to_string(capture_timeout_ms), "must be between 1 and 3600000 (an hour)");
   if (c.session.verify_attempts < 1 || c.session.verify_attempts > 100)
     camera.bad("verify_attempts", std::to_string(c.session.verify_attempts), "must be between 1 and 100");
-  if (c.session.cycle.capture_attempts < 1) camera.bad("capture_attempts", std::to_string(c.session.cycle.capture_attempts), "must be at least 1");
+  if (c.session.cycle.capture_attempts < 1 || c.session.cycle.capture_attempts > 100)
+    camera.bad("capture_attempts", std::to_string(c.session.cycle.capture_attempts), "must be between 1 and 100");
   camera.reject_unknown();
   if (error.is_ok()) {
     const Status v = hal::validate(s);
@@ -171,6 +181,11 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   gpio.get("pedal_active_low", &c.pedal.active_low);
   gpio.get("pedal_bias", &c.pedal_bias);
   gpio.get("microtome_active_low", &c.microtome_active_low);
+  for (auto [key, v, least] : {std::tuple{"pedal_line", c.pedal_line, 0}, {"microtome_line", c.microtome_line, 0},
+                               {"step_complete_line", c.step_complete_line, -1}})
+    if (v < least || v > kMaxGpioLine)
+      gpio.bad(key, std::to_string(v), "expected a line offset from " + std::to_string(least) + " to " + std::to_string(kMaxGpioLine) +
+                                           (least < 0 ? " (-1: none)" : ""));
   if (c.pedal_bias != "as-is" && c.pedal_bias != "disabled" && c.pedal_bias != "pull-up" && c.pedal_bias != "pull-down")
     gpio.bad("pedal_bias", "\"" + c.pedal_bias + "\"", "expected as-is, disabled, pull-up or pull-down");
   std::int64_t confirm = 20, hold_off = 50, max_hold = 5000, pulse = 20, settle = 600;
@@ -232,11 +247,19 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   script.get("bounce_max", &sc.bounce_max);
   script.get("bounce_window_ms", &sc.bounce_window_ms);
   script.get("exit_when_done", &sc.exit_when_done);
-  if (sc.presses < 0) script.bad("presses", std::to_string(sc.presses), "must not be negative");
+  if (sc.presses < 0 || sc.presses > kMaxPresses)
+    script.bad("presses", std::to_string(sc.presses), "must be between 0 and " + std::to_string(kMaxPresses));
   if (sc.interval_ms <= 0 || sc.interval_ms > 3600000)
     script.bad("interval_ms", std::to_string(sc.interval_ms), "must be between 1 and 3600000 (an hour)");
+  // The press times are planned up front: the whole script must fit in a year.
+  else if (sc.presses > 0 && static_cast<std::int64_t>(sc.presses) * sc.interval_ms > kMaxScriptMs)
+    script.bad("presses", std::to_string(sc.presses),
+               "times interval_ms = " + std::to_string(sc.interval_ms) + " is " +
+                   std::to_string(static_cast<std::int64_t>(sc.presses) * sc.interval_ms / 86400000) +
+                   " days of presses, more than the 365 allowed");
   if (sc.bounce_window_ms < 0 || sc.bounce_window_ms > 1000)
     script.bad("bounce_window_ms", std::to_string(sc.bounce_window_ms), "must be between 0 and 1000");
+  if (sc.bounce_max > 100) script.bad("bounce_max", std::to_string(sc.bounce_max), "must be at most 100");
   if (sc.bounce_min < 0 || sc.bounce_max < sc.bounce_min)
     script.bad("bounce_max", std::to_string(sc.bounce_max), "must be at least bounce_min, which must not be negative");
   script.reject_unknown();

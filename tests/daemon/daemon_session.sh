@@ -105,6 +105,16 @@ derive "$work/v4l2_dev.toml" 's/^backend = "sim" .*v4l2.*/backend = "v4l2"/' 's/
 expect_error "/dev/wood3d-no-video" "$work/v4l2_dev.toml"
 derive "$work/port.toml" 's/^port = 0$/port = 4294975029/'
 expect_error "control.port = 4294975029: out of range" "$work/port.toml"
+# Integers that size or index something are range-checked where they are
+# read, combinations before any session folder is made.
+derive "$work/presses.toml" 's/^presses = .*/presses = 2147483647/'
+expect_error "sim.session.presses = 2147483647: must be between 0 and 1000000" "$work/presses.toml"
+derive "$work/script.toml" 's/^presses = .*/presses = 300000/' 's/^interval_ms = .*/interval_ms = 3600000/'
+expect_error "sim.session.presses = 300000: times interval_ms = 3600000 is 12500 days of presses" "$work/script.toml"
+derive "$work/frozen.toml" 's/^frozen_sections = .*/frozen_sections = [4294967297]/'
+expect_error "sim.faults.frozen_sections = \[ 4294967297 \]: expected section indices" "$work/frozen.toml"
+derive "$work/pedal.toml" 's/^pedal_line = .*/pedal_line = -5/'
+expect_error "gpio.pedal_line = -5: expected a line offset from 0 to 65535" "$work/pedal.toml"
 printf '[camera\nwidth = 3\n' >"$work/syntax.toml"
 expect_error "syntax.toml:1" "$work/syntax.toml"
 expect_error "No such file" "$work/absent.toml"

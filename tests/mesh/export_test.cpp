@@ -18,6 +18,7 @@
 
 #include "mesh_fixtures.h"
 #include "wood3d/base/file_util.h"
+#include "wood3d/base/file_util.h"
 #include "wood3d/mesh/export.h"
 #include "wood3d/mesh/inp_reader.h"
 
@@ -437,6 +438,51 @@ TEST_F(ExportTest, InpEquationsReadBackWithTheirWeights) {
       EXPECT_NEAR(-terms[t].coefficient / terms[0].coefficient, tie.independents[t - 1].second, 1e-12);
     }
   }
+}
+
+}  // namespace
+}  // namespace wood3d::mesh
+
+namespace wood3d::mesh {
+namespace {
+
+void write_text(const std::filesystem::path& p, const std::string& text) { ASSERT_TRUE(write_file_atomically(p, text).is_ok()); }
+
+const char* kOneHex =
+    "*NODE\n1, 0, 0, 0\n2, 1, 0, 0\n3, 1, 1, 0\n4, 0, 1, 0\n5, 0, 0, 1\n6, 1, 0, 1\n7, 1, 1, 1\n8, 0, 1, 1\n"
+    "*ELEMENT, TYPE=C3D8, ELSET=WALL\n1, 1, 2, 3, 4, 5, 6, 7, 8\n";
+
+// Sizes stated in a deck are checked before anything is allocated for them,
+// and the error names the line.
+TEST_F(ExportTest, InpHugeEquationTermCountIsRefusedNamingTheLine) {
+  write_text(dir_ / "eq.inp", std::string(kOneHex) + "*EQUATION\n1431655766\n1, 1, 1.0, 2, 1, -1.0\n");
+  const auto r = read_inp(dir_ / "eq.inp");
+  ASSERT_FALSE(r.is_ok());
+  EXPECT_EQ(r.status().code(), ErrorCode::kCorrupt);
+  EXPECT_NE(r.status().message().find("eq.inp:13: *EQUATION: 1431655766 terms, expected 1 to 1000"), std::string::npos)
+      << r.status().message();
+}
+
+TEST_F(ExportTest, InpHugeGenerateRangeIsRefusedWithoutExpandingIt) {
+  write_text(dir_ / "gen.inp", std::string(kOneHex) + "*ELSET, ELSET=LUMEN, GENERATE\n1, 1000000000\n");
+  const auto r = read_inp(dir_ / "gen.inp");
+  ASSERT_FALSE(r.is_ok());
+  EXPECT_NE(r.status().message().find("GENERATE 1, 1000000000 names 1000000000 elements, the mesh has 1"), std::string::npos)
+      << r.status().message();
+  write_text(dir_ / "gen2.inp", std::string(kOneHex) + "*ELSET, ELSET=LUMEN, GENERATE\n1, 9223372036854775807, 4611686018427387904\n");
+  const auto wrap = read_inp(dir_ / "gen2.inp");
+  EXPECT_FALSE(wrap.is_ok());
+  // A valid range still marks the lumen.
+  write_text(dir_ / "gen3.inp", std::string(kOneHex) + "*ELSET, ELSET=LUMEN, GENERATE\n1, 1, 1\n");
+  const auto ok = read_inp(dir_ / "gen3.inp");
+  ASSERT_TRUE(ok.is_ok()) << ok.status().to_string();
+  EXPECT_EQ(ok->mesh.materials[0], Material::kLumen);
+}
+
+TEST_F(ExportTest, InpFromADeviceIsRefused) {
+  const auto r = read_inp("/dev/zero");
+  ASSERT_FALSE(r.is_ok());
+  EXPECT_NE(r.status().message().find("/dev/zero: a character device"), std::string::npos) << r.status().message();
 }
 
 }  // namespace

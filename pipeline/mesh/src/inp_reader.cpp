@@ -7,6 +7,8 @@
 #include <fstream>
 #include <unordered_map>
 
+#include "wood3d/base/file_util.h"
+
 namespace wood3d::mesh {
 
 namespace {
@@ -55,9 +57,30 @@ bool parse_number(const std::string& s, T& out) {
   return r.ec == std::errc() && r.ptr == s.data() + s.size();
 }
 
+// A *ELSET, GENERATE line: first, last[, step] element ids, kept as a range
+// (expanding "1, 1000000000" would allocate before anything is checked).
+struct IdRange {
+  std::int64_t first = 0, last = 0, step = 1;
+  std::uint64_t count() const { return static_cast<std::uint64_t>(last - first) / static_cast<std::uint64_t>(step) + 1; }
+};
+
+std::string parse_generate(const std::vector<std::int64_t>& v, std::vector<IdRange>& ranges) {
+  if (v.size() < 2 || v.size() > 3) return "*ELSET, GENERATE needs first, last[, step]";
+  const IdRange r{v[0], v[1], v.size() > 2 ? v[2] : 1};
+  if (r.step <= 0) return "*ELSET, GENERATE: step must be positive";
+  if (r.first < 1 || r.last < r.first) return "*ELSET, GENERATE: expected 1 <= first <= last";
+  ranges.push_back(r);
+  return {};
+}
+
+// Octree ties have at most 5 terms; anything near this is not a wood3d deck.
+constexpr int kMaxEquationTerms = 1000;
+
 }  // namespace
 
 Result<InpContents> read_inp(const std::filesystem::path& path) {
+  // A device or FIFO (/dev/zero) is refused before a line of it is read.
+  if (Result<OpenedFile> f = open_regular_file(path); !f.is_ok()) return f.status();
   std::ifstream in(path);
   if (!in) return not_found(path.string() + ": cannot open the mesh");
   InpContents c;
@@ -66,6 +89,7 @@ Result<InpContents> read_inp(const std::filesystem::path& path) {
   enum class Block { kNone, kNode, kElement, kEquation, kLumenSet } block = Block::kNone;
   bool generate = false;
   std::vector<std::int64_t> lumen_ids;  // from *ELSET, ELSET=LUMEN (applied at the end)
+  std::vector<IdRange> lumen_ranges;    // from *ELSET, ELSET=LUMEN, GENERATE
   int per_element = 0;
   bool have_type = false;
   Material material = Material::kWall;
@@ -148,28 +172,27 @@ Result<InpContents> read_inp(const std::filesystem::path& path) {
         v.push_back(n);
       }
       if (generate) {
-        if (v.size() < 2) return error("*ELSET, GENERATE needs first, last[, step]");
-        const std::int64_t step = v.size() > 2 ? v[2] : 1;
-        if (step <= 0) return error("*ELSET, GENERATE: step must be positive");
-        for (std::int64_t id = v[0]; id <= v[1]; id += step) lumen_ids.push_back(id);
+        if (const std::string e = parse_generate(v, lumen_ranges); !e.empty()) return error(e);
       } else {
         lumen_ids.insert(lumen_ids.end(), v.begin(), v.end());
       }
     } else if (block == Block::kEquation) {
       if (equation_terms < 0) {
         if (f.size() != 1 || !parse_number(f[0], equation_terms)) return error("*EQUATION: expected the number of terms");
+        if (equation_terms < 1 || equation_terms > kMaxEquationTerms)
+          return error("*EQUATION: " + f[0] + " terms, expected 1 to " + std::to_string(kMaxEquationTerms));
         continue;
       }
       // Terms come three fields each (node, dof, coefficient), on this line
       // and continuation lines; the first is the dependent.
       InpEquation eq;
       std::vector<std::string> terms = f;
-      while (static_cast<int>(terms.size() / 3) < equation_terms && std::getline(in, line)) {
+      while (terms.size() < 3 * static_cast<std::size_t>(equation_terms) && std::getline(in, line)) {
         ++line_no;
         const auto more = fields(trim(line));
         terms.insert(terms.end(), more.begin(), more.end());
       }
-      if (static_cast<int>(terms.size()) != 3 * equation_terms) {
+      if (terms.size() != 3 * static_cast<std::size_t>(equation_terms)) {
         return error("*EQUATION: expected " + std::to_string(equation_terms) + " terms of node, dof, coefficient");
       }
       for (std::size_t t = 0; t < terms.size(); t += 3) {
@@ -189,6 +212,14 @@ Result<InpContents> read_inp(const std::filesystem::path& path) {
     }
   }
   if (!pending.empty()) return error("the last element is incomplete");
+  for (const IdRange& r : lumen_ranges) {
+    // Every id must name an element, so a range longer than the mesh cannot.
+    if (r.count() > c.mesh.element_count())
+      return Status(ErrorCode::kCorrupt, path.string() + ": *ELSET LUMEN, GENERATE " + std::to_string(r.first) + ", " +
+                                             std::to_string(r.last) + " names " + std::to_string(r.count()) +
+                                             " elements, the mesh has " + std::to_string(c.mesh.element_count()));
+    for (std::uint64_t k = 0; k < r.count(); ++k) lumen_ids.push_back(r.first + static_cast<std::int64_t>(k) * r.step);
+  }
   for (std::int64_t id : lumen_ids) {
     const auto it = element_index.find(id);
     if (it == element_index.end()) return Status(ErrorCode::kCorrupt, path.string() + ": *ELSET LUMEN names undefined element " + std::to_string(id));

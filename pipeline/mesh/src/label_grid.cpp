@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 namespace wood3d::mesh {
@@ -13,6 +14,13 @@ Status check_voxel_size(const VoxelSize& size) {
     if (!std::isfinite(value) || value <= 0.0) {
       return invalid_argument(std::string("spacing ") + axis + " = " + std::to_string(value) +
                               " µm: every voxel spacing must be a positive number");
+    }
+    // Beyond these the mesh's coordinates (in mm) lose their precision or
+    // overflow in TetGen's predicates.
+    if (value < kMinVoxelUm || value > kMaxVoxelUm) {
+      char shown[32];
+      std::snprintf(shown, sizeof shown, "%g", value);
+      return invalid_argument(std::string("spacing ") + axis + " = " + shown + " µm: expected 1e-6 µm to 1e6 µm (1 m)");
     }
   }
   return Status::ok();

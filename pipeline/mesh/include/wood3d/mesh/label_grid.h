@@ -20,7 +20,10 @@ struct VoxelSize {
 };
 
 // Checks a voxel size before anything is meshed with it: every spacing
-// positive and finite ("spacing z = 0 µm" must not become a flat mesh).
+// positive, finite ("spacing z = 0 µm" must not become a flat mesh) and
+// between kMinVoxelUm and kMaxVoxelUm.
+inline constexpr double kMinVoxelUm = 1e-6;
+inline constexpr double kMaxVoxelUm = 1e6;
 Status check_voxel_size(const VoxelSize& size);
 
 struct LabelGrid {

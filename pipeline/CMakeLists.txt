@@ -12,11 +12,14 @@ add_library(wood3d_pipeline
   src/section_pipeline.cpp
   src/volume.cpp
   src/nrrd.cpp
+  src/nrrd_reader.cpp
 )
 target_include_directories(wood3d_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+find_package(ZLIB REQUIRED)
+find_package(BZip2 REQUIRED)
 target_link_libraries(wood3d_pipeline
   PUBLIC wood3d_base opencv_core
-  PRIVATE opencv_imgproc opencv_imgcodecs wood3d_warnings)
+  PRIVATE opencv_imgproc opencv_imgcodecs ZLIB::ZLIB BZip2::BZip2 wood3d_warnings)
 
 # The per-pixel loops of the colour, anomaly, lumen and refinement stages
 # dominate a section's processing time (docs/pipeline.md): -O3 for them, as

@@ -18,7 +18,7 @@ packages=(
   libsystemd-dev           # sd_notify for the daemon
   systemd                  # systemd-analyze verifies the unit file in the tests
   libgtest-dev libbenchmark-dev
-  libcli11-dev nlohmann-json3-dev libtomlplusplus-dev zlib1g-dev libcpp-httplib-dev curl
+  libcli11-dev nlohmann-json3-dev libtomlplusplus-dev zlib1g-dev libbz2-dev libcpp-httplib-dev curl
   calculix-ccx             # the solver that checks every mesh (ccx)
   python3-meshio gmsh      # independent readers of the mesh exports, in the tests
 )

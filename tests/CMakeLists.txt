@@ -84,14 +84,17 @@ wood3d_test(cli_tests
     cli/process_command_test.cpp
   LIBS wood3d_cli opencv_imgcodecs opencv_imgproc)
 
+find_package(ZLIB REQUIRED)
+find_package(BZip2 REQUIRED)
 wood3d_test(pipeline_tests
   SOURCES
     pipeline/volume_nrrd_test.cpp
+    pipeline/nrrd_reader_test.cpp
     pipeline/threshold_test.cpp
     pipeline/registration_test.cpp
     pipeline/section_pipeline_test.cpp
     pipeline/anomalies_test.cpp
-  LIBS wood3d_pipeline wood3d_sim opencv_imgproc)
+  LIBS wood3d_pipeline wood3d_sim opencv_imgproc ZLIB::ZLIB BZip2::BZip2)
 
 # The meshers themselves (the exporters have their own binary).
 wood3d_test(mesher_tests
@@ -127,6 +130,11 @@ add_test(NAME mesh.mechanics
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/mesh_mechanics.sh $<TARGET_FILE:wood3d>
           ${CMAKE_CURRENT_SOURCE_DIR}/mesh/check_mechanics.py)
 set_tests_properties(mesh.mechanics PROPERTIES TIMEOUT 1800)
+
+# `wood3d mesh` / `analyze` on other tools' files and on hostile ones.
+add_test(NAME mesh.inputs
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/mesh_inputs.sh $<TARGET_FILE:wood3d>)
+set_tests_properties(mesh.inputs PROPERTIES TIMEOUT 120)
 
 # `wood3d mesh --smooth` on a phantom: the quality report holds the limit.
 add_test(NAME mesh.smoothing

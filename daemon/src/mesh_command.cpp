@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "wood3d/base/file_util.h"
+#include "wood3d/base/log.h"
 #include "wood3d/daemon/process_command.h"
 #include "wood3d/mesh/components.h"
 #include "wood3d/mesh/export.h"
@@ -82,6 +83,19 @@ std::string fmt(double v) {
   return b;
 }
 
+// The numbers that bound time and memory: NaN, negative or absurd values are
+// refused before the volume is read.
+Status check_limits(const MeshOptions& o) {
+  if (!std::isfinite(o.max_memory_gib) || o.max_memory_gib < 0 || o.max_memory_gib > 1e6)
+    return invalid_argument("--max-memory " + fmt(o.max_memory_gib) + ": expected GiB from 0 (3/4 of available) to 1e6");
+  if (!std::isfinite(o.max_edge_um) || o.max_edge_um < 0)
+    return invalid_argument("--max-edge " + fmt(o.max_edge_um) + ": expected a length in um, or 0 for no bound");
+  if (o.max_edge_um > 0 && o.type != "tet") return invalid_argument("--max-edge: only for --type tet");
+  for (long long v : o.wall_labels)
+    if (v < -32768 || v > 65535) return invalid_argument("--label " + std::to_string(v) + ": expected values from -32768 to 65535");
+  return Status::ok();
+}
+
 }  // namespace
 
 Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
@@ -90,6 +104,7 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
   if (o.type != "hex" && o.type != "tet" && o.type != "octree") {
     return invalid_argument("--type '" + o.type + "': expected hex, tet or octree");
   }
+  WOOD3D_RETURN_IF_ERROR(check_limits(o));
   std::string format_name = o.format;
   if (format_name.empty()) {
     format_name = o.output.extension().string();
@@ -120,8 +135,19 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
   if (fs::exists(o.output) && !o.force) return failed_precondition(o.output.string() + " exists: use --force to replace it");
 
   // ---- the volume ----------------------------------------------------------
-  auto volume = pipeline::read_nrrd(o.volume);
+  // The volume itself counts against the limit: its sizes are checked
+  // before it is read.
+  const double limit = o.max_memory_gib > 0 ? o.max_memory_gib * double(1ull << 30) : 0.75 * available_memory_bytes();
+  pipeline::NrrdInfo info;
+  auto volume = pipeline::read_nrrd(o.volume, {static_cast<std::uint64_t>(limit), o.wall_labels}, &info);
   if (!volume.is_ok()) return volume.status();
+  if (o.wall_labels.empty() && info.distinct_values > 2) {
+    std::string shown;
+    for (long long x : info.values) shown += (shown.empty() ? "" : ", ") + std::to_string(x);
+    log_warning("mesh", o.volume.string() + ": " + std::to_string(info.distinct_values) + " distinct values (" + shown +
+                            (info.distinct_values > info.values.size() ? ", ..." : "") +
+                            "); every nonzero one is meshed as wall: say which are with --label");
+  }
   const pipeline::Volume& v = *volume;
   Region region{0, 0, v.width(), v.height()};
   if (!o.roi.empty()) {
@@ -154,6 +180,10 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
   const int subdivide = o.subdivide > 0 ? o.subdivide : std::max(1, static_cast<int>(std::lround(fine.z_um / binned_x)));
   const int n = o.refine;
   const mesh::VoxelSize voxel{fine.x_um * o.bin / n, fine.y_um * o.bin / n, fine.z_um / subdivide / n};
+  const double smallest = std::min({voxel.x_um, voxel.y_um, voxel.z_um});
+  if (o.max_edge_um > 0 && o.max_edge_um < 0.25 * smallest)
+    return invalid_argument("--max-edge " + fmt(o.max_edge_um) + ": expected at least a quarter of the smallest voxel edge (" +
+                            fmt(0.25 * smallest) + " um), or 0 for no bound");
   const int bx = (region.w + o.bin - 1) / o.bin * n, by = (region.h + o.bin - 1) / o.bin * n;
   const int bz = v.depth() * subdivide * n;
 
@@ -173,7 +203,6 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
     // the grid is binned (below).
     est_bytes = 3.0 * bx * static_cast<double>(by) * bz;
   }
-  const double limit = o.max_memory_gib > 0 ? o.max_memory_gib * double(1ull << 30) : 0.75 * available_memory_bytes();
   auto too_large = [&](double bytes, const std::string& what) {
     return Status(ErrorCode::kUnavailable,
                   "the " + o.type + " mesh of " + std::to_string(bx) + " x " + std::to_string(by) + " x " + std::to_string(bz) +
@@ -293,7 +322,11 @@ Status run_mesh(const MeshOptions& o, MeshSummary* summary) {
       // (bench_mesh on spruce: docs/meshes.md); the mesh we keep is less.
       const double faces = static_cast<double>(mesh::boundary_face_count(grid));
       // The lumen (--lumen) fills the cells with about as many again.
-      const double tet_bytes = faces * 5.5 * (o.max_edge_um > 0 ? 2.0 : 1.0) * (o.lumen ? 2.0 : 1.0) * 600.0 + est_bytes;
+      // --max-edge fills the solid with tetrahedra no larger than a regular
+      // one of that edge (a^3 / (6 sqrt 2)): refused here, not in TetGen.
+      const double solid_um3 = static_cast<double>(solid) * fine.x_um * fine.y_um * fine.z_um * (o.lumen ? 1.0 / fraction : 1.0);
+      const double edge_tets = o.max_edge_um > 0 ? solid_um3 / (std::pow(o.max_edge_um, 3) / (6.0 * std::sqrt(2.0))) : 0.0;
+      const double tet_bytes = std::max(faces * 5.5 * (o.max_edge_um > 0 ? 2.0 : 1.0), edge_tets) * (o.lumen ? 2.0 : 1.0) * 600.0 + est_bytes;
       if (tet_bytes > limit) return too_large(tet_bytes, fmt(faces) + " boundary faces");
       mesh::TetOptions to;
       to.quadratic = o.quadratic;

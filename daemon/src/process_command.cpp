@@ -2,6 +2,7 @@
 #include "wood3d/daemon/process_command.h"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -20,6 +21,33 @@
 
 namespace wood3d::cli {
 namespace {
+
+// The registration's pyramid and the thresholds' windows need this much image.
+constexpr int kMinSide = 32;
+
+// One section to read: a file, or one page of a multi-page TIFF ("stack.tif[3]").
+struct SectionInput {
+  std::filesystem::path path;
+  int page = 0;
+  std::string name;
+};
+
+// Each listed file is a section; a multi-page TIFF (a Fiji stack) is one per
+// page, in page order. A TIFF whose pages cannot be counted stays one entry:
+// reading it reports why.
+std::vector<SectionInput> expand_pages(const std::vector<std::filesystem::path>& files) {
+  std::vector<SectionInput> out;
+  for (const std::filesystem::path& f : files) {
+    std::string ext = f.extension().string();
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    const Result<std::vector<pipeline::ImageSize>> pages =
+        ext == ".tif" || ext == ".tiff" ? pipeline::read_image_sizes(f) : Result<std::vector<pipeline::ImageSize>>(std::vector<pipeline::ImageSize>(1));
+    const int n = pages.is_ok() ? static_cast<int>(pages->size()) : 1;
+    for (int p = 0; p < n; ++p)
+      out.push_back({f, p, f.filename().string() + (n > 1 ? "[" + std::to_string(p) + "]" : std::string())});
+  }
+  return out;
+}
 
 namespace fs = std::filesystem;
 
@@ -220,7 +248,7 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
   WOOD3D_RETURN_IF_ERROR(validate(o));
   Result<std::vector<fs::path>> listed = list_section_images(o.input);
   if (!listed.is_ok()) return listed.status().with_context("--input");
-  const std::vector<fs::path>& files = *listed;
+  const std::vector<SectionInput> files = expand_pages(*listed);
   WOOD3D_RETURN_IF_ERROR(check_separate(o.input, o.output));
   Result<StagedDirectory> staged = StagedDirectory::create(o.output, o.force);
   if (!staged.is_ok()) return staged.status().with_context("--output");
@@ -251,12 +279,16 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
   std::string first_file;
   cv::Rect roi;
   HeldSection held;
-  for (const fs::path& path : files) {
+  for (const SectionInput& input : files) {
     if (interrupts.interrupted()) return cancelled(o.output);
-    const std::string file = path.filename().string();
+    const fs::path& path = input.path;
+    const std::string& file = input.name;
     const hal::Nanos t0 = clock.now();
-    Result<ImageU8> image = pipeline::read_image(path, 3);
+    Result<ImageU8> image = pipeline::read_image(path, 3, o.max_pixels, input.page);
     Status bad = image.is_ok() ? Status::ok() : image.status();
+    if (image.is_ok() && (image->width < kMinSide || image->height < kMinSide))
+      bad = invalid_argument(path.string() + ": image is " + std::to_string(image->width) + "x" + std::to_string(image->height) +
+                             ", sections must be at least " + std::to_string(kMinSide) + "x" + std::to_string(kMinSide) + " pixels");
     if (image.is_ok() && size && (image->width != size->width || image->height != size->height))
       bad = invalid_argument(path.string() + ": image is " + std::to_string(image->width) + "x" +
                              std::to_string(image->height) + ", but the first section (" + first_file + ") is " +

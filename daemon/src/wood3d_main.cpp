@@ -58,6 +58,10 @@ int main(int argc, char** argv) {
   process->add_option("--output", proc.output, "Output directory (created; must not exist unless --force)")->required();
   process->add_flag("--force", proc.force, "Replace an existing output directory");
   process->add_flag("--skip-bad", proc.skip_bad, "Skip unreadable images and size mismatches (listed in report.json)");
+  process->add_option("--max-pixels", proc.max_pixels,
+                      "Largest image accepted, in pixels, decided from its header before decoding")
+      ->capture_default_str()
+      ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 40));
   process->add_option("--colour", colour, "stain | grey: stain density (default) or the plain grey conversion")
       ->capture_default_str();
   process->add_option("--input-gamma", proc.pipeline.input_gamma,
@@ -122,6 +126,8 @@ int main(int argc, char** argv) {
                        "hex --smooth: moves that would bring an element's scaled Jacobian below this are cut back")
       ->capture_default_str();
   mesh_cmd->add_option("--max-memory", mesh.max_memory_gib, "GiB; refuse meshes estimated above (0: 3/4 of available)");
+  mesh_cmd->add_option("--label", mesh.wall_labels, "V[,V...]: the stored values that are wall (default: every nonzero value)")
+      ->delimiter(',');
   mesh_cmd->add_flag("--force", mesh.force, "Replace an existing output file");
 
   wood3d::cli::AnalyzeOptions analyze;

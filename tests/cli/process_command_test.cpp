@@ -479,6 +479,77 @@ TEST_F(Process, SixteenBitGreyTiffsAreSectionsToo) {
   EXPECT_EQ(reg->at(100, 100, 0), reg->at(100, 100, 1)) << "grey input becomes three equal channels";
 }
 
+// A small PNG may declare a huge image: refused from its header, before it
+// is decoded, and skipped by --skip-bad like any other bad file.
+TEST_F(Process, AnImageDeclaringMorePixelsThanAllowedIsRefusedBeforeDecoding) {
+  const fs::path in = copy_of_session("huge");
+  Result<std::string> png = read_file(in / "0003.png");
+  ASSERT_TRUE(png.is_ok());
+  std::string bytes = *png;
+  const unsigned char size[8] = {0, 0, 0x4e, 0x20, 0, 0, 0x4e, 0x20};  // 20000 x 20000 in IHDR
+  for (int i = 0; i < 8; ++i) bytes[static_cast<std::size_t>(16 + i)] = static_cast<char>(size[i]);
+  ASSERT_TRUE(write_file_atomically(in / "0003.png", bytes).is_ok());
+  ProcessOptions o = options(in, "out-huge");
+  Status s = run_process(o);
+  EXPECT_EQ(s.code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("0003.png: the header declares 20000x20000 pixels, more than the 100000000 allowed (--max-pixels)"),
+            std::string::npos)
+      << s.message();
+  o.skip_bad = true;
+  ProcessSummary summary;
+  ASSERT_TRUE(run_process(o, &summary).is_ok());
+  ASSERT_EQ(summary.skipped.size(), 1u);
+  EXPECT_EQ(summary.skipped[0].file, "0003.png");
+  // The limit is the caller's: below the camera's own size every file is refused.
+  ProcessOptions small = options(copy_of_session("huge-limit"), "out-huge-limit");
+  small.max_pixels = 1000;
+  s = run_process(small);
+  EXPECT_NE(s.message().find("more than the 1000 allowed"), std::string::npos) << s.message();
+}
+
+TEST_F(Process, ImagesTooSmallToRegisterAreRefusedClearly) {
+  for (int side : {1, 8}) {
+    const fs::path in = scratch("tiny" + std::to_string(side));
+    fs::create_directories(in);
+    cleanup_.push_back(in);
+    for (int k = 0; k < 2; ++k)
+      ASSERT_TRUE(pipeline::write_png(in / ("000" + std::to_string(k) + ".png"), ImageU8(side, side, 3, 100)).is_ok());
+    ProcessOptions o = options(in, "out-tiny" + std::to_string(side));
+    const Status st = run_process(o);
+    EXPECT_EQ(st.code(), ErrorCode::kInvalidArgument);
+    const std::string want = "0000.png: image is " + std::to_string(side) + "x" + std::to_string(side) +
+                             ", sections must be at least 32x32 pixels";
+    EXPECT_NE(st.message().find(want), std::string::npos) << st.message();
+    EXPECT_EQ(st.message().find("OpenCV"), std::string::npos) << st.message();
+    EXPECT_FALSE(fs::exists(o.output));
+  }
+}
+
+// A Fiji stack saved as one multi-page TIFF: its pages are the sections, in
+// page order, and give the volume the separate files give.
+TEST_F(Process, AMultiPageTiffIsAStackOfSectionsInPageOrder) {
+  const fs::path in = scratch("multipage");
+  fs::create_directories(in);
+  cleanup_.push_back(in);
+  std::vector<cv::Mat> pages;
+  for (int k = 0; k < kSections; ++k) pages.push_back(cv::imread((*session_ / ("000" + std::to_string(k) + ".png")).string(), cv::IMREAD_COLOR));
+  ASSERT_TRUE(cv::imwritemulti((in / "stack.tif").string(), pages));
+  ProcessOptions o = options(in, "out-multipage");
+  ProcessSummary summary;
+  const Status s = run_process(o, &summary);
+  ASSERT_TRUE(s.is_ok()) << s.to_string();
+  EXPECT_EQ(summary.sections, kSections);
+  const json t = load(o.output / "transforms.json");
+  EXPECT_EQ(t["sections"][0]["file"], "stack.tif[0]");
+  EXPECT_EQ(t["sections"][5]["file"], "stack.tif[5]");
+  ProcessOptions files = options(copy_of_session("multipage-files"), "out-multipage-files");
+  ASSERT_TRUE(run_process(files).is_ok());
+  Result<pipeline::Volume> a = pipeline::read_nrrd(o.output / "volume.nrrd");
+  Result<pipeline::Volume> b = pipeline::read_nrrd(files.output / "volume.nrrd");
+  ASSERT_TRUE(a.is_ok() && b.is_ok());
+  EXPECT_EQ(a->labels(), b->labels()) << "the pages are the same sections as the files";
+}
+
 TEST(ProcessArguments, RoiSpacingAndLimitsAreChecked) {
   Result<pipeline::Roi> roi = parse_roi("10,20,300,200");
   ASSERT_TRUE(roi.is_ok());

@@ -194,10 +194,13 @@ TEST(Nrrd, BadFilesNameTheFileAndTheProblem) {
   const std::string eight(8, '\1');
   const std::vector<BadCase> cases = {
       {"magic", "P5\n2 2\n255\n" + eight, "not a NRRD file"},
+      {"magic9", "NRRD0009\n" + ok_fields + "\n" + eight, "magic NRRD0001 to NRRD0005"},
       {"gzip", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nspacings: 1 1 1\nencoding: gzip\n\n" + eight,
-       "field 'encoding': only raw is supported, got 'gzip'"},
-      {"type", "NRRD0004\ntype: int16\ndimension: 3\nsizes: 2 2 2\nspacings: 1 1 1\nencoding: raw\n\n" + eight,
-       "field 'type': only uint8 is supported, got 'int16'"},
+       "the gzip data is damaged"},
+      {"encoding", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nspacings: 1 1 1\nencoding: hex\n\n" + eight,
+       "field 'encoding': expected raw, gzip or bzip2"},
+      {"type", "NRRD0004\ntype: float\ndimension: 3\nsizes: 2 2 2\nspacings: 1 1 1\nencoding: raw\n\n" + eight,
+       "field 'type': expected a label type: uint8, int8, uint16 or int16, got 'float'"},
       {"dimension", "NRRD0004\ntype: uint8\ndimension: 2\nsizes: 2 2\nspacings: 1 1\nencoding: raw\n\n" + eight,
        "field 'dimension': only 3 is supported"},
       {"sizes", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 x 2\nspacings: 1 1 1\nencoding: raw\n\n" + eight,
@@ -206,8 +209,8 @@ TEST(Nrrd, BadFilesNameTheFileAndTheProblem) {
        "field 'sizes': expected 3 sizes"},
       {"nosizes", "NRRD0004\ntype: uint8\ndimension: 3\nspacings: 1 1 1\nencoding: raw\n\n" + eight,
        "field 'sizes'"},
-      {"truncated", "NRRD0004\n" + ok_fields + "\n" + eight.substr(0, 5), "data is truncated: 5 bytes after the header"},
-      {"trailing", "NRRD0004\n" + ok_fields + "\n" + eight + "xx", "10 bytes after the header"},
+      {"truncated", "NRRD0004\n" + ok_fields + "\n" + eight.substr(0, 5), "data is truncated: 5 bytes of data, but sizes 2 2 2 of uint8 need 8"},
+      {"trailing", "NRRD0004\n" + ok_fields + "\n" + eight + "xx", "10 bytes of data, but sizes 2 2 2 of uint8 need 8 (wrong sizes or trailing data)"},
       {"noblank", "NRRD0004\n" + ok_fields, "no empty line before the data"},
       {"nospacing", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n" + eight,
        "no voxel spacing"},
@@ -221,8 +224,8 @@ TEST(Nrrd, BadFilesNameTheFileAndTheProblem) {
        "encoding: raw\n\n" + eight,
        "got 'parsec'"},
       {"detached",
-       "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nspacings: 1 1 1\nencoding: raw\ndata file: v.raw\n\n",
-       "detached data is not supported"},
+       "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nspacings: 1 1 1\nencoding: raw\ndata file: LIST\n\n",
+       "lists and patterns of files are not read"},
       {"garbage", "NRRD0004\n" + ok_fields + "what is this\n\n" + eight, "'what is this' is neither a field"},
   };
   for (const BadCase& c : cases) {

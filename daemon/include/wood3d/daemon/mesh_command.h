@@ -13,6 +13,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "wood3d/base/status.h"
 
@@ -39,6 +40,7 @@ struct MeshOptions {
   int smooth = 0;                 // hex: Taubin boundary smoothing iterations (0: off); builds the whole mesh
   double smooth_min_jacobian = 0.2;  // hex --smooth: every element keeps at least this scaled Jacobian
   double max_memory_gib = 0.0;    // refuse meshes estimated above this; 0: 3/4 of available memory
+  std::vector<long long> wall_labels;  // stored values that are wall; empty: every nonzero value
   bool force = false;             // replace an existing output
   bool isolate_tetgen = true;
 };

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "wood3d/base/status.h"
+#include "wood3d/pipeline/image_io.h"
 #include "wood3d/pipeline/section_pipeline.h"
 
 namespace wood3d::cli {
@@ -29,6 +30,8 @@ struct ProcessOptions {
   std::filesystem::path output;
   bool force = false;      // replace an existing OUT
   bool skip_bad = false;   // skip unreadable files and size mismatches (recorded in the report) instead of failing
+  // Images declaring more pixels are refused (skipped with skip_bad) before they are decoded.
+  std::uint64_t max_pixels = pipeline::kDefaultMaxImagePixels;
   pipeline::PipelineConfig pipeline{};
   bool progress = false;   // a progress bar on stderr
   // Called after each section is written with (sections done, files listed).

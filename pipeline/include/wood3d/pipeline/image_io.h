@@ -26,8 +26,24 @@ Result<std::vector<std::uint8_t>> encode_png(const ImageU8& image);
 // Writes a PNG durably (temporary name, fsync, rename).
 Status write_png(const std::filesystem::path& path, const ImageU8& image);
 
+// The default most pixels an image may declare: 100 Mpx, five times the
+// largest camera sensor wood3d drives.
+inline constexpr std::uint64_t kDefaultMaxImagePixels = 100'000'000;
+
+// Width and height as the file's header states them, read without decoding:
+// one for PNG, JPEG and BMP, one per page for TIFF (a stack saved by Fiji or
+// ImageJ as one multi-page file). kCorrupt for another format or a damaged
+// header.
+struct ImageSize {
+  std::uint64_t width = 0, height = 0;
+};
+Result<std::vector<ImageSize>> read_image_sizes(const std::filesystem::path& path);
+
 // Reads PNG, TIFF, JPEG or BMP; 8 or 16 bit (16 is scaled to 8); grey or
-// colour. `channels` 3 -> RGB, 1 -> grey.
-Result<ImageU8> read_image(const std::filesystem::path& path, int channels);
+// colour. `channels` 3 -> RGB, 1 -> grey; `page` of a multi-page TIFF. An
+// image whose header declares more than `max_pixels` is refused
+// (kInvalidArgument) before it is decoded.
+Result<ImageU8> read_image(const std::filesystem::path& path, int channels, std::uint64_t max_pixels = kDefaultMaxImagePixels,
+                           int page = 0);
 
 }  // namespace wood3d::pipeline

@@ -74,7 +74,27 @@ struct NrrdProvenance {
 // Writes a raw-encoded NRRD 0004 (readable by 3D Slicer, ParaView, ITK):
 // type uint8, dimension 3, sizes x y z, spacings in µm ("space units"), durably.
 Status write_nrrd(const std::filesystem::path& path, const Volume& volume, const NrrdProvenance& provenance = {});
-// Reads what write_nrrd wrote (and other raw or gzip-free uint8 3-D NRRDs).
-Result<Volume> read_nrrd(const std::filesystem::path& path);
+struct NrrdReadOptions {
+  // The volume (a byte per voxel) may need no more; refused (kUnavailable)
+  // from the header's sizes, before anything is allocated.
+  std::uint64_t max_bytes = UINT64_MAX;
+  // The stored values that are wall (1); empty: every nonzero value.
+  std::vector<long long> wall_values;
+};
+
+// What the file held, for the caller's warnings and provenance.
+struct NrrdInfo {
+  std::string type, encoding;  // as the header names them
+  bool detached = false;       // the data was in a separate file (.nhdr)
+  std::vector<long long> values;      // the distinct stored values, ascending (the first 16)
+  std::uint64_t distinct_values = 0;  // how many there are
+};
+
+// Reads a 3-D label volume: what write_nrrd writes and what 3D Slicer, teem
+// and ITK write (raw, gzip or bzip2 data, attached or in a detached .nhdr's
+// data file; uint8, int8, uint16 or int16 of either endianness; spacing from
+// `space directions` or `spacings`, in any length unit). Errors name the file
+// and the field.
+Result<Volume> read_nrrd(const std::filesystem::path& path, const NrrdReadOptions& options = {}, NrrdInfo* info = nullptr);
 
 }  // namespace wood3d::pipeline

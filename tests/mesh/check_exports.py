@@ -4,7 +4,8 @@
 the writers, and compares them with NAME.expected.json (written by
 mesh_export_tool from the in-memory mesh):
 
-  .inp  meshio (one *NODE block) or the small reader below (several), and
+  .inp  meshio (every .inp has one *NODE block, streamed or not), the small
+        reader below, and
         ccx: a uniaxial compression with nu = 0 whose reaction force is
         E * strain * area exactly for any conforming or correctly tied mesh
   .msh  meshio, and gmsh itself (-check, and its own conversion to VTK)
@@ -133,12 +134,32 @@ def read_inp_elements(path):
     return elements
 
 
+def generate_runs(path):
+    """Data lines of each *ELSET, ..., GENERATE block: meshio 5.0 reads one."""
+    runs, current = {}, None
+    with open(path) as f:
+        for line in f:
+            if line.startswith("**"):
+                continue
+            if line.startswith("*"):
+                m = re.match(r"\*ELSET,\s*ELSET=(\w+),\s*GENERATE", line.upper())
+                current = m.group(1) if m else None
+                continue
+            if current and line.strip():
+                runs[current] = runs.get(current, 0) + 1
+    return runs
+
+
 def check_inp_meshio(path, exp, label):
     m = meshio.read(path, file_format="abaqus")
     blocks = [(b.type, b.data) for b in m.cells]
-    per = {}
+    # A material in several runs (a streamed mesh alternating by layer) is
+    # several *ELSET keywords, of which meshio keeps the last; nodes,
+    # elements and volume it reads whole.
+    runs = generate_runs(path)
+    per = None if max(runs.get("WALL", 1), runs.get("LUMEN", 1)) > 1 else {}
     for name, mat in (("WALL", 1), ("LUMEN", 2)):
-        for b, idx in zip(m.cells, m.cell_sets.get(name, [])):
+        for b, idx in zip(m.cells, m.cell_sets.get(name, []) if per is not None else []):
             per[mat] = per.get(mat, 0.0) + float(volumes(m.points, b.type, b.data[idx]).sum())
     check_mesh(label, m.points, blocks, exp, per)
 
@@ -429,8 +450,9 @@ def main():
         inp = base + ".inp"
         with open(inp) as f:
             node_blocks = sum(1 for line in f if line.startswith("*NODE"))
-        if node_blocks == 1:
-            check_inp_meshio(inp, exp, name + ".inp (meshio)")
+        # One *NODE block, streamed or not: meshio (and PyVista) read no other.
+        check(node_blocks == 1, f"{name}.inp: {node_blocks} *NODE blocks (meshio keeps only the last)")
+        check_inp_meshio(inp, exp, name + ".inp (meshio)")
         check_inp_own(inp, exp, name + ".inp (own reader)")
         check_ccx(inp, exp, name + ".inp", ccx)
         if exp["ties"]:

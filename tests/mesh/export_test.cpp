@@ -331,7 +331,7 @@ Status stream_layers(MeshSink& sink, int layers, bool finish = true) {
   return finish ? sink.finish() : Status::ok();
 }
 
-TEST_F(ExportTest, StreamWritesBlocksAsTheyComeAndRangesAtTheEnd) {
+TEST_F(ExportTest, StreamWritesOneNodeBlockThenTheElementsAndRangesAtTheEnd) {
   auto sink = open_inp_stream(dir_ / "s.inp", {});
   ASSERT_TRUE(sink.is_ok()) << sink.status().to_string();
   ASSERT_TRUE(stream_layers(**sink, 3, false));
@@ -339,9 +339,12 @@ TEST_F(ExportTest, StreamWritesBlocksAsTheyComeAndRangesAtTheEnd) {
   ASSERT_TRUE((*sink)->finish());
   EXPECT_EQ(listing(), std::vector<std::string>{"s.inp"});
   const std::string text = read(dir_ / "s.inp");
-  EXPECT_EQ(count(text, "*NODE\n"), 3u);  // planes 0 and 1 arrive together
-  EXPECT_EQ(count(text, "*ELEMENT, TYPE=C3D8\n"), 3u);
+  // One *NODE block (meshio reads no other), the elements joined after it.
+  EXPECT_EQ(count(text, "*NODE\n"), 1u);
+  EXPECT_EQ(count(text, "*ELEMENT, TYPE=C3D8\n"), 1u);
+  EXPECT_LT(text.find("*NODE\n"), text.find("*ELEMENT"));
   EXPECT_EQ(inp_block(text, "*ELSET, ELSET=WALL, GENERATE"), (std::vector<std::string>{"1, 4, 1", "9, 12, 1"}));
+  EXPECT_EQ(count(text, "*ELSET, ELSET=WALL, GENERATE\n"), 2u) << "one keyword per run (meshio reads one line each)";
   EXPECT_EQ(inp_block(text, "*ELSET, ELSET=LUMEN, GENERATE"), std::vector<std::string>{"5, 8, 1"});
   EXPECT_EQ(inp_block(text, "*NSET, NSET=NALL, GENERATE"), std::vector<std::string>{"1, 36, 1"});
   // The same mesh through MeshBuilder and write_mesh gives the same elements.
@@ -360,7 +363,7 @@ TEST_F(ExportTest, AbandonedOrFailedStreamLeavesNoFile) {
     auto sink = open_inp_stream(dir_ / "a.inp", {});
     ASSERT_TRUE(sink.is_ok());
     ASSERT_TRUE(stream_layers(**sink, 2, false));
-    EXPECT_EQ(listing().size(), 1u);  // the temporary, under another name
+    EXPECT_EQ(listing().size(), 2u);  // the temporaries (the file and its elements), under other names
     EXPECT_FALSE(fs::exists(dir_ / "a.inp"));
   }
   EXPECT_TRUE(listing().empty());

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <vector>
 
 #include "export_internal.h"
 #include "wood3d/base/file_util.h"
@@ -178,13 +179,14 @@ fs::path dir_of(const fs::path& path) { return path.has_parent_path() ? path.par
 Result<StagedFile> StagedFile::create(const fs::path& path) {
   if (path.filename().empty()) return invalid_argument(path.string() + ": not a file name");
   fs::path temp = dir_of(path) / temp_name_for(path);
-  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  const int fd = ::open(temp.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (fd < 0) return errno_status("create", path, errno);
   return StagedFile(path, std::move(temp), fd);
 }
 
 StagedFile::StagedFile(StagedFile&& other) noexcept
-    : path_(std::move(other.path_)), temp_(std::move(other.temp_)), fd_(other.fd_), committed_(other.committed_) {
+    : path_(std::move(other.path_)), temp_(std::move(other.temp_)), fd_(other.fd_), committed_(other.committed_),
+      written_(other.written_), writeback_(other.writeback_) {
   other.fd_ = -1;
   other.committed_ = true;  // nothing left for the moved-from object to remove
 }
@@ -222,6 +224,19 @@ Status StagedFile::write(std::string_view bytes) {
     (void)::sync_file_range(fd_, static_cast<off_t>(writeback_), static_cast<off_t>(written_ - writeback_),
                             SYNC_FILE_RANGE_WRITE);
     writeback_ = written_;
+  }
+  return Status::ok();
+}
+
+Status StagedFile::copy_into(StagedFile& target) {
+  if (fd_ < 0) return failed_precondition(path_.string() + ": copy after the file was closed");
+  std::vector<char> piece(std::size_t{4} << 20);
+  for (std::uint64_t at = 0; at < written_;) {
+    const ssize_t n = ::pread(fd_, piece.data(), std::min<std::uint64_t>(piece.size(), written_ - at), static_cast<off_t>(at));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return errno_status("read back", path_, n < 0 ? errno : EIO);
+    WOOD3D_RETURN_IF_ERROR(target.write(std::string_view(piece.data(), static_cast<std::size_t>(n))));
+    at += static_cast<std::uint64_t>(n);
   }
   return Status::ok();
 }

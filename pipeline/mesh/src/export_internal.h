@@ -146,6 +146,9 @@ class StagedFile {
   ~StagedFile();
 
   Status write(std::string_view bytes);
+  // Appends everything written to this (uncommitted) file to `target`, in
+  // pieces: a side file of a stream joined to it at the end.
+  Status copy_into(StagedFile& target);
   Status commit();
   const std::filesystem::path& path() const { return path_; }
 

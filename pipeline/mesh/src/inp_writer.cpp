@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 // Abaqus / CalculiX .inp, flat (no parts or assemblies), written as a
-// stream: *NODE and *ELEMENT blocks as they arrive, ties as *EQUATION, and
-// at the end the node and element sets as id ranges (*NSET/*ELSET with
-// GENERATE), so memory is one output buffer plus one range per block.
+// stream with one *NODE block: nodes go to the file as they arrive, elements
+// and ties (*EQUATION) to a side file beside it, joined after the nodes at
+// the end, followed by the node and element sets as id ranges (*NSET/*ELSET
+// with GENERATE, one keyword per run of a material). Memory is two output buffers plus one range per block;
+// one *NODE block is what meshio (and so PyVista) can read.
 
 #include <optional>
 #include <vector>
@@ -32,9 +34,9 @@ struct Range {
 
 class InpStreamWriter final : public MeshSink {
  public:
-  InpStreamWriter(StagedFile file, const ExportOptions& options, const Orientation& orientation)
-      : file_(std::move(file)), incompatible_modes_(options.incompatible_modes), orientation_(orientation),
-        buf_(kFlushAt + (std::size_t{1} << 20)) {}
+  InpStreamWriter(StagedFile file, StagedFile side, const ExportOptions& options, const Orientation& orientation)
+      : file_(std::move(file)), side_(std::move(side)), incompatible_modes_(options.incompatible_modes),
+        orientation_(orientation), buf_(kFlushAt + (std::size_t{1} << 20)), side_buf_(kFlushAt + (std::size_t{1} << 20)) {}
 
   void write_heading(const Provenance& provenance) {
     buf_.put("*HEADING\nwood3d mesh; units: length mm, stress MPa, force N\n");
@@ -52,10 +54,7 @@ class InpStreamWriter final : public MeshSink {
   Status add_nodes(std::span<const Point3> points) override {
     if (Status s = usable(); !s) return s;
     if (points.empty()) return Status::ok();
-    if (block_ != Block::kNode) {
-      buf_.put("*NODE\n");
-      block_ = Block::kNode;
-    }
+    if (node_count_ == 0) buf_.put("*NODE\n");
     for (const Point3& p : points) {
       buf_.put_int(++node_count_);
       buf_.put(", ");
@@ -81,9 +80,9 @@ class InpStreamWriter final : public MeshSink {
       }
     }
     if (block_ != Block::kElement || type != block_type_) {
-      buf_.put("*ELEMENT, TYPE=");
-      buf_.put(inp_type(type, incompatible_modes_));
-      buf_.put('\n');
+      side_buf_.put("*ELEMENT, TYPE=");
+      side_buf_.put(inp_type(type, incompatible_modes_));
+      side_buf_.put('\n');
       block_ = Block::kElement;
       block_type_ = type;
     }
@@ -92,7 +91,7 @@ class InpStreamWriter final : public MeshSink {
     const std::size_t count = connectivity.size() / n;
     const std::size_t line_max = 21 + n * 22;  // an id and n ", id" of at most 20 digits, and the newline
     for (std::size_t e = 0; e < count; ++e, c += n) {
-      char* p = buf_.room(line_max);
+      char* p = side_buf_.room(line_max);
       p = std::to_chars(p, p + 20, ++element_count_).ptr;
       for (std::size_t k = 0; k < n; ++k) {
         *p++ = ',';
@@ -100,8 +99,8 @@ class InpStreamWriter final : public MeshSink {
         p = std::to_chars(p, p + 20, c[k]).ptr;
       }
       *p++ = '\n';
-      buf_.end_at(p);
-      if (buf_.size() >= kFlushAt) WOOD3D_RETURN_IF_ERROR(flush());
+      side_buf_.end_at(p);
+      if (side_buf_.size() >= kFlushAt) WOOD3D_RETURN_IF_ERROR(flush_side());
     }
     if (!ranges_.empty() && ranges_.back().material == material && ranges_.back().last + 1 == first) {
       ranges_.back().last = element_count_;
@@ -125,32 +124,32 @@ class InpStreamWriter final : public MeshSink {
       for (int dof = 1; dof <= 3; ++dof) {
         int terms = 1;
         for (const auto& iw : tie.independents) terms += iw.second != 0.0 ? 1 : 0;
-        buf_.put("*EQUATION\n");
-        buf_.put_int(terms);
-        buf_.put('\n');
-        buf_.put_int(tie.dependent);
-        buf_.put(", ");
-        buf_.put_int(dof);
-        buf_.put(", 1.");
+        side_buf_.put("*EQUATION\n");
+        side_buf_.put_int(terms);
+        side_buf_.put('\n');
+        side_buf_.put_int(tie.dependent);
+        side_buf_.put(", ");
+        side_buf_.put_int(dof);
+        side_buf_.put(", 1.");
         int on_line = 1;
         for (const auto& [id, w] : tie.independents) {
           if (w == 0.0) continue;
           if (on_line == kTermsPerLine) {
-            buf_.put('\n');
+            side_buf_.put('\n');
             on_line = 0;
           } else {
-            buf_.put(", ");
+            side_buf_.put(", ");
           }
-          buf_.put_int(id);
-          buf_.put(", ");
-          buf_.put_int(dof);
-          buf_.put(", ");
-          buf_.put_double(-w);
+          side_buf_.put_int(id);
+          side_buf_.put(", ");
+          side_buf_.put_int(dof);
+          side_buf_.put(", ");
+          side_buf_.put_double(-w);
           ++on_line;
         }
-        buf_.put('\n');
+        side_buf_.put('\n');
       }
-      if (buf_.size() >= kFlushAt) WOOD3D_RETURN_IF_ERROR(flush());
+      if (side_buf_.size() >= kFlushAt) WOOD3D_RETURN_IF_ERROR(flush_side());
     }
     block_ = Block::kNone;
     return Status::ok();
@@ -159,18 +158,21 @@ class InpStreamWriter final : public MeshSink {
   Status finish() override {
     if (Status s = usable(); !s) return s;
     finished_ = true;
+    // The elements and ties after the one *NODE block.
+    WOOD3D_RETURN_IF_ERROR(flush());
+    WOOD3D_RETURN_IF_ERROR(flush_side());
+    if (Status s = side_->copy_into(file_); !s) return fail(std::move(s));  // file_ removed itself
+    side_.reset();
     if (node_count_ > 0) put_generate("*NSET, NSET=NALL, GENERATE\n", 1, node_count_);
     if (element_count_ > 0) put_generate("*ELSET, ELSET=EALL, GENERATE\n", 1, element_count_);
+    // One *ELSET per run of a material: Abaqus and CalculiX add a repeated
+    // set's members to it, and meshio reads one GENERATE line per keyword.
     for (Material m : {Material::kWall, Material::kLumen}) {
-      bool header = false;
       for (const Range& r : ranges_) {
         if (r.material != m) continue;
-        if (!header) {
-          buf_.put("*ELSET, ELSET=");
-          buf_.put(material_name(m));
-          buf_.put(", GENERATE\n");
-          header = true;
-        }
+        buf_.put("*ELSET, ELSET=");
+        buf_.put(material_name(m));
+        buf_.put(", GENERATE\n");
         put_range(r.first, r.last);
       }
     }
@@ -192,7 +194,7 @@ class InpStreamWriter final : public MeshSink {
   }
 
  private:
-  enum class Block : std::uint8_t { kNone, kNode, kElement };
+  enum class Block : std::uint8_t { kNone, kElement };
 
   Status usable() const {
     if (!error_.is_ok()) return error_;
@@ -201,12 +203,19 @@ class InpStreamWriter final : public MeshSink {
   }
   Status fail(Status s) {
     error_ = s.with_context(file_.path().string());
+    side_.reset();  // a failed stream leaves nothing behind
     return error_;
   }
   Status flush() {
     Status s = file_.write(buf_.view());
     buf_.clear();
     if (!s) return fail(std::move(s));  // the temporary is gone already
+    return Status::ok();
+  }
+  Status flush_side() {
+    Status s = side_->write(side_buf_.view());
+    side_buf_.clear();
+    if (!s) return fail(std::move(s));
     return Status::ok();
   }
   void put_range(std::int64_t first, std::int64_t last) {
@@ -221,9 +230,11 @@ class InpStreamWriter final : public MeshSink {
   }
 
   StagedFile file_;
+  std::optional<StagedFile> side_;  // never committed: removed when reset or destroyed
   bool incompatible_modes_;
   Orientation orientation_;
-  TextBuffer buf_;
+  TextBuffer buf_;       // nodes, then the sets: to file_
+  TextBuffer side_buf_;  // elements and ties: to side_
   std::int64_t node_count_ = 0;
   std::int64_t element_count_ = 0;
   std::vector<Range> ranges_;  // one per run of one material: O(blocks)
@@ -239,7 +250,9 @@ Result<std::unique_ptr<MeshSink>> open_inp_writer(const std::filesystem::path& p
                                                   const ExportOptions& options, const Orientation& orientation) {
   Result<StagedFile> file = StagedFile::create(path);
   if (!file) return file.status();
-  auto writer = std::make_unique<InpStreamWriter>(std::move(file).value(), options, orientation);
+  Result<StagedFile> side = StagedFile::create(path.string() + ".elements");
+  if (!side) return side.status();
+  auto writer = std::make_unique<InpStreamWriter>(std::move(file).value(), std::move(side).value(), options, orientation);
   writer->write_heading(provenance);
   return std::unique_ptr<MeshSink>(std::move(writer));
 }

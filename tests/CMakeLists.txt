@@ -112,6 +112,11 @@ wood3d_test(mesh_tests
     mesh/quality_test.cpp
   LIBS wood3d_mesh nlohmann_json::nlohmann_json opencv_imgcodecs)
 
+# The daemon's own parts (its private headers are on wood3d_daemon's path).
+wood3d_test(daemon_tests
+  SOURCES daemon/pipeline_worker_test.cpp
+  LIBS wood3d_daemon)
+
 # The exports read back by independent readers: meshio (/usr/bin/python3),
 # gmsh and ccx, all from scripts/install-deps.sh; a missing one fails the
 # test. The helper also measures the streaming .inp writer

@@ -277,7 +277,24 @@ Status Session::retry_storage(const std::string& what, const std::function<Statu
     // next start accounts as "cut, not imaged".
     if (heartbeat_) heartbeat_();
     if (stop_) return st.with_context("stopped while paused");
-    clock_.sleep_for(config_.retry_persist_every);
+    wait_counting_presses(config_.retry_persist_every);
+  }
+}
+
+// The pedal is watched while paused: a press then cuts nothing, and is
+// counted as ignored, so that stored + missing + ignored = presses.
+void Session::wait_counting_presses(hal::Nanos duration) {
+  const hal::Nanos until = clock_.now() + duration;
+  while (clock_.now() < until) {
+    const Result<Press> press = pedal_.wait_press(until - clock_.now());
+    if (press.is_ok()) {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      ++status_.ignored_presses;
+      continue;
+    }
+    // No press in time, or the pedal held down or failing: wait out the rest.
+    if (press.status().code() != ErrorCode::kTimeout && clock_.now() < until) clock_.sleep_for(until - clock_.now());
+    return;
   }
 }
 

@@ -114,7 +114,7 @@ Result<SessionSummary> SessionStore::summarize(const fs::path& session_dir) {
     if (kind == "session") out.valid = true;
     else if (kind == "finished") out.finished = true;
     else if (kind == "section") ++out.sections;
-    else if (kind == "missing") ++out.missing;
+    else if (kind == "missing") ++out.missing, out.sections -= j->value("damaged", false) ? 1 : 0;
   }
   return out;
 }
@@ -187,9 +187,10 @@ Result<std::unique_ptr<SessionStore>> SessionStore::resume(Storage& storage, con
         report.problems.push_back(manifest.string() + " line " + std::to_string(line_no) + ": no index");
         continue;
       }
-      // A later kind wins over "cut"; "section" and "missing" are final.
+      // A later kind wins over "cut"; "section" and "missing" are final,
+      // but for a section found damaged at a resume, listed missing after it.
       std::string& st = state[index];
-      if (st.empty() || st == "cut") st = kind;
+      if (st.empty() || st == "cut" || (kind == "missing" && j->value("damaged", false))) st = kind;
       if (kind == "section") section_lines[index] = *j;
       if (kind == "missing") s->missing_.push_back({index, j->value("reason", "")});
     }
@@ -214,12 +215,18 @@ Result<std::unique_ptr<SessionStore>> SessionStore::resume(Storage& storage, con
       std::uint64_t png_bytes = 0, json_bytes = 0;
       Result<std::uint32_t> pc = file_crc(png, &png_bytes);
       Result<std::uint32_t> jc = file_crc(json, &json_bytes);
-      if (!pc.is_ok() || hex32(*pc) != j.value("png_crc32", "") || png_bytes != j.value("png_bytes", std::uint64_t{0})) {
-        report.problems.push_back(png.string() + ": " + (pc.is_ok() ? "checksum does not match the manifest" : pc.status().message()));
-        continue;
-      }
-      if (!jc.is_ok() || hex32(*jc) != j.value("json_crc32", "")) {
-        report.problems.push_back(json.string() + ": " + (jc.is_ok() ? "checksum does not match the manifest" : jc.status().message()));
+      std::string damage;
+      if (!pc.is_ok() || hex32(*pc) != j.value("png_crc32", "") || png_bytes != j.value("png_bytes", std::uint64_t{0}))
+        damage = png.string() + ": " + (pc.is_ok() ? "checksum does not match the manifest" : pc.status().message());
+      else if (!jc.is_ok() || hex32(*jc) != j.value("json_crc32", ""))
+        damage = json.string() + ": " + (jc.is_ok() ? "checksum does not match the manifest" : jc.status().message());
+      if (!damage.empty()) {
+        // Not a silent hole: listed missing, its files left for inspection.
+        report.problems.push_back(damage);
+        report.damaged.push_back(index);
+        const std::string reason = "damaged after it was stored: " + damage;
+        WOOD3D_RETURN_IF_ERROR(s->append({{"kind", "missing"}, {"index", index}, {"reason", reason}, {"damaged", true}}));
+        s->missing_.push_back({index, reason});
         continue;
       }
       s->sections_.push_back({index, png, json, png_bytes, *pc});
@@ -309,6 +316,14 @@ Status SessionStore::put_missing(int index, const std::string& reason) {
 
 Status SessionStore::finish(const ordered_json& summary) {
   if (finished_) return Status::ok();
+  // A cut whose section never arrived (finished while paused on storage) is
+  // listed, so that the finished manifest accounts for every cut.
+  std::set<int> accounted;
+  for (const StoredSection& x : sections_) accounted.insert(x.index);
+  for (const MissingSection& m : missing_) accounted.insert(m.index);
+  for (int index = 0; index < next_index_; ++index)
+    if (accounted.count(index) == 0)
+      WOOD3D_RETURN_IF_ERROR(put_missing(index, "cut, not imaged: the session was finished before the section was stored"));
   WOOD3D_RETURN_IF_ERROR(append({{"kind", "finished"}, {"time", utc_now()}, {"summary", summary}}));
   finished_ = true;
   return Status::ok();

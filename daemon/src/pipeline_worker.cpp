@@ -2,6 +2,8 @@
 #include "pipeline_worker.h"
 
 #include <algorithm>
+#include <chrono>
+#include <new>
 
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/log.h"
@@ -51,18 +53,40 @@ void PipelineWorker::loop() {
     {
       std::unique_lock<std::mutex> lock(mutex_);
       wake_.wait(lock, [&] { return closing_ || !queue_.empty(); });
-      if (queue_.empty()) return;  // closing, and everything processed
+      if (queue_.empty()) {  // closing, and everything processed
+        exited_ = true;
+        wake_.notify_all();
+        return;
+      }
       next = queue_.front();
       queue_.pop_front();
-      if (!status_.error.empty()) continue;  // stopped at the first error: drain
+      if (!status_.error.empty()) {  // stopped at the first error: drain, and say so
+        status_.backlog = queue_.size();
+        continue;
+      }
     }
-    const Status st = process(next);
+    const Status st = process_guarded(next);
     const std::lock_guard<std::mutex> lock(mutex_);
     status_.backlog = queue_.size();
     if (!st.is_ok() && status_.error.empty()) {
       status_.error = st.message();
       log_error("pipeline", st.message());
     }
+  }
+}
+
+// Nothing thrown on this thread may end the daemon: an exception is the
+// section's error, like any other.
+Status PipelineWorker::process_guarded(const acquisition::StoredSection& section) {
+  const std::string where = "section " + acquisition::SessionStore::section_stem(section.index) + ": ";
+  try {
+    return process(section);
+  } catch (const std::bad_alloc&) {
+    return Status(ErrorCode::kUnavailable, where + "out of memory in the pipeline");
+  } catch (const std::exception& e) {
+    return internal_error(where + "the pipeline failed: " + e.what());
+  } catch (...) {
+    return internal_error(where + "the pipeline failed (unknown exception)");
   }
 }
 
@@ -107,12 +131,22 @@ Status PipelineWorker::process(const acquisition::StoredSection& section) {
   return Status::ok();
 }
 
-Status PipelineWorker::finish(const std::string& session_id) {
+Status PipelineWorker::finish(const std::string& session_id, const std::function<void()>& heartbeat) {
   {
-    const std::lock_guard<std::mutex> lock(mutex_);
+    std::unique_lock<std::mutex> lock(mutex_);
     closing_ = true;
+    wake_.notify_all();
+    // A long queue (a resumed session re-fed whole) drains with the
+    // watchdog fed.
+    while (thread_.joinable() && !exited_) {
+      if (wake_.wait_for(lock, std::chrono::seconds(1), [&] { return exited_; })) break;
+      if (heartbeat) {
+        lock.unlock();
+        heartbeat();
+        lock.lock();
+      }
+    }
   }
-  wake_.notify_all();
   if (thread_.joinable()) thread_.join();
   const PipelineStatus st = status();
   if (!st.error.empty()) return Status(ErrorCode::kInternal, "pipeline stopped: " + st.error);

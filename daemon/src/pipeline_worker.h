@@ -19,6 +19,7 @@
 // from the owner. Ownership: owns its thread; joins it on destruction.
 #include <condition_variable>
 #include <deque>
+#include <functional>
 #include <filesystem>
 #include <mutex>
 #include <optional>
@@ -52,12 +53,14 @@ class PipelineWorker final : public acquisition::SectionSink {
   PipelineStatus status() const;
 
   // Processes what is queued, stops the thread, writes transforms.json and
-  // volume.nrrd. The first error of the run, if any.
-  Status finish(const std::string& session_id);
+  // volume.nrrd. The first error of the run, if any. `heartbeat` is called
+  // about once a second while the queue drains (systemd's watchdog).
+  Status finish(const std::string& session_id, const std::function<void()>& heartbeat = {});
 
  private:
   void loop();
   Status process(const acquisition::StoredSection& section);
+  Status process_guarded(const acquisition::StoredSection& section);
 
   pipeline::SectionPipeline pipeline_;
   std::filesystem::path out_dir_;
@@ -73,6 +76,7 @@ class PipelineWorker final : public acquisition::SectionSink {
   std::condition_variable wake_;
   std::deque<acquisition::StoredSection> queue_;  // guarded by mutex_
   bool closing_ = false;                          // guarded by mutex_
+  bool exited_ = false;                           // guarded by mutex_: the thread's loop has returned
   PipelineStatus status_;                         // guarded by mutex_
   std::thread thread_;
 };

@@ -93,10 +93,11 @@ void print_recovery(const acquisition::RecoveryReport& r, const fs::path& dir) {
   std::printf("wood3dd: resumed %s: %d sections verified", dir.c_str(), r.sections);
   if (!r.recovered.empty()) std::printf(", %zu recovered from files", r.recovered.size());
   if (!r.cut_not_imaged.empty()) std::printf(", %zu cut but not imaged (now recorded missing)", r.cut_not_imaged.size());
+  if (!r.damaged.empty()) std::printf(", %zu damaged (now recorded missing)", r.damaged.size());
   if (r.temporaries_removed > 0) std::printf(", %d unfinished writes removed", r.temporaries_removed);
   if (r.torn_line_dropped) std::printf(", a torn manifest line dropped");
   std::printf("\n");
-  for (const std::string& p : r.problems) std::printf("wood3dd: could not recover: %s\n", p.c_str());
+  for (const std::string& p : r.problems) std::printf("wood3dd: damaged or unreadable: %s\n", p.c_str());
   std::fflush(stdout);
 }
 
@@ -135,8 +136,10 @@ ordered_json status_json(const acquisition::SessionStatus& st, const PipelineWor
 
 // Runs the station on one session until the script is done, a command or a
 // signal stops it, or an error ends it.
+// `finish_now`: a finish that arrived after the session had stopped; the
+// session is resumed only to be finished.
 Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionStore& store, acquisition::FaultyStorage& storage,
-                               ControlState* control) {
+                               ControlState* control, bool finish_now) {
   sim::Species species = config.species;
   if (const ordered_json info = store.info(); info.contains("species") && info["species"].is_string())
     if (Result<sim::Species> sp = sim::parse_species(info["species"].get<std::string>()); sp.is_ok()) species = *sp;
@@ -172,7 +175,7 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
     if (control != nullptr) {
       control->publish(status_json(session.status(), worker.get(), config.data_dir, storage), true);
       if (std::optional<PendingCommand> c = control->take(); c && c->command != Command::kStart) {
-        stopped_while_paused = SessionEnd::kStopped;
+        stopped_while_paused = c->command == Command::kFinish ? SessionEnd::kFinishRequested : SessionEnd::kStopped;
         session.request_stop();
       }
     }
@@ -191,6 +194,10 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
   SessionEnd end = SessionEnd::kSignal;
   int last_reported = -1;
   while (true) {
+    if (finish_now) {
+      end = SessionEnd::kFinishRequested;
+      break;
+    }
     if (g_stop != 0) {
       end = SessionEnd::kSignal;
       break;
@@ -237,7 +244,10 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
 
   const acquisition::SessionStatus st = session.status();
   Status pipeline_status;
-  if (worker) pipeline_status = worker->finish(store.id());
+  if (worker)
+    pipeline_status = worker->finish(store.id(), [&] {
+      notify_systemd("WATCHDOG=1\nSTATUS=stopping: the pipeline catches up (" + std::to_string(worker->backlog()) + " queued)");
+    });
   if (!failure.is_ok()) {
     log_error("wood3dd", "session " + store.id() + " stopped: " + failure.message());
     return failure;
@@ -252,8 +262,16 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
   if (!pipeline_status.is_ok())
     std::printf("wood3dd: the pipeline failed (%s); the stored sections are complete and can be processed with "
                 "`wood3d process`\n", pipeline_status.message().c_str());
-  WOOD3D_RETURN_IF_ERROR(store.finish({{"sections", store.sections().size()}, {"missing", store.missing().size()},
-                                       {"ignored_presses", st.ignored_presses}, {"camera_restarts", st.camera_restarts}}));
+  const Status finished = store.finish({{"sections", store.sections().size()}, {"missing", store.missing().size()},
+                                        {"ignored_presses", st.ignored_presses}, {"camera_restarts", st.camera_restarts}});
+  if (finished.code() == ErrorCode::kNoSpace || finished.code() == ErrorCode::kIo) {
+    // Storage still failing: the session cannot be closed, so it stays open.
+    std::printf("wood3dd: session %s cannot be finished (%s); it stays open and can be finished later\n", store.dir().c_str(),
+                finished.message().c_str());
+    std::fflush(stdout);
+    return SessionEnd::kStopped;
+  }
+  WOOD3D_RETURN_IF_ERROR(finished);
   std::printf("wood3dd: session %s finished: %zu sections stored, %zu missing, %d presses ignored, %d microtome steps this run\n",
               store.dir().c_str(), store.sections().size(), store.missing().size(), st.ignored_presses,
               station.microtome_steps());
@@ -312,7 +330,10 @@ Status run_daemon(const DaemonOptions& options) {
     std::optional<PendingCommand> start;
     if (!auto_open) {
       start = control.take();
-      if (!start || start->command != Command::kStart) {
+      // A stop that arrives once the session has ended is done already; a
+      // finish is carried out on the open session (it was answered 202).
+      if (start && start->command == Command::kStop) start.reset();
+      if (!start) {
         if (!idle_published) {  // once per idle spell: find_open reads every manifest
           ordered_json idle = {{"state", "idle"}, {"session", nullptr}};
           if (Result<std::optional<fs::path>> o = acquisition::SessionStore::find_open(config.data_dir); o.is_ok() && o->has_value())
@@ -328,6 +349,12 @@ Status run_daemon(const DaemonOptions& options) {
     }
     Result<std::optional<fs::path>> open = acquisition::SessionStore::find_open(config.data_dir);
     if (!open.is_ok()) return open.status();
+    const bool finish_now = start && start->command == Command::kFinish;
+    if (finish_now && !open->has_value()) {
+      log_info("wood3dd", "a finish arrived after the session had ended: nothing is open to finish");
+      idle_published = false;
+      continue;
+    }
     if (open->has_value()) {
       Result<std::unique_ptr<acquisition::SessionStore>> r = acquisition::SessionStore::resume(storage, **open);
       if (!r.is_ok()) return r.status();
@@ -354,7 +381,7 @@ Status run_daemon(const DaemonOptions& options) {
     auto_open = false;
     idle_published = false;
     store->set_compression(config.png);
-    Result<SessionEnd> end = run_session(config, *store, storage, config.control ? &control : nullptr);
+    Result<SessionEnd> end = run_session(config, *store, storage, config.control ? &control : nullptr, finish_now);
     if (!end.is_ok()) return end.status();
     if (*end == SessionEnd::kScriptDone && config.script.exit_when_done) break;
     if (*end == SessionEnd::kSignal) break;

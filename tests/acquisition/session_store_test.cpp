@@ -209,6 +209,52 @@ TEST_F(Store, ATornLastLineIsDroppedAndACorruptedFileIsNamed) {
   EXPECT_EQ(text->back(), '\n') << "the torn tail is gone";
 }
 
+// A section damaged after it was stored (a flipped byte, a deleted sidecar)
+// is listed missing with the damage as its reason, once: the finish line and
+// the manifest add up (stored + missing = cuts).
+TEST_F(Store, DamagedSectionsAreListedMissingOnceAndTheCountsAddUp) {
+  {
+    auto s = create();
+    store(*s, 4);
+  }
+  {
+    std::fstream png(section_file(1, ".png"), std::ios::in | std::ios::out | std::ios::binary);
+    png.seekp(40);
+    png.put('\x55');
+  }
+  fs::remove(section_file(2, ".json"));
+  {
+    auto r = resume();
+    ASSERT_NE(r, nullptr);
+    EXPECT_EQ(r->recovery().damaged, (std::vector<int>{1, 2}));
+    ASSERT_EQ(r->missing().size(), 2u);
+    EXPECT_EQ(r->missing()[0].index, 1);
+    EXPECT_NE(r->missing()[0].reason.find("damaged after it was stored: "), std::string::npos) << r->missing()[0].reason;
+    EXPECT_NE(r->missing()[1].reason.find("0002.json"), std::string::npos) << r->missing()[1].reason;
+    EXPECT_EQ(r->sections().size() + r->missing().size(), 4u);
+  }
+  auto again = resume();  // the second resume finds them listed: nothing new
+  ASSERT_NE(again, nullptr);
+  EXPECT_TRUE(again->recovery().damaged.empty());
+  EXPECT_EQ(again->missing().size(), 2u);
+  ASSERT_TRUE(again->finish({}).is_ok());
+  const Result<SessionSummary> sum = SessionStore::summarize(dir_ / "sessions" / "20261213-0001");
+  ASSERT_TRUE(sum.is_ok());
+  EXPECT_EQ(sum->sections, 2);
+  EXPECT_EQ(sum->missing, 2);
+}
+
+// Finished while the last cut's section could not be stored: the cut is listed.
+TEST_F(Store, FinishListsACutWhoseSectionNeverArrived) {
+  auto s = create();
+  store(*s, 2);
+  ASSERT_TRUE(s->record_cut(2).is_ok());
+  ASSERT_TRUE(s->finish({}).is_ok());
+  ASSERT_EQ(s->missing().size(), 1u);
+  EXPECT_EQ(s->missing()[0].index, 2);
+  EXPECT_NE(s->missing()[0].reason.find("finished before the section was stored"), std::string::npos);
+}
+
 TEST_F(Store, AFullDiskLeavesNothingUnderAFinalNameAndTheWriteCanBeRepeated) {
   FaultyStorage faulty(disk_);
   Result<std::unique_ptr<SessionStore>> created = SessionStore::create(faulty, dir_, "20261213-0001", {});

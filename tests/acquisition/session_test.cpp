@@ -189,5 +189,26 @@ TEST(Session, AStopWhilePausedOnStorageEndsTheWaitAndTheCutIsAccountedAtTheNextS
   EXPECT_EQ((*again)->recovery().cut_not_imaged, std::vector<int>{0});
 }
 
+// A disk that stays full past the last press: every press made while paused
+// is counted as ignored when it happens, so that the session adds up
+// (stored + missing + ignored + the one cut in flight = presses).
+TEST(Session, PressesWhilePausedOnStorageAreCountedAsIgnored) {
+  Rig rig(10);
+  while (rig.store->sections().size() < 2) ASSERT_TRUE(rig.session->run_turn().is_ok());
+  rig.storage.fail_writes(1000000, 1);  // the next cut line goes through, nothing after it
+  const hal::Nanos end = rig.station.pedal().press_times().back() + seconds(3);
+  rig.session->set_heartbeat([&] {
+    if (rig.clock.now() > end) rig.session->request_stop();
+  });
+  Status st;
+  while (st.is_ok()) st = rig.session->run_turn();
+  const SessionStatus s = rig.session->status();
+  EXPECT_EQ(s.sections, 2);
+  EXPECT_EQ(s.missing, 0);
+  EXPECT_EQ(rig.store->next_index(), 3) << "one cut in flight, accounted at the next start";
+  EXPECT_EQ(s.ignored_presses, 7);
+  EXPECT_EQ(s.sections + s.missing + s.ignored_presses + 1, 10);
+}
+
 }  // namespace
 }  // namespace wood3d::acquisition

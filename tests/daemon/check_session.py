@@ -85,7 +85,9 @@ def main():
             cuts[obj["index"]] = cuts.get(obj["index"], 0) + 1
         if kind in ("section", "missing"):
             i = obj["index"]
-            if i in final:
+            # A section found damaged at a resume is listed missing after it.
+            relisted = kind == "missing" and obj.get("damaged") is True and final.get(i, {}).get("kind") == "section"
+            if i in final and not relisted:
                 problems.append("index %d recorded twice (%s, %s)" % (i, final[i]["kind"], kind))
             final[i] = obj
     for i, c in cuts.items():

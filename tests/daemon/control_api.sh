@@ -123,6 +123,24 @@ for _ in $(seq 100); do ctl status | grep -q '"state": "idle"' && break; sleep 0
 ctl sessions | python3 -c 'import json,sys; s=json.load(sys.stdin)["sessions"]; assert len(s)==1 and s[0]["finished"] and s[0]["sections"]==5, s' \
   || fail "sessions list"
 [ -f "$data/sessions/$id/pipeline/volume.nrrd" ] || fail "finish wrote no volume"
+# start, stop, finish in quick succession: a finish answered 202 is carried
+# out (the session ends finished), never lost.
+for delay in 0.05 0.1 0.2; do
+  ctl start >/dev/null || fail "start (race $delay)"
+  sleep "$delay"; ctl stop >/dev/null 2>&1
+  sleep "$delay"
+  if out=$(ctl finish 2>&1); then
+    for _ in $(seq 100); do ctl status | grep -q '"state": "idle"' && ! ctl status | grep -q open_session && break; sleep 0.2; done
+    ctl sessions | python3 -c 'import json,sys; s=json.load(sys.stdin)["sessions"]; assert all(x["finished"] for x in s), s' \
+      || fail "finish answered 202 after a stop ($delay s) but the session stayed open: $out"
+  else
+    grep -q "409" <<<"$out" || fail "finish after a stop: $out"
+    # Refused: the stopped session is open; resume it and finish it.
+    ctl start >/dev/null || fail "resume (race $delay)"
+    for _ in $(seq 50); do ctl finish >/dev/null 2>&1 && break; sleep 0.1; done
+    for _ in $(seq 100); do ctl status | grep -q '"state": "idle"' && ! ctl status | grep -q open_session && break; sleep 0.2; done
+  fi
+done
 kill -TERM "$pid"; wait "$pid"; rc=$?; pid=
 [ "$rc" = 0 ] || fail "SIGTERM exit $rc"
 out=$("$wood3d" ctl status --data-dir "$data" 2>&1) && fail "status with the daemon gone succeeded"

@@ -94,6 +94,7 @@ class Session {
   Status persist(int index, const ImageU8& rgb, const nlohmann::ordered_json& sidecar);
   Status record_missing(int index, const std::string& reason);
   // Repeats `attempt` while it fails with kNoSpace or kIo (state Paused).
+  void wait_counting_presses(hal::Nanos duration);
   Status retry_storage(const std::string& what, const std::function<Status()>& attempt);
   void set_state(SessionState s);
   void note_verdict(const std::string& v);

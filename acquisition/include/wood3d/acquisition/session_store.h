@@ -56,6 +56,7 @@ struct RecoveryReport {
   int sections = 0;                  // stored sections verified
   std::vector<int> recovered;        // complete on disk, manifest line added
   std::vector<int> cut_not_imaged;   // dangling cuts, now "missing" lines
+  std::vector<int> damaged;          // stored sections whose files no longer match, now "missing" lines
   std::vector<std::string> problems; // anything else, in words (file, what)
   int temporaries_removed = 0;
   bool torn_line_dropped = false;

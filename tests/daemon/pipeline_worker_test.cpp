@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// The daemon's pipeline thread: after an error it drains its queue and says
+// so (the backlog returns to 0), and finish() feeds the watchdog while a
+// queue drains.
+#include "pipeline_worker.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "wood3d/pipeline/image_io.h"
+
+namespace wood3d::daemon {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("wood3d-worker-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+TEST(PipelineWorker, AfterAnErrorTheQueueDrainsAndTheBacklogReturnsToZero) {
+  const fs::path dir = fresh_dir("drain");
+  PipelineWorker worker(pipeline::PipelineConfig{}, dir / "pipeline");
+  for (int k = 0; k < 5; ++k) worker.push({k, dir / ("absent" + std::to_string(k) + ".png"), dir / "absent.json", 0, 0});
+  PipelineStatus st;
+  for (int i = 0; i < 200; ++i) {
+    st = worker.status();
+    if (!st.error.empty() && st.backlog == 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_NE(st.error.find("absent0.png"), std::string::npos) << st.error;
+  EXPECT_EQ(st.backlog, 0u) << "the sections after the error were drained";
+  EXPECT_EQ(st.processed, 0);
+  const Status finished = worker.finish("s");
+  EXPECT_FALSE(finished.is_ok());
+  EXPECT_NE(finished.message().find("pipeline stopped"), std::string::npos) << finished.message();
+  fs::remove_all(dir);
+}
+
+TEST(PipelineWorker, FinishCallsTheHeartbeatWhileTheQueueDrains) {
+  const fs::path dir = fresh_dir("beat");
+  // Large sections, a few seconds of work in all: finish() waits for them
+  // and feeds the watchdog meanwhile.
+  ImageU8 image(3000, 3000, 3);
+  std::uint32_t x = 12345;
+  for (std::uint8_t& p : image.pixels) x = x * 1664525u + 1013904223u, p = static_cast<std::uint8_t>(x >> 24);
+  ASSERT_TRUE(pipeline::write_png(dir / "big.png", image).is_ok());
+  PipelineWorker worker(pipeline::PipelineConfig{}, dir / "pipeline");
+  for (int k = 0; k < 4; ++k) worker.push({k, dir / "big.png", dir / "big.json", 0, 0});
+  int beats = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  (void)worker.finish("s", [&] { ++beats; });
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_GT(seconds, 2.0) << "the queue drained too fast to need a heartbeat";
+  EXPECT_GE(beats, static_cast<int>(seconds) - 1);
+  EXPECT_EQ(worker.status().backlog, 0u);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace wood3d::daemon

@@ -458,6 +458,37 @@ long long voxel_value(const Header& hd, const std::uint8_t* p) {
   return hd.is_signed ? static_cast<long long>(static_cast<std::int16_t>(u)) : u;
 }
 
+// Every stored value (int16 and uint16 together span -32768..65535), shifted
+// by kValueShift, indexes the tables below.
+constexpr long long kValueShift = 32768;
+constexpr std::size_t kValueRange = 98304;
+
+// The slices, decoded one at a time into 0/1 labels appended to `volume`;
+// `seen` marks the values that occur.
+Status decode_slices(Decoder& decoder, const Header& hd, const std::vector<long long>& wall, Volume& volume,
+                     std::vector<bool>& seen) {
+  const auto w = static_cast<std::size_t>(hd.sizes[0]), h = static_cast<std::size_t>(hd.sizes[1]);
+  const auto bytes = static_cast<std::size_t>(hd.voxel_bytes);
+  std::vector<std::uint8_t> is_wall(kValueRange, 0);
+  for (std::size_t k = 0; k < is_wall.size(); ++k) {
+    const long long v = static_cast<long long>(k) - kValueShift;
+    is_wall[k] = wall.empty() ? v != 0 : std::find(wall.begin(), wall.end(), v) != wall.end();
+  }
+  std::vector<std::uint8_t> stored(w * h * bytes);
+  cv::Mat labels(static_cast<int>(h), static_cast<int>(w), CV_8UC1);
+  for (long long z = 0; z < hd.sizes[2]; ++z) {
+    WOOD3D_RETURN_IF_ERROR(decoder.read_exactly(stored.data(), stored.size()));
+    std::uint8_t* out = labels.ptr<std::uint8_t>(0);
+    for (std::size_t i = 0; i < w * h; ++i) {
+      const auto k = static_cast<std::size_t>(voxel_value(hd, stored.data() + i * bytes) + kValueShift);
+      seen[k] = true;
+      out[i] = is_wall[k];
+    }
+    WOOD3D_RETURN_IF_ERROR(volume.append(labels));
+  }
+  return Status::ok();
+}
+
 }  // namespace
 
 Result<Volume> read_nrrd(const std::filesystem::path& path, const NrrdReadOptions& options, NrrdInfo* info) {
@@ -507,28 +538,8 @@ Result<Volume> read_nrrd(const std::filesystem::path& path, const NrrdReadOption
     }
 
   Volume volume(static_cast<int>(w), static_cast<int>(h), Spacing{(*spacing)[0], (*spacing)[1], (*spacing)[2]});
-  std::vector<std::uint8_t> stored(slice_voxels * static_cast<std::uint64_t>(hd.voxel_bytes));
-  cv::Mat labels(static_cast<int>(h), static_cast<int>(w), CV_8UC1);
-  // Every stored value (int16 and uint16 together span -32768..65535),
-  // shifted by 32768: whether it is wall, and whether it occurs.
-  constexpr long long kShift = 32768;
-  std::vector<std::uint8_t> is_wall(98304, 0);
-  std::vector<bool> seen(98304, false);
-  for (std::size_t k = 0; k < is_wall.size(); ++k) {
-    const long long v = static_cast<long long>(k) - kShift;
-    const std::vector<long long>& wall = options.wall_values;
-    is_wall[k] = wall.empty() ? v != 0 : std::find(wall.begin(), wall.end(), v) != wall.end();
-  }
-  for (std::uint64_t z = 0; z < d; ++z) {
-    WOOD3D_RETURN_IF_ERROR(decoder.read_exactly(stored.data(), stored.size()));
-    std::uint8_t* out = labels.ptr<std::uint8_t>(0);
-    for (std::uint64_t i = 0; i < slice_voxels; ++i) {
-      const long long v = voxel_value(hd, stored.data() + i * static_cast<std::uint64_t>(hd.voxel_bytes));
-      seen[static_cast<std::size_t>(v + kShift)] = true;
-      out[i] = is_wall[static_cast<std::size_t>(v + kShift)];
-    }
-    WOOD3D_RETURN_IF_ERROR(volume.append(labels));
-  }
+  std::vector<bool> seen(kValueRange, false);
+  WOOD3D_RETURN_IF_ERROR(decode_slices(decoder, hd, options.wall_values, volume, seen));
   if (hd.encoding != Encoding::kRaw) {
     Result<bool> end = decoder.at_end();
     if (!end.is_ok()) return end.status();
@@ -540,7 +551,7 @@ Result<Volume> read_nrrd(const std::filesystem::path& path, const NrrdReadOption
     for (std::size_t k = 0; k < seen.size(); ++k)
       if (seen[k]) {
         ++info->distinct_values;
-        if (info->values.size() < 16) info->values.push_back(static_cast<long long>(k) - kShift);
+        if (info->values.size() < 16) info->values.push_back(static_cast<long long>(k) - kValueShift);
       }
   }
   return volume;

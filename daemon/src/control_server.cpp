@@ -179,6 +179,22 @@ void send_file(httplib::Response& res, const fs::path& root, const fs::path& rel
 
 }  // namespace
 
+namespace {
+
+// A client that stays silent for 2 s between reads is dropped, bodies (only
+// small JSON is ever posted) are capped, and the pool is larger than any
+// plausible number of honest clients, so slow or large requests cannot
+// leave none to answer GET /v1/status.
+void set_limits(httplib::Server& s) {
+  s.set_read_timeout(kReadTimeoutSeconds, 0);
+  s.set_write_timeout(10, 0);
+  s.set_keep_alive_timeout(kReadTimeoutSeconds);
+  s.set_payload_max_length(kMaxBodyBytes);
+  s.new_task_queue = [] { return new httplib::ThreadPool(kWorkers); };
+}
+
+}  // namespace
+
 bool is_loopback(const std::string& host) {
   return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
 }
@@ -190,15 +206,7 @@ std::string control_url(const std::string& host, int port) {
 
 ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string token) : impl_(std::make_unique<Impl>()) {
   httplib::Server& s = impl_->server;
-  // A client that stays silent for 2 s between reads is dropped, bodies (only
-  // small JSON is ever posted) are capped, and the pool is larger than any
-  // plausible number of honest clients, so slow or large requests cannot
-  // leave none to answer GET /v1/status.
-  s.set_read_timeout(kReadTimeoutSeconds, 0);
-  s.set_write_timeout(10, 0);
-  s.set_keep_alive_timeout(kReadTimeoutSeconds);
-  s.set_payload_max_length(kMaxBodyBytes);
-  s.new_task_queue = [] { return new httplib::ThreadPool(kWorkers); };
+  set_limits(s);
   const std::string bearer = "Bearer " + token;
   s.set_pre_routing_handler([bearer](const httplib::Request& req, httplib::Response& res) {
     if (!same_secret(req.get_header_value("Authorization"), bearer)) {

@@ -134,10 +134,40 @@ ordered_json status_json(const acquisition::SessionStatus& st, const PipelineWor
   return j;
 }
 
+// Finishes the session (its outputs written, the pipeline's status given):
+// every cut is listed in the manifest's finished line. Storage still failing
+// leaves it open instead.
+Result<SessionEnd> finish_session(const DaemonConfig& config, acquisition::SessionStore& store,
+                                  const acquisition::SessionStatus& st, const Status& pipeline_status, bool pipeline,
+                                  int microtome_steps, SessionEnd end) {
+  if (!pipeline_status.is_ok())
+    std::printf("wood3dd: the pipeline failed (%s); the stored sections are complete and can be processed with "
+                "`wood3d process`\n", pipeline_status.message().c_str());
+  const Status finished = store.finish({{"sections", store.sections().size()}, {"missing", store.missing().size()},
+                                        {"ignored_presses", st.ignored_presses}, {"camera_restarts", st.camera_restarts}});
+  if (finished.code() == ErrorCode::kNoSpace || finished.code() == ErrorCode::kIo) {
+    // Storage still failing: the session cannot be closed, so it stays open.
+    std::printf("wood3dd: session %s cannot be finished (%s); it stays open and can be finished later\n", store.dir().c_str(),
+                finished.message().c_str());
+    std::fflush(stdout);
+    return SessionEnd::kStopped;
+  }
+  WOOD3D_RETURN_IF_ERROR(finished);
+  std::printf("wood3dd: session %s finished: %zu sections stored, %zu missing, %d presses ignored, %d microtome steps this run\n",
+              store.dir().c_str(), store.sections().size(), store.missing().size(), st.ignored_presses,
+              microtome_steps);
+  for (const acquisition::MissingSection& m : store.missing())
+    std::printf("wood3dd:   section %04d missing: %s\n", m.index, m.reason.c_str());
+  if (pipeline)
+    std::printf("wood3dd: pipeline outputs in %s (masks/, transforms.json, volume.nrrd%s)\n", (store.dir() / "pipeline").c_str(),
+                config.live_mesh ? ", mesh.inp" : "");
+  std::fflush(stdout);
+  return end;
+}
+
 // Runs the station on one session until the script is done, a command or a
-// signal stops it, or an error ends it.
-// `finish_now`: a finish that arrived after the session had stopped; the
-// session is resumed only to be finished.
+// signal stops it, or an error ends it. `finish_now`: a finish that arrived
+// after the session had stopped; the session is resumed only to be finished.
 Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionStore& store, acquisition::FaultyStorage& storage,
                                ControlState* control, bool finish_now) {
   sim::Species species = config.species;
@@ -259,29 +289,7 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
     std::fflush(stdout);
     return end;
   }
-  if (!pipeline_status.is_ok())
-    std::printf("wood3dd: the pipeline failed (%s); the stored sections are complete and can be processed with "
-                "`wood3d process`\n", pipeline_status.message().c_str());
-  const Status finished = store.finish({{"sections", store.sections().size()}, {"missing", store.missing().size()},
-                                        {"ignored_presses", st.ignored_presses}, {"camera_restarts", st.camera_restarts}});
-  if (finished.code() == ErrorCode::kNoSpace || finished.code() == ErrorCode::kIo) {
-    // Storage still failing: the session cannot be closed, so it stays open.
-    std::printf("wood3dd: session %s cannot be finished (%s); it stays open and can be finished later\n", store.dir().c_str(),
-                finished.message().c_str());
-    std::fflush(stdout);
-    return SessionEnd::kStopped;
-  }
-  WOOD3D_RETURN_IF_ERROR(finished);
-  std::printf("wood3dd: session %s finished: %zu sections stored, %zu missing, %d presses ignored, %d microtome steps this run\n",
-              store.dir().c_str(), store.sections().size(), store.missing().size(), st.ignored_presses,
-              station.microtome_steps());
-  for (const acquisition::MissingSection& m : store.missing())
-    std::printf("wood3dd:   section %04d missing: %s\n", m.index, m.reason.c_str());
-  if (worker)
-    std::printf("wood3dd: pipeline outputs in %s (masks/, transforms.json, volume.nrrd%s)\n", (store.dir() / "pipeline").c_str(),
-                config.live_mesh ? ", mesh.inp" : "");
-  std::fflush(stdout);
-  return end;
+  return finish_session(config, store, st, pipeline_status, worker != nullptr, station.microtome_steps(), end);
 }
 
 }  // namespace

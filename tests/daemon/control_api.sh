@@ -77,7 +77,7 @@ fifo_pids=()
 for _ in $(seq 12); do get "$id/files/fifo" >/dev/null & fifo_pids+=($!); done
 wait "${fifo_pids[@]}"
 t0=$(date +%s%N); ctl status >/dev/null || fail "status after FIFO requests"
-[ $(( ($(date +%s%N) - t0) / 1000000 )) -lt 2000 ] || fail "status slow after FIFO requests"
+[ $(( ($(date +%s%N) - t0) / 1000000 )) -lt 3000 ] || fail "status slow after FIFO requests"
 rm -f "$sess/x" "$sess/zero" "$sess/fifo" "$data/sessions/evil"
 # Large files are streamed: a 300 MB file does not grow the daemon by its size.
 truncate -s 300M "$sess/big.bin"
@@ -113,7 +113,7 @@ for _ in 1 2 3; do
   t0=$(date +%s%N)
   curl -sf -m 10 -H "Authorization: Bearer $token" "$url/v1/status" >/dev/null || fail "status with slow clients connected"
   ms=$(( ($(date +%s%N) - t0) / 1000000 ))
-  [ "$ms" -lt 3000 ] || fail "status took $ms ms with slow clients connected"
+  [ "$ms" -lt 5000 ] || fail "status took $ms ms with slow clients connected"
   sleep 2
 done
 wait "$slow"

@@ -5,13 +5,13 @@
 # committed corpus; a crash, leak, hang or sanitizer report fails the run and
 # leaves the reproducer in build-fuzz/findings/HARNESS/. New inputs stay in
 # build-fuzz/corpus/ (the committed corpus changes only by hand).
-# Usage: scripts/fuzz.sh [SECONDS] [HARNESS...]   (nrrd inp manifest config)
+# Usage: scripts/fuzz.sh [SECONDS] [HARNESS...]   (nrrd inp manifest config image)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
 shift || true
 harnesses=("$@")
-[ ${#harnesses[@]} -gt 0 ] || harnesses=(nrrd inp manifest config)
+[ ${#harnesses[@]} -gt 0 ] || harnesses=(nrrd inp manifest config image)
 command -v clang++-14 >/dev/null && [ -e /usr/lib/llvm-14/lib/clang/14.0.6/lib/linux/libclang_rt.fuzzer-x86_64.a ] || {
   echo "fuzz.sh: needs clang-14 and libfuzzer-14-dev (apt-get install clang-14 libfuzzer-14-dev)"; exit 1; }
 build=build-fuzz

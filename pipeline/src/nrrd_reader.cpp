@@ -133,7 +133,9 @@ std::optional<double> micrometres_per(const std::string& unit) {
 
 std::string gib(double bytes) {
   char text[32];
-  std::snprintf(text, sizeof text, "%.1f GiB", bytes / double(1ull << 30));
+  if (bytes >= double(1ull << 30)) std::snprintf(text, sizeof text, "%.1f GiB", bytes / double(1ull << 30));
+  else if (bytes >= double(1ull << 20)) std::snprintf(text, sizeof text, "%.1f MiB", bytes / double(1ull << 20));
+  else std::snprintf(text, sizeof text, "%.1f kB", bytes / 1024.0);
   return text;
 }
 

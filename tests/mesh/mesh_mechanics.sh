@@ -124,8 +124,11 @@ PY
 expect_error "no solid voxel" mesh --volume empty.nrrd --type hex --output out.inp
 expect_error "solid everywhere" mesh --volume solid.nrrd --type tet --output out.inp
 expect_error "spacing" mesh --volume flat.nrrd --type octree --output out.inp
-expect_error "would need about" mesh --volume hc.nrrd --type tet --max-memory 0.00001 --output out.vtu
-expect_error "would need about" mesh --volume hc.nrrd --type hex --max-memory 0.000001 --output out.msh
+# hc.nrrd's 89 kB of voxels fit in 0.0001 GiB (107 kB); the meshes do not.
+expect_error "would need about" mesh --volume hc.nrrd --type tet --max-memory 0.0001 --output out.vtu
+expect_error "would need about" mesh --volume hc.nrrd --type hex --max-memory 0.0001 --output out.msh
+expect_error "need 86.9 kB in memory, more than the limit of 10.5 kB (--max-memory)" \
+  mesh --volume hc.nrrd --type hex --max-memory 0.00001 --output out.msh
 expect_error "--type" mesh --volume hc.nrrd --type prism --output out.inp
 expect_error "exists" mesh --volume hc.nrrd --type hex --output hex.inp
 expect_error "no such file" analyze --mesh missing.inp

@@ -247,8 +247,8 @@ Status parse_field(Header& hd, const std::string& field, std::string_view value,
 
 // Reads the header from the start of `fd`, up to its first empty line (or
 // the end of a detached header).
-Status parse_header(int fd, const fs::path& path, Header& hd, const Complaint& c) {
-  std::string text(kMaxHeaderBytes, '\0');
+Status parse_header(int fd, std::uint64_t file_size, const fs::path& path, Header& hd, const Complaint& c) {
+  std::string text(static_cast<std::size_t>(std::min<std::uint64_t>(file_size, kMaxHeaderBytes)), '\0');
   const ssize_t n = ::pread(fd, text.data(), text.size(), 0);
   if (n < 0) return errno_status("read", path, errno);
   text.resize(static_cast<std::size_t>(n));
@@ -498,7 +498,7 @@ Result<Volume> read_nrrd(const std::filesystem::path& path, const NrrdReadOption
   Result<OpenedFile> header_file = open_regular_file(path);
   if (!header_file.is_ok()) return header_file.status();
   Header hd;
-  WOOD3D_RETURN_IF_ERROR(parse_header(header_file->fd.get(), path, hd, c));
+  WOOD3D_RETURN_IF_ERROR(parse_header(header_file->fd.get(), header_file->size, path, hd, c));
   WOOD3D_RETURN_IF_ERROR(check_header(hd, c));
   Result<std::array<double, 3>> spacing = spacing_of(hd, c);
   if (!spacing.is_ok()) return spacing.status();

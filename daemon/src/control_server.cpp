@@ -177,10 +177,6 @@ void send_file(httplib::Response& res, const fs::path& root, const fs::path& rel
       });
 }
 
-}  // namespace
-
-namespace {
-
 // A client that stays silent for 2 s between reads is dropped, bodies (only
 // small JSON is ever posted) are capped, and the pool is larger than any
 // plausible number of honest clients, so slow or large requests cannot

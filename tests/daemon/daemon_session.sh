@@ -109,6 +109,16 @@ derive "$work/deformation.toml" 's/^deformation = .*/deformation = "wavy"/'
 expect_error 'pipeline.deformation = "wavy": expected "none" or "elastic"' "$work/deformation.toml"
 derive "$work/grid.toml" 's/^grid_spacing_px = .*/grid_spacing_px = 2/'
 expect_error "pipeline.grid_spacing_px = 2" "$work/grid.toml"
+# Integers that size or index something are range-checked where they are
+# read, combinations before any session folder is made.
+derive "$work/presses.toml" 's/^presses = .*/presses = 2147483647/'
+expect_error "sim.session.presses = 2147483647: must be between 0 and 1000000" "$work/presses.toml"
+derive "$work/script.toml" 's/^presses = .*/presses = 300000/' 's/^interval_ms = .*/interval_ms = 3600000/'
+expect_error "sim.session.presses = 300000: times interval_ms = 3600000 is 12500 days of presses" "$work/script.toml"
+derive "$work/frozen.toml" 's/^frozen_sections = .*/frozen_sections = [4294967297]/'
+expect_error "sim.faults.frozen_sections = \[ 4294967297 \]: expected section indices" "$work/frozen.toml"
+derive "$work/pedal.toml" 's/^pedal_line = .*/pedal_line = -5/'
+expect_error "gpio.pedal_line = -5: expected a line offset from 0 to 65535" "$work/pedal.toml"
 printf '[camera\nwidth = 3\n' >"$work/syntax.toml"
 expect_error "syntax.toml:1" "$work/syntax.toml"
 expect_error "No such file" "$work/absent.toml"

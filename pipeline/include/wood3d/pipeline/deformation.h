@@ -11,9 +11,9 @@
 //
 // so v = 0 is the affine map alone. Control point (i, j), 0 <= i < nx,
 // 0 <= j < ny, sits at reference pixel ((i - 1) h, (j - 1) h): one point
-// beyond each edge, as a cubic B-spline needs. File format: fields.md in
-// docs/pipeline.md ("The displacement field"), written and read by
-// write_field / read_field.
+// beyond each edge, as a cubic B-spline needs. Its file: docs/pipeline.md,
+// "The displacement field's file", written and read by write_field /
+// read_field.
 
 #include <string>
 #include <vector>

@@ -320,7 +320,7 @@ void ElasticTemplate::fit_level(const Level& level, const cv::Mat& image, const 
   const std::size_t n = cx.size();
   const int fac = level.factor;
   std::vector<float> residual, magnitude;
-  double lambda = -1;
+  double lambda = -1, mu = 0;
   for (int iteration = 0; iteration < (fac == 1 ? 2 : 4); ++iteration) {
     residual.assign(level.samples.size(), NAN);
     magnitude.clear();
@@ -356,10 +356,14 @@ void ElasticTemplate::fit_level(const Level& level, const cv::Mat& image, const 
     if (lambda < 0) {  // the penalty's scale: the data's mean curvature per control point
       double trace = 0;
       for (std::size_t k = 0; k < n; ++k) trace += eq.hxx[k] + eq.hyy[k];
-      lambda = params_.regularisation * trace / (2.0 * static_cast<double>(n));
-      if (!(lambda > 0)) return;
+      const double curvature = trace / (2.0 * static_cast<double>(n));
+      if (!(curvature > 0)) return;  // nothing to fit
+      lambda = params_.regularisation * curvature;
+      // A small ridge holds control points that no sample reaches, also
+      // without the bending penalty (--regularisation 0).
+      mu = std::max(1e-3 * lambda, 1e-6 * curvature);
     }
-    if (solve_step(eq, lambda, 1e-3 * lambda, level.nx, level.ny, cx, cy) < 0.01) return;
+    if (solve_step(eq, lambda, mu, level.nx, level.ny, cx, cy) < 0.01) return;
   }
 }
 

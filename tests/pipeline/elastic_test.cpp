@@ -169,6 +169,9 @@ TEST(ElasticTemplate, RecoversAKnownWavyDistortionOfASectionToASmallFractionOfAP
   EXPECT_GT(fit.field.stats().min_jacobian, 0.5);
   // Affine alone (a zero field) leaves the distortion as it was.
   EXPECT_GT(compare(DisplacementField(kW, kH, 48), plain, distorted).median, 2.0);
+  // Without the bending penalty the field still fits (held only by a small ridge).
+  ElasticTemplate unbent(ref_float, cv::Mat(reference.size(), CV_8U, cv::Scalar(255)), ElasticParams{24, 0});
+  EXPECT_LT(compare(unbent.estimate(moving, Affine2::identity()).field, plain, distorted).median, 0.3);
 }
 
 TEST(ElasticTemplate, FollowsCompressionAcrossTheCutAndWavesOnTopOfTheAffine) {

@@ -8,6 +8,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "sampling.h"
+
 namespace wood3d::pipeline {
 
 // The section leaving the window gives its buffers to the one coming in.
@@ -56,16 +58,6 @@ struct Sample {
 // Pixel of a level (factor f) that holds full-resolution pixel p, and back.
 inline double to_level(double p, int f) { return (p + 0.5) / f - 0.5; }
 inline double to_full(double p, int f) { return f * (p + 0.5) - 0.5; }
-
-inline bool sample_bilinear(const cv::Mat& img, double x, double y, float* out) {
-  if (x < 0 || y < 0 || x > img.cols - 1.001 || y > img.rows - 1.001) return false;
-  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
-  const float* r0 = img.ptr<float>(y0) + x0;
-  const float* r1 = img.ptr<float>(y0 + 1) + x0;
-  *out = (r0[0] * (1 - fx) + r0[1] * fx) * (1 - fy) + (r1[0] * (1 - fx) + r1[1] * fx) * fy;
-  return true;
-}
 
 // A level of the pyramid, as float: area-averaged, and on the coarse levels
 // blurred by two level pixels, so that their basin reaches across a few

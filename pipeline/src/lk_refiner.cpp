@@ -9,6 +9,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "sampling.h"
+
 namespace wood3d::pipeline {
 namespace {
 
@@ -62,31 +64,6 @@ Affine2 increment(MotionModel m, const double* p, double cx, double cy) {
   }
   // x' = c + M (x - c) + t
   return {{{{a, b, cx + tx - a * cx - b * cy}, {c, d, cy + ty - c * cx - d * cy}}}};
-}
-
-// Registration images are float or 8-bit; 8-bit ones hold 255ths. Each
-// pixel is scaled before any arithmetic, so an 8-bit image gives exactly the
-// values its float conversion would (and the same samples, ties included).
-template <typename T>
-inline float unit_value(T v) {
-  if constexpr (std::is_same_v<T, std::uint8_t>) return static_cast<float>(v) * (1.0f / 255.0f);
-  else return v;
-}
-
-template <typename T>
-inline bool sample_bilinear(const cv::Mat& img, double x, double y, float* out) {
-  if (x < 0 || y < 0 || x > img.cols - 1.001 || y > img.rows - 1.001) return false;
-  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
-  const T* r0 = img.ptr<T>(y0) + x0;
-  const T* r1 = img.ptr<T>(y0 + 1) + x0;
-  *out = (unit_value(r0[0]) * (1 - fx) + unit_value(r0[1]) * fx) * (1 - fy) +
-         (unit_value(r1[0]) * (1 - fx) + unit_value(r1[1]) * fx) * fy;
-  return true;
-}
-
-inline bool sample_bilinear(const cv::Mat& img, double x, double y, float* out) {
-  return img.depth() == CV_8U ? sample_bilinear<std::uint8_t>(img, x, y, out) : sample_bilinear<float>(img, x, y, out);
 }
 
 // The value and the 3x3 Sobel derivatives at (x, y), scaled by 1/8 (the

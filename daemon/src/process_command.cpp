@@ -165,6 +165,18 @@ Status write_preview(const fs::path& path, const Result<ImageU8>& image) {
   return pipeline::write_png(path, *image);
 }
 
+// preview/field_NNNN.png: a section's field beyond the affine.
+Status write_field_preview(const fs::path& dir, const pipeline::SectionResult& r, const std::string& file) {
+  const double scale = std::max(1.0, r.field_stats.max_px);
+  return write_preview(
+      dir / ("field_" + index_name(r.index) + ".png"),
+      field_image(r.field, scale,
+                  {"section " + std::to_string(r.index) + " (" + file + "): displacement beyond the affine, 0 (dark) to " +
+                       fixed(scale, 1) + " px (yellow); arrows 10x",
+                   "mean " + fixed(r.field_stats.mean_px, 2) + " px, max " + fixed(r.field_stats.max_px, 2) +
+                       " px; Jacobian of the map >= " + fixed(r.field_stats.min_jacobian, 3)}));
+}
+
 Status write_pair_previews(const fs::path& dir, const HeldSection& first, const ImageU8& raw_second,
                            const pipeline::SectionResult& second, const std::string& second_file,
                            const pipeline::PipelineConfig& config, const cv::Rect& roi) {
@@ -339,14 +351,7 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
                               std::to_string(r.contours.size()) + " lumens, porosity " + fixed(r.porosity) +
                                   ", threshold " + fixed(r.threshold) + ", confidence " + fixed(r.confidence) + " (" +
                                   pipeline::verdict_name(r.verdict) + ")"})));
-    if (!r.field.empty())
-      WOOD3D_RETURN_IF_ERROR(write_preview(
-          dir / "preview" / ("field_" + index_name(k) + ".png"),
-          field_image(r.field, std::max(1.0, r.field_stats.max_px),
-                      {"section " + std::to_string(k) + " (" + file + "): displacement beyond the affine, 0 (dark) to " +
-                           fixed(std::max(1.0, r.field_stats.max_px), 1) + " px (yellow); arrows 10x",
-                       "mean " + fixed(r.field_stats.mean_px, 2) + " px, max " + fixed(r.field_stats.max_px, 2) +
-                           " px; Jacobian of the map >= " + fixed(r.field_stats.min_jacobian, 3)})));
+    if (!r.field.empty()) WOOD3D_RETURN_IF_ERROR(write_field_preview(dir / "preview", r, file));
     if (starts_pair(k)) held = HeldSection{k, std::move(*image), r.mask, r.threshold, file, r.to_reference};
 
     SectionRecord rec = section_record(r, k, file);

@@ -11,17 +11,25 @@
 //   per-section time, median and p95.
 //   With the sections distorted (the simulator's default), the registration
 //   error is that of the whole map (affine and field) on a 32 px grid of
-//   reference pixels, against the true map through the block; the drift is
-//   the stack's mean residual over a window of 20 sections, the largest
-//   along the stack.
+//   reference pixels, against the true map through the block: reference
+//   pixel -> the block point section 0 shows there with its pose and
+//   compression but without its waves, wrinkles and stretches (the
+//   specimen's shape; the reference frame may be any affine of it) ->
+//   section k's image. "beyond shape" is a section's residual less the
+//   stack's mean residual there (the good sections within 10 either side):
+//   how well sections agree with each other. The drift is the stack's mean
+//   residual over a window of 20 sections, the largest along the stack.
+//   The same against section 0 as imaged (its distortion included) is
+//   reported as section0_*: a stack that kept section 0's distortion in every
+//   section would score well there and badly on the drift.
 // Usage: eval_pipeline SPECIES SECTIONS SEED [REPORT.json] [--no-distortion]
 //        [--deformation none|elastic] [--spacing PX] [--regularisation W]
-//        [--window N] [--motion MODEL] [--max-compression C] [--max-wave-px PX]
+//        [--window N] [--shape N] [--motion MODEL] [--max-compression C] [--max-wave-px PX]
 // Environment, for looking into single sections (stderr): EVAL_VERBOSE,
 // EVAL_ANOMALIES, EVAL_CONTINUITY, EVAL_POROSITY (per-section porosity error
 // with the section's conditions), EVAL_LUMENS (tracked lumen ids and areas),
 // EVAL_POINTS (grid points of the whole map off by more than 4 px),
-// EVAL_DUMP=K (writes section K as captured
+// EVAL_DRIFT (the drift at every section), EVAL_DUMP=K (writes section K as captured
 // to /tmp/eval_dump_K.png).
 
 #include <algorithm>
@@ -34,6 +42,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "wood3d/pipeline/elastic.h"
 #include "wood3d/pipeline/image_io.h"
 #include "wood3d/pipeline/section_pipeline.h"
 #include "wood3d/sim/section_plan.h"
@@ -86,6 +95,42 @@ double quantile(std::vector<double> v, double q) {
   return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
 }
 
+// The stack's mean residual over the last `window` sections (per grid
+// point, where at least half of them compared it), averaged over the points.
+double window_drift(const std::vector<std::vector<Point2>>& residuals, int window) {
+  const std::size_t k = residuals.size();
+  const std::size_t points = residuals.back().size();
+  double magnitude = 0;
+  int used = 0;
+  for (std::size_t g = 0; g < points; ++g) {
+    double mx = 0, my = 0;
+    int n = 0;
+    for (std::size_t j = k - static_cast<std::size_t>(window); j < k; ++j) {
+      const Point2 q = residuals[j][g];
+      if (!std::isnan(q.x)) mx += q.x, my += q.y, ++n;
+    }
+    if (n >= window / 2) magnitude += std::hypot(mx / n, my / n), ++used;
+  }
+  return used > 0 ? magnitude / used : 0.0;
+}
+
+// Each section's error beyond the stack's shape there: its residual less
+// the mean residual of the good sections within 10 either side.
+std::vector<double> beyond_shape(const std::vector<std::vector<Point2>>& residuals) {
+  std::vector<double> errors;
+  for (std::size_t k = 0; k < residuals.size(); ++k)
+    for (std::size_t g = 0; g < residuals[k].size(); ++g) {
+      const Point2 q = residuals[k][g];
+      if (std::isnan(q.x)) continue;
+      double mx = 0, my = 0;
+      int n = 0;
+      for (std::size_t j = k < 10 ? 0 : k - 10; j < std::min(residuals.size(), k + 10); ++j)
+        if (!std::isnan(residuals[j][g].x)) mx += residuals[j][g].x, my += residuals[j][g].y, ++n;
+      if (n >= 10) errors.push_back(std::hypot(q.x - mx / n, q.y - my / n));
+    }
+  return errors;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -117,6 +162,7 @@ int main(int argc, char** argv) {
     else if (a == "--spacing" && has_value) config.elastic.grid_spacing_px = std::atof(argv[++i]);
     else if (a == "--regularisation" && has_value) config.elastic.regularisation = std::atof(argv[++i]);
     else if (a == "--window" && has_value) config.elastic.window_sections = std::atoi(argv[++i]);
+    else if (a == "--shape" && has_value) config.elastic.shape_sections = std::atoi(argv[++i]);
     else if (a == "--motion" && has_value) config.motion = *pipeline::parse_motion_model(argv[++i]);
     else if (a.rfind("--", 0) != 0 && report_path == nullptr) report_path = argv[i];
     else {
@@ -137,10 +183,26 @@ int main(int argc, char** argv) {
   constexpr int kGrid = 32, kDriftWindow = 20;
   const int grid_n = (w / kGrid) * (h / kGrid);
   std::vector<std::vector<Point2>> residuals;  // per section, per grid point (NaN: not compared)
-  double drift = 0;
+  std::vector<std::vector<Point2>> residuals_section0;  // the same against the specimen's shape
+  double drift = 0, section0_drift = 0;
   std::vector<int> flagged_with_defect, flagged_clean, missed_defect;
   int ok = 0, low = 0, failed = 0, defect_sections = 0, repeated = 0, repeated_flagged = 0;
   const sim::SectionConditions first = planner.at(0);
+  // The truth: the specimen's own shape, in section 0's pose and with its
+  // compression (an affine, as the reference frame may be), but without its
+  // waves, wrinkles and stretches. Against section 0 as imaged (`first`) a
+  // stack that keeps section 0's distortion in every section would score 0.
+  sim::SectionConditions frame = first;
+  frame.distortion.waves.clear();
+  frame.distortion.wrinkles.clear();
+  frame.distortion.stretches.clear();
+  std::vector<double> section0_errors;
+  // For the offline pass: each section's affine, field given, field relative
+  // to section 0, whether it is good, and the true source of each grid point.
+  std::vector<Affine2> affines;
+  std::vector<pipeline::DisplacementField> finals, relatives;
+  std::vector<bool> good;
+  std::vector<std::vector<Point2>> truths;
   const Affine2 ref_from_specimen = first.specimen_to_image(w, h);
   double last_error = 0;
   // The stack's porosity: wall pixels over compared pixels, summed over the sections.
@@ -163,45 +225,51 @@ int main(int argc, char** argv) {
     // The whole map against the true one on a grid of reference pixels that
     // this section's image shows outside its defects.
     std::vector<Point2> res(static_cast<std::size_t>(grid_n), Point2{NAN, NAN});
-    double sum = 0;
+    std::vector<Point2> res_section0 = res;
+    std::vector<Point2> truth_points = res;
+    double sum = 0, section0_sum = 0;
     int used = 0;
     const Affine2 back = r->to_reference.inverse();
     for (int gy = 0; gy < h / kGrid; ++gy)
       for (int gx = 0; gx < w / kGrid; ++gx) {
         const Point2 ref{gx * kGrid + kGrid / 2.0, gy * kGrid + kGrid / 2.0};
-        const Point2 t = true_source(first, c, ref, w, h);
+        const Point2 t = true_source(frame, c, ref, w, h);
         if (t.x < 2 || t.y < 2 || t.x > w - 3 || t.y > h - 3) continue;
         if (shot.defect_mask.at(static_cast<int>(t.x), static_cast<int>(t.y)) != 0) continue;
+        truth_points[static_cast<std::size_t>(gy * (w / kGrid) + gx)] = t;
         const Point2 v = r->field.at(ref);
         const Point2 e = back.apply({ref.x + v.x, ref.y + v.y});
         res[static_cast<std::size_t>(gy * (w / kGrid) + gx)] = {e.x - t.x, e.y - t.y};
         const double d = std::hypot(e.x - t.x, e.y - t.y);
         point_errors.push_back(d);
+        const Point2 tb = true_source(first, c, ref, w, h);
+        res_section0[static_cast<std::size_t>(gy * (w / kGrid) + gx)] = {e.x - tb.x, e.y - tb.y};
+        section0_errors.push_back(std::hypot(e.x - tb.x, e.y - tb.y));
+        section0_sum += section0_errors.back();
         if (d > 4 && std::getenv("EVAL_POINTS") != nullptr)
           std::fprintf(stderr, "point %d %.0f %.0f err %.2f %s\n", k, ref.x, ref.y, d, pipeline::verdict_name(r->verdict));
         sum += d;
         ++used;
       }
+    affines.push_back(r->to_reference);
+    finals.push_back(r->field);
+    relatives.push_back(r->relative_field);
+    good.push_back(r->verdict == pipeline::Verdict::kOk);
+    truths.push_back(std::move(truth_points));
     const double err = used > 0 ? sum / used : NAN;
+    const double section0_err = used > 0 ? section0_sum / used : NAN;
     errors.push_back(err);
     last_error = err;
     // The drift is the shape the stack keeps: flagged sections (left out of
     // the window reference too) do not count.
     if (r->verdict != pipeline::Verdict::kOk) std::fill(res.begin(), res.end(), Point2{NAN, NAN});
     residuals.push_back(std::move(res));
+    if (r->verdict != pipeline::Verdict::kOk) std::fill(res_section0.begin(), res_section0.end(), Point2{NAN, NAN});
+    residuals_section0.push_back(std::move(res_section0));
     if (k + 1 >= kDriftWindow) {
-      double magnitude = 0;
-      int points = 0;
-      for (int g = 0; g < grid_n; ++g) {
-        double mx = 0, my = 0;
-        int n = 0;
-        for (int j = k + 1 - kDriftWindow; j <= k; ++j) {
-          const Point2 q = residuals[static_cast<std::size_t>(j)][static_cast<std::size_t>(g)];
-          if (!std::isnan(q.x)) mx += q.x, my += q.y, ++n;
-        }
-        if (n >= kDriftWindow / 2) magnitude += std::hypot(mx / n, my / n), ++points;
-      }
-      if (points > 0) drift = std::max(drift, magnitude / points);
+      drift = std::max(drift, window_drift(residuals, kDriftWindow));
+      section0_drift = std::max(section0_drift, window_drift(residuals_section0, kDriftWindow));
+      if (std::getenv("EVAL_DRIFT") != nullptr) std::fprintf(stderr, "drift %d %.3f against section 0 %.3f\n", k, window_drift(residuals, kDriftWindow), window_drift(residuals_section0, kDriftWindow));
     }
     if (!r->field.empty()) {
       field_mean.push_back(r->field_stats.mean_px);
@@ -235,7 +303,7 @@ int main(int argc, char** argv) {
     }
 
     // True labels of this section's z, drawn in the reference frame.
-    sim::SectionConditions in_ref = first;
+    sim::SectionConditions in_ref = frame;
     in_ref.z_um = c.z_um;
     in_ref.defects.clear();
     sim::RenderedSection truth_ref;
@@ -245,7 +313,7 @@ int main(int argc, char** argv) {
     // Where this section's image covered the reference frame, outside defects.
     cv::Mat valid(h, w, CV_8U, cv::Scalar(255)), defects_ref;
     cv::Mat covered;
-    const cv::Mat source = true_source_map(first, c, w, h);
+    const cv::Mat source = true_source_map(frame, c, w, h);
     cv::remap(valid, covered, source, cv::noArray(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
     cv::erode(covered, covered, cv::Mat(), cv::Point(-1, -1), 3);
     cv::remap(pipeline::as_mat(shot.defect_mask), defects_ref, source, cv::noArray(), cv::INTER_NEAREST,
@@ -293,10 +361,40 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "anomalies %3d  truth [%s]  found [%s]  %s\n", k, truth.c_str(),
                    pipeline::AnomalyDetector::describe(r->anomalies).c_str(), pipeline::verdict_name(r->verdict));
     }
-    if (std::getenv("EVAL_VERBOSE") != nullptr || k % 10 == 0 || err > 2)
-      std::fprintf(stderr, "section %3d  error %.3f px  confidence %.3f (affine %.3f)  field %.1f/%.1f px  %.1f ms (register %.1f elastic %.1f)  %s %s\n", k, err,
+    if (std::getenv("EVAL_VERBOSE") != nullptr || k % 10 == 0 || err > 2 )
+      std::fprintf(stderr, "section %3d  error %.3f px (against section 0 as imaged %.3f)  confidence %.3f (affine %.3f)  field %.1f/%.1f px  %.1f ms (register %.1f elastic %.1f)  %s %s\n", k, err, section0_err,
                    r->confidence, r->affine_confidence, r->field_stats.mean_px, r->field_stats.max_px, r->timings.total_ms(), r->timings.register_ms, r->timings.elastic_ms, pipeline::verdict_name(r->verdict),
                    r->note.c_str());
+  }
+
+  const std::vector<double> relative_errors = beyond_shape(residuals);
+  // The offline pass (process --elastic global): the same maps with the
+  // fields re-centred on the whole stack's mean shape.
+  std::vector<const pipeline::DisplacementField*> relative_ptrs;
+  for (const pipeline::DisplacementField& f : relatives) relative_ptrs.push_back(&f);
+  const std::vector<pipeline::DisplacementField> global = pipeline::global_fields(relative_ptrs, good);
+  std::vector<std::vector<Point2>> global_residuals(residuals.size());
+  std::vector<double> global_errors;
+  for (std::size_t k = 0; k < residuals.size(); ++k) {
+    const bool refitted = !global[k].empty();
+    const Affine2 back = affines[k].inverse();
+    global_residuals[k].assign(truths[k].size(), Point2{NAN, NAN});
+    for (std::size_t g = 0; g < truths[k].size(); ++g) {
+      const Point2 t = truths[k][g];
+      if (std::isnan(t.x)) continue;
+      const Point2 ref{(g % (w / kGrid)) * kGrid + kGrid / 2.0, (g / (w / kGrid)) * kGrid + kGrid / 2.0};
+      const Point2 v = refitted ? global[k].at(ref) : finals[k].at(ref);
+      const Point2 e = back.apply({ref.x + v.x, ref.y + v.y});
+      global_errors.push_back(std::hypot(e.x - t.x, e.y - t.y));
+      if (good[k]) global_residuals[k][g] = {e.x - t.x, e.y - t.y};
+    }
+  }
+  const std::vector<double> global_beyond = beyond_shape(global_residuals);
+  double global_drift = 0;
+  for (std::size_t k = kDriftWindow; k <= global_residuals.size(); ++k) {
+    const std::vector<std::vector<Point2>> last(global_residuals.begin() + static_cast<std::ptrdiff_t>(k - kDriftWindow),
+                                                global_residuals.begin() + static_cast<std::ptrdiff_t>(k));
+    global_drift = std::max(global_drift, window_drift(last, kDriftWindow));
   }
 
   auto mean = [](const std::vector<double>& v) {
@@ -312,7 +410,8 @@ int main(int argc, char** argv) {
       "  \"distortion\": %s, \"deformation\": \"%s\", \"spacing_px\": %.0f, \"regularisation\": %.3f,\n"
       "  \"registration_error_px\": {\"points_median\": %.4f, \"points_p99\": %.4f, \"section_median\": %.4f,"
       " \"section_max\": %.4f, \"last\": %.4f, \"sections_over_5px\": %d, \"drift\": %.4f,"
-      " \"affine_corners_median\": %.4f, \"affine_corners_p99\": %.4f},\n"
+      " \"affine_corners_median\": %.4f, \"affine_corners_p99\": %.4f,"
+      " \"beyond_shape_median\": %.4f, \"beyond_shape_p99\": %.4f, \"global_points_median\": %.4f, \"global_points_p99\": %.4f, \"global_beyond_shape_median\": %.4f, \"global_beyond_shape_p99\": %.4f, \"global_drift\": %.4f, \"section0_points_median\": %.4f, \"section0_points_p99\": %.4f, \"section0_drift\": %.4f},\n"
       "  \"field\": {\"mean_px\": %.3f, \"max_px\": %.3f, \"min_jacobian\": %.3f},\n"
       "  \"dice_wall\": {\"mean\": %.4f, \"min\": %.4f},\n"
       "  \"porosity_error_points\": {\"mean\": %.3f, \"max\": %.3f, \"stack\": %.3f, \"stack_true_porosity\": %.4f},\n"
@@ -326,7 +425,9 @@ int main(int argc, char** argv) {
       config.elastic.grid_spacing_px, config.elastic.regularisation, quantile(point_errors, 0.5),
       quantile(point_errors, 0.99), quantile(errors, 0.5), quantile(errors, 1.0), last_error,
       static_cast<int>(std::count_if(errors.begin(), errors.end(), [](double e) { return e > 5; })), drift,
-      quantile(corner_errors, 0.5), quantile(corner_errors, 0.99), mean(field_mean), quantile(field_max, 1.0),
+      quantile(corner_errors, 0.5), quantile(corner_errors, 0.99), quantile(relative_errors, 0.5), quantile(relative_errors, 0.99), quantile(global_errors, 0.5), quantile(global_errors, 0.99),
+      quantile(global_beyond, 0.5), quantile(global_beyond, 0.99), global_drift, quantile(section0_errors, 0.5),
+      quantile(section0_errors, 0.99), section0_drift, mean(field_mean), quantile(field_max, 1.0),
       field_min_jacobian.empty() ? NAN : *std::min_element(field_min_jacobian.begin(), field_min_jacobian.end()), mean(dice),
       dice.empty() ? NAN : *std::min_element(dice.begin(), dice.end()), mean(porosity_error),
       porosity_error.empty() ? NAN : *std::max_element(porosity_error.begin(), porosity_error.end()),

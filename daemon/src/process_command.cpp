@@ -16,6 +16,7 @@
 #include "wood3d/base/staged_directory.h"
 #include "wood3d/daemon/input_listing.h"
 #include "wood3d/hal/clock.h"
+#include "wood3d/pipeline/elastic.h"
 #include "wood3d/pipeline/image_io.h"
 #include "wood3d/pipeline/volume.h"
 
@@ -243,6 +244,66 @@ pipeline::NrrdProvenance provenance(const ProcessOptions& o, const pipeline::Vol
   return p;
 }
 
+// One listed input, read and checked against the first section's size;
+// the error (which --skip-bad may skip) names the file.
+Result<ImageU8> read_section(const SectionInput& input, const ProcessOptions& o, const std::optional<cv::Size>& size,
+                             const std::string& first_file) {
+  const fs::path& path = input.path;
+  Result<ImageU8> image = pipeline::read_image(path, 3, o.max_pixels, input.page);
+  if (!image.is_ok()) return image.status();
+  if (image->width < kMinSide || image->height < kMinSide)
+    return invalid_argument(path.string() + ": image is " + std::to_string(image->width) + "x" +
+                            std::to_string(image->height) + ", sections must be at least " + std::to_string(kMinSide) +
+                            "x" + std::to_string(kMinSide) + " pixels");
+  if (size && (image->width != size->width || image->height != size->height))
+    return invalid_argument(path.string() + ": image is " + std::to_string(image->width) + "x" +
+                            std::to_string(image->height) + ", but the first section (" + first_file + ") is " +
+                            std::to_string(size->width) + "x" + std::to_string(size->height));
+  return image;
+}
+
+// --elastic global's first pass: every usable section registered (the
+// files the second pass skips are skipped here too), then each one's field
+// re-centred on the whole stack's mean shape. Only the maps and verdicts
+// are kept.
+Result<std::vector<pipeline::SectionResult>> register_whole_stack(const std::vector<SectionInput>& files,
+                                                                  const ProcessOptions& o,
+                                                                  const InterruptGuard& interrupts) {
+  pipeline::PipelineConfig config = o.pipeline;
+  config.keep_registered_rgb = false;
+  config.keep_lumen_labels = false;
+  pipeline::SectionPipeline pipe(config);
+  std::vector<pipeline::SectionResult> maps;
+  std::optional<cv::Size> size;
+  std::string first_file;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    if (interrupts.interrupted()) return Status(ErrorCode::kCancelled, "interrupted");
+    Result<ImageU8> image = read_section(files[i], o, size, first_file);
+    if (!image.is_ok()) continue;  // the second pass reports it (or stops on it)
+    if (!size) size = cv::Size(image->width, image->height), first_file = files[i].name;
+    Result<pipeline::SectionResult> r = pipe.push(pipeline::as_mat(*image), files[i].name);
+    if (!r.is_ok()) return r.status();
+    r->mask = cv::Mat();
+    r->contours.clear();
+    maps.push_back(std::move(*r));
+    if (o.progress)
+      draw_progress(static_cast<int>(i + 1), static_cast<int>(files.size()), "first pass: " + files[i].name, 0);
+  }
+  std::vector<const pipeline::DisplacementField*> relatives;
+  std::vector<bool> good;
+  for (const pipeline::SectionResult& r : maps) {
+    relatives.push_back(&r.relative_field);
+    good.push_back(r.verdict == pipeline::Verdict::kOk);
+  }
+  std::vector<pipeline::DisplacementField> fields = pipeline::global_fields(relatives, good);
+  for (std::size_t k = 0; k < maps.size(); ++k) {
+    if (fields[k].empty()) continue;
+    maps[k].field = std::move(fields[k]);
+    maps[k].field_stats = maps[k].field.stats();
+  }
+  return maps;
+}
+
 }  // namespace
 
 Result<pipeline::Roi> parse_roi(const std::string& text) {
@@ -285,6 +346,12 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
   pipeline::PipelineConfig config = o.pipeline;
   config.keep_registered_rgb = true;
   config.keep_lumen_labels = false;  // lumens are drawn and counted from their contours
+  std::vector<pipeline::SectionResult> first_pass;
+  if (o.elastic_global) {
+    Result<std::vector<pipeline::SectionResult>> maps = register_whole_stack(files, o, interrupts);
+    if (!maps.is_ok()) return maps.status().code() == ErrorCode::kCancelled ? cancelled(o.output) : maps.status();
+    first_pass = std::move(*maps);
+  }
   pipeline::SectionPipeline pipe(config);
 
   // Previews: the first pair and the middle one (by listed file: skipped
@@ -302,27 +369,22 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
   HeldSection held;
   for (const SectionInput& input : files) {
     if (interrupts.interrupted()) return cancelled(o.output);
-    const fs::path& path = input.path;
     const std::string& file = input.name;
     const hal::Nanos t0 = clock.now();
-    Result<ImageU8> image = pipeline::read_image(path, 3, o.max_pixels, input.page);
-    Status bad = image.is_ok() ? Status::ok() : image.status();
-    if (image.is_ok() && (image->width < kMinSide || image->height < kMinSide))
-      bad = invalid_argument(path.string() + ": image is " + std::to_string(image->width) + "x" + std::to_string(image->height) +
-                             ", sections must be at least " + std::to_string(kMinSide) + "x" + std::to_string(kMinSide) + " pixels");
-    if (image.is_ok() && size && (image->width != size->width || image->height != size->height))
-      bad = invalid_argument(path.string() + ": image is " + std::to_string(image->width) + "x" +
-                             std::to_string(image->height) + ", but the first section (" + first_file + ") is " +
-                             std::to_string(size->width) + "x" + std::to_string(size->height));
-    if (!bad.is_ok()) {
-      if (!o.skip_bad) return Status(bad.code(), bad.message() + " (--skip-bad skips such files)");
-      skipped.push_back({file, bad.message()});
+    Result<ImageU8> image = read_section(input, o, size, first_file);
+    if (!image.is_ok()) {
+      if (!o.skip_bad) return Status(image.status().code(), image.status().message() + " (--skip-bad skips such files)");
+      skipped.push_back({file, image.status().message()});
       continue;
     }
     if (!size) size = cv::Size(image->width, image->height), first_file = file;
     const hal::Nanos t1 = clock.now();
 
-    Result<pipeline::SectionResult> pushed = pipe.push(pipeline::as_mat(*image), file);
+    if (o.elastic_global && records.size() >= first_pass.size())
+      return internal_error(file + ": the first pass registered fewer sections than the second reads");
+    Result<pipeline::SectionResult> pushed =
+        o.elastic_global ? pipe.replay(pipeline::as_mat(*image), file, first_pass[records.size()])
+                         : pipe.push(pipeline::as_mat(*image), file);
     if (!pushed.is_ok()) return pushed.status();
     const pipeline::SectionResult& r = *pushed;
     const int k = r.index;
@@ -386,6 +448,7 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
   run.input = o.input;
   run.output = staged->final_path();
   run.config = &config;
+  run.elastic_global = o.elastic_global;
   run.sections = &records;
   run.skipped = &skipped;
   run.volume = {volume->width(), volume->height(), volume->depth(), volume->bytes(),

@@ -76,6 +76,7 @@ ordered_json config_json(const pipeline::PipelineConfig& c) {
                       {"grid_spacing_px", c.elastic.grid_spacing_px},
                       {"regularisation", c.elastic.regularisation},
                       {"window_sections", c.elastic.window_sections},
+                      {"shape_sections", c.elastic.shape_sections},
                       {"max_displacement_px", c.elastic.max_displacement_px}};
   j["bin"] = c.bin;
   j["pixel_spacing_um"] = {{"x", c.spacing.x_um}, {"y", c.spacing.y_um}, {"z", c.spacing.z_um}};
@@ -137,6 +138,7 @@ ordered_json report_json(const RunFacts& run) {
   j["input"] = run.input.string();
   j["output"] = run.output.string();
   j["config"] = config_json(*run.config);
+  j["config"]["deformation"]["pass"] = run.elastic_global ? "global" : "incremental";
 
   ordered_json list = ordered_json::array();
   std::vector<double> pipeline_ms, section_ms, cont_reg, cont_unreg, thresholds;

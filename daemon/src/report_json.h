@@ -53,6 +53,7 @@ struct RunFacts {
   const std::vector<SkippedFile>* skipped = nullptr;
   VolumeFacts volume;
   double wall_time_s = 0;
+  bool elastic_global = false;  // process --elastic global
 };
 
 const char* threshold_method_name(pipeline::ThresholdMethod m);

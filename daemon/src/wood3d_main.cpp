@@ -49,7 +49,8 @@ int main(int argc, char** argv) {
       ->default_val(2000);
 
   wood3d::cli::ProcessOptions proc;
-  std::string colour = "stain", threshold = "otsu", motion = "affine", deformation = "elastic", roi, spacing;
+  std::string colour = "stain", threshold = "otsu", motion = "affine", deformation = "elastic", elastic = "incremental",
+              roi, spacing;
   double th1 = 0, th2 = 0;
   bool no_prefilter = false;
   CLI::App* process = app.add_subcommand("process", "Register and segment a directory of sections into a volume");
@@ -77,6 +78,10 @@ int main(int argc, char** argv) {
   process->add_option("--motion", motion, "translation | rigid | similarity | affine")->capture_default_str();
   process->add_option("--deformation", deformation,
                       "none | elastic: a smooth field beyond the affine against the last good sections")
+      ->capture_default_str();
+  process->add_option("--elastic", elastic,
+                      "incremental | global: global registers the whole stack first and centres every section's "
+                      "field on the mean shape of all sections (two passes)")
       ->capture_default_str();
   process->add_option("--grid-spacing", proc.pipeline.elastic.grid_spacing_px, "Elastic: control point spacing, px")
       ->capture_default_str();
@@ -202,6 +207,11 @@ int main(int argc, char** argv) {
     wood3d::Result<wood3d::pipeline::Deformation> dm = wood3d::pipeline::parse_deformation(deformation);
     if (!dm.is_ok()) return report(dm.status().with_context("--deformation"));
     c.elastic.mode = *dm;
+    if (elastic != "incremental" && elastic != "global")
+      return report(wood3d::invalid_argument("--elastic '" + elastic + "': expected incremental or global"));
+    proc.elastic_global = elastic == "global";
+    if (proc.elastic_global && c.elastic.mode == wood3d::pipeline::Deformation::kNone)
+      return report(wood3d::invalid_argument("--elastic global needs the elastic stage: not with --deformation none"));
     c.prefilter = !no_prefilter;
     if (!roi.empty()) {
       wood3d::Result<wood3d::pipeline::Roi> r = wood3d::cli::parse_roi(roi);

@@ -13,6 +13,97 @@
 namespace wood3d::pipeline {
 
 // The section leaving the window gives its buffers to the one coming in.
+void StackShape::accumulate(Sum& sum, const DisplacementField& f, double sign) {
+  sum.n += sign > 0 ? 1 : -1;
+  if (f.empty()) return;
+  for (std::size_t i = 0; i < sum.x.size(); ++i) sum.x[i] += sign * f.cx()[i], sum.y[i] += sign * f.cy()[i];
+}
+
+DisplacementField StackShape::relative(const DisplacementField& fitted) const {
+  DisplacementField r = fitted;
+  if (r.empty() || !same_grid(r) || window_sum_.n == 0) return r;  // no field given yet: section 0's shape
+  for (std::size_t i = 0; i < window_sum_.x.size(); ++i) {
+    r.cx()[i] += static_cast<float>(window_sum_.x[i] / window_sum_.n);
+    r.cy()[i] += static_cast<float>(window_sum_.y[i] / window_sum_.n);
+  }
+  return r;
+}
+
+DisplacementField StackShape::centred(const DisplacementField& relative) const {
+  DisplacementField c = relative;
+  if (c.empty()) return c;
+  const bool sums = same_grid(c);  // otherwise every section so far had no field: zeros
+  const double n = shape_sum_.n + 1.0;
+  for (std::size_t i = 0; i < c.cx().size(); ++i) {
+    c.cx()[i] -= static_cast<float>(((sums ? shape_sum_.x[i] : 0.0) + relative.cx()[i]) / n);
+    c.cy()[i] -= static_cast<float>(((sums ? shape_sum_.y[i] : 0.0) + relative.cy()[i]) / n);
+  }
+  return c;
+}
+
+void StackShape::add(const DisplacementField& relative, const DisplacementField& given) {
+  if (!relative.empty() && !same_grid(relative)) {
+    // The first field (or a new frame): the sums start on its grid; the
+    // sections so far (section 0) count as zero fields.
+    nx_ = relative.nx(), ny_ = relative.ny();
+    for (Sum* sum : {&window_sum_, &shape_sum_}) {
+      sum->x.assign(static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_), 0.0);
+      sum->y = sum->x;
+    }
+    window_shapes_.assign(window_shapes_.size(), DisplacementField());
+    relatives_.assign(relatives_.size(), DisplacementField());
+  }
+  DisplacementField shape = relative;  // the window's shape this section adds: relative - given
+  if (!shape.empty() && same_grid(given))
+    for (std::size_t i = 0; i < shape.cx().size(); ++i) shape.cx()[i] -= given.cx()[i], shape.cy()[i] -= given.cy()[i];
+  accumulate(window_sum_, shape, 1.0);
+  window_shapes_.push_back(std::move(shape));
+  if (static_cast<int>(window_shapes_.size()) > window_) {
+    accumulate(window_sum_, window_shapes_.front(), -1.0);
+    window_shapes_.pop_front();
+  }
+  accumulate(shape_sum_, relative, 1.0);
+  relatives_.push_back(relative);
+  if (static_cast<int>(relatives_.size()) > capacity_) {
+    accumulate(shape_sum_, relatives_.front(), -1.0);
+    relatives_.pop_front();
+  }
+}
+
+std::vector<DisplacementField> global_fields(const std::vector<const DisplacementField*>& relatives,
+                                             const std::vector<bool>& good) {
+  std::vector<DisplacementField> out(relatives.size());
+  const DisplacementField* grid = nullptr;  // any field: the grid they share
+  for (const DisplacementField* r : relatives)
+    if (r != nullptr && !r->empty()) grid = r;
+  if (grid == nullptr) return out;
+  DisplacementField mean(grid->width(), grid->height(), grid->spacing());
+  std::vector<double> sx(mean.cx().size(), 0.0), sy(mean.cy().size(), 0.0);
+  int n = 0;
+  auto usable = [&](std::size_t k) {
+    const DisplacementField* r = relatives[k];
+    return r != nullptr && !r->empty() && r->nx() == mean.nx() && r->ny() == mean.ny();
+  };
+  for (std::size_t k = 0; k < relatives.size(); ++k) {
+    if (k >= good.size() || !good[k]) continue;
+    ++n;  // section 0 and a good section without a field count as zero
+    if (!usable(k)) continue;
+    for (std::size_t i = 0; i < sx.size(); ++i) sx[i] += relatives[k]->cx()[i], sy[i] += relatives[k]->cy()[i];
+  }
+  if (n == 0) return out;
+  for (std::size_t i = 0; i < sx.size(); ++i) {
+    mean.cx()[i] = static_cast<float>(sx[i] / n);
+    mean.cy()[i] = static_cast<float>(sy[i] / n);
+  }
+  for (std::size_t k = 0; k < relatives.size(); ++k) {
+    if (k != 0 && !usable(k)) continue;
+    DisplacementField given = usable(k) ? *relatives[k] : DisplacementField(mean.width(), mean.height(), mean.spacing());
+    for (std::size_t i = 0; i < sx.size(); ++i) given.cx()[i] -= mean.cx()[i], given.cy()[i] -= mean.cy()[i];
+    out[k] = std::move(given);
+  }
+  return out;
+}
+
 void WindowReference::add(const cv::Mat& registered, const cv::Mat& coverage) {
   if (sum_.empty()) {
     sum_ = cv::Mat::zeros(registered.size(), CV_16U);

@@ -334,7 +334,10 @@ std::string fixed(double v, int digits) {
 
 struct SectionPipeline::State {
   explicit State(const PipelineConfig& c)
-      : colour(c.colour, c.input_gamma), thresholder(c.threshold), window(std::max(1, c.elastic.window_sections)) {}
+      : colour(c.colour, c.input_gamma),
+        thresholder(c.threshold),
+        window(std::max(1, c.elastic.window_sections)),
+        shape(std::max(1, c.elastic.window_sections), std::max(1, c.elastic.shape_sections)) {}
   ColourNormaliser colour;
   AnomalyDetector anomalies;
   Thresholder thresholder;
@@ -345,11 +348,13 @@ struct SectionPipeline::State {
   // Registration: the last good section and the keyframe, with their maps
   // into the reference frame.
   std::shared_ptr<RegistrationTemplate> previous, keyframe;
+  std::shared_ptr<RegistrationTemplate> candidate;  // this section's, until it is judged
   Affine2 previous_to_ref, keyframe_to_ref;
   int keyframe_index = 0;
   WindowReference window;      // the last good sections as registered: the elastic stage's reference
   cv::Mat window_mean, window_valid;  // its mean, kept between sections (as the buffers below)
   std::unique_ptr<ElasticTemplate> elastic;  // its buffers are reused
+  StackShape shape;                          // the stack's shape: fields are given relative to its mean
   Resampler resample;
   cv::Mat density8, warped8, registered_reg;
   cv::Mat previous_raw_mask;   // as captured, for the unregistered continuity
@@ -429,6 +434,16 @@ void SectionPipeline::register_elastic(const cv::Mat& reg, SectionResult& out) {
       if (second.plausible) fit = std::move(second);
     }
   }
+  // The field the section is given: its distortion less the stack's mean
+  // one (StackShape); it must not fold either.
+  DisplacementField relative, given;
+  FieldStats given_stats;
+  if (fit.plausible) {
+    relative = s.shape.relative(fit.field);
+    given = s.shape.centred(relative);
+    given_stats = given.stats();
+    if (given_stats.min_jacobian <= 0) fit.stats = given_stats, fit.plausible = false;
+  }
   if (!fit.plausible) {
     out.verdict = Verdict::kLowConfidence;
     out.note = fit.stats.min_jacobian <= 0
@@ -438,8 +453,9 @@ void SectionPipeline::register_elastic(const cv::Mat& reg, SectionResult& out) {
     return;
   }
   out.to_reference = fit.affine;
-  out.field = std::move(fit.field);
-  out.field_stats = fit.stats;
+  out.relative_field = std::move(relative);
+  out.field = std::move(given);
+  out.field_stats = given_stats;
   out.confidence = fit.confidence;
 }
 
@@ -600,6 +616,46 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
   return out;
 }
 
+Result<SectionResult> SectionPipeline::replay(const cv::Mat& rgb, const std::string& name, const SectionResult& first_pass) {
+  given_ = &first_pass;
+  Result<SectionResult> out = push(rgb, name);
+  given_ = nullptr;
+  return out;
+}
+
+// Registration (affine, elastic) and the verdicts that need the map; on a
+// replay, the given map and verdict.
+// Times the affine part into out.timings.register_ms.
+void SectionPipeline::register_section(const cv::Mat& reg, const cv::Mat& reg8, SectionResult& out) {
+  State& s = *state_;
+  auto t = Clock::now();
+  if (given_ != nullptr) {
+    out.to_reference = given_->to_reference;
+    out.field = given_->field;
+    out.field_stats = given_->field_stats;
+    out.relative_field = given_->relative_field;
+    out.affine_confidence = given_->affine_confidence;
+    out.confidence = given_->confidence;
+    out.verdict = given_->verdict;
+    out.note = given_->note;
+    out.timings.register_ms = ms_since(t);
+    return;
+  }
+  // Built before matching: most sections become the next template, and
+  // the match reuses its image levels.
+  auto self = std::make_shared<RegistrationTemplate>(reg, config_.motion);
+  if (s.pushed == 0) {
+    out.to_reference = Affine2::identity();
+    out.confidence = out.affine_confidence = 1.0;
+  } else {
+    register_affine(*self, out);
+  }
+  s.candidate = std::move(self);
+  out.timings.register_ms = ms_since(t);
+  register_elastic(reg8, out);
+  if (s.pushed > 0) judge(out);
+}
+
 // The stages in order (section_pipeline.h), each timed.
 Status SectionPipeline::process(const cv::Mat& rgb, SectionResult& out) {
   State& s = *state_;
@@ -624,21 +680,12 @@ Status SectionPipeline::process(const cv::Mat& rgb, SectionResult& out) {
   // registration image's cap, as 255).
   cv::Mat reg8 = reg;
   if (reg.depth() != CV_8U) reg.convertTo(reg8, CV_8U, 255.0 / 1.5);
-  // Built before matching: most sections become the next template, and
-  // the match reuses its image levels.
-  const auto self = std::make_shared<RegistrationTemplate>(reg, config_.motion);
-  if (s.pushed == 0) {
-    out.to_reference = Affine2::identity();
-    out.confidence = out.affine_confidence = 1.0;
-  } else {
-    register_affine(*self, out);
-  }
-  out.timings.register_ms = ms_since(t);
-  register_elastic(reg8, out);
-  if (s.pushed > 0) judge(out);
+  const double prepared_ms = ms_since(t);
+  register_section(reg, reg8, out);
   Resampler& resample = s.resample;
   resample.set(out, s.size);
-  out.timings.elastic_ms = ms_since(t);
+  out.timings.elastic_ms = ms_since(t) - out.timings.register_ms;
+  out.timings.register_ms += prepared_ms;
 
   // Segment in the reference frame, with the section's own threshold.
   // Resampled as 8-bit (density x 100, so 0..2.55): OpenCV's fixed-point
@@ -679,7 +726,7 @@ Status SectionPipeline::process(const cv::Mat& rgb, SectionResult& out) {
   // for the next section's: cut where its registered mask was cut.
   const cv::Mat own_wall = quarter_wall(out.threshold == pre.smoothed ? pre.mask
                                                                       : s.thresholder.apply_fixed(density.density, out.threshold));
-  if (s.pushed > 0) compare_with_previous(coverage, pre.mask, own_wall, out);
+  if (s.pushed > 0 && given_ == nullptr) compare_with_previous(coverage, pre.mask, own_wall, out);
 
   cv::Mat slice = out.mask;
   if (config_.bin > 1) {
@@ -693,20 +740,22 @@ Status SectionPipeline::process(const cv::Mat& rgb, SectionResult& out) {
 
   // Only good sections become templates; a failed or doubtful one is kept
   // but the chain continues from the last good section.
+  // (A replay keeps no templates: its maps are given.)
   if (s.pushed == 0 || out.verdict == Verdict::kOk) {
-    s.previous = self;
+    s.previous = s.candidate;
     s.previous_to_ref = out.to_reference;
     s.previous_ref_mask = out.mask;
     coverage.copyTo(s.previous_coverage);  // resample.coverage is written again by the next section
     s.previous_good_wall = own_wall;
     if (s.pushed == 0 || out.index - s.keyframe_index >= config_.keyframe_interval) {
-      s.keyframe = self;
+      s.keyframe = s.candidate;
       s.keyframe_to_ref = out.to_reference;
       s.keyframe_index = out.index;
     }
-    if (config_.elastic.mode != Deformation::kNone) {
+    if (config_.elastic.mode != Deformation::kNone && given_ == nullptr) {
       resample.warp(reg8, s.registered_reg);
       s.window.add(s.registered_reg, resample.coverage);
+      s.shape.add(out.relative_field, out.field);
     }
   }
   s.previous_raw_mask = pre.mask;

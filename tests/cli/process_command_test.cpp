@@ -284,6 +284,62 @@ sim::SectionConditions conditions_from(const json& c) {
   return out;
 }
 
+// The whole map of a section as written (matrix and field file, read
+// back), against the simulator's truth through the block on a 16 px grid:
+// where each reference pixel comes from in the section's image, less where
+// it truly does (NaN where the image does not show it). The truth's frame
+// is section 0's pose and compression without its waves: the stack keeps its
+// sections' mean shape, not section 0's.
+std::vector<Point2> map_residuals(const fs::path& output, const json& section, const json& truth, int k) {
+  sim::SectionConditions frame = conditions_from(truth["sections"][0]["conditions"]);
+  frame.distortion.waves.clear();
+  frame.distortion.wrinkles.clear();
+  frame.distortion.stretches.clear();
+  pipeline::DisplacementField field;
+  if (section["field"].is_string()) {
+    Result<pipeline::DisplacementField> read = pipeline::read_field((output / section["field"].get<std::string>()).string());
+    EXPECT_TRUE(read.is_ok()) << read.status().to_string();
+    if (read.is_ok()) field = std::move(*read);
+  }
+  const json& m = section["matrix"];
+  Affine2 a;
+  for (int row = 0; row < 2; ++row)
+    for (int col = 0; col < 3; ++col) a.m[static_cast<std::size_t>(row)][static_cast<std::size_t>(col)] = m[row][col].get<double>();
+  const Affine2 back = a.inverse();
+  const sim::SectionConditions here = conditions_from(truth["sections"][static_cast<std::size_t>(k)]["conditions"]);
+  std::vector<Point2> residual;
+  for (int y = 16; y < kHeight - 16; y += 16)
+    for (int x = 16; x < kWidth - 16; x += 16) {
+      const Point2 r{double(x), double(y)};
+      const Point2 t_src = here.block_to_image(frame.image_to_block(r, kWidth, kHeight), kWidth, kHeight);
+      const Point2 v = field.at(r);
+      const Point2 e = back.apply({r.x + v.x, r.y + v.y});
+      const bool shown = t_src.x >= 0 && t_src.y >= 0 && t_src.x <= kWidth - 1 && t_src.y <= kHeight - 1;
+      residual.push_back(shown ? Point2{e.x - t_src.x, e.y - t_src.y} : Point2{NAN, NAN});
+    }
+  return residual;
+}
+
+// Per section, the median and the largest distance of its residuals from
+// the stack's shape (the mean residual of all given sections per point).
+std::vector<std::pair<double, double>> beyond_shape(const std::vector<std::vector<Point2>>& residuals) {
+  std::vector<std::pair<double, double>> out;
+  for (std::size_t k = 0; k < residuals.size(); ++k) {
+    std::vector<double> errors;
+    for (std::size_t g = 0; g < residuals[k].size(); ++g) {
+      double mx = 0, my = 0;
+      int n = 0;
+      for (const std::vector<Point2>& other : residuals)
+        if (!std::isnan(other[g].x)) mx += other[g].x, my += other[g].y, ++n;
+      if (n == static_cast<int>(residuals.size()))
+        errors.push_back(std::hypot(residuals[k][g].x - mx / n, residuals[k][g].y - my / n));
+    }
+    std::sort(errors.begin(), errors.end());
+    out.push_back(errors.size() < 50 ? std::pair{1e9, 1e9} : std::pair{errors[errors.size() / 2], errors.back()});
+  }
+  return out;
+}
+
 TEST_F(Process, TransformsFollowTheSchemaAndMatchTheGroundTruth) {
   ProcessOptions o = options(*session_, "out-schema");
   ProcessSummary summary;
@@ -295,8 +351,7 @@ TEST_F(Process, TransformsFollowTheSchemaAndMatchTheGroundTruth) {
   EXPECT_EQ(t["reference"], 0);
   EXPECT_TRUE(t["field_format"].is_string());
   ASSERT_EQ(t["sections"].size(), static_cast<std::size_t>(kSections));
-  const sim::SectionConditions first = conditions_from(truth["sections"][0]["conditions"]);
-  int checked = 0;
+  std::vector<std::vector<Point2>> residuals;  // per good section after section 0
   for (int k = 0; k < kSections; ++k) {
     const json& s = t["sections"][static_cast<std::size_t>(k)];
     std::vector<std::string> keys;
@@ -313,39 +368,51 @@ TEST_F(Process, TransformsFollowTheSchemaAndMatchTheGroundTruth) {
     ASSERT_EQ(s["matrix"][0].size(), 3u);
     ASSERT_EQ(s["matrix"][1].size(), 3u);
     if (v != "ok" || k == 0) continue;
-    // The whole map, read back from the field's file: where reference
-    // pixels come from in this section's image, against the simulator's
-    // truth through the block (the sections are distorted).
-    ASSERT_TRUE(s["field"].is_string()) << "section " << k;
-    const Result<pipeline::DisplacementField> field = pipeline::read_field((o.output / s["field"].get<std::string>()).string());
-    ASSERT_TRUE(field.is_ok()) << field.status().to_string();
-    const json& m = s["matrix"];
-    Affine2 a;
-    for (int row = 0; row < 2; ++row)
-      for (int col = 0; col < 3; ++col) a.m[static_cast<std::size_t>(row)][static_cast<std::size_t>(col)] = m[row][col].get<double>();
-    const Affine2 back = a.inverse();
-    const sim::SectionConditions here = conditions_from(truth["sections"][static_cast<std::size_t>(k)]["conditions"]);
-    std::vector<double> errors;
-    for (int y = 16; y < kHeight - 16; y += 16)
-      for (int x = 16; x < kWidth - 16; x += 16) {
-        const Point2 r{double(x), double(y)};
-        const Point2 t_src = here.block_to_image(first.image_to_block(r, kWidth, kHeight), kWidth, kHeight);
-        if (t_src.x < 0 || t_src.y < 0 || t_src.x > kWidth - 1 || t_src.y > kHeight - 1) continue;
-        const Point2 v2 = field->at(r);
-        const Point2 e = back.apply({r.x + v2.x, r.y + v2.y});
-        errors.push_back(std::hypot(e.x - t_src.x, e.y - t_src.y));
-      }
-    ASSERT_GT(errors.size(), 50u);
-    std::sort(errors.begin(), errors.end());
-    EXPECT_LT(errors[errors.size() / 2], 1.0) << "section " << k << ": median error of the whole map";
-    EXPECT_LT(errors.back(), 4.0) << "section " << k << ": largest error of the whole map";
-    ++checked;
+    EXPECT_TRUE(s["field"].is_string()) << "section " << k << ": the sections are distorted";
+    residuals.push_back(map_residuals(o.output, s, truth, k));
   }
-  EXPECT_GE(checked, 3);
+  ASSERT_GE(residuals.size(), 3u);
+  // Each section against the stack's shape. In the first sections of a
+  // stack the shape still moves towards the sections' mean by a pixel or
+  // so (docs/pipeline.md): hence 1.5.
+  for (const auto& [median, largest] : beyond_shape(residuals)) {
+    EXPECT_LT(median, 1.5) << "median error of the whole map beyond the stack's shape";
+    EXPECT_LT(largest, 4.0) << "largest error of the whole map beyond the stack's shape";
+  }
   const json& m0 = t["sections"][0]["matrix"];
   EXPECT_EQ(m0, json::parse("[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]"));
   EXPECT_EQ(t["sections"][0]["confidence"], 1.0);
   EXPECT_TRUE(t["sections"][0]["field"].is_null());
+}
+
+// --elastic global: the whole stack's mean shape for every section, section
+// 0 included, so the sections agree better than the incremental pass's
+// (whose section 0 keeps its own distortion and whose first sections move
+// towards the mean).
+TEST_F(Process, TheGlobalPassPutsEverySectionSection0TooIntoOneShape) {
+  std::vector<double> medians[2];
+  for (const bool global : {false, true}) {
+    ProcessOptions o = options(*session_, global ? "out-global" : "out-incremental");
+    o.elastic_global = global;
+    ASSERT_TRUE(run_process(o).is_ok());
+    const json t = load(o.output / "transforms.json");
+    const json truth = load(*session_ / "manifest.json");
+    std::vector<std::vector<Point2>> residuals;
+    for (int k = 0; k < kSections; ++k) {
+      const json& s = t["sections"][static_cast<std::size_t>(k)];
+      if (s["verdict"] != "ok") continue;
+      residuals.push_back(map_residuals(o.output, s, truth, k));
+    }
+    ASSERT_GE(residuals.size(), 4u);
+    for (const auto& [median, largest] : beyond_shape(residuals)) medians[global].push_back(median);
+    EXPECT_EQ(t["sections"][0]["field"].is_string(), global) << "section 0 gets a field in the global pass only";
+    const json r = load(o.output / "report.json");
+    EXPECT_EQ(r["config"]["deformation"]["pass"], global ? "global" : "incremental");
+  }
+  const double incremental_worst = *std::max_element(medians[0].begin(), medians[0].end());
+  const double global_worst = *std::max_element(medians[1].begin(), medians[1].end());
+  EXPECT_LT(global_worst, 1.0) << "every section within a pixel of the stack's shape (median)";
+  EXPECT_LT(global_worst, 0.7 * incremental_worst);
 }
 
 TEST_F(Process, TheReportAddsUp) {

@@ -249,5 +249,80 @@ TEST(WindowReference, IsTheMeanOfTheLastSectionsWhereHalfOfThemCover) {
   EXPECT_NEAR(mean.at<float>(0, 3), 1.0, 1e-6);
 }
 
+DisplacementField constant_field(float vx, float vy) {
+  DisplacementField f(kW, kH, 64);
+  std::fill(f.cx().begin(), f.cx().end(), vx);
+  std::fill(f.cy().begin(), f.cy().end(), vy);
+  return f;
+}
+
+// Three sections distorted by constant fields d0 = 0 (by definition: the
+// first), d1 and d2, each fitted against a window of the sections before it.
+TEST(StackShape, GivesEachSectionItsDistortionLessTheStacksMeanOne) {
+  StackShape shape(4, 8);
+  shape.add(DisplacementField(), DisplacementField());  // section 0: no field
+  // Section 1 (d1 = (4, 0)) against section 0: fitted (4, 0); the stack's
+  // mean distortion so far is (2, 0), so it is given (2, 0).
+  DisplacementField r1 = shape.relative(constant_field(4, 0));
+  EXPECT_NEAR(r1.at({300, 200}).x, 4, 1e-5);
+  DisplacementField g1 = shape.centred(r1);
+  EXPECT_NEAR(g1.at({300, 200}).x, 2, 1e-5);
+  EXPECT_NEAR(g1.at({300, 200}).y, 0, 1e-5);
+  shape.add(r1, g1);
+  // The window (sections 0 and 1) now shows shapes 0 and 4 - 2 = 2: mean
+  // (1, 0). Section 2 (d2 = (-1, 6)) fits (-2, 6) against it, which is
+  // (-1, 6) relative to section 0; the mean of 0, (4, 0) and (-1, 6) is
+  // (1, 2), so it is given (-2, 4).
+  DisplacementField r2 = shape.relative(constant_field(-2, 6));
+  EXPECT_NEAR(r2.at({640, 512}).x, -1, 1e-5);
+  EXPECT_NEAR(r2.at({640, 512}).y, 6, 1e-5);
+  DisplacementField g2 = shape.centred(r2);
+  EXPECT_NEAR(g2.at({640, 512}).x, -2, 1e-5);
+  EXPECT_NEAR(g2.at({640, 512}).y, 4, 1e-5);
+  shape.add(r2, g2);
+  // The window's shapes are now 0, (2, 0) and (1, 2): a section fitted
+  // with no field against their mean is (1, 2/3) from section 0's shape.
+  const DisplacementField r3 = shape.relative(constant_field(0, 0));
+  EXPECT_NEAR(r3.at({100, 900}).x, 1, 1e-5);
+  EXPECT_NEAR(r3.at({100, 900}).y, 2.0 / 3, 1e-5);
+}
+
+TEST(StackShape, ForgetsSectionsBeyondItsWindowAndItsLength) {
+  StackShape shape(1, 2);  // a window of one section, a shape of two
+  shape.add(DisplacementField(), DisplacementField());
+  DisplacementField r = shape.relative(constant_field(6, 6));  // against section 0: (6, 6)
+  DisplacementField g = shape.centred(r);                      // less (0 + 6) / 2
+  EXPECT_NEAR(g.at({640, 512}).x, 3, 1e-5);
+  shape.add(r, g);  // the window: this section alone, in shape (3, 3)
+  r = shape.relative(constant_field(6, 6));
+  EXPECT_NEAR(r.at({640, 512}).x, 9, 1e-5);
+  g = shape.centred(r);  // less (0 + 6 + 9) / 3
+  EXPECT_NEAR(g.at({640, 512}).x, 4, 1e-5);
+  shape.add(r, g);  // window: shape (5, 5); section 0 leaves the shape's two
+  r = shape.relative(constant_field(0, 0));
+  EXPECT_NEAR(r.at({640, 512}).y, 5, 1e-5);
+  g = shape.centred(r);  // less (6 + 9 + 5) / 3, section 0's zero no longer counted
+  EXPECT_NEAR(g.at({640, 512}).y, 5 - 20.0 / 3, 1e-5);
+}
+
+TEST(GlobalFields, CentreEverySectionOnTheWholeStacksMeanSection0Included) {
+  // Section 0 (no field: zero), two good sections, one flagged with a field,
+  // one left affine (no field).
+  const DisplacementField a = constant_field(6, 0), b = constant_field(0, 3), flagged = constant_field(30, 30);
+  const std::vector<const DisplacementField*> relatives = {nullptr, &a, &b, &flagged, nullptr};
+  const std::vector<bool> good = {true, true, true, false, false};
+  const std::vector<DisplacementField> given = global_fields(relatives, good);
+  ASSERT_EQ(given.size(), 5u);
+  // The mean over the good sections: (0 + 6 + 0) / 3, (0 + 0 + 3) / 3.
+  ASSERT_FALSE(given[0].empty()) << "section 0 is moved into the mean shape too";
+  EXPECT_NEAR(given[0].at({500, 500}).x, -2, 1e-5);
+  EXPECT_NEAR(given[0].at({500, 500}).y, -1, 1e-5);
+  EXPECT_NEAR(given[1].at({500, 500}).x, 4, 1e-5);
+  EXPECT_NEAR(given[2].at({500, 500}).y, 2, 1e-5);
+  EXPECT_NEAR(given[3].at({500, 500}).x, 28, 1e-5) << "re-centred, but not counted in the mean";
+  EXPECT_TRUE(given[4].empty()) << "left affine: no field to give";
+  EXPECT_TRUE(global_fields({nullptr, nullptr}, {true, true})[0].empty()) << "no field anywhere: nothing to centre";
+}
+
 }  // namespace
 }  // namespace wood3d::pipeline

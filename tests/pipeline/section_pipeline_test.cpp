@@ -64,50 +64,94 @@ TEST(SectionPipeline, RegistersAndSegmentsAShortDisturbedStack) {
   EXPECT_DOUBLE_EQ(pipe.volume()->spacing().z_um, 15.0);
 }
 
-// The whole map's error of a section on a 32 px grid of reference pixels
-// its image shows: median over the grid.
-double whole_map_error(const SectionResult& r, const sim::SectionConditions& first, const sim::SectionConditions& c) {
-  std::vector<double> errors;
+// The whole map's residual of a section on a 32 px grid of reference
+// pixels: where it takes each from in the section's image, less where the
+// truth through the block says (NaN where the image does not show it).
+std::vector<Point2> whole_map_residuals(const SectionResult& r, const sim::SectionConditions& frame,
+                                        const sim::SectionConditions& c) {
+  std::vector<Point2> residuals;
   const Affine2 back = r.to_reference.inverse();
   for (int y = 16; y < kH; y += 32)
     for (int x = 16; x < kW; x += 32) {
-      const Point2 t = c.block_to_image(first.image_to_block({double(x), double(y)}, kW, kH), kW, kH);
-      if (t.x < 2 || t.y < 2 || t.x > kW - 3 || t.y > kH - 3) continue;
+      const Point2 t = c.block_to_image(frame.image_to_block({double(x), double(y)}, kW, kH), kW, kH);
       const Point2 v = r.field.at({double(x), double(y)});
       const Point2 e = back.apply({x + v.x, y + v.y});
-      errors.push_back(std::hypot(e.x - t.x, e.y - t.y));
+      const bool shown = t.x >= 2 && t.y >= 2 && t.x <= kW - 3 && t.y <= kH - 3;
+      residuals.push_back(shown ? Point2{e.x - t.x, e.y - t.y} : Point2{NAN, NAN});
     }
-  std::sort(errors.begin(), errors.end());
-  return errors.empty() ? 1e9 : errors[errors.size() / 2];
+  return residuals;
 }
 
-TEST(SectionPipeline, RegistersADistortedStackThroughTheWholeMap) {
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 1e9 : v[v.size() / 2];
+}
+
+// Every section of a stack distorted on its own is brought into one shape,
+// and that shape is the stack's mean, near the block's own, rather than
+// section 0's distortion carried through the stack.
+TEST(SectionPipeline, RegistersADistortedStackIntoOneShapeNearTheBlocksOwn) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 6);
   sim::Disturbances d;  // the sections compressed, wavy and wrinkled
   d.defects = false;
   sim::SectionPlanner planner(6, d, kW, kH);
   PipelineConfig config;
   config.keep_registered_rgb = false;
+  config.keep_lumen_labels = false;
   PipelineConfig affine_only = config;
   affine_only.elastic.mode = Deformation::kNone;
   SectionPipeline pipe(config), plain(affine_only);
-  const sim::SectionConditions first = planner.at(0);
+  // The truth's frame: section 0's pose and compression, not its waves.
+  sim::SectionConditions frame = planner.at(0);
+  frame.distortion.waves.clear();
+  frame.distortion.wrinkles.clear();
+  frame.distortion.stretches.clear();
+  constexpr int kSections = 30, kSettled = 12;
+  std::vector<std::vector<Point2>> residuals;
   double affine_worst = 0;
-  for (int k = 0; k < 6; ++k) {
+  for (int k = 0; k < kSections; ++k) {
     const sim::SectionConditions c = planner.at(k);
     const sim::RenderedSection shot = render(*spruce, c, 30 + static_cast<std::uint64_t>(k));
     Result<SectionResult> r = pipe.push(as_mat(shot.rgb), "s" + std::to_string(k));
-    Result<SectionResult> a = plain.push(as_mat(shot.rgb), "s" + std::to_string(k));
-    ASSERT_TRUE(r.is_ok() && a.is_ok());
+    ASSERT_TRUE(r.is_ok());
+    residuals.push_back(whole_map_residuals(*r, frame, c));
     if (k == 0) continue;
     EXPECT_EQ(r->verdict, Verdict::kOk) << k << " " << r->note;
     EXPECT_GT(r->confidence, 0.7) << "section " << k << ": measured after the elastic stage";
     ASSERT_FALSE(r->field.empty());
     EXPECT_GT(r->field_stats.min_jacobian, 0.5);
-    EXPECT_LT(whole_map_error(*r, first, c), 0.6) << "section " << k;
-    affine_worst = std::max(affine_worst, a->verdict == Verdict::kFailed ? 1e9 : whole_map_error(*a, first, c));
+    if (k < 6) {
+      Result<SectionResult> a = plain.push(as_mat(shot.rgb), "s" + std::to_string(k));
+      ASSERT_TRUE(a.is_ok());
+      std::vector<double> errors;
+      for (const Point2& q : whole_map_residuals(*a, frame, c))
+        if (!std::isnan(q.x)) errors.push_back(std::hypot(q.x, q.y));
+      affine_worst = std::max(affine_worst, a->verdict == Verdict::kFailed ? 1e9 : median(errors));
+    }
   }
-  EXPECT_GT(affine_worst, 3.0) << "the affine map alone cannot follow these sections";
+  EXPECT_GT(affine_worst, 2.0) << "the affine map alone cannot follow these sections";
+  // The stack's shape: the mean residual of the settled sections per point.
+  const std::size_t points = residuals[0].size();
+  std::vector<Point2> shape(points, Point2{0, 0});
+  std::vector<int> counts(points, 0);
+  for (int k = kSettled; k < kSections; ++k)
+    for (std::size_t g = 0; g < points; ++g)
+      if (const Point2 q = residuals[static_cast<std::size_t>(k)][g]; !std::isnan(q.x))
+        shape[g].x += q.x, shape[g].y += q.y, ++counts[g];
+  std::vector<double> beyond, shape_size, first_size;
+  for (std::size_t g = 0; g < points; ++g) {
+    if (counts[g] < kSections - kSettled - 2 || std::isnan(residuals[0][g].x)) continue;
+    shape[g] = {shape[g].x / counts[g], shape[g].y / counts[g]};
+    shape_size.push_back(std::hypot(shape[g].x, shape[g].y));
+    first_size.push_back(std::hypot(residuals[0][g].x, residuals[0][g].y));  // section 0's own distortion
+    for (int k = kSettled; k < kSections; ++k)
+      if (const Point2 q = residuals[static_cast<std::size_t>(k)][g]; !std::isnan(q.x))
+        beyond.push_back(std::hypot(q.x - shape[g].x, q.y - shape[g].y));
+  }
+  ASSERT_GT(shape_size.size(), 500u);
+  EXPECT_LT(median(beyond), 0.6) << "each settled section, against the stack's shape";
+  EXPECT_GT(median(first_size), 2.0) << "section 0 is distorted by several pixels itself";
+  EXPECT_LT(median(shape_size), 0.5 * median(first_size)) << "the stack keeps its mean shape, not section 0's";
 }
 
 TEST(SectionPipeline, AFieldBeyondThePlausibleDistortionIsFlaggedWithItsReasonAndLeftAffine) {

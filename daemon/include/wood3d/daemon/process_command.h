@@ -33,6 +33,10 @@ struct ProcessOptions {
   // Images declaring more pixels are refused (skipped with skip_bad) before they are decoded.
   std::uint64_t max_pixels = pipeline::kDefaultMaxImagePixels;
   pipeline::PipelineConfig pipeline{};
+  // --elastic global: a first pass registers the whole stack, the stack's
+  // shape is the mean over all its sections (pipeline::global_fields), and
+  // the second pass resamples every section through its re-centred map.
+  bool elastic_global = false;
   bool progress = false;   // a progress bar on stderr
   // Called after each section is written with (sections done, files listed).
   // A seam for tests (and a GUI later); it may raise SIGINT.

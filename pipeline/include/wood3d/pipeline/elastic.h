@@ -7,9 +7,12 @@
 // The reference is not the previous section: every section is distorted on
 // its own, and a field fitted to the previous one would carry that
 // section's distortion into this one, and so on down the stack. It is the
-// mean of the last few good sections as registered (WindowReference), which
-// holds the shape the stack has kept so far; a distortion of one section
-// averages out of it.
+// mean of the last few good sections as registered (WindowReference); a
+// distortion of one section averages out of it. Nor is the window's shape
+// the stack's: fitted to it alone, the stack would keep section 0's
+// distortion and random-walk with every fit's error and the anatomy's
+// change. The field a section is given is its fitted one less the mean
+// distortion of the stack's sections (StackShape).
 //
 // The fit: Gauss-Newton on a sparse set of the reference's strongest-gradient
 // pixels (as the affine refinement, lk_refiner.h), with the reference's
@@ -54,6 +57,50 @@ class WindowReference {
   cv::Mat sum_, count_;  // CV_16U, CV_8U
   mutable cv::Mat scratch_sum_, scratch_count_, scratch_float_;  // mean()'s, kept: page faults cost
 };
+
+// The stack's shape. Each section is distorted on its own, so the shape
+// the stack should keep is the mean of its sections' distortions, not the
+// first section's (whose waves every section fitted to it would carry) nor
+// whatever the window has drifted into (which a window of n sections knows
+// only to sigma / sqrt(n)). A field fitted against the window is written
+// relative to section 0 (the window's own shape, tracked from the fields
+// its sections were given, added back), and the mean of that over the last
+// `shape_sections` good sections is taken out: the field the section is
+// given is its distortion less the stack's mean one. Memory: two fields per
+// window section, one per shape section (a few MB at most).
+class StackShape {
+ public:
+  StackShape(int window_sections, int shape_sections) : window_(window_sections), capacity_(shape_sections) {}
+  // The fitted field relative to section 0's shape.
+  DisplacementField relative(const DisplacementField& fitted) const;
+  // The field to give a section: relative less the mean of the shape
+  // sections' and this one's.
+  DisplacementField centred(const DisplacementField& relative) const;
+  // A good section joins the window and the shape (empty fields: section 0).
+  void add(const DisplacementField& relative, const DisplacementField& given);
+
+ private:
+  struct Sum {
+    std::vector<double> x, y;
+    int n = 0;
+  };
+  static void accumulate(Sum& sum, const DisplacementField& f, double sign);
+  bool same_grid(const DisplacementField& f) const { return f.nx() == nx_ && f.ny() == ny_; }
+  int window_, capacity_;
+  int nx_ = 0, ny_ = 0;
+  std::deque<DisplacementField> window_shapes_, relatives_;  // window: relative - given, per section
+  Sum window_sum_, shape_sum_;
+};
+
+// The offline pass over the whole stack (process --elastic global): with
+// every section's field relative to section 0 known (SectionResult::
+// relative_field), the stack's shape is their mean over all good sections
+// (section 0 counted as a zero field), not over those before each one. Each
+// section with a relative field, and section 0 (index 0), is given its
+// relative field less that mean; the others (left affine) get none.
+// relatives[k] may be null or empty.
+std::vector<DisplacementField> global_fields(const std::vector<const DisplacementField*>& relatives,
+                                             const std::vector<bool>& good);
 
 struct ElasticResult {
   DisplacementField field;

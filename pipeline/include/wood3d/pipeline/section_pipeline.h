@@ -13,7 +13,6 @@
 //
 // Thread-safety: one thread pushes; nothing is shared.
 
-#include <chrono>
 #include <memory>
 #include <optional>
 #include <string>
@@ -53,6 +52,7 @@ struct ElasticConfig {
   double grid_spacing_px = 24;   // control point spacing of the field (its finest level)
   double regularisation = 0.1;   // bending weight, relative to the data
   int window_sections = 16;      // the reference: mean of this many last good sections
+  int shape_sections = 256;      // the stack's shape: mean distortion of this many last good sections (StackShape)
   // A field beyond the affine larger than this (px) is not a plausible
   // distortion of a section: the section is flagged and left affine.
   double max_displacement_px = 30;
@@ -118,6 +118,7 @@ struct SectionResult {
   Affine2 to_reference;              // input pixels -> reference-frame pixels (the affine part)
   DisplacementField field;           // beyond the affine (deformation.h); empty: none
   FieldStats field_stats;            // its mean and largest displacement and least Jacobian
+  DisplacementField relative_field;  // the fitted field relative to section 0's shape (StackShape); empty: none
   double affine_confidence = 0;      // 0..1, of the affine match alone
   double confidence = 0;             // 0..1, of the whole map (after the elastic stage)
   Verdict verdict = Verdict::kOk;
@@ -151,6 +152,13 @@ class SectionPipeline {
   // good section.
   Result<SectionResult> push(const cv::Mat& rgb, const std::string& name);
 
+  // The same section again with the map (affine, field), verdict, note and
+  // confidences that `first_pass` gave it: registration and the verdicts
+  // are skipped, everything after them (segmentation, lumens, the volume)
+  // runs through the given map. For the offline pass over the whole stack
+  // (global_fields), on a pipeline of its own.
+  Result<SectionResult> replay(const cv::Mat& rgb, const std::string& name, const SectionResult& first_pass);
+
   // A section that was cut but never imaged (the acquisition knows: the
   // microtome stepped, no frame came). The volume repeats its last slice so
   // that every later slice keeps its z; registration goes on from the last
@@ -165,6 +173,7 @@ class SectionPipeline {
   Status start_stack(const cv::Mat& rgb, const std::string& name);
   Status process(const cv::Mat& rgb, SectionResult& out);
   void register_affine(const RegistrationTemplate& self, SectionResult& out);
+  void register_section(const cv::Mat& reg, const cv::Mat& reg8, SectionResult& out);
   void register_elastic(const cv::Mat& reg8, SectionResult& out);
   struct ElasticFit {
     Affine2 affine;
@@ -180,6 +189,7 @@ class SectionPipeline {
                              SectionResult& out);
 
   struct State;
+  const SectionResult* given_ = nullptr;  // replay(): the map and verdict to use
   PipelineConfig config_;
   std::unique_ptr<State> state_;
 };

@@ -36,6 +36,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -114,6 +115,12 @@ double window_drift(const std::vector<std::vector<Point2>>& residuals, int windo
   return used > 0 ? magnitude / used : 0.0;
 }
 
+double thread_cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
+}
+
 // Each section's error beyond the stack's shape there: its residual less
 // the mean residual of the good sections within 10 either side.
 std::vector<double> beyond_shape(const std::vector<std::vector<Point2>>& residuals) {
@@ -179,6 +186,7 @@ int main(int argc, char** argv) {
 
   std::vector<double> errors, point_errors, corner_errors, dice, porosity_error, cont_reg, cont_unreg, total_ms, stage_ms[8];
   std::vector<double> field_mean, field_max, field_min_jacobian;
+  std::vector<double> cpu_ms;  // the thread's CPU time per section: robust to a shared core
   // The stack's mean residual per grid point over the last kDriftWindow sections.
   constexpr int kGrid = 32, kDriftWindow = 20;
   const int grid_n = (w / kGrid) * (h / kGrid);
@@ -215,7 +223,9 @@ int main(int argc, char** argv) {
     renderer.render(c, settings, options, &shot);
     if (const char* dump = std::getenv("EVAL_DUMP"); dump != nullptr && std::atoi(dump) == k)
       (void)pipeline::write_png("/tmp/eval_dump_" + std::to_string(k) + ".png", shot.rgb);
+    const double cpu_before = thread_cpu_ms();
     Result<pipeline::SectionResult> r = pipe.push(pipeline::as_mat(shot.rgb), "slide " + std::to_string(k));
+    cpu_ms.push_back(thread_cpu_ms() - cpu_before);
     if (!r.is_ok()) {
       std::fprintf(stderr, "%s\n", r.status().to_string().c_str());
       return 1;
@@ -419,7 +429,7 @@ int main(int argc, char** argv) {
       "  \"verdicts\": {\"ok\": %d, \"low_confidence\": %d, \"failed\": %d},\n"
       "  \"defects\": {\"sections_with_tear_fold_or_bubble\": %d, \"flagged\": %zu, \"missed\": %zu,"
       " \"clean_sections_flagged\": %zu, \"repeated\": %d, \"repeated_flagged\": %d},\n"
-      "  \"time_ms\": {\"median\": %.2f, \"p95\": %.2f",
+      "  \"time_ms\": {\"median\": %.2f, \"p95\": %.2f, \"cpu_median\": %.2f, \"cpu_p95\": %.2f",
       sim::species_name(*species), sections, static_cast<unsigned long long>(seed),
       disturbances.distortion ? "true" : "false", pipeline::deformation_name(config.elastic.mode),
       config.elastic.grid_spacing_px, config.elastic.regularisation, quantile(point_errors, 0.5),
@@ -434,13 +444,18 @@ int main(int argc, char** argv) {
       stack_compared > 0 ? 100.0 * std::fabs(stack_true_wall - stack_found_wall) / stack_compared : NAN,
       stack_compared > 0 ? 1.0 - stack_true_wall / stack_compared : NAN, mean(cont_reg),
       mean(cont_unreg), ok, low, failed, defect_sections, flagged_with_defect.size(), missed_defect.size(),
-      flagged_clean.size(), repeated, repeated_flagged, quantile(total_ms, 0.5), quantile(total_ms, 0.95));
+      flagged_clean.size(), repeated, repeated_flagged, quantile(total_ms, 0.5), quantile(total_ms, 0.95), quantile(cpu_ms, 0.5), quantile(cpu_ms, 0.95));
   for (int i = 0; i < 8; ++i)
     len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), ", \"%s_median\": %.2f", names[i],
                          quantile(stage_ms[i], 0.5));
   len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), "},\n  \"volume_bytes\": %zu\n}\n",
                        pipe.volume()->bytes());
-  std::fputs(buf, stdout);
-  if (report_path != nullptr) std::ofstream(report_path) << buf;
+  // A figure with nothing to measure (no good section) is null, as JSON has no NaN.
+  std::string json = buf;
+  for (const std::string nan : {"-nan", "nan"})
+    for (std::size_t at = json.find(": " + nan); at != std::string::npos; at = json.find(": " + nan, at))
+      json.replace(at + 2, nan.size(), "null");
+  std::fputs(json.c_str(), stdout);
+  if (report_path != nullptr) std::ofstream(report_path) << json;
   return 0;
 }

@@ -35,6 +35,10 @@ Affine2 rotation_about(double radians, double cx, double cy) {
   return {{{{c, -s, cx - c * cx + s * cy}, {s, c, cy - s * cx - c * cy}}}};
 }
 
+Affine2 scaling_about(double scale, double cx, double cy) {
+  return {{{{scale, 0, cx - scale * cx}, {0, scale, cy - scale * cy}}}};
+}
+
 }  // namespace
 
 cv::Mat registration_image(const cv::Mat& density_or_mask, bool is_mask) {
@@ -98,7 +102,7 @@ Registration RegistrationTemplate::Impl::align(const Levels& moving, const Regis
   const cv::Mat& m4 = moving.quarter;
   const double cx8 = 0.5 * (m8.cols - 1), cy8 = 0.5 * (m8.rows - 1);
 
-  // Rotation sweep at 1/8: for each angle the strongest correlation peaks.
+  // Rotation (and scale) sweep at 1/8: for each the strongest correlation peaks.
   struct Candidate {
     Affine2 moving_to_fixed;  // at 1/8
     double response;
@@ -107,13 +111,14 @@ Registration RegistrationTemplate::Impl::align(const Levels& moving, const Regis
   const bool rotates = t.model != MotionModel::kTranslation;
   const int steps = rotates ? static_cast<int>(std::floor(limits.max_rotation_deg / limits.rotation_step_deg)) : 0;
   for (int k = -steps; k <= steps; ++k) {
-    const double angle = k * limits.rotation_step_deg * kPi / 180.0;
-    const Affine2 rot = rotation_about(angle, cx8, cy8);
-    cv::Mat rotated;
-    const cv::Matx23d mr(rot.m[0][0], rot.m[0][1], rot.m[0][2], rot.m[1][0], rot.m[1][1], rot.m[1][2]);
-    cv::warpAffine(m8, rotated, mr, m8.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
-    for (const CorrelationPeak& p : t.correlator.peaks(rotated, limits.peaks_per_angle)) {
-      candidates.push_back({Affine2::translation(p.dx, p.dy) * rot, p.response});
+    for (const double scale : limits.scales) {
+      const double angle = k * limits.rotation_step_deg * kPi / 180.0;
+      const Affine2 rot = rotation_about(angle, cx8, cy8) * scaling_about(scale, cx8, cy8);
+      cv::Mat rotated;
+      const cv::Matx23d mr(rot.m[0][0], rot.m[0][1], rot.m[0][2], rot.m[1][0], rot.m[1][1], rot.m[1][2]);
+      cv::warpAffine(m8, rotated, mr, m8.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+      for (const CorrelationPeak& p : t.correlator.peaks(rotated, limits.peaks_per_angle))
+        candidates.push_back({Affine2::translation(p.dx, p.dy) * rot, p.response});
     }
   }
   std::sort(candidates.begin(), candidates.end(),

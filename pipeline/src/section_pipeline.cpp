@@ -428,7 +428,9 @@ void SectionPipeline::register_elastic(const cv::Mat& reg, SectionResult& out) {
     cv::Mat mean8;
     s.window_mean.convertTo(mean8, CV_8U, 255.0);
     const RegistrationTemplate window(mean8, config_.motion);
-    const Registration again = window.align(reg);
+    RegistrationLimits limits;
+    limits.scales = {0.94, 0.97, 1.0, 1.03, 1.06};  // the knife compresses sections by 0-8 %
+    const Registration again = window.align(reg, limits);
     if (plausible(again.moving_to_fixed.inverse() * s.previous_to_ref, s.size)) {
       ElasticFit second = fit_field(reg, again.moving_to_fixed);
       if (second.plausible) fit = std::move(second);

@@ -62,6 +62,42 @@ TEST(Registration, RecoversKnownSimilarityTransformsToASmallFractionOfAPixel) {
 // The trap: tracheids repeat about every 85 px (40 µm). Shifted by 0.55 of
 // that period and turned by 2 degrees, a local optimiser from the identity
 // finds the neighbouring cell; the coarse search must not.
+// A section compressed by the knife (7 % along a direction 23 degrees off
+// the x axis) on top of its pose: affine. With the scales swept, the coarse
+// search starts near it and the refinement lands on it (without, on this
+// section, 44 px off: a lattice alias).
+TEST(Registration, AScaleSweepFindsASectionCompressedAcrossTheCut) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 7);
+  const Shot fixed = shoot(*spruce, {}, 0, 1);
+  const RegistrationTemplate tpl(fixed.image, MotionModel::kAffine);
+  sim::SectionConditions c;
+  c.pose = {70, -40, 1.5, 1.0};
+  c.z_um = 15;
+  c.defocus_sigma_px = 0.8;
+  c.distortion.compression = 0.07;
+  c.distortion.knife_angle_rad = 0.4;
+  sim::RenderedSection r;
+  sim::RenderOptions o;
+  o.noise_seed = 2;
+  sim::SectionRenderer(*spruce).render(c, hal::CameraSettings{}, o, &r);
+  ColourNormaliser colour(ColourMode::kStainDensity, 0.6);
+  const DensityImage d = colour.apply(as_mat(r.rgb));
+  const cv::Mat moving = registration_image(Thresholder(ThresholdConfig{}).apply(d.density, d.wall_od).mask, true);
+  RegistrationLimits limits;
+  limits.scales = {0.94, 0.97, 1.0, 1.03, 1.06};
+  const Registration found = tpl.align(moving, limits);
+  // The truth: section pixel -> block -> the plain section's pixel, at the corners.
+  const sim::SectionConditions plain;
+  double error = 0;
+  for (const Point2 p : {Point2{0, 0}, Point2{kW - 1.0, 0}, Point2{0, kH - 1.0}, Point2{kW - 1.0, kH - 1.0}}) {
+    const Point2 t = plain.block_to_image(c.image_to_block(p, kW, kH), kW, kH);
+    const Point2 e = found.moving_to_fixed.apply(p);
+    error += std::hypot(e.x - t.x, e.y - t.y) / 4;
+  }
+  EXPECT_LT(error, 0.5) << "mean corner error, px";
+  EXPECT_GT(found.confidence, 0.5);
+}
+
 TEST(Registration, IsNotFooledByTheNearPeriodicLattice) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 3);
   const Shot fixed = shoot(*spruce, {}, 0, 1);

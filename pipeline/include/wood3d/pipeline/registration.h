@@ -22,6 +22,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <opencv2/core/mat.hpp>
 
@@ -34,6 +35,10 @@ struct RegistrationLimits {
   double max_rotation_deg = 3.5;   // the coarse sweep covers +- this
   double rotation_step_deg = 1.5;  // +-0.75 deg left for the refinement
   int peaks_per_angle = 3;
+  // Scales tried at each angle (about the image centre). 1 alone by
+  // default; a section compressed by the knife differently from its
+  // neighbour by several per cent may need a few.
+  std::vector<double> scales = {1.0};
 };
 
 struct Registration {

@@ -29,4 +29,3 @@ target_link_libraries(wood3d_pipeline
 set_source_files_properties(src/colour.cpp src/anomalies.cpp src/lumens.cpp src/lk_refiner.cpp
   src/deformation.cpp src/elastic.cpp
   PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3;-fno-math-errno>")
-add_subdirectory(mesh)

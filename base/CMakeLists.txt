@@ -4,6 +4,8 @@ add_library(wood3d_base
   src/log.cpp
   src/file_util.cpp
   src/staged_directory.cpp
+  src/png.cpp
 )
 target_include_directories(wood3d_base PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(wood3d_base PRIVATE wood3d_warnings)
+find_package(ZLIB REQUIRED)
+target_link_libraries(wood3d_base PRIVATE ZLIB::ZLIB wood3d_warnings)

@@ -56,7 +56,7 @@ void BM_PersistSection(benchmark::State& state) {
   acquisition::DiskStorage disk;
   Result<std::unique_ptr<acquisition::SessionStore>> created = acquisition::SessionStore::create(disk, dir, "bench", {});
   std::unique_ptr<acquisition::SessionStore> store = std::move(*created);
-  store->set_compression(state.range(0) == 0 ? acquisition::PngCompression::kFast : acquisition::PngCompression::kStored);
+  store->set_compression(state.range(0) == 0 ? PngCompression::kFast : PngCompression::kStored);
   for (auto _ : state) {
     state.PauseTiming();
     const int index = store->next_index();

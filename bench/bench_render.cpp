@@ -7,6 +7,7 @@
 
 #include <string>
 
+#include "wood3d/base/png.h"
 #include "wood3d/pipeline/image_io.h"
 #include "wood3d/sim/section_plan.h"
 #include "wood3d/sim/section_renderer.h"
@@ -47,7 +48,7 @@ void BM_EncodePng(benchmark::State& state) {
   sim::RenderedSection out;
   sim::SectionRenderer(*specimen).render(planner.at(0), hal::CameraSettings{}, {}, &out);
   for (auto _ : state) {
-    auto bytes = pipeline::encode_png(out.rgb);
+    auto bytes = encode_png_fast(out.rgb, PngCompression::kFast);
     benchmark::DoNotOptimize(bytes);
   }
 }

@@ -5,7 +5,7 @@
 #include <functional>
 #include <cstdio>
 
-#include "wood3d/acquisition/png_encoder.h"
+#include "wood3d/base/png.h"
 #include "wood3d/acquisition/settings_json.h"
 #include "wood3d/base/log.h"
 

@@ -140,8 +140,8 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   storage.get("data_dir", &data_dir);
   storage.get("png", &png);
   c.data_dir = data_dir;
-  if (png == "fast") c.png = acquisition::PngCompression::kFast;
-  else if (png == "stored") c.png = acquisition::PngCompression::kStored;
+  if (png == "fast") c.png = PngCompression::kFast;
+  else if (png == "stored") c.png = PngCompression::kStored;
   else storage.bad("png", "\"" + png + "\"", "expected \"fast\" or \"stored\"");
   storage.reject_unknown();
 

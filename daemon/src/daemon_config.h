@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "wood3d/acquisition/png_encoder.h"
+#include "wood3d/base/png.h"
 #include "wood3d/acquisition/press_detector.h"
 #include "wood3d/acquisition/session.h"
 #include "wood3d/base/status.h"
@@ -42,7 +42,7 @@ struct DaemonConfig {
 
   // [storage]
   std::filesystem::path data_dir = "/var/lib/wood3d";
-  acquisition::PngCompression png = acquisition::PngCompression::kFast;
+  PngCompression png = PngCompression::kFast;
 
   // [camera]
   std::string camera_backend = "sim";  // sim | v4l2

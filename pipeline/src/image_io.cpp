@@ -14,6 +14,7 @@
 #include <string>
 
 #include "wood3d/base/file_util.h"
+#include "wood3d/base/png.h"
 
 namespace wood3d::pipeline {
 
@@ -29,27 +30,8 @@ cv::Mat as_mat(const ImageU8& image) {
   return cv::Mat(image.height, image.width, mat_type(image.channels), const_cast<std::uint8_t*>(image.pixels.data()));
 }
 
-Result<std::vector<std::uint8_t>> encode_png(const ImageU8& image) {
-  if (image.empty() || (image.channels != 1 && image.channels != 3))
-    return invalid_argument("encode_png: need a non-empty grey or RGB image");
-  try {
-    cv::Mat view = as_mat(image);
-    cv::Mat bgr;
-    if (image.channels == 3) cv::cvtColor(view, bgr, cv::COLOR_RGB2BGR);
-    std::vector<std::uint8_t> bytes;
-    // Level 1: sections are noisy and barely compress further, and the
-    // station writes one per cut.
-    const std::vector<int> params = {cv::IMWRITE_PNG_COMPRESSION, 1};
-    if (!cv::imencode(".png", image.channels == 3 ? bgr : view, bytes, params))
-      return internal_error("encode_png: OpenCV refused the image");
-    return bytes;
-  } catch (const cv::Exception& e) {
-    return internal_error(std::string("encode_png: ") + e.what());
-  }
-}
-
 Status write_png(const std::filesystem::path& path, const ImageU8& image) {
-  Result<std::vector<std::uint8_t>> bytes = encode_png(image);
+  Result<std::vector<std::uint8_t>> bytes = encode_png_fast(image, PngCompression::kFast);
   if (!bytes.is_ok()) return bytes.status().with_context(path.string());
   return write_file_atomically(path, *bytes);
 }

@@ -12,7 +12,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "wood3d/acquisition/png_encoder.h"
+#include "wood3d/base/png.h"
 #include "wood3d/base/file_util.h"
 
 namespace wood3d::acquisition {

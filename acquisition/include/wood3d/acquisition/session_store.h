@@ -32,7 +32,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "wood3d/acquisition/png_encoder.h"
+#include "wood3d/base/png.h"
 #include "wood3d/acquisition/storage.h"
 #include "wood3d/base/image.h"
 #include "wood3d/base/status.h"

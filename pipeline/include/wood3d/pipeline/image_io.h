@@ -19,11 +19,8 @@ namespace wood3d::pipeline {
 cv::Mat as_mat(ImageU8& image);
 cv::Mat as_mat(const ImageU8& image);  // do not write through it
 
-// Lossless PNG bytes (grey or RGB). Deterministic: the same image gives the
-// same bytes.
-Result<std::vector<std::uint8_t>> encode_png(const ImageU8& image);
-
-// Writes a PNG durably (temporary name, fsync, rename).
+// Writes a PNG durably (temporary name, fsync, rename), by base's encoder
+// (wood3d/base/png.h: deterministic, a third of OpenCV's time).
 Status write_png(const std::filesystem::path& path, const ImageU8& image);
 
 // The default most pixels an image may declare: 100 Mpx, five times the

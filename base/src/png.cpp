@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include "wood3d/acquisition/png_encoder.h"
+#include "wood3d/base/png.h"
 
 #include <zlib.h>
 
@@ -7,7 +7,7 @@
 #include <cstring>
 #include <string>
 
-namespace wood3d::acquisition {
+namespace wood3d {
 namespace {
 
 void put_u32(std::vector<std::uint8_t>& out, std::uint32_t v) {
@@ -111,4 +111,4 @@ Result<std::vector<std::uint8_t>> encode_png_fast(const ImageU8& image, PngCompr
   return out;
 }
 
-}  // namespace wood3d::acquisition
+}  // namespace wood3d

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #pragma once
-// A PNG encoder for the one thing the station stores: 8-bit RGB or grey
-// frames, losslessly, fast enough to be persisted within a capture cycle.
+// The PNG encoder for what wood3d writes: 8-bit RGB or grey images
+// (sections, masks, previews), losslessly, fast enough for the station to
+// persist a section within a capture cycle.
 // OpenCV's encoder (libpng with adaptive filtering) takes 77-103 ms for a
 // 1280x1024 section here; this one picks the filter itself (Sub: a section
 // is smooth along its rows) and lets zlib do Huffman coding only, which
@@ -15,7 +16,7 @@
 #include "wood3d/base/image.h"
 #include "wood3d/base/status.h"
 
-namespace wood3d::acquisition {
+namespace wood3d {
 
 enum class PngCompression { kFast, kStored };
 
@@ -24,4 +25,4 @@ Result<std::vector<std::uint8_t>> encode_png_fast(const ImageU8& image, PngCompr
 // CRC-32 (the PNG/zlib polynomial) of a buffer: the manifest's checksum.
 std::uint32_t crc32_of(const std::uint8_t* data, std::size_t size);
 
-}  // namespace wood3d::acquisition
+}  // namespace wood3d

@@ -6,6 +6,7 @@
 #include <sys/statvfs.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstdio>
@@ -30,9 +31,10 @@ using Fd = UniqueFd;
 
 std::string temp_name_for(const fs::path& path) {
   static std::atomic<unsigned> counter{0};
-  return "." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-         std::to_string(counter.fetch_add(1));
+  return staged_prefix(path) + std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1));
 }
+
+fs::path dir_of(const fs::path& path) { return path.has_parent_path() ? path.parent_path() : fs::path("."); }
 
 }  // namespace
 
@@ -75,39 +77,99 @@ Result<std::uint64_t> free_bytes(const fs::path& path) {
   return static_cast<std::uint64_t>(v.f_bavail) * static_cast<std::uint64_t>(v.f_frsize);
 }
 
-Status write_parts_atomically(const fs::path& path, std::span<const std::span<const std::uint8_t>> parts) {
-  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  const fs::path temp = dir / temp_name_for(path);
-  Fd fd(::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644));
-  if (!fd.valid()) return errno_status("create", temp, errno);
-  auto fail = [&](const char* what, int err) {
-    fd.close_now();
-    ::unlink(temp.c_str());
-    return errno_status(what, path, err);
-  };
-  for (std::span<const std::uint8_t> bytes : parts) {
-    std::size_t done = 0;
-    while (done < bytes.size()) {
-      const ssize_t n = ::write(fd.get(), bytes.data() + done, bytes.size() - done);
-      if (n < 0) {
-        if (errno == EINTR) continue;
-        return fail("write", errno);
-      }
-      done += static_cast<std::size_t>(n);
+std::string staged_prefix(const fs::path& path) { return "." + path.filename().string() + ".tmp-"; }
+
+Result<StagedFile> StagedFile::create(const fs::path& path) {
+  if (path.filename().empty()) return invalid_argument(path.string() + ": not a file name");
+  fs::path temp = dir_of(path) / temp_name_for(path);
+  Fd fd(::open(temp.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0644));
+  if (!fd.valid()) return errno_status("create", path, errno);
+  return StagedFile(path, std::move(temp), std::move(fd));
+}
+
+StagedFile::StagedFile(StagedFile&& other) noexcept
+    : path_(std::move(other.path_)), temp_(std::move(other.temp_)), fd_(std::move(other.fd_)),
+      committed_(other.committed_), written_(other.written_), writeback_(other.writeback_) {
+  other.committed_ = true;  // nothing left for the moved-from object to remove
+}
+
+StagedFile::~StagedFile() {
+  if (!committed_) abandon();
+}
+
+void StagedFile::abandon() {
+  fd_.close_now();
+  if (!temp_.empty()) ::unlink(temp_.c_str());
+  committed_ = true;
+}
+
+Status StagedFile::write(std::string_view bytes) {
+  if (!fd_.valid()) return failed_precondition(path_.string() + ": write after the file was closed");
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd_.get(), bytes.data() + done, bytes.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const int err = errno;
+      abandon();
+      return errno_status("write", path_, err);
     }
+    done += static_cast<std::size_t>(n);
   }
-  if (::fsync(fd.get()) != 0) return fail("fsync", errno);
-  if (fd.close_now() != 0) {
+  written_ += bytes.size();
+  // Start the writeback of what is written so far, without waiting for it:
+  // the disk works while the next block is formatted, and commit()'s fsync
+  // has little left to do. Only a hint; its failure changes nothing.
+  constexpr std::uint64_t kWritebackStep = std::uint64_t{8} << 20;
+  if (written_ - writeback_ >= kWritebackStep) {
+    (void)::sync_file_range(fd_.get(), static_cast<off_t>(writeback_), static_cast<off_t>(written_ - writeback_),
+                            SYNC_FILE_RANGE_WRITE);
+    writeback_ = written_;
+  }
+  return Status::ok();
+}
+
+Status StagedFile::copy_into(StagedFile& target) {
+  if (!fd_.valid()) return failed_precondition(path_.string() + ": copy after the file was closed");
+  std::vector<char> piece(std::size_t{4} << 20);
+  for (std::uint64_t at = 0; at < written_;) {
+    const ssize_t n = ::pread(fd_.get(), piece.data(), std::min<std::uint64_t>(piece.size(), written_ - at),
+                              static_cast<off_t>(at));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return errno_status("read back", path_, n < 0 ? errno : EIO);
+    WOOD3D_RETURN_IF_ERROR(target.write(std::string_view(piece.data(), static_cast<std::size_t>(n))));
+    at += static_cast<std::uint64_t>(n);
+  }
+  return Status::ok();
+}
+
+Status StagedFile::commit() {
+  if (!fd_.valid()) return failed_precondition(path_.string() + ": commit after the file was closed");
+  if (::fsync(fd_.get()) != 0) {
     const int err = errno;
-    ::unlink(temp.c_str());
-    return errno_status("close", path, err);
+    abandon();
+    return errno_status("fsync", path_, err);
   }
-  if (::rename(temp.c_str(), path.c_str()) != 0) {
+  if (fd_.close_now() != 0) {
     const int err = errno;
-    ::unlink(temp.c_str());
-    return errno_status("rename", path, err);
+    abandon();
+    return errno_status("close", path_, err);
   }
-  return fsync_directory(dir);
+  if (::rename(temp_.c_str(), path_.c_str()) != 0) {
+    const int err = errno;
+    abandon();
+    return errno_status("rename", path_, err);
+  }
+  committed_ = true;
+  return fsync_directory(dir_of(path_));
+}
+
+Status write_parts_atomically(const fs::path& path, std::span<const std::span<const std::uint8_t>> parts) {
+  Result<StagedFile> file = StagedFile::create(path);
+  if (!file.is_ok()) return file.status();
+  for (std::span<const std::uint8_t> bytes : parts)
+    WOOD3D_RETURN_IF_ERROR(file->write(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size())));
+  return file->commit();
 }
 
 Status write_file_atomically(const fs::path& path, std::span<const std::uint8_t> bytes) {

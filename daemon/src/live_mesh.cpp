@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "wood3d/base/file_util.h"
 #include "wood3d/mesh/export.h"
 #include "wood3d/mesh/resample.h"
 
@@ -10,13 +11,16 @@ namespace wood3d::daemon {
 
 LiveHexMesh::LiveHexMesh(LiveMeshConfig config, std::filesystem::path output)
     : config_(config), output_(std::move(output)) {
-  // A daemon killed while meshing leaves its temporary (".mesh.inp.tmp-PID-N")
-  // behind; the resumed session rebuilds the mesh from the stored sections,
-  // so earlier temporaries are only litter.
+  // A daemon killed while meshing leaves its temporaries (".mesh.inp.tmp-PID-N"
+  // and the streamed elements' ".mesh.inp.elements.tmp-PID-N") behind; the
+  // resumed session rebuilds the mesh from the stored sections, so earlier
+  // temporaries are only litter.
   std::error_code ec;
-  const std::string prefix = "." + output_.filename().string() + ".tmp-";
+  const std::string prefixes[] = {staged_prefix(output_), staged_prefix(output_.string() + ".elements")};
   for (const auto& entry : std::filesystem::directory_iterator(output_.parent_path(), ec)) {
-    if (entry.path().filename().string().rfind(prefix, 0) == 0) std::filesystem::remove(entry.path(), ec);
+    const std::string name = entry.path().filename().string();
+    for (const std::string& prefix : prefixes)
+      if (name.rfind(prefix, 0) == 0) std::filesystem::remove(entry.path(), ec);
   }
 }
 

@@ -15,6 +15,7 @@
 #include <string>
 #include <string_view>
 
+#include "wood3d/base/file_util.h"
 #include "wood3d/base/status.h"
 #include "wood3d/mesh/export.h"
 #include "wood3d/mesh/mesh.h"
@@ -132,38 +133,7 @@ class TextBuffer {
   std::unique_ptr<CachedCoord[]> coord_cache_ = std::make_unique<CachedCoord[]>(kCoordCache);
 };
 
-// A file that appears under its final name only at commit(): bytes go to
-// ".NAME.tmp-PID-N" in the same directory, commit() fsyncs, renames and
-// fsyncs the directory. Destroying an uncommitted file removes the
-// temporary, so an abandoned or failed write leaves nothing behind.
-class StagedFile {
- public:
-  static Result<StagedFile> create(const std::filesystem::path& path);
-  StagedFile(StagedFile&& other) noexcept;
-  StagedFile& operator=(StagedFile&&) = delete;
-  StagedFile(const StagedFile&) = delete;
-  StagedFile& operator=(const StagedFile&) = delete;
-  ~StagedFile();
-
-  Status write(std::string_view bytes);
-  // Appends everything written to this (uncommitted) file to `target`, in
-  // pieces: a side file of a stream joined to it at the end.
-  Status copy_into(StagedFile& target);
-  Status commit();
-  const std::filesystem::path& path() const { return path_; }
-
- private:
-  StagedFile(std::filesystem::path path, std::filesystem::path temp, int fd)
-      : path_(std::move(path)), temp_(std::move(temp)), fd_(fd) {}
-  void abandon();
-
-  std::filesystem::path path_;
-  std::filesystem::path temp_;
-  int fd_ = -1;
-  bool committed_ = false;
-  std::uint64_t written_ = 0;    // bytes so far
-  std::uint64_t writeback_ = 0;  // bytes handed to the kernel's writeback
-};
+using wood3d::StagedFile;  // base/file_util.h: the one durable file
 
 // One line of provenance text: newlines and carriage returns become spaces
 // so that a value can never end a comment early.

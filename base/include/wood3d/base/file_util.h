@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <span>
 #include <string>
+#include <string_view>
 
 #include "wood3d/base/status.h"
 #include "wood3d/base/unique_fd.h"
@@ -17,6 +18,44 @@ namespace wood3d {
 // Status for a failed system call on `path` (ENOSPC -> kNoSpace, ENOENT ->
 // kNotFound, the rest kIo), with the path and strerror in the message.
 Status errno_status(const std::string& what, const std::filesystem::path& path, int err);
+
+// A file that appears under its final name only at commit(): bytes go to
+// ".NAME.tmp-PID-N" in the same directory (staged_prefix), commit() fsyncs,
+// renames and fsyncs the directory. Destroying an uncommitted file removes
+// the temporary, so an abandoned or failed write leaves nothing behind. The
+// one way wood3d writes a file durably: the functions below use it.
+class StagedFile {
+ public:
+  static Result<StagedFile> create(const std::filesystem::path& path);
+  StagedFile(StagedFile&& other) noexcept;
+  StagedFile& operator=(StagedFile&&) = delete;
+  StagedFile(const StagedFile&) = delete;
+  StagedFile& operator=(const StagedFile&) = delete;
+  ~StagedFile();
+
+  Status write(std::string_view bytes);
+  // Appends everything written to this (uncommitted) file to `target`, in
+  // pieces: a side file of a stream joined to it at the end.
+  Status copy_into(StagedFile& target);
+  Status commit();
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  StagedFile(std::filesystem::path path, std::filesystem::path temp, UniqueFd fd)
+      : path_(std::move(path)), temp_(std::move(temp)), fd_(std::move(fd)) {}
+  void abandon();
+
+  std::filesystem::path path_;
+  std::filesystem::path temp_;
+  UniqueFd fd_;
+  bool committed_ = false;
+  std::uint64_t written_ = 0;    // bytes so far
+  std::uint64_t writeback_ = 0;  // bytes handed to the kernel's writeback
+};
+
+// What every temporary of `path` is called before its PID and number: a
+// crashed writer's litter can be recognised (and removed) by it.
+std::string staged_prefix(const std::filesystem::path& path);
 
 // Writes `bytes` to `path` by way of a temporary file in the same directory:
 // write, fsync, rename, fsync the directory. On any failure the temporary is

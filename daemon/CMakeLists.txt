@@ -33,6 +33,7 @@ add_library(wood3d_daemon
   src/pipeline_worker.cpp
   src/station_daemon.cpp
   src/systemd_notify.cpp
+  src/control_api.cpp
   src/control_server.cpp
   src/station_builder.cpp
   src/live_mesh.cpp

@@ -115,7 +115,7 @@ wood3d_test(mesh_tests
 
 # The daemon's own parts (its private headers are on wood3d_daemon's path).
 wood3d_test(daemon_tests
-  SOURCES daemon/pipeline_worker_test.cpp
+  SOURCES daemon/pipeline_worker_test.cpp daemon/control_api_test.cpp
   LIBS wood3d_daemon)
 
 # The exports read back by independent readers: meshio (/usr/bin/python3),

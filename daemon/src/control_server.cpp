@@ -8,11 +8,9 @@
 #include <cerrno>
 #include <cstdio>
 #include <fstream>
-#include <string_view>
 
 #include <httplib.h>
 
-#include "wood3d/acquisition/session_store.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/log.h"
 
@@ -20,41 +18,6 @@ namespace wood3d::daemon {
 
 namespace fs = std::filesystem;
 using ordered_json = nlohmann::ordered_json;
-
-void ControlState::publish(ordered_json status, bool session_active) {
-  const std::lock_guard<std::mutex> lock(mutex_);
-  status_ = std::move(status);
-  active_ = session_active;
-}
-
-ordered_json ControlState::status() const {
-  const std::lock_guard<std::mutex> lock(mutex_);
-  return status_;
-}
-
-bool ControlState::session_active() const {
-  const std::lock_guard<std::mutex> lock(mutex_);
-  return active_;
-}
-
-Status ControlState::post(PendingCommand c) {
-  const std::lock_guard<std::mutex> lock(mutex_);
-  if (pending_) return failed_precondition("another command is being carried out; try again");
-  if (c.command == Command::kStart && active_) return failed_precondition("a session is active: stop or finish it first");
-  if (c.command != Command::kStart && !active_) return failed_precondition("no session is active");
-  pending_ = std::move(c);
-  return Status::ok();
-}
-
-std::optional<PendingCommand> ControlState::take() {
-  const std::lock_guard<std::mutex> lock(mutex_);
-  std::optional<PendingCommand> c = std::move(pending_);
-  pending_.reset();
-  // A start taken is a session becoming active: from now on stop and finish
-  // make sense and a second start does not.
-  if (c && c->command == Command::kStart) active_ = true;
-  return c;
-}
 
 Result<std::string> load_or_create_token(const fs::path& path) {
   std::error_code ec;
@@ -106,64 +69,22 @@ struct ControlServer::Impl {
 
 namespace {
 
-// Replies never throw: text from a request (a path, a field name) may not be
-// valid UTF-8, and nlohmann's dump() would throw on it.
-void reply(httplib::Response& res, int code, const ordered_json& body) {
-  res.status = code;
-  res.set_content(body.dump(2, ' ', false, ordered_json::error_handler_t::replace) + "\n", "application/json");
+// The request as ControlApi takes it, and its reply back into httplib's:
+// a file is streamed in 64 KiB pieces, never held whole in memory.
+ApiRequest to_api(const httplib::Request& req) {
+  ApiRequest r{req.method, req.path, {}, req.body};
+  for (const auto& [key, value] : req.headers) r.headers.emplace_back(key, value);
+  return r;
 }
 
-void error(httplib::Response& res, int code, const std::string& message) { reply(res, code, {{"error", message}}); }
-
-ordered_json list_sessions(const fs::path& data_dir) {
-  ordered_json list = ordered_json::array();
-  std::error_code ec;
-  std::vector<fs::path> dirs;
-  for (const fs::directory_entry& e : fs::directory_iterator(data_dir / "sessions", ec))
-    if (e.is_directory()) dirs.push_back(e.path());
-  std::sort(dirs.begin(), dirs.end());
-  for (const fs::path& d : dirs) {
-    const Result<acquisition::SessionSummary> s = acquisition::SessionStore::summarize(d);
-    if (!s.is_ok() || !s->valid) continue;
-    list.push_back({{"id", d.filename().string()}, {"finished", s->finished}, {"sections", s->sections}, {"missing", s->missing}});
-  }
-  return list;
-}
-
-// A relative path inside `root` without "..": the only files the API serves.
-std::optional<fs::path> inside(const fs::path& root, const std::string& rel) {
-  const fs::path p(rel);
-  if (p.is_absolute() || rel.empty()) return std::nullopt;
-  for (const fs::path& part : p)
-    if (part == ".." || part == ".") return std::nullopt;
-  return root / p;
-}
-
-// Equal or not in a time that depends only on the secret's length, so that
-// timing replies tells nothing about how much of a guess was right.
-bool same_secret(std::string_view given, std::string_view secret) {
-  unsigned char diff = given.size() == secret.size() ? 0 : 1;
-  for (std::size_t i = 0; i < secret.size(); ++i)
-    diff |= static_cast<unsigned char>((i < given.size() ? given[i] : 0) ^ secret[i]);
-  return diff == 0;
-}
-
-// Streams the regular file `rel` inside `root` (see open_regular_beneath: no
-// symlink leaves it, devices, FIFOs and directories are refused) in pieces,
-// never holding it whole in memory.
-void send_file(httplib::Response& res, const fs::path& root, const fs::path& rel) {
-  Result<OpenedFile> file = open_regular_beneath(root, rel);
-  if (!file.is_ok()) {
-    if (file.status().code() == ErrorCode::kNotFound) return error(res, 404, rel.string() + ": not found");
-    return error(res, 403, rel.string() + ": not served (only regular files inside the session are)");
-  }
-  const std::string ext = rel.extension().string();
-  const char* type = ext == ".png" ? "image/png" : ext == ".json" || ext == ".jsonl" ? "application/json" : "application/octet-stream";
-  auto fd = std::make_shared<UniqueFd>(std::move(file->fd));
-  const std::uint64_t size = file->size;
-  res.status = 200;
+void to_httplib(ApiReply reply, httplib::Response& res) {
+  res.status = reply.status;
+  if (!reply.file) return res.set_content(reply.body, reply.content_type.c_str());
+  std::shared_ptr<UniqueFd> fd = std::move(reply.file);
+  const std::uint64_t size = reply.file_size;
   res.set_content_provider(
-      static_cast<std::size_t>(size), type, [fd, size](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+      static_cast<std::size_t>(size), reply.content_type.c_str(),
+      [fd, size](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
         char buffer[65536];
         const std::size_t want = std::min({length, sizeof buffer, static_cast<std::size_t>(size - offset)});
         ssize_t n;
@@ -200,73 +121,22 @@ std::string control_url(const std::string& host, int port) {
   return "http://" + (v6 ? "[" + host + "]" : host) + ":" + std::to_string(port);
 }
 
-ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string token) : impl_(std::make_unique<Impl>()) {
+ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string token)
+    : impl_(std::make_unique<Impl>()), api_(std::make_unique<ControlApi>(state, std::move(data_dir), std::move(token))) {
   httplib::Server& s = impl_->server;
   set_limits(s);
-  const std::string bearer = "Bearer " + token;
-  s.set_pre_routing_handler([bearer](const httplib::Request& req, httplib::Response& res) {
-    if (!same_secret(req.get_header_value("Authorization"), bearer)) {
-      error(res, 401, "missing or wrong bearer token (see the daemon's token file)");
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    return httplib::Server::HandlerResponse::Unhandled;
-  });
-  s.Get("/v1/status", [&state](const httplib::Request&, httplib::Response& res) { reply(res, 200, state.status()); });
-  s.Get("/v1/sessions", [data_dir](const httplib::Request&, httplib::Response& res) {
-    reply(res, 200, {{"sessions", list_sessions(data_dir)}});
-  });
-  s.Post("/v1/sessions", [&state](const httplib::Request& req, httplib::Response& res) {
-    ordered_json body = req.body.empty() ? ordered_json::object() : ordered_json::parse(req.body, nullptr, false);
-    if (body.is_discarded() || !body.is_object()) return error(res, 400, "body: expected a JSON object");
-    for (auto it = body.begin(); it != body.end(); ++it) {
-      if (it.key() != "species" && it.key() != "specimen" && it.key() != "notes")
-        return error(res, 400, "body: unknown field '" + it.key() + "' (expected species, specimen, notes)");
-      if (!it.value().is_string()) return error(res, 400, "body: " + it.key() + " must be a string");
-    }
-    if (body.contains("species")) {
-      const std::string sp = body["species"].get<std::string>();
-      if (sp != "spruce" && sp != "walnut" && sp != "honeycomb")
-        return error(res, 400, "body: species '" + sp + "': expected spruce, walnut or honeycomb");
-    }
-    const ordered_json now = state.status();
-    if (now.contains("open_session") && now["open_session"].is_string() && !body.empty())
-      return error(res, 409, "session " + now["open_session"].get<std::string>() +
-                                 " is open (stopped): POST /v1/sessions with an empty body resumes it; finish it before "
-                                 "starting another with new details");
-    const Status st = state.post({Command::kStart, body});
-    if (!st.is_ok()) return error(res, 409, st.message());
-    reply(res, 202, {{"accepted", "start"}});
-  });
-  for (const auto& [route, command] : {std::pair{"/v1/session/stop", Command::kStop}, {"/v1/session/finish", Command::kFinish}}) {
-    const Command c = command;
-    const std::string name = route;
-    s.Post(route, [&state, c, name](const httplib::Request&, httplib::Response& res) {
-      const Status st = state.post({c, {}});
-      if (!st.is_ok()) return error(res, 409, st.message());
-      reply(res, 202, {{"accepted", name.substr(name.rfind('/') + 1)}});
-    });
-  }
-  s.Get(R"(/v1/sessions/([^/]+)/files/(.+))", [data_dir](const httplib::Request& req, httplib::Response& res) {
-    const std::string id = req.matches[1];
-    const std::optional<fs::path> session = inside(data_dir / "sessions", id);
-    if (!session) return error(res, 400, "session id '" + id + "': not a plain name");
-    const std::string rel = req.matches[2];
-    if (!inside(*session, rel)) return error(res, 400, "path '" + rel + "': must be relative, without '..'");
-    // The session is opened under sessions/ like any other part: a session
-    // id that is a symbolic link is refused as well.
-    send_file(res, data_dir / "sessions", fs::path(id) / rel);
-  });
-  s.Get("/v1/preview/latest.png", [&state, data_dir](const httplib::Request&, httplib::Response& res) {
-    const ordered_json st = state.status();
-    if (!st.contains("session") || !st["session"].is_string()) return error(res, 404, "no session is active");
-    const fs::path masks = data_dir / "sessions" / st["session"].get<std::string>() / "pipeline" / "masks";
-    std::error_code ec;
-    fs::path newest;
-    for (const fs::directory_entry& e : fs::directory_iterator(masks, ec))
-      if (e.path().extension() == ".png" && e.path().filename().string()[0] != '.' && e.path() > newest) newest = e.path();
-    if (newest.empty()) return error(res, 404, "no section processed yet");
-    send_file(res, masks, newest.filename());
-  });
+  // Every method and path (newlines too, hence not ".*") goes to
+  // ControlApi, which checks the token first and answers unknown ones.
+  const char* any = R"([\s\S]*)";
+  const auto forward = [api = api_.get()](const httplib::Request& req, httplib::Response& res) {
+    to_httplib(api->handle(to_api(req)), res);
+  };
+  s.Get(any, forward);
+  s.Post(any, forward);
+  s.Put(any, forward);
+  s.Patch(any, forward);
+  s.Delete(any, forward);
+  s.Options(any, forward);
   // cpp-httplib calls this outside its exception guard: nothing in it may
   // throw, and nothing from the request is echoed.
   s.set_error_handler([](const httplib::Request&, httplib::Response& res) {
@@ -291,7 +161,7 @@ ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string
       what = e.what();
     } catch (...) {
     }
-    error(res, 500, what);
+    to_httplib(error_reply(500, what), res);
   });
 }
 

@@ -15,43 +15,16 @@
 //                                        streamed; symbolic links, devices, FIFOs and directories are refused (403)
 //   GET  /v1/preview/latest.png          the newest mask of the active session
 // Errors are 4xx with {"error": "..."}; cpp-httplib's exceptions stop here.
-//
-// Thread-safety: ControlState is shared by the server thread and the daemon.
+// The requests are answered by ControlApi (control_api.h); this is the HTTP around it.
 #include <filesystem>
 #include <memory>
-#include <mutex>
-#include <optional>
 #include <string>
 #include <thread>
 
-#include <nlohmann/json.hpp>
-
+#include "control_api.h"
 #include "wood3d/base/status.h"
 
 namespace wood3d::daemon {
-
-enum class Command { kStart, kStop, kFinish };
-
-struct PendingCommand {
-  Command command = Command::kStop;
-  nlohmann::ordered_json info;  // for kStart
-};
-
-class ControlState {
- public:
-  void publish(nlohmann::ordered_json status, bool session_active);
-  nlohmann::ordered_json status() const;
-  bool session_active() const;
-  // kFailedPrecondition when the command makes no sense now or one is pending.
-  Status post(PendingCommand c);
-  std::optional<PendingCommand> take();
-
- private:
-  mutable std::mutex mutex_;
-  nlohmann::ordered_json status_ = nlohmann::ordered_json::object();
-  bool active_ = false;
-  std::optional<PendingCommand> pending_;
-};
 
 // "http://HOST:PORT", with an IPv6 address in brackets ("http://[::1]:8080").
 std::string control_url(const std::string& host, int port);
@@ -82,6 +55,7 @@ class ControlServer {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+  std::unique_ptr<ControlApi> api_;  // used by the server thread until stop()
   int port_ = 0;
   std::thread thread_;
 };

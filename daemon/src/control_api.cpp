@@ -1,0 +1,220 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "control_api.h"
+
+#include <algorithm>
+#include <cctype>
+#include <string_view>
+
+#include "wood3d/acquisition/session_store.h"
+
+namespace wood3d::daemon {
+
+namespace fs = std::filesystem;
+using ordered_json = nlohmann::ordered_json;
+
+void ControlState::publish(ordered_json status, bool session_active) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  status_ = std::move(status);
+  active_ = session_active;
+}
+
+ordered_json ControlState::status() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return status_;
+}
+
+bool ControlState::session_active() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return active_;
+}
+
+Status ControlState::post(PendingCommand c) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (pending_) return failed_precondition("another command is being carried out; try again");
+  if (c.command == Command::kStart && active_) return failed_precondition("a session is active: stop or finish it first");
+  if (c.command != Command::kStart && !active_) return failed_precondition("no session is active");
+  pending_ = std::move(c);
+  return Status::ok();
+}
+
+std::optional<PendingCommand> ControlState::take() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  std::optional<PendingCommand> c = std::move(pending_);
+  pending_.reset();
+  // A start taken is a session becoming active: from now on stop and finish
+  // make sense and a second start does not.
+  if (c && c->command == Command::kStart) active_ = true;
+  return c;
+}
+
+namespace {
+
+// Replies never throw: text from a request (a path, a field name) may not be
+// valid UTF-8, and nlohmann's dump() would throw on it.
+ApiReply reply(int code, const ordered_json& body) {
+  ApiReply r;
+  r.status = code;
+  r.body = body.dump(2, ' ', false, ordered_json::error_handler_t::replace) + "\n";
+  return r;
+}
+
+ApiReply error(int code, const std::string& message) { return error_reply(code, message); }
+
+ordered_json list_sessions(const fs::path& data_dir) {
+  ordered_json list = ordered_json::array();
+  std::error_code ec;
+  std::vector<fs::path> dirs;
+  for (const fs::directory_entry& e : fs::directory_iterator(data_dir / "sessions", ec))
+    if (e.is_directory(ec)) dirs.push_back(e.path());
+  std::sort(dirs.begin(), dirs.end());
+  for (const fs::path& d : dirs) {
+    const Result<acquisition::SessionSummary> s = acquisition::SessionStore::summarize(d);
+    if (!s.is_ok() || !s->valid) continue;
+    list.push_back({{"id", d.filename().string()}, {"finished", s->finished}, {"sections", s->sections}, {"missing", s->missing}});
+  }
+  return list;
+}
+
+// A relative path without "." or "..": the only paths the API opens.
+bool plain_relative(const std::string& rel) {
+  const fs::path p(rel);
+  if (p.is_absolute() || rel.empty()) return false;
+  for (const fs::path& part : p)
+    if (part == ".." || part == ".") return false;
+  return true;
+}
+
+// Equal or not in a time that depends only on the secret's length, so that
+// timing replies tells nothing about how much of a guess was right.
+bool same_secret(std::string_view given, std::string_view secret) {
+  unsigned char diff = given.size() == secret.size() ? 0 : 1;
+  for (std::size_t i = 0; i < secret.size(); ++i)
+    diff |= static_cast<unsigned char>((i < given.size() ? given[i] : 0) ^ secret[i]);
+  return diff == 0;
+}
+
+// The regular file `rel` inside `root` (see open_regular_beneath: no
+// symlink leaves it, devices, FIFOs and directories are refused), opened for
+// the server to stream in pieces.
+ApiReply file_reply(const fs::path& root, const fs::path& rel) {
+  Result<OpenedFile> file = open_regular_beneath(root, rel);
+  if (!file.is_ok()) {
+    if (file.status().code() == ErrorCode::kNotFound) return error(404, rel.string() + ": not found");
+    return error(403, rel.string() + ": not served (only regular files inside the session are)");
+  }
+  const std::string ext = rel.extension().string();
+  ApiReply r;
+  r.status = 200;
+  r.content_type = ext == ".png" ? "image/png" : ext == ".json" || ext == ".jsonl" ? "application/json" : "application/octet-stream";
+  r.file = std::make_shared<UniqueFd>(std::move(file->fd));
+  r.file_size = file->size;
+  return r;
+}
+
+bool starts_with(const std::string& s, std::string_view prefix) { return s.compare(0, prefix.size(), prefix) == 0; }
+
+}  // namespace
+
+ApiReply error_reply(int code, const std::string& message) { return reply(code, {{"error", message}}); }
+
+std::string header_value(const ApiRequest& req, const std::string& name) {
+  const auto same = [&name](const std::string& h) {
+    return h.size() == name.size() && std::equal(h.begin(), h.end(), name.begin(), [](char a, char b) {
+             return std::tolower(static_cast<unsigned char>(a)) == std::tolower(static_cast<unsigned char>(b));
+           });
+  };
+  for (const auto& [key, value] : req.headers)
+    if (same(key)) return value;
+  return {};
+}
+
+ControlApi::ControlApi(ControlState& state, fs::path data_dir, std::string token)
+    : state_(state), data_dir_(std::move(data_dir)), bearer_("Bearer " + token) {}
+
+ApiReply ControlApi::handle(const ApiRequest& req) const {
+  if (!same_secret(header_value(req, "Authorization"), bearer_))
+    return error(401, "missing or wrong bearer token (see the daemon's token file)");
+  return route(req);
+}
+
+ApiReply ControlApi::route(const ApiRequest& req) const {
+  const bool get = req.method == "GET" || req.method == "HEAD";
+  const bool post = req.method == "POST";
+  const auto only = [&](bool allowed, auto&& answer) -> ApiReply {
+    return allowed ? answer() : error(405, req.method + " " + req.path + ": method not allowed here");
+  };
+  const std::string& p = req.path;
+  if (p == "/v1/status") return only(get, [&] { return reply(200, state_.status()); });
+  if (p == "/v1/sessions") {
+    if (get) return reply(200, {{"sessions", list_sessions(data_dir_)}});
+    return only(post, [&] { return start_session(req.body); });
+  }
+  for (const auto& [route, command, name] : {std::tuple{"/v1/session/stop", Command::kStop, "stop"},
+                                             std::tuple{"/v1/session/finish", Command::kFinish, "finish"}}) {
+    if (p != route) continue;
+    return only(post, [&, c = command, n = name] {
+      const Status st = state_.post({c, {}});
+      return st.is_ok() ? reply(202, {{"accepted", n}}) : error(409, st.message());
+    });
+  }
+  if (p == "/v1/preview/latest.png") return only(get, [&] { return latest_preview(); });
+  static constexpr std::string_view kSessions = "/v1/sessions/";
+  if (starts_with(p, kSessions)) {
+    const std::size_t slash = p.find('/', kSessions.size());
+    if (slash != std::string::npos && slash > kSessions.size() && p.compare(slash, 7, "/files/") == 0 && p.size() > slash + 7)
+      return only(get, [&] { return session_file(p.substr(kSessions.size())); });
+  }
+  return error(404, "no such endpoint (see GET /v1/status)");
+}
+
+ApiReply ControlApi::start_session(const std::string& text) const {
+  ordered_json body = text.empty() ? ordered_json::object() : ordered_json::parse(text, nullptr, false);
+  if (body.is_discarded() || !body.is_object()) return error(400, "body: expected a JSON object");
+  for (auto it = body.begin(); it != body.end(); ++it) {
+    if (it.key() != "species" && it.key() != "specimen" && it.key() != "notes")
+      return error(400, "body: unknown field '" + it.key() + "' (expected species, specimen, notes)");
+    if (!it.value().is_string()) return error(400, "body: " + it.key() + " must be a string");
+  }
+  if (body.contains("species")) {
+    const std::string sp = body["species"].get<std::string>();
+    if (sp != "spruce" && sp != "walnut" && sp != "honeycomb")
+      return error(400, "body: species '" + sp + "': expected spruce, walnut or honeycomb");
+  }
+  const ordered_json now = state_.status();
+  if (now.contains("open_session") && now["open_session"].is_string() && !body.empty())
+    return error(409, "session " + now["open_session"].get<std::string>() +
+                          " is open (stopped): POST /v1/sessions with an empty body resumes it; finish it before "
+                          "starting another with new details");
+  const Status st = state_.post({Command::kStart, body});
+  if (!st.is_ok()) return error(409, st.message());
+  return reply(202, {{"accepted", "start"}});
+}
+
+// `rest` is "ID/files/PATH" (route() checked the shape).
+ApiReply ControlApi::session_file(const std::string& rest) const {
+  const std::size_t slash = rest.find('/');
+  const std::string id = rest.substr(0, slash);
+  const std::string rel = rest.substr(slash + 7);
+  if (!plain_relative(id) || fs::path(id).has_parent_path()) return error(400, "session id '" + id + "': not a plain name");
+  if (!plain_relative(rel)) return error(400, "path '" + rel + "': must be relative, without '..'");
+  // The session is opened under sessions/ like any other part: a session id
+  // that is a symbolic link is refused as well.
+  return file_reply(data_dir_ / "sessions", fs::path(id) / rel);
+}
+
+ApiReply ControlApi::latest_preview() const {
+  const ordered_json st = state_.status();
+  if (!st.contains("session") || !st["session"].is_string()) return error(404, "no session is active");
+  const std::string id = st["session"].get<std::string>();
+  const fs::path masks = data_dir_ / "sessions" / id / "pipeline" / "masks";
+  std::error_code ec;
+  fs::path newest;
+  for (const fs::directory_entry& e : fs::directory_iterator(masks, ec)) {
+    const std::string name = e.path().filename().string();
+    if (e.path().extension() == ".png" && name[0] != '.' && e.path() > newest) newest = e.path();
+  }
+  if (newest.empty()) return error(404, "no section processed yet");
+  return file_reply(masks, newest.filename());
+}
+
+}  // namespace wood3d::daemon

@@ -5,18 +5,22 @@
 # committed corpus; a crash, leak, hang or sanitizer report fails the run and
 # leaves the reproducer in build-fuzz/findings/HARNESS/. New inputs stay in
 # build-fuzz/corpus/ (the committed corpus changes only by hand).
-# Usage: scripts/fuzz.sh [SECONDS] [HARNESS...]   (nrrd inp manifest config image)
+# Usage: scripts/fuzz.sh [SECONDS] [HARNESS...]   (nrrd inp manifest config image control)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
 shift || true
 harnesses=("$@")
-[ ${#harnesses[@]} -gt 0 ] || harnesses=(nrrd inp manifest config image)
+[ ${#harnesses[@]} -gt 0 ] || harnesses=(nrrd inp manifest config image control)
 command -v clang++-14 >/dev/null && [ -e /usr/lib/llvm-14/lib/clang/14.0.6/lib/linux/libclang_rt.fuzzer-x86_64.a ] || {
   echo "fuzz.sh: needs clang-14 and libfuzzer-14-dev (apt-get install clang-14 libfuzzer-14-dev)"; exit 1; }
 build=build-fuzz
 launcher=()
-command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+if command -v ccache >/dev/null; then  # as in scripts/build.sh: clones in other folders share the cache
+  export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$PWD}
+  export CCACHE_NOHASHDIR=${CCACHE_NOHASHDIR:-1}
+  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+fi
 cmake -S . -B "$build" -G Ninja "${launcher[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
   -DWOOD3D_FUZZ=ON -DWOOD3D_BUILD_TESTS=OFF -DWOOD3D_BUILD_BENCH=OFF >/dev/null
 cmake --build "$build" -j2 --target "${harnesses[@]/#/fuzz_}"

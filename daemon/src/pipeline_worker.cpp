@@ -19,6 +19,11 @@ PipelineWorker::PipelineWorker(pipeline::PipelineConfig config, fs::path out_dir
   thread_ = std::thread([this] { loop(); });
 }
 
+PipelineWorker::PipelineWorker(fs::path out_dir, Step step)
+    : pipeline_(pipeline::PipelineConfig{}), step_(std::move(step)), out_dir_(std::move(out_dir)) {
+  thread_ = std::thread([this] { loop(); });
+}
+
 PipelineWorker::~PipelineWorker() {
   {
     const std::lock_guard<std::mutex> lock(mutex_);
@@ -80,7 +85,7 @@ void PipelineWorker::loop() {
 Status PipelineWorker::process_guarded(const acquisition::StoredSection& section) {
   const std::string where = "section " + acquisition::SessionStore::section_stem(section.index) + ": ";
   try {
-    return process(section);
+    return step_ ? step_(section) : process(section);
   } catch (const std::bad_alloc&) {
     return Status(ErrorCode::kUnavailable, where + "out of memory in the pipeline");
   } catch (const std::exception& e) {

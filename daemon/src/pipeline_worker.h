@@ -44,6 +44,10 @@ struct PipelineStatus {
 class PipelineWorker final : public acquisition::SectionSink {
  public:
   PipelineWorker(pipeline::PipelineConfig config, std::filesystem::path out_dir, LiveMeshConfig mesh = {});
+  // What runs for each section in place of the pipeline: the seam through
+  // which a test throws what a library might, on the worker's thread.
+  using Step = std::function<Status(const acquisition::StoredSection&)>;
+  PipelineWorker(std::filesystem::path out_dir, Step step);
   ~PipelineWorker() override;
   PipelineWorker(const PipelineWorker&) = delete;
   PipelineWorker& operator=(const PipelineWorker&) = delete;
@@ -63,6 +67,7 @@ class PipelineWorker final : public acquisition::SectionSink {
   Status process_guarded(const acquisition::StoredSection& section);
 
   pipeline::SectionPipeline pipeline_;
+  Step step_;  // empty: process()
   std::filesystem::path out_dir_;
   std::optional<LiveHexMesh> mesh_;  // worker thread only, until joined
   std::vector<cli::SectionRecord> records_;  // worker thread only, until joined

@@ -1,14 +1,18 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 // The daemon's pipeline thread: after an error it drains its queue and says
-// so (the backlog returns to 0), and finish() feeds the watchdog while a
-// queue drains.
+// so (the backlog returns to 0), any exception thrown on its thread is that
+// section's error, and finish() feeds the watchdog while a queue drains.
 #include "pipeline_worker.h"
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <functional>
+#include <stdexcept>
 #include <thread>
+#include <vector>
 
 #include "wood3d/pipeline/image_io.h"
 
@@ -41,6 +45,42 @@ TEST(PipelineWorker, AfterAnErrorTheQueueDrainsAndTheBacklogReturnsToZero) {
   EXPECT_FALSE(finished.is_ok());
   EXPECT_NE(finished.message().find("pipeline stopped"), std::string::npos) << finished.message();
   fs::remove_all(dir);
+}
+
+// Sections 0 and 1 pass; section 2 throws `thrower`'s exception on the
+// worker thread; 3 and 4 are drained without running. The process survives
+// (an escaped exception would terminate this test binary).
+void expect_thrown_exception_is_the_sections_error(const std::function<void()>& thrower, const std::string& expected) {
+  const fs::path dir = fresh_dir("throw");
+  std::atomic<int> ran{0};
+  PipelineWorker worker(dir / "pipeline", [&](const acquisition::StoredSection& s) {
+    ++ran;
+    if (s.index == 2) thrower();
+    return Status::ok();
+  });
+  for (int k = 0; k < 5; ++k) worker.push({k, dir / "s.png", dir / "s.json", 0, 0});
+  PipelineStatus st = worker.status();
+  for (int i = 0; i < 500 && (st.error.empty() || st.backlog != 0); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    st = worker.status();
+  }
+  EXPECT_EQ(ran.load(), 3) << "sections 0..2 ran, 3 and 4 were drained";
+  EXPECT_EQ(st.backlog, 0u);
+  EXPECT_NE(st.error.find("section 0002"), std::string::npos) << st.error;
+  EXPECT_NE(st.error.find(expected), std::string::npos) << st.error;
+  const Status finished = worker.finish("s");
+  EXPECT_EQ(finished.code(), ErrorCode::kInternal);
+  EXPECT_NE(finished.message().find(expected), std::string::npos) << finished.message();
+  fs::remove_all(dir);
+}
+
+TEST(PipelineWorker, AnyExceptionOnItsThreadIsThatSectionsErrorAndTheDaemonGoesOn) {
+  expect_thrown_exception_is_the_sections_error([] { throw std::runtime_error("disk on fire"); },
+                                                "the pipeline failed: disk on fire");
+  expect_thrown_exception_is_the_sections_error([] { (void)std::vector<int>().at(7); }, "the pipeline failed: vector");
+  expect_thrown_exception_is_the_sections_error([] { throw std::bad_alloc(); }, "out of memory in the pipeline");
+  expect_thrown_exception_is_the_sections_error([] { throw 42; }, "the pipeline failed (unknown exception)");
+  expect_thrown_exception_is_the_sections_error([] { throw std::string("a string"); }, "unknown exception");
 }
 
 TEST(PipelineWorker, FinishCallsTheHeartbeatWhileTheQueueDrains) {

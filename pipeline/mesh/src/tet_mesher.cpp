@@ -61,6 +61,7 @@ Result<detail::TetgenResult> decode_result(const std::string& bytes) {
   std::size_t at = 0;
   auto take = [&](void* out, std::size_t n) {
     if (bytes.size() - at < n) return false;
+    if (n == 0) return true;  // an empty vector's data() may be null, which memcpy may not be given
     std::memcpy(out, bytes.data() + at, n);
     at += n;
     return true;

@@ -143,7 +143,11 @@ Result<SessionEnd> finish_session(const DaemonConfig& config, acquisition::Sessi
   if (!pipeline_status.is_ok())
     std::printf("wood3dd: the pipeline failed (%s); the stored sections are complete and can be processed with "
                 "`wood3d process`\n", pipeline_status.message().c_str());
-  const Status finished = store.finish({{"sections", store.sections().size()}, {"missing", store.missing().size()},
+  // finish() lists a cut whose section never arrived (finished while paused)
+  // as missing: counted here already, so that the finished line adds up.
+  const std::size_t sections = store.sections().size();
+  const std::size_t missing = static_cast<std::size_t>(store.next_index()) - sections;
+  const Status finished = store.finish({{"sections", sections}, {"missing", missing},
                                         {"ignored_presses", st.ignored_presses}, {"camera_restarts", st.camera_restarts}});
   if (finished.code() == ErrorCode::kNoSpace || finished.code() == ErrorCode::kIo) {
     // Storage still failing: the session cannot be closed, so it stays open.

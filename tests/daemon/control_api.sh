@@ -169,4 +169,51 @@ grep -q '"url": "http://\[::\]:[0-9]*"' "$data/control.json" || fail "IPv6 any U
 grep -q "beyond loopback" "$work/log" || fail "no warning when listening on ::: $(cat "$work/log")"
 ctl status | grep -q '"state": "idle"' || fail "ctl to ::"
 kill -TERM "$pid"; wait "$pid"; pid=
+# A finish while paused on storage (section 2's PNG write fails three times,
+# one retry a second, at bench pace) is a finish, never a stop. Taken at the
+# retry after the third failure, the session finishes with the paused cut
+# listed missing; taken earlier, the finish's own write meets the last
+# failure and the session stays open with a message, to be finished later.
+# Either way the finished line adds up: sections + missing = cuts.
+finish_while_paused() {  # DELAY EXPECT(finished|open)
+  local pdata="$work/pause$1" c
+  cp "$work/c.toml" "$work/p.toml"
+  sed -i 's/^listen = .*/listen = "127.0.0.1"/; s/^clock = .*/clock = "real"/; s/^interval_ms = .*/interval_ms = 400/; s/^presses = .*/presses = 8/; s/^storage_error_sections = .*/storage_error_sections = [2]/; s/^open_at_launch = .*/open_at_launch = true/' "$work/p.toml"
+  "$wood3dd" --config "$work/p.toml" --data-dir "$pdata" >"$work/log" 2>&1 &
+  pid=$!
+  pctl() { "$wood3d" ctl "$1" --data-dir "$pdata" "${@:2}"; }
+  for _ in $(seq 200); do [ -f "$pdata/control.json" ] && pctl status 2>/dev/null | grep -q '"state": "paused"' && break; sleep 0.05; done
+  pctl status | grep -q '"state": "paused"' || fail "never paused on storage: $(pctl status)"
+  sleep "$1"
+  pctl finish | grep -q '"accepted": "finish"' || fail "finish while paused refused"
+  for _ in $(seq 100); do pctl status | grep -q '"state": "idle"' && break; sleep 0.1; done
+  grep -q "stopped on request" "$work/log" && fail "a finish while paused became a stop: $(cat "$work/log")"
+  if [ "$2" = open ]; then
+    grep -q "cannot be finished (.*Input/output error (injected)); it stays open" "$work/log" || fail "finish meeting the failure: $(cat "$work/log")"
+    pctl start >/dev/null || fail "resume after the refused finish"
+    for _ in $(seq 50); do pctl finish >/dev/null 2>&1 && break; sleep 0.1; done
+    for _ in $(seq 100); do pctl status | grep -q '"state": "idle"' && ! pctl status | grep -q open_session && break; sleep 0.2; done
+  fi
+  python3 - "$pdata"/sessions/*/manifest.jsonl "$2" <<'PY' || fail "finish while paused ($1 s): $(cat "$work/log")"
+import json, sys
+lines = [json.loads(l) for l in open(sys.argv[1])]
+cuts = [l["index"] for l in lines if l["kind"] == "cut"]
+missing = {l["index"]: l["reason"] for l in lines if l["kind"] == "missing"}
+fin = [l for l in lines if l["kind"] == "finished"]
+assert len(fin) == 1, "not finished once: %d finished lines" % len(fin)
+s = fin[0]["summary"]
+assert s["sections"] + s["missing"] == len(cuts), (s, len(cuts))
+assert s["missing"] == len(missing), (s, missing)
+assert 2 in missing, missing
+if sys.argv[2] == "finished":
+    assert len(cuts) == 3 and "finished before the section was stored" in missing[2], (cuts, missing)
+else:
+    assert "cut, not imaged" in missing[2], missing
+print("control_api: finish while paused (%s): %d sections + %d missing = %d cuts, %d presses ignored" % (
+    sys.argv[2], s["sections"], s["missing"], len(cuts), s["ignored_presses"]))
+PY
+  kill -TERM "$pid"; wait "$pid"; pid=
+}
+finish_while_paused 1.4 finished
+finish_while_paused 0.2 open
 echo "control_api: all checks passed"

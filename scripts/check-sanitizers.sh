@@ -59,7 +59,7 @@ run_tsan() {
   # The daemon's unit tests and the daemon end to end (its control server,
   # pipeline thread and main loop together); kill -9 is the one left out,
   # since it runs the same threads as the session test, twenty times.
-  ctest --test-dir build-tsan -j2 -R '^(PipelineWorker\.|daemon\.)' -E 'daemon\.kill9_resume' \
+  ctest --test-dir build-tsan -j2 -R '^(PipelineWorker\.|ControlApiTest\.|daemon\.)' -E 'daemon\.kill9_resume' \
     --output-on-failure --timeout 900 >build-tsan/ctest.log 2>&1 || rc=$?
   grep -E "tests passed|tests failed" build-tsan/ctest.log || true
   [ $rc -eq 0 ] || grep -E "^\s+[0-9]+ - |WARNING: ThreadSanitizer|SUMMARY: ThreadSanitizer" build-tsan/ctest.log | head -40

@@ -14,7 +14,6 @@
 #include <thread>
 #include <vector>
 
-#include "wood3d/pipeline/image_io.h"
 
 namespace wood3d::daemon {
 namespace {
@@ -85,20 +84,20 @@ TEST(PipelineWorker, AnyExceptionOnItsThreadIsThatSectionsErrorAndTheDaemonGoesO
 
 TEST(PipelineWorker, FinishCallsTheHeartbeatWhileTheQueueDrains) {
   const fs::path dir = fresh_dir("beat");
-  // Large sections, a few seconds of work in all: finish() waits for them
-  // and feeds the watchdog meanwhile.
-  ImageU8 image(3000, 3000, 3);
-  std::uint32_t x = 12345;
-  for (std::uint8_t& p : image.pixels) x = x * 1664525u + 1013904223u, p = static_cast<std::uint8_t>(x >> 24);
-  ASSERT_TRUE(pipeline::write_png(dir / "big.png", image).is_ok());
-  PipelineWorker worker(pipeline::PipelineConfig{}, dir / "pipeline");
-  for (int k = 0; k < 4; ++k) worker.push({k, dir / "big.png", dir / "big.json", 0, 0});
+  // Four sections of 1.5 s each (the same under a sanitizer as without):
+  // finish() waits for them and feeds the watchdog meanwhile.
+  PipelineWorker worker(dir / "pipeline", [](const acquisition::StoredSection&) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    return Status::ok();
+  });
+  for (int k = 0; k < 4; ++k) worker.push({k, dir / "s.png", dir / "s.json", 0, 0});
   int beats = 0;
   const auto t0 = std::chrono::steady_clock::now();
-  (void)worker.finish("s", [&] { ++beats; });
+  EXPECT_TRUE(worker.finish("s", [&] { ++beats; }).is_ok());
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  ASSERT_GT(seconds, 2.0) << "the queue drained too fast to need a heartbeat";
+  ASSERT_GT(seconds, 5.5) << "finish() returned before the queue had drained";
   EXPECT_GE(beats, static_cast<int>(seconds) - 1);
+  EXPECT_LE(beats, static_cast<int>(seconds) + 1);
   EXPECT_EQ(worker.status().backlog, 0u);
   fs::remove_all(dir);
 }

@@ -170,22 +170,29 @@ grep -q "beyond loopback" "$work/log" || fail "no warning when listening on ::: 
 ctl status | grep -q '"state": "idle"' || fail "ctl to ::"
 kill -TERM "$pid"; wait "$pid"; pid=
 # A finish while paused on storage (section 2's PNG write fails three times,
-# one retry a second, at bench pace) is a finish, never a stop. Taken at the
+# one retry a second, at bench pace with a press every 2 s) is a finish, never a stop. Taken at the
 # retry after the third failure, the session finishes with the paused cut
 # listed missing; taken earlier, the finish's own write meets the last
 # failure and the session stays open with a message, to be finished later.
 # Either way the finished line adds up: sections + missing = cuts.
 finish_while_paused() {  # DELAY EXPECT(finished|open)
-  local pdata="$work/pause$1" c
+  local pdata="$work/pause$1" purl ptoken
   cp "$work/c.toml" "$work/p.toml"
-  sed -i 's/^listen = .*/listen = "127.0.0.1"/; s/^clock = .*/clock = "real"/; s/^interval_ms = .*/interval_ms = 400/; s/^presses = .*/presses = 8/; s/^storage_error_sections = .*/storage_error_sections = [2]/; s/^open_at_launch = .*/open_at_launch = true/' "$work/p.toml"
+  sed -i 's/^listen = .*/listen = "127.0.0.1"/; s/^clock = .*/clock = "real"/; s/^interval_ms = .*/interval_ms = 2000/; s/^presses = .*/presses = 6/; s/^storage_error_sections = .*/storage_error_sections = [2]/; s/^open_at_launch = .*/open_at_launch = true/' "$work/p.toml"
   "$wood3dd" --config "$work/p.toml" --data-dir "$pdata" >"$work/log" 2>&1 &
   pid=$!
   pctl() { "$wood3d" ctl "$1" --data-dir "$pdata" "${@:2}"; }
-  for _ in $(seq 200); do [ -f "$pdata/control.json" ] && pctl status 2>/dev/null | grep -q '"state": "paused"' && break; sleep 0.05; done
-  pctl status | grep -q '"state": "paused"' || fail "never paused on storage: $(pctl status)"
+  for _ in $(seq 600); do [ -f "$pdata/control.json" ] && break; sleep 0.05; done
+  purl=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["url"])' "$pdata/control.json")
+  ptoken=$(cat "$pdata/token")
+  # The pause begins when the first failure is logged; the retries follow
+  # one and two seconds later (a sleep each, whatever the load).
+  local until=$((SECONDS + 60))
+  while [ $SECONDS -lt $until ] && ! grep -q "paused until it can be" "$work/log"; do sleep 0.01; done
+  grep -q "paused until it can be" "$work/log" || fail "never paused on storage: $(cat "$work/log")"
   sleep "$1"
-  pctl finish | grep -q '"accepted": "finish"' || fail "finish while paused refused"
+  curl -sf -X POST -d "" -H "Authorization: Bearer $ptoken" "$purl/v1/session/finish" | grep -q '"accepted": "finish"' \
+    || fail "finish while paused refused"
   for _ in $(seq 100); do pctl status | grep -q '"state": "idle"' && break; sleep 0.1; done
   grep -q "stopped on request" "$work/log" && fail "a finish while paused became a stop: $(cat "$work/log")"
   if [ "$2" = open ]; then
@@ -215,5 +222,5 @@ PY
   kill -TERM "$pid"; wait "$pid"; pid=
 }
 finish_while_paused 1.4 finished
-finish_while_paused 0.2 open
+finish_while_paused 0.3 open
 echo "control_api: all checks passed"

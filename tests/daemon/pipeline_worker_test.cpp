@@ -1,16 +1,19 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 // The daemon's pipeline thread: after an error it drains its queue and says
-// so (the backlog returns to 0), and finish() feeds the watchdog while a
-// queue drains.
+// so (the backlog returns to 0), any exception thrown on its thread is that
+// section's error, and finish() feeds the watchdog while a queue drains.
 #include "pipeline_worker.h"
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <functional>
+#include <stdexcept>
 #include <thread>
+#include <vector>
 
-#include "wood3d/pipeline/image_io.h"
 
 namespace wood3d::daemon {
 namespace {
@@ -43,22 +46,58 @@ TEST(PipelineWorker, AfterAnErrorTheQueueDrainsAndTheBacklogReturnsToZero) {
   fs::remove_all(dir);
 }
 
+// Sections 0 and 1 pass; section 2 throws `thrower`'s exception on the
+// worker thread; 3 and 4 are drained without running. The process survives
+// (an escaped exception would terminate this test binary).
+void expect_thrown_exception_is_the_sections_error(const std::function<void()>& thrower, const std::string& expected) {
+  const fs::path dir = fresh_dir("throw");
+  std::atomic<int> ran{0};
+  PipelineWorker worker(dir / "pipeline", [&](const acquisition::StoredSection& s) {
+    ++ran;
+    if (s.index == 2) thrower();
+    return Status::ok();
+  });
+  for (int k = 0; k < 5; ++k) worker.push({k, dir / "s.png", dir / "s.json", 0, 0});
+  PipelineStatus st = worker.status();
+  for (int i = 0; i < 500 && (st.error.empty() || st.backlog != 0); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    st = worker.status();
+  }
+  EXPECT_EQ(ran.load(), 3) << "sections 0..2 ran, 3 and 4 were drained";
+  EXPECT_EQ(st.backlog, 0u);
+  EXPECT_NE(st.error.find("section 0002"), std::string::npos) << st.error;
+  EXPECT_NE(st.error.find(expected), std::string::npos) << st.error;
+  const Status finished = worker.finish("s");
+  EXPECT_EQ(finished.code(), ErrorCode::kInternal);
+  EXPECT_NE(finished.message().find(expected), std::string::npos) << finished.message();
+  fs::remove_all(dir);
+}
+
+TEST(PipelineWorker, AnyExceptionOnItsThreadIsThatSectionsErrorAndTheDaemonGoesOn) {
+  expect_thrown_exception_is_the_sections_error([] { throw std::runtime_error("disk on fire"); },
+                                                "the pipeline failed: disk on fire");
+  expect_thrown_exception_is_the_sections_error([] { (void)std::vector<int>().at(7); }, "the pipeline failed: vector");
+  expect_thrown_exception_is_the_sections_error([] { throw std::bad_alloc(); }, "out of memory in the pipeline");
+  expect_thrown_exception_is_the_sections_error([] { throw 42; }, "the pipeline failed (unknown exception)");
+  expect_thrown_exception_is_the_sections_error([] { throw std::string("a string"); }, "unknown exception");
+}
+
 TEST(PipelineWorker, FinishCallsTheHeartbeatWhileTheQueueDrains) {
   const fs::path dir = fresh_dir("beat");
-  // Large sections, a few seconds of work in all: finish() waits for them
-  // and feeds the watchdog meanwhile.
-  ImageU8 image(3000, 3000, 3);
-  std::uint32_t x = 12345;
-  for (std::uint8_t& p : image.pixels) x = x * 1664525u + 1013904223u, p = static_cast<std::uint8_t>(x >> 24);
-  ASSERT_TRUE(pipeline::write_png(dir / "big.png", image).is_ok());
-  PipelineWorker worker(pipeline::PipelineConfig{}, dir / "pipeline");
-  for (int k = 0; k < 4; ++k) worker.push({k, dir / "big.png", dir / "big.json", 0, 0});
+  // Four sections of 1.5 s each (the same under a sanitizer as without):
+  // finish() waits for them and feeds the watchdog meanwhile.
+  PipelineWorker worker(dir / "pipeline", [](const acquisition::StoredSection&) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    return Status::ok();
+  });
+  for (int k = 0; k < 4; ++k) worker.push({k, dir / "s.png", dir / "s.json", 0, 0});
   int beats = 0;
   const auto t0 = std::chrono::steady_clock::now();
-  (void)worker.finish("s", [&] { ++beats; });
+  EXPECT_TRUE(worker.finish("s", [&] { ++beats; }).is_ok());
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  ASSERT_GT(seconds, 2.0) << "the queue drained too fast to need a heartbeat";
+  ASSERT_GT(seconds, 5.5) << "finish() returned before the queue had drained";
   EXPECT_GE(beats, static_cast<int>(seconds) - 1);
+  EXPECT_LE(beats, static_cast<int>(seconds) + 1);
   EXPECT_EQ(worker.status().backlog, 0u);
   fs::remove_all(dir);
 }

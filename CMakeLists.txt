@@ -42,6 +42,7 @@ add_subdirectory(base)
 add_subdirectory(hal)
 add_subdirectory(sim)
 add_subdirectory(pipeline)
+add_subdirectory(anatomy)
 add_subdirectory(acquisition)
 add_subdirectory(daemon)
 

@@ -173,3 +173,9 @@ set_tests_properties(daemon.session_end_to_end daemon.kill9_resume daemon.contro
 
 # The real backends on kernel virtual devices, in a QEMU guest (tests/vm/run.sh).
 add_subdirectory(vm)
+
+# Quantitative anatomy: per-section measures on drawn lattices with known
+# answers and on the simulator's spruce and walnut against their generators.
+wood3d_test(anatomy_tests
+  SOURCES anatomy/lattice_test.cpp
+  LIBS wood3d_anatomy opencv_imgproc)

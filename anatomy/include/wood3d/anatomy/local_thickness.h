@@ -1,0 +1,26 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+
+// Local wall thickness in 2D, as BoneJ's Thickness (Hildebrand and
+// Rüegsegger 1997) defines it in 3D: at every wall pixel, the diameter of the
+// largest disc that lies inside the wall and contains the pixel.
+//
+// The disc around wall pixel q reaches the nearest lumen pixel centre: its
+// radius is the Euclidean distance transform d(q) and it contains the pixel
+// centres p with |p - q| < d(q), a diameter of 2 d(q) - 1 pixels (a straight
+// wall of t pixels: t when t is odd, t - 1 when even). Only the discs on the
+// distance ridge are painted (a disc inside a neighbour's disc adds nothing).
+// Outside the coverage the wall is taken to go on; a disc that would reach
+// beyond the coverage or the image is not trusted, and no pixel it contains
+// is measured (the wall beyond is unknown).
+
+#include <opencv2/core/mat.hpp>
+
+namespace wood3d::anatomy {
+
+// `wall` CV_8UC1 nonzero = wall; `coverage` empty (all) or CV_8UC1 nonzero =
+// covered. Returns CV_32F: the local thickness in pixels at measured wall
+// pixels, 0 elsewhere.
+cv::Mat local_thickness(const cv::Mat& wall, const cv::Mat& coverage);
+
+}  // namespace wood3d::anatomy

@@ -19,3 +19,8 @@ target_link_libraries(bench_daemon PRIVATE wood3d_acquisition wood3d_sim benchma
 # each case runs once, on purpose (minutes, and memory peaks per process).
 add_executable(bench_mesh bench_mesh.cpp)
 target_link_libraries(bench_mesh PRIVATE wood3d_mesh wood3d_sim wood3d_warnings)
+
+# The per-section anatomy measures (issue 17: <= 10 ms per 1280x1024 section),
+# beside the render reference in the same run (docs/anatomy.md).
+add_executable(bench_anatomy bench_anatomy.cpp)
+target_link_libraries(bench_anatomy PRIVATE wood3d_anatomy wood3d_sim opencv_imgproc benchmark::benchmark wood3d_warnings)

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 
 #include <opencv2/imgproc.hpp>
@@ -80,13 +81,17 @@ Bands central_bands(const LumenLabels& l, bool lines_are_rows) {
   return b;
 }
 
+// One run seen by a lumen: a chord through it, or the wall before or after it.
+struct Sample {
+  int id;
+  int length;
+  int kind;  // 0 chord, 1 wall before, 2 wall after
+};
+
 class Scanner {
  public:
-  Scanner(const LumenLabels& l, bool lines_are_rows) : bands_(central_bands(l, lines_are_rows)) {
-    const auto n = static_cast<std::size_t>(l.count);
-    sums_.chord_sum.assign(n, 0), sums_.chord_n.assign(n, 0);
-    for (int s = 0; s < 2; ++s) sums_.wall_sum[s].assign(n, 0), sums_.wall_n[s].assign(n, 0);
-  }
+  Scanner(const LumenLabels& l, bool lines_are_rows)
+      : bands_(central_bands(l, lines_are_rows)), count_(l.count) {}
 
   void step(LineState& st, int value, int pos, int line) {
     if (value == st.value) return;
@@ -97,24 +102,53 @@ class Scanner {
   void close(LineState& st, int pos, int line) {
     const int v = st.value, len = pos - st.start;
     if (v > 0) {
-      const auto k = static_cast<std::size_t>(v);
-      if (bands_.in(v, line)) sums_.chord_sum[k] += len, ++sums_.chord_n[k];
+      if (bands_.in(v, line)) samples_.push_back({v, len, 0});
       const int a = st.prev2_value;
       if (st.prev_value == 0 && a > 0 && a != v) {
-        const auto ka = static_cast<std::size_t>(a);
-        if (bands_.in(a, line)) sums_.wall_sum[1][ka] += st.prev_len, ++sums_.wall_n[1][ka];
-        if (bands_.in(v, line)) sums_.wall_sum[0][k] += st.prev_len, ++sums_.wall_n[0][k];
+        if (bands_.in(a, line)) samples_.push_back({a, st.prev_len, 2});
+        if (bands_.in(v, line)) samples_.push_back({v, st.prev_len, 1});
       }
     }
     st.prev2_value = st.prev_value;
     st.prev_value = v, st.prev_len = len;
   }
-  AxisSums take() { return std::move(sums_); }
+  AxisMeasures finish() const;
 
  private:
   Bands bands_;
-  AxisSums sums_;
+  int count_;
+  std::vector<Sample> samples_;
 };
+
+// Per id and kind the extreme run (longest chord, shortest wall), then the
+// mean of the runs within a pixel of it.
+AxisMeasures Scanner::finish() const {
+  const auto n = static_cast<std::size_t>(count_);
+  constexpr int kNone = -1;
+  std::vector<int> extreme(3 * n, kNone);
+  for (const Sample& s : samples_) {
+    int& e = extreme[3 * static_cast<std::size_t>(s.id) + static_cast<std::size_t>(s.kind)];
+    if (e == kNone || (s.kind == 0 ? s.length > e : s.length < e)) e = s.length;
+  }
+  std::vector<double> sum(3 * n, 0);
+  std::vector<int> num(3 * n, 0);
+  for (const Sample& s : samples_) {
+    const std::size_t k = 3 * static_cast<std::size_t>(s.id) + static_cast<std::size_t>(s.kind);
+    if (std::abs(s.length - extreme[k]) <= 1) sum[k] += s.length, ++num[k];
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  AxisMeasures m;
+  m.chord.assign(n, nan), m.double_wall.assign(n, nan);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (num[3 * i] > 0) m.chord[i] = sum[3 * i] / num[3 * i];
+    double walls = 0;
+    int sides = 0;
+    for (std::size_t k = 3 * i + 1; k <= 3 * i + 2; ++k)
+      if (num[k] > 0) walls += sum[k] / num[k], ++sides;
+    if (sides > 0) m.double_wall[i] = walls / sides;
+  }
+  return m;
+}
 
 }  // namespace
 
@@ -134,7 +168,7 @@ LumenLabels label_lumens(const cv::Mat& wall, const cv::Mat& coverage, int min_a
   return l;
 }
 
-AxisSums scan_along_x(const LumenLabels& l) {
+AxisMeasures scan_along_x(const LumenLabels& l) {
   Scanner s(l, true);
   for (int y = 0; y < l.labels.rows; ++y) {
     const int* row = l.labels.ptr<int>(y);
@@ -142,12 +176,12 @@ AxisSums scan_along_x(const LumenLabels& l) {
     for (int x = 0; x < l.labels.cols; ++x) s.step(st, row[x], x, y);
     s.close(st, l.labels.cols, y);
   }
-  return s.take();
+  return s.finish();
 }
 
 // Column lines scanned row by row, one state per column, so that the
 // label image is read in memory order.
-AxisSums scan_along_y(const LumenLabels& l) {
+AxisMeasures scan_along_y(const LumenLabels& l) {
   Scanner s(l, false);
   std::vector<LineState> states(static_cast<std::size_t>(l.labels.cols));
   for (int y = 0; y < l.labels.rows; ++y) {
@@ -155,21 +189,7 @@ AxisSums scan_along_y(const LumenLabels& l) {
     for (int x = 0; x < l.labels.cols; ++x) s.step(states[static_cast<std::size_t>(x)], row[x], y, x);
   }
   for (int x = 0; x < l.labels.cols; ++x) s.close(states[static_cast<std::size_t>(x)], l.labels.rows, x);
-  return s.take();
-}
-
-double AxisSums::chord(int id) const {
-  const auto k = static_cast<std::size_t>(id);
-  return chord_n[k] > 0 ? chord_sum[k] / chord_n[k] : std::numeric_limits<double>::quiet_NaN();
-}
-
-double AxisSums::double_wall(int id) const {
-  const auto k = static_cast<std::size_t>(id);
-  double sum = 0;
-  int sides = 0;
-  for (int s = 0; s < 2; ++s)
-    if (wall_n[s][k] > 0) sum += wall_sum[s][k] / wall_n[s][k], ++sides;
-  return sides > 0 ? sum / sides : std::numeric_limits<double>::quiet_NaN();
+  return s.finish();
 }
 
 }  // namespace wood3d::anatomy

@@ -27,18 +27,19 @@ struct LumenLabels {
 // whole image); components below `min_area_px` are made wall.
 LumenLabels label_lumens(const cv::Mat& wall, const cv::Mat& coverage, int min_area_px);
 
-// Sums per lumen id along one direction of scanning.
-struct AxisSums {
-  std::vector<double> chord_sum;
-  std::vector<int> chord_n;
-  std::vector<double> wall_sum[2];  // [0]: the wall before the lumen along the scan, [1]: after
-  std::vector<int> wall_n[2];
-  double chord(int id) const;       // mean chord, px; NaN without a sample
-  double double_wall(int id) const; // mean of the two sides' mean wall runs, px; NaN without a sample
+// What one direction of scanning found per lumen id. A lumen's diameter is
+// the mean of its central chords within a pixel of the longest (a rounded
+// lumen's chords shorten away from its widest line); each side's wall is the
+// mean of the runs within a pixel of the shortest (off the flat part of the
+// wall, or where a neighbour's corner lies across it, a line crosses the
+// wall obliquely or runs into a junction, and only lengthens).
+struct AxisMeasures {
+  std::vector<double> chord;        // px; NaN without a sample
+  std::vector<double> double_wall;  // px: the mean of the two sides' walls; NaN without a sample
 };
 
 // Runs along x (one line per row) and along y (one line per column).
-AxisSums scan_along_x(const LumenLabels& lumens);
-AxisSums scan_along_y(const LumenLabels& lumens);
+AxisMeasures scan_along_x(const LumenLabels& lumens);
+AxisMeasures scan_along_y(const LumenLabels& lumens);
 
 }  // namespace wood3d::anatomy

@@ -77,7 +77,7 @@ struct Raw {
   double chord_x = kNaN, chord_y = kNaN, wall_x = kNaN, wall_y = kNaN;
 };
 
-std::vector<Raw> complete_lumens(const LumenLabels& l, const AxisSums& ax, const AxisSums& ay, const MeasureOptions& o) {
+std::vector<Raw> complete_lumens(const LumenLabels& l, const AxisMeasures& ax, const AxisMeasures& ay, const MeasureOptions& o) {
   std::vector<Raw> out;
   const double px2 = o.pixel_um * o.pixel_um;
   for (int i = 1; i < l.count; ++i) {
@@ -87,8 +87,9 @@ std::vector<Raw> complete_lumens(const LumenLabels& l, const AxisSums& ax, const
     r.m.area_um2 = area * px2;
     r.m.cx_px = l.centroids.at<double>(i, 0), r.m.cy_px = l.centroids.at<double>(i, 1);
     r.m.vessel = 2 * std::sqrt(r.m.area_um2 / kPi) >= o.vessel_min_diameter_um;
-    r.chord_x = ax.chord(i), r.chord_y = ay.chord(i);
-    r.wall_x = ax.double_wall(i), r.wall_y = ay.double_wall(i);
+    const auto k = static_cast<std::size_t>(i);
+    r.chord_x = ax.chord[k], r.chord_y = ay.chord[k];
+    r.wall_x = ax.double_wall[k], r.wall_y = ay.double_wall[k];
     out.push_back(r);
   }
   return out;

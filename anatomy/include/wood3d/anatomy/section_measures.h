@@ -46,8 +46,8 @@ struct LumenMeasures {
   double area_um2 = 0;
   double cx_px = 0, cy_px = 0;       // centroid in pixels
   double radial_px = 0;              // centroid's coordinate along the radial axis
-  double drad_um = 0, dtan_um = 0;   // mean lumen chord along the axis over the lumen's central half
-  double dwt_rad_um = 0, dwt_tan_um = 0;  // double wall to the next lumens, mean of both sides
+  double drad_um = 0, dtan_um = 0;   // lumen diameter along the axis: its longest central chords
+  double dwt_rad_um = 0, dwt_tan_um = 0;  // double wall to the next lumens: the shortest central runs, mean of both sides
   double mork = 0;                   // 2 dwt_rad / drad  (= 4 CWTRAD / DRAD); >= 1: latewood
   bool vessel = false;
 };

@@ -1,0 +1,104 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// The per-section anatomy measures on a 1280x1024 simulated section's true
+// labels, on one core (issue 17: <= 10 ms per section), beside the render
+// reference of bench_render (a clean spruce section) measured in the same run:
+// the machine's speed drifts by 2x between days, the ratio does not. The
+// OpenCV calls the measures make are timed alone too, to show where the time goes.
+
+#include <benchmark/benchmark.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+
+#include "wood3d/anatomy/local_thickness.h"
+#include "wood3d/anatomy/section_measures.h"
+#include "wood3d/sim/section_plan.h"
+#include "wood3d/sim/section_renderer.h"
+#include "wood3d/sim/specimen.h"
+
+namespace {
+
+using namespace wood3d;
+
+// The clean render of slide 0 (bench_render's reference has every
+// disturbance but distortion on; this is that reference).
+sim::RenderedSection rendered(sim::Species species) {
+  const auto specimen = sim::make_specimen(species, 1);
+  sim::Disturbances d;
+  d.distortion = false;
+  sim::SectionPlanner planner(1, d, 1280, 1024);
+  sim::RenderedSection out;
+  sim::SectionRenderer(*specimen).render(planner.at(0), hal::CameraSettings{}, {}, &out);
+  return out;
+}
+
+cv::Mat wall_of(sim::Species species) {
+  sim::RenderedSection r = rendered(species);
+  return cv::Mat(r.labels.height, r.labels.width, CV_8U, r.labels.pixels.data()).clone();
+}
+
+void BM_RenderReference(benchmark::State& state) {
+  const auto specimen = sim::make_specimen(sim::Species::kSpruce, 1);
+  sim::Disturbances disturbances;
+  disturbances.distortion = false;
+  sim::SectionPlanner planner(1, disturbances, 1280, 1024);
+  const sim::SectionRenderer renderer(*specimen);
+  sim::RenderOptions options;
+  sim::RenderedSection out;
+  int slide = 0;
+  for (auto _ : state) {
+    options.noise_seed = static_cast<std::uint64_t>(slide);
+    renderer.render(planner.at(slide % 64), hal::CameraSettings{}, options, &out);
+    benchmark::DoNotOptimize(out.rgb.pixels.data());
+    ++slide;
+  }
+  state.SetLabel("bench_render's BM_RenderSection/0/0 (spruce)");
+}
+BENCHMARK(BM_RenderReference)->Unit(benchmark::kMillisecond)->MinTime(3.0);
+
+void BM_MeasureSection(benchmark::State& state) {
+  cv::setNumThreads(0);  // one core: OpenCV runs everything on the calling thread
+  const auto species = static_cast<sim::Species>(state.range(0));
+  const cv::Mat wall = wall_of(species);
+  anatomy::MeasureOptions o;
+  o.pixel_um = sim::kPixelSizeUm;
+  int lumens = 0;
+  for (auto _ : state) {
+    Result<anatomy::SectionMeasures> r = anatomy::measure_section(wall, {}, o);
+    if (!r.is_ok()) state.SkipWithError(r.status().to_string().c_str());
+    lumens = r.is_ok() ? r->lumens_complete : 0;
+    benchmark::DoNotOptimize(lumens);
+  }
+  state.SetLabel(std::string(sim::species_name(species)) + ", " + std::to_string(lumens) + " complete lumens");
+}
+BENCHMARK(BM_MeasureSection)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(3.0);
+
+void BM_LocalThickness(benchmark::State& state) {
+  cv::setNumThreads(0);
+  const cv::Mat wall = wall_of(sim::Species::kSpruce);
+  for (auto _ : state) benchmark::DoNotOptimize(anatomy::local_thickness(wall, {}).data);
+}
+BENCHMARK(BM_LocalThickness)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+// The OpenCV calls alone: 0 connected components, 1 precise distance
+// transform, 2 labelled (Voronoi) distance transform.
+void BM_OpenCvStage(benchmark::State& state) {
+  cv::setNumThreads(0);
+  const cv::Mat wall = wall_of(sim::Species::kSpruce);
+  const cv::Mat lumen = wall == 0;
+  cv::Mat out, labels, stats, centroids;
+  for (auto _ : state) {
+    if (state.range(0) == 0) cv::connectedComponentsWithStats(lumen, labels, stats, centroids, 4, CV_32S);
+    if (state.range(0) == 1) cv::distanceTransform(wall, out, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+    if (state.range(0) == 2) cv::distanceTransform(wall, out, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_CCOMP);
+    benchmark::DoNotOptimize(out.data);
+  }
+  const char* names[] = {"connectedComponentsWithStats", "distanceTransform precise", "distanceTransform labelled"};
+  state.SetLabel(names[state.range(0)]);
+}
+BENCHMARK(BM_OpenCvStage)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -6,6 +6,7 @@ add_library(wood3d_anatomy
   src/lumen_scan.cpp
   src/local_thickness.cpp
   src/ring_profile.cpp
+  src/coverage.cpp
 )
 target_include_directories(wood3d_anatomy PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wood3d_anatomy

@@ -91,7 +91,10 @@ struct Sample {
 class Scanner {
  public:
   Scanner(const LumenLabels& l, bool lines_are_rows)
-      : bands_(central_bands(l, lines_are_rows)), count_(l.count) {}
+      : bands_(central_bands(l, lines_are_rows)), count_(l.count), size_(static_cast<std::size_t>(l.count), 0) {
+    for (int i = 1; i < l.count; ++i)
+      size_[static_cast<std::size_t>(i)] = std::max(l.stats.at<int>(i, cv::CC_STAT_WIDTH), l.stats.at<int>(i, cv::CC_STAT_HEIGHT));
+  }
 
   void step(LineState& st, int value, int pos, int line) {
     if (value == st.value) return;
@@ -117,16 +120,22 @@ class Scanner {
  private:
   Bands bands_;
   int count_;
+  std::vector<int> size_;  // per id: the longer side of its bounding box, px
   std::vector<Sample> samples_;
 };
 
 // Per id and kind the extreme run (longest chord, shortest wall), then the
-// mean of the runs within a pixel of it.
+// mean of the runs within a pixel of it. A wall run longer than the lumen
+// itself is large (its bounding box's longer side) has passed beside the
+// lumens across, not into one (lengthwise through a neighbour's wall, to a
+// lumen beyond: latewood files side by side): no wall of this lumen.
 AxisMeasures Scanner::finish() const {
   const auto n = static_cast<std::size_t>(count_);
   constexpr int kNone = -1;
   std::vector<int> extreme(3 * n, kNone);
+  auto usable = [&](const Sample& s) { return s.kind == 0 || s.length <= size_[static_cast<std::size_t>(s.id)]; };
   for (const Sample& s : samples_) {
+    if (!usable(s)) continue;
     int& e = extreme[3 * static_cast<std::size_t>(s.id) + static_cast<std::size_t>(s.kind)];
     if (e == kNone || (s.kind == 0 ? s.length > e : s.length < e)) e = s.length;
   }
@@ -134,7 +143,7 @@ AxisMeasures Scanner::finish() const {
   std::vector<int> num(3 * n, 0);
   for (const Sample& s : samples_) {
     const std::size_t k = 3 * static_cast<std::size_t>(s.id) + static_cast<std::size_t>(s.kind);
-    if (std::abs(s.length - extreme[k]) <= 1) sum[k] += s.length, ++num[k];
+    if (usable(s) && std::abs(s.length - extreme[k]) <= 1) sum[k] += s.length, ++num[k];
   }
   const double nan = std::numeric_limits<double>::quiet_NaN();
   AxisMeasures m;

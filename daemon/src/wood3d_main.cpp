@@ -10,6 +10,7 @@
 #include <string>
 
 #include "wood3d/daemon/analyze_command.h"
+#include "wood3d/daemon/anatomy_command.h"
 #include "wood3d/daemon/ctl_command.h"
 #include "wood3d/daemon/mesh_command.h"
 #include "wood3d/daemon/process_command.h"
@@ -171,6 +172,18 @@ int main(int argc, char** argv) {
   phantom_cmd->add_option("--output", phantom.output, "NRRD file")->required();
   phantom_cmd->add_flag("--force", phantom.force, "Replace an existing file");
 
+  wood3d::cli::AnatomyOptions anatomy;
+  CLI::App* anatomy_cmd = app.add_subcommand("anatomy", "Wood anatomy per section: porosity, cells, walls, Mork, vessels");
+  anatomy_cmd->add_option("--input", anatomy.input, "A `wood3d process` output directory or a label NRRD")->required();
+  anatomy_cmd->add_option("--output", anatomy.output, "Directory for anatomy.json and sections.csv (created)")->required();
+  anatomy_cmd->add_option("--roi", anatomy.roi, "x,y,w,h in section pixels (default: the whole section)");
+  anatomy_cmd->add_option("--radial-axis", anatomy.radial_axis, "x | y | auto (decided on the middle section)")
+      ->capture_default_str();
+  anatomy_cmd->add_option("--vessel-min-diameter", anatomy.vessel_min_diameter_um,
+                          "Lumens of this equal-area diameter (um) and more are vessels")
+      ->capture_default_str();
+  anatomy_cmd->add_flag("--force", anatomy.force, "Replace an existing output directory");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -249,6 +262,15 @@ int main(int argc, char** argv) {
       std::printf("%s: reaction %.6g N on %.6g mm^2, apparent modulus %.6g MPa = %.4f x E_s (%zu elements, ccx %.1f s, %s solver, %zu warnings)\n",
                   analyze.test.c_str(), r.reaction_n, r.area_mm2, r.apparent_modulus_mpa, r.relative_modulus, r.elements,
                   r.solver_seconds, r.solver.c_str(), r.solver_warnings.size());
+    return report(s);
+  }
+  if (anatomy_cmd->parsed()) {
+    wood3d::cli::AnatomySummary done;
+    const wood3d::Status s = wood3d::cli::run_anatomy(anatomy, &done);
+    if (s.is_ok())
+      std::printf("measured %d sections (radial axis %s): porosity %.3f, %.0f cells/mm^2 (means), %.1f ms per section; wrote %s\n",
+                  done.sections, done.radial_axis.c_str(), done.porosity_mean, done.cell_density_mean_per_mm2,
+                  done.ms_per_section, anatomy.output.c_str());
     return report(s);
   }
   if (phantom_cmd->parsed()) {

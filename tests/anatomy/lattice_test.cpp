@@ -14,6 +14,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "wood3d/anatomy/coverage.h"
 #include "wood3d/anatomy/local_thickness.h"
 
 namespace wood3d::anatomy {
@@ -258,6 +259,26 @@ TEST(AnatomyInput, CoverageMaskCutsLumensAndPorosity) {
   ASSERT_TRUE(r.is_ok());
   EXPECT_EQ(r->lumens_complete, 5 * n);
   EXPECT_EQ(r->lumens_cut, n);
+}
+
+// A registered mask stores the void around the section as lumen: the void is
+// found (large lumen touching the border), and the measures are those of the
+// section alone.
+TEST(AnatomyInput, VoidAroundTheSectionIsNotLumen) {
+  constexpr int n = 10, s = 40, t = 7;
+  const cv::Mat section = draw(uniform(n, s, t), uniform(n, s, t));
+  cv::Mat mounted = cv::Mat::zeros(section.rows + 300, section.cols + 200, CV_8U);
+  section.copyTo(mounted(cv::Rect(100, 150, section.cols, section.rows)));
+  const cv::Mat coverage = section_coverage(mounted, kUm, 0.02e6);
+  ASSERT_FALSE(coverage.empty());
+  EXPECT_EQ(cv::countNonZero(coverage), section.rows * section.cols);
+  EXPECT_TRUE(section_coverage(section, kUm, 0.02e6).empty());  // nothing void: the whole image
+  Result<SectionMeasures> whole = measure_section(section, {}, options());
+  Result<SectionMeasures> r = measure_section(mounted, coverage, options());
+  ASSERT_TRUE(r.is_ok() && whole.is_ok());
+  EXPECT_DOUBLE_EQ(r->porosity, whole->porosity);
+  EXPECT_EQ(r->lumens_complete, n * n);
+  EXPECT_DOUBLE_EQ(r->dwt_rad_um, t * kUm);
 }
 
 }  // namespace

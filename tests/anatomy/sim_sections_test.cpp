@@ -194,14 +194,13 @@ TEST(AnatomySim, WalnutFibresAndVesselsMeasureAsGenerated) {
   expect_within(median_of(fibre_pitch_r), 15.0, 0.05, "walnut fibre radial cell size");
   expect_within(median_of(fibre_dwt_r), 2 * 3.5, 0.05, "walnut fibre radial double wall");
   // Tangentially the files are staggered and the small fibre lumens nearly
-  // round: the lumen across a tangential wall is offset radially, and the
-  // shortest line to it crosses more than the two 3.5 µm box walls. The
-  // generator's box values are a lower bound here, exceeded by ~12 %
-  // (docs/anatomy.md).
-  expect_within(median_of(fibre_pitch_t), 16.0, 0.15, "walnut fibre tangential cell size (staggered)");
-  expect_within(median_of(fibre_dwt_t), 2 * 3.5, 0.15, "walnut fibre tangential double wall (staggered)");
-  EXPECT_GT(median_of(fibre_pitch_t), 16.0);
-  // Vessel counts are a sample of ~190: within 3 standard errors of a Poisson count.
+  // round: only the runs into the lumen straight across count (not those
+  // lengthwise through a neighbour's wall, longer than the lumen itself).
+  expect_within(median_of(fibre_pitch_t), 16.0, 0.05, "walnut fibre tangential cell size");
+  expect_within(median_of(fibre_dwt_t), 2 * 3.5, 0.05, "walnut fibre tangential double wall");
+  // Vessel counts are a sample of ~190: within 3 standard errors of a Poisson
+  // count. (Cut vessels whose visible part is smaller than a vessel count as
+  // fibres: the count is low by a few % on top of the sampling.)
   expect_within(vessels, expected_vessels, 3 / std::sqrt(expected_vessels), "walnut vessels (complete + cut / 2)");
   (void)covered;
 }

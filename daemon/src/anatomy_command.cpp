@@ -1,0 +1,365 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/daemon/anatomy_command.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "wood3d/anatomy/coverage.h"
+#include "wood3d/anatomy/section_measures.h"
+#include "wood3d/base/file_util.h"
+#include "wood3d/base/staged_directory.h"
+#include "wood3d/daemon/process_command.h"
+#include "wood3d/pipeline/image_io.h"
+#include "wood3d/pipeline/volume.h"
+
+namespace wood3d::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::ordered_json;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// The sections to measure, whatever they came from.
+struct Stack {
+  std::string kind;  // "process output" | "label volume"
+  fs::path source;   // what errors name
+  double pixel_um = 0;
+  int count = 0;
+  std::function<std::string(int)> name;         // of section k, for errors and the CSV
+  std::function<Result<cv::Mat>(int)> load;     // CV_8UC1, nonzero = wall
+};
+
+std::string number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+// masks/NNNN.png, as `wood3d process` names them.
+std::string mask_name(long k) {
+  char name[32];
+  std::snprintf(name, sizeof name, "%04ld.png", k);
+  return name;
+}
+
+Result<double> square_pixel(double x, double y, const std::string& where) {
+  for (double v : {x, y})
+    if (!std::isfinite(v) || v <= 0) return invalid_argument(where + ": pixel spacing " + number(v) + " um is not a positive number");
+  if (std::fabs(x - y) > 1e-6 * std::max(x, y))
+    return invalid_argument(where + ": pixel spacing x " + number(x) + " um != y " + number(y) +
+                            " um; the measures need square pixels");
+  return x;
+}
+
+// report.json's config.pixel_spacing_um {x, y}: the masks' pixel size (they
+// are not binned).
+Result<double> mask_pixel_size(const fs::path& report) {
+  Result<std::string> text = read_file(report, 64u << 20);
+  if (!text.is_ok()) return text.status().with_context(report.string() + " (needed for the pixel size)");
+  const ordered_json j = ordered_json::parse(*text, nullptr, false);
+  if (j.is_discarded()) return Status(ErrorCode::kCorrupt, report.string() + ": not JSON");
+  const ordered_json* sp = nullptr;
+  if (j.contains("config") && j["config"].is_object() && j["config"].contains("pixel_spacing_um"))
+    sp = &j["config"]["pixel_spacing_um"];
+  for (const char* axis : {"x", "y"})
+    if (sp == nullptr || !sp->is_object() || !sp->contains(axis) || !(*sp)[axis].is_number())
+      return Status(ErrorCode::kCorrupt, report.string() + ": key config.pixel_spacing_um." + axis +
+                                             " is missing or not a number: no pixel size");
+  return square_pixel((*sp)["x"].get<double>(), (*sp)["y"].get<double>(), report.string());
+}
+
+// masks/ must hold NNNN.png numbered 0 .. n-1 without holes.
+Result<int> count_masks(const fs::path& masks) {
+  std::error_code ec;
+  if (!fs::is_directory(masks, ec)) return not_found(masks.string() + ": no masks folder (is the input a `wood3d process` output?)");
+  std::vector<int> numbers;
+  for (const fs::directory_entry& e : fs::directory_iterator(masks, ec)) {
+    const std::string stem = e.path().stem().string();
+    const bool digits = !stem.empty() && stem.size() <= 6 && std::all_of(stem.begin(), stem.end(), ::isdigit);
+    if (e.path().extension() != ".png" || !digits)
+      return invalid_argument(e.path().string() + ": not a mask; masks/ holds NNNN.png only");
+    numbers.push_back(std::stoi(stem));
+  }
+  if (ec) return errno_status("list", masks, ec.value());
+  if (numbers.empty()) return not_found(masks.string() + ": no mask in it");
+  std::sort(numbers.begin(), numbers.end());
+  for (std::size_t i = 0; i < numbers.size(); ++i)
+    if (numbers[i] != static_cast<int>(i)) {
+      return invalid_argument((masks / mask_name(static_cast<long>(i))).string() + " is missing: the masks are numbered 0000 to " +
+                              std::to_string(numbers.back()) + " with holes (" + std::to_string(numbers.size()) +
+                              " files)");
+    }
+  return static_cast<int>(numbers.size());
+}
+
+Result<Stack> open_process_output(const fs::path& dir) {
+  Result<int> n = count_masks(dir / "masks");
+  if (!n.is_ok()) return n.status();
+  Result<double> px = mask_pixel_size(dir / "report.json");
+  if (!px.is_ok()) return px.status();
+  Stack s{"process output", dir, *px, *n, {}, {}};
+  s.name = [](int k) { return mask_name(k); };
+  s.load = [dir, name = s.name](int k) -> Result<cv::Mat> {
+    const fs::path file = dir / "masks" / name(k);
+    Result<ImageU8> img = pipeline::read_image(file, 1);
+    if (!img.is_ok()) return img.status();
+    return pipeline::as_mat(*img).clone();
+  };
+  return s;
+}
+
+Result<Stack> open_volume(const fs::path& file) {
+  Result<pipeline::Volume> v = pipeline::read_nrrd(file);
+  if (!v.is_ok()) return v.status();
+  if (v->depth() == 0) return invalid_argument(file.string() + ": the volume has no slice");
+  Result<double> px = square_pixel(v->spacing().x_um, v->spacing().y_um, file.string());
+  if (!px.is_ok()) return px.status();
+  auto volume = std::make_shared<pipeline::Volume>(std::move(*v));
+  Stack s{"label volume", file, *px, volume->depth(), {}, {}};
+  s.name = [](int k) { return "z=" + std::to_string(k); };
+  s.load = [volume](int k) -> Result<cv::Mat> {
+    const cv::Mat slice(volume->height(), volume->width(), CV_8U, const_cast<std::uint8_t*>(volume->slice(k).data()));
+    return cv::Mat(slice != 0);
+  };
+  return s;
+}
+
+Result<Stack> open_input(const fs::path& input) {
+  std::error_code ec;
+  if (fs::is_directory(input, ec)) return open_process_output(input);
+  if (!fs::exists(input, ec)) return not_found(input.string() + ": no such file or directory");
+  const std::string ext = input.extension().string();
+  if (ext != ".nrrd" && ext != ".nhdr")
+    return invalid_argument(input.string() + ": expected a `wood3d process` output directory or a .nrrd/.nhdr label volume");
+  return open_volume(input);
+}
+
+// One column of sections.csv (and its mean in anatomy.json).
+struct Column {
+  const char* name;
+  const char* unit;
+  std::function<double(const anatomy::SectionMeasures&)> get;
+};
+
+double first_boundary(const anatomy::SectionMeasures& m, bool to_latewood, double um) {
+  for (const anatomy::WoodBoundary& b : m.boundaries)
+    if (b.to_latewood == to_latewood) return b.position_px * um;
+  return kNaN;
+}
+
+std::vector<Column> columns(double um) {
+  using M = anatomy::SectionMeasures;
+  return {
+      {"covered_mm2", "mm2", [](const M& m) { return m.covered_mm2; }},
+      {"porosity", "1", [](const M& m) { return m.porosity; }},
+      {"lumens_complete", "count", [](const M& m) { return m.lumens_complete; }},
+      {"lumens_cut", "count", [](const M& m) { return m.lumens_cut; }},
+      {"cell_density_per_mm2", "1/mm2", [](const M& m) { return m.cell_density_per_mm2; }},
+      {"lumen_area_mean_um2", "um2", [](const M& m) { return m.lumen_area_um2.mean; }},
+      {"lumen_area_median_um2", "um2", [](const M& m) { return m.lumen_area_um2.median; }},
+      {"lumen_area_p10_um2", "um2", [](const M& m) { return m.lumen_area_um2.p10; }},
+      {"lumen_area_p90_um2", "um2", [](const M& m) { return m.lumen_area_um2.p90; }},
+      {"fibres", "count", [](const M& m) { return m.fibres; }},
+      {"drad_um", "um", [](const M& m) { return m.drad_um; }},
+      {"dtan_um", "um", [](const M& m) { return m.dtan_um; }},
+      {"dwt_rad_um", "um", [](const M& m) { return m.dwt_rad_um; }},
+      {"dwt_tan_um", "um", [](const M& m) { return m.dwt_tan_um; }},
+      {"cwt_rad_um", "um", [](const M& m) { return m.dwt_rad_um / 2; }},
+      {"cwt_tan_um", "um", [](const M& m) { return m.dwt_tan_um / 2; }},
+      {"local_thickness_mean_um", "um", [](const M& m) { return m.local_thickness_um.mean; }},
+      {"local_thickness_sd_um", "um", [](const M& m) { return m.local_thickness_um.sd; }},
+      {"local_thickness_median_um", "um", [](const M& m) { return m.local_thickness_um.median; }},
+      {"local_thickness_max_um", "um", [](const M& m) { return m.local_thickness_um.max; }},
+      {"latewood_fraction", "1", [](const M& m) { return m.latewood_fraction; }},
+      {"ew_lw_boundary_um", "um", [um](const M& m) { return first_boundary(m, true, um); }},
+      {"lw_ew_boundary_um", "um", [um](const M& m) { return first_boundary(m, false, um); }},
+      {"vessels", "count", [](const M& m) { return m.vessels; }},
+      {"vessel_density_per_mm2", "1/mm2", [](const M& m) { return m.vessel_density_per_mm2; }},
+      {"vessel_area_mean_um2", "um2", [](const M& m) { return m.vessel_area_um2; }},
+      {"vessel_lumen_fraction", "1", [](const M& m) { return m.vessel_lumen_fraction; }},
+  };
+}
+
+struct Row {
+  std::string name;
+  std::optional<anatomy::SectionMeasures> measures;  // none: no wall in the section (void)
+  std::uint64_t wall_px = 0, lumen_px = 0;
+  double ms = 0;
+};
+
+// The section within the ROI (checked against the first section's size).
+Result<cv::Mat> crop(const cv::Mat& wall, const std::optional<pipeline::Roi>& roi, const std::string& where) {
+  if (!roi) return wall;
+  if (roi->x + roi->width > wall.cols || roi->y + roi->height > wall.rows)
+    return invalid_argument("--roi " + std::to_string(roi->x) + "," + std::to_string(roi->y) + "," +
+                            std::to_string(roi->width) + "," + std::to_string(roi->height) + ": outside the " +
+                            std::to_string(wall.cols) + "x" + std::to_string(wall.rows) + " section " + where);
+  return wall(cv::Rect(roi->x, roi->y, roi->width, roi->height));
+}
+
+Result<Row> measure_one(const Stack& stack, int k, const std::optional<pipeline::Roi>& roi,
+                        const anatomy::MeasureOptions& o, std::optional<cv::Size>& size) {
+  Row row;
+  row.name = stack.name(k);
+  const std::string where = stack.source.string() + " " + row.name;
+  Result<cv::Mat> loaded = stack.load(k);
+  if (!loaded.is_ok()) return loaded.status();
+  if (size && loaded->size() != *size)
+    return invalid_argument(where + ": " + std::to_string(loaded->cols) + "x" + std::to_string(loaded->rows) +
+                            ", the sections before it are " + std::to_string(size->width) + "x" +
+                            std::to_string(size->height));
+  size = loaded->size();
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    Result<cv::Mat> wall = crop(*loaded, roi, where);
+    if (!wall.is_ok()) return wall.status();
+    row.wall_px = static_cast<std::uint64_t>(cv::countNonZero(*wall));
+    row.lumen_px = wall->total() - row.wall_px;
+    if (row.wall_px == 0) return row;  // void: nothing of a section here
+    const cv::Mat coverage = anatomy::section_coverage(*wall, o.pixel_um);
+    Result<anatomy::SectionMeasures> m = anatomy::measure_section(*wall, coverage, o);
+    if (!m.is_ok()) return m.status().with_context(where);
+    row.measures = std::move(*m);
+  } catch (const cv::Exception& e) {
+    return internal_error(where + ": OpenCV: " + e.what());
+  }
+  row.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return row;
+}
+
+std::string csv_text(const std::vector<Row>& rows, const std::vector<Column>& cols) {
+  std::string out = "section,source";
+  for (const Column& c : cols) out += std::string(",") + c.name;
+  out += ",ms\n";
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    out += std::to_string(k) + "," + rows[k].name;
+    for (const Column& c : cols) {
+      const double v = rows[k].measures ? c.get(*rows[k].measures) : kNaN;
+      out += "," + (std::isfinite(v) ? number(v) : std::string());
+    }
+    out += "," + number(rows[k].ms) + "\n";
+  }
+  return out;
+}
+
+ordered_json summary_json(const AnatomyOptions& o, const Stack& stack, const std::vector<Row>& rows,
+                          const std::vector<Column>& cols, const anatomy::SectionMeasures& axis_from, int axis_section) {
+  ordered_json j;
+  j["format"] = "wood3d-anatomy", j["version"] = 1;
+  j["input"] = {{"path", o.input.string()}, {"kind", stack.kind}, {"sections", stack.count}};
+  j["pixel_um"] = stack.pixel_um;
+  j["roi"] = o.roi.empty() ? ordered_json(nullptr) : ordered_json(o.roi);
+  j["radial_axis"] = {{"requested", o.radial_axis},
+                      {"used", anatomy::radial_axis_name(axis_from.radial_axis)},
+                      {"decided_on_section", o.radial_axis == "auto" ? ordered_json(axis_section) : ordered_json(nullptr)},
+                      {"evidence", o.radial_axis == "auto" ? ordered_json(axis_from.axis_evidence) : ordered_json(nullptr)}};
+  j["options"] = {{"vessel_min_diameter_um", o.vessel_min_diameter_um},
+                  {"min_void_um2", anatomy::kDefaultMinVoidUm2},
+                  {"cut_lumens", "lumens touching the image, ROI or coverage border count as half a cell in the "
+                                 "densities and in porosity, and are left out of every per-lumen measure"}};
+  int measured = 0;
+  for (const Row& r : rows) measured += r.measures ? 1 : 0;
+  j["sections_measured"] = measured;
+  j["sections_void"] = static_cast<int>(rows.size()) - measured;
+  ordered_json means = ordered_json::object();
+  for (const Column& c : cols) {
+    double sum = 0;
+    int n = 0;
+    for (const Row& r : rows)
+      if (r.measures && std::isfinite(c.get(*r.measures))) sum += c.get(*r.measures), ++n;
+    means[c.name] = {{"mean", n > 0 ? ordered_json(sum / n) : ordered_json(nullptr)}, {"unit", c.unit}, {"sections", n}};
+  }
+  j["mean_over_sections"] = std::move(means);
+  j["files"] = {{"sections.csv", "one row per section, the same columns (docs/anatomy.md)"}};
+  return j;
+}
+
+Status check_options(const AnatomyOptions& o, std::optional<pipeline::Roi>* roi, anatomy::RadialAxis* axis) {
+  if (o.output.empty()) return invalid_argument("--output: required");
+  Result<anatomy::RadialAxis> a = anatomy::parse_radial_axis(o.radial_axis);
+  if (!a.is_ok()) return a.status().with_context("--radial-axis");
+  *axis = *a;
+  if (!std::isfinite(o.vessel_min_diameter_um) || o.vessel_min_diameter_um <= 0)
+    return invalid_argument("--vessel-min-diameter " + number(o.vessel_min_diameter_um) + ": must be a positive number of um");
+  if (!o.roi.empty()) {
+    Result<pipeline::Roi> r = parse_roi(o.roi);
+    if (!r.is_ok()) return r.status();
+    *roi = *r;
+  }
+  return Status::ok();
+}
+
+// With --radial-axis auto the axis is decided once, on the middle section
+// (or the nearest one after it with wall), so every row uses the same axis.
+Result<int> decide_axis(const Stack& stack, const std::optional<pipeline::Roi>& roi, anatomy::MeasureOptions& o,
+                        anatomy::SectionMeasures* decided) {
+  std::optional<cv::Size> size;
+  for (int k = stack.count / 2, tried = 0; tried < stack.count; ++tried, k = (k + 1) % stack.count) {
+    Result<Row> r = measure_one(stack, k, roi, o, size);
+    if (!r.is_ok()) return r.status();
+    if (!r->measures) continue;
+    *decided = *r->measures;
+    if (o.radial_axis == anatomy::RadialAxis::kAuto) o.radial_axis = decided->radial_axis;
+    return k;
+  }
+  return invalid_argument(stack.source.string() + ": no wall in any section (an empty volume)");
+}
+
+}  // namespace
+
+Status run_anatomy(const AnatomyOptions& options, AnatomySummary* summary) {
+  std::optional<pipeline::Roi> roi;
+  anatomy::MeasureOptions mo;
+  WOOD3D_RETURN_IF_ERROR(check_options(options, &roi, &mo.radial_axis));
+  mo.vessel_min_diameter_um = options.vessel_min_diameter_um;
+  Result<Stack> stack = open_input(options.input);
+  if (!stack.is_ok()) return stack.status().with_context("--input");
+  mo.pixel_um = stack->pixel_um;
+  anatomy::SectionMeasures decided;
+  Result<int> axis_section = decide_axis(*stack, roi, mo, &decided);
+  if (!axis_section.is_ok()) return axis_section.status();
+  std::vector<Row> rows;
+  std::optional<cv::Size> size;
+  std::uint64_t lumen_px = 0;
+  for (int k = 0; k < stack->count; ++k) {
+    Result<Row> r = measure_one(*stack, k, roi, mo, size);
+    if (!r.is_ok()) return r.status();
+    lumen_px += r->measures ? static_cast<std::uint64_t>(std::llround(r->measures->porosity * r->measures->covered_mm2 * 1e6 /
+                                                                      (mo.pixel_um * mo.pixel_um)))
+                            : 0;
+    rows.push_back(std::move(*r));
+  }
+  if (lumen_px == 0) return invalid_argument(stack->source.string() + ": no lumen in any section (all wall)");
+
+  const std::vector<Column> cols = columns(mo.pixel_um);
+  Result<StagedDirectory> staged = StagedDirectory::create(options.output, options.force);
+  if (!staged.is_ok()) return staged.status().with_context("--output");
+  WOOD3D_RETURN_IF_ERROR(write_file_atomically(staged->path() / "sections.csv", csv_text(rows, cols)));
+  const ordered_json j = summary_json(options, *stack, rows, cols, decided, *axis_section);
+  WOOD3D_RETURN_IF_ERROR(write_file_atomically(staged->path() / "anatomy.json", j.dump(2) + "\n"));
+  WOOD3D_RETURN_IF_ERROR(staged->commit());
+  if (summary != nullptr) {
+    summary->sections = static_cast<int>(rows.size());
+    summary->radial_axis = anatomy::radial_axis_name(mo.radial_axis);
+    summary->porosity_mean = j["mean_over_sections"]["porosity"]["mean"].is_number()
+                                 ? j["mean_over_sections"]["porosity"]["mean"].get<double>() : kNaN;
+    summary->cell_density_mean_per_mm2 = j["mean_over_sections"]["cell_density_per_mm2"]["mean"].is_number()
+                                             ? j["mean_over_sections"]["cell_density_per_mm2"]["mean"].get<double>() : kNaN;
+    double ms = 0;
+    for (const Row& r : rows) ms += r.ms;
+    summary->ms_per_section = ms / static_cast<double>(rows.size());
+  }
+  return Status::ok();
+}
+
+}  // namespace wood3d::cli

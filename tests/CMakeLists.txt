@@ -82,6 +82,7 @@ wood3d_test(cli_tests
   SOURCES
     cli/simulate_command_test.cpp
     cli/process_command_test.cpp
+    cli/anatomy_command_test.cpp
   LIBS wood3d_cli opencv_imgcodecs opencv_imgproc)
 
 find_package(ZLIB REQUIRED)

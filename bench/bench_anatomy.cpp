@@ -63,6 +63,7 @@ void BM_MeasureSection(benchmark::State& state) {
   const cv::Mat wall = wall_of(species);
   anatomy::MeasureOptions o;
   o.pixel_um = sim::kPixelSizeUm;
+  o.thickness_stride = static_cast<int>(state.range(1));
   int lumens = 0;
   for (auto _ : state) {
     Result<anatomy::SectionMeasures> r = anatomy::measure_section(wall, {}, o);
@@ -70,9 +71,13 @@ void BM_MeasureSection(benchmark::State& state) {
     lumens = r.is_ok() ? r->lumens_complete : 0;
     benchmark::DoNotOptimize(lumens);
   }
-  state.SetLabel(std::string(sim::species_name(species)) + ", " + std::to_string(lumens) + " complete lumens");
+  state.SetLabel(std::string(sim::species_name(species)) + ", " + std::to_string(lumens) + " complete lumens, " +
+                 (o.thickness_stride == 0 ? std::string("no local thickness")
+                                          : "local thickness at stride " + std::to_string(o.thickness_stride)));
 }
-BENCHMARK(BM_MeasureSection)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(3.0);
+// Args: species (0 spruce, 1 walnut), local thickness stride (0: off; 2: the default).
+BENCHMARK(BM_MeasureSection)->Args({0, 2})->Args({1, 2})->Args({0, 0})->Args({1, 0})->Args({0, 1})
+    ->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
 void BM_LocalThickness(benchmark::State& state) {
   cv::setNumThreads(0);

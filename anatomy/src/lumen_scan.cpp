@@ -5,59 +5,138 @@
 #include <cmath>
 #include <cstdlib>
 #include <limits>
+#include <numeric>
 
-#include <opencv2/imgproc.hpp>
+#include <opencv2/core.hpp>
 
 namespace wood3d::anatomy {
 namespace {
 
-// Marks lumens that touch the image border or a pixel outside the coverage.
-void mark_cut(LumenLabels& l) {
-  const cv::Mat& lab = l.labels;
-  auto mark = [&](int v) {
-    if (v > 0) l.cut[static_cast<std::size_t>(v)] = 1;
-  };
-  for (int x = 0; x < lab.cols; ++x) mark(lab.at<int>(0, x)), mark(lab.at<int>(lab.rows - 1, x));
-  for (int y = 0; y < lab.rows; ++y) mark(lab.at<int>(y, 0)), mark(lab.at<int>(y, lab.cols - 1));
-  for (int y = 0; y < lab.rows; ++y) {
-    const int* row = lab.ptr<int>(y);
-    const int* up = y > 0 ? lab.ptr<int>(y - 1) : row;
-    const int* down = y + 1 < lab.rows ? lab.ptr<int>(y + 1) : row;
-    for (int x = 0; x < lab.cols; ++x) {
-      if (row[x] >= 0) continue;  // only uncovered pixels mark their 4-neighbours
-      if (x > 0) mark(row[x - 1]);
-      if (x + 1 < lab.cols) mark(row[x + 1]);
-      mark(up[x]), mark(down[x]);
+constexpr std::uint8_t kLumen = 0, kVoid = 2;  // anything else is wall
+
+// Runs of lumen (id 0 until labelled) and void (-1) along each row of `cls`.
+Lines extract(const cv::Mat& cls) {
+  Lines lines;
+  lines.first.reserve(static_cast<std::size_t>(cls.rows) + 1);
+  for (int y = 0; y < cls.rows; ++y) {
+    lines.first.push_back(static_cast<int>(lines.runs.size()));
+    const std::uint8_t* p = cls.ptr<std::uint8_t>(y);
+    for (int x = 0; x < cls.cols;) {
+      const std::uint8_t v = p[x];
+      if (v != kLumen && v != kVoid) {
+        ++x;
+        continue;
+      }
+      int e = x + 1;
+      while (e < cls.cols && p[e] == v) ++e;
+      lines.runs.push_back({x, e, v == kLumen ? 0 : -1});
+      x = e;
+    }
+  }
+  lines.first.push_back(static_cast<int>(lines.runs.size()));
+  return lines;
+}
+
+int find_root(std::vector<int>& parent, int i) {
+  while (parent[static_cast<std::size_t>(i)] != i) {
+    parent[static_cast<std::size_t>(i)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(i)])];
+    i = parent[static_cast<std::size_t>(i)];
+  }
+  return i;
+}
+
+// Joins lumen runs that overlap a lumen run of the row above, then numbers
+// the components 1.. in raster order of their first run.
+int label_rows(Lines& rows) {
+  std::vector<int> parent(rows.runs.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  for (std::size_t y = 1; y + 1 < rows.first.size(); ++y) {
+    int i = rows.first[y], j = rows.first[y - 1];
+    const int i_end = rows.first[y + 1], j_end = rows.first[y];
+    while (i < i_end && j < j_end) {
+      const Run& a = rows.runs[static_cast<std::size_t>(i)];
+      const Run& b = rows.runs[static_cast<std::size_t>(j)];
+      if (a.id == 0 && b.id == 0 && a.begin < b.end && b.begin < a.end) {
+        const int ra = find_root(parent, i), rb = find_root(parent, j);
+        if (ra != rb) parent[static_cast<std::size_t>(std::max(ra, rb))] = std::min(ra, rb);
+      }
+      (a.end < b.end ? i : j) += 1;
+    }
+  }
+  std::vector<int> id_of(rows.runs.size(), 0);
+  int next = 1;
+  for (std::size_t k = 0; k < rows.runs.size(); ++k) {
+    if (rows.runs[k].id != 0) continue;
+    const auto root = static_cast<std::size_t>(find_root(parent, static_cast<int>(k)));
+    if (id_of[root] == 0) id_of[root] = next++;
+    rows.runs[k].id = id_of[root];
+  }
+  return next;
+}
+
+void gather_stats(LumenLabels& l) {
+  const auto n = static_cast<std::size_t>(l.count);
+  l.area.assign(n, 0), l.left.assign(n, l.width), l.top.assign(n, l.height), l.right.assign(n, -1), l.bottom.assign(n, -1);
+  std::vector<double> sx(n, 0), sy(n, 0);
+  for (int y = 0; y < l.height; ++y)
+    for (int k = l.rows.first[static_cast<std::size_t>(y)]; k < l.rows.first[static_cast<std::size_t>(y) + 1]; ++k) {
+      const Run& r = l.rows.runs[static_cast<std::size_t>(k)];
+      if (r.id <= 0) continue;
+      const auto i = static_cast<std::size_t>(r.id);
+      const int len = r.end - r.begin;
+      l.area[i] += len;
+      l.left[i] = std::min(l.left[i], r.begin), l.right[i] = std::max(l.right[i], r.end - 1);
+      l.top[i] = std::min(l.top[i], y), l.bottom[i] = std::max(l.bottom[i], y);
+      sx[i] += 0.5 * (r.begin + r.end - 1) * len, sy[i] += static_cast<double>(y) * len;
+    }
+  l.cx.assign(n, 0), l.cy.assign(n, 0);
+  for (std::size_t i = 1; i < n; ++i)
+    if (l.area[i] > 0) l.cx[i] = sx[i] / l.area[i], l.cy[i] = sy[i] / l.area[i];
+}
+
+// Removes the runs `gone` says to, keeping each line's runs in order.
+template <typename Gone>
+void erase_runs(Lines& lines, Gone gone) {
+  std::size_t out = 0;
+  for (std::size_t k = 0; k + 1 < lines.first.size(); ++k) {
+    const auto b = static_cast<std::size_t>(lines.first[k]), e = static_cast<std::size_t>(lines.first[k + 1]);
+    lines.first[k] = static_cast<int>(out);
+    for (std::size_t i = b; i < e; ++i)
+      if (!gone(lines.runs[i])) lines.runs[out++] = lines.runs[i];
+  }
+  lines.first.back() = static_cast<int>(out);
+  lines.runs.resize(out);
+}
+
+// Column runs take the id of the row run holding their first pixel.
+void label_columns(LumenLabels& l) {
+  for (int x = 0; x < l.width; ++x)
+    for (int k = l.columns.first[static_cast<std::size_t>(x)]; k < l.columns.first[static_cast<std::size_t>(x) + 1]; ++k) {
+      Run& c = l.columns.runs[static_cast<std::size_t>(k)];
+      if (c.id < 0) continue;
+      const auto y = static_cast<std::size_t>(c.begin);
+      const Run* b = l.rows.runs.data() + l.rows.first[y];
+      const Run* e = l.rows.runs.data() + l.rows.first[y + 1];
+      const Run* r = std::upper_bound(b, e, x, [](int v, const Run& run) { return v < run.begin; });
+      c.id = (r != b && (r - 1)->end > x && (r - 1)->id > 0) ? (r - 1)->id : 0;  // 0: a dropped small lumen
+    }
+}
+
+// Lumens touching the image border, or void beside them along a line.
+void mark_cut(LumenLabels& l, const Lines& lines, int length) {
+  for (std::size_t k = 0; k + 1 < lines.first.size(); ++k) {
+    const bool edge_line = k == 0 || k + 2 == lines.first.size();
+    for (int i = lines.first[k]; i < lines.first[k + 1]; ++i) {
+      const Run& r = lines.runs[static_cast<std::size_t>(i)];
+      if (r.id <= 0) continue;
+      const bool void_before = i > lines.first[k] && lines.runs[static_cast<std::size_t>(i) - 1].id < 0 &&
+                               lines.runs[static_cast<std::size_t>(i) - 1].end == r.begin;
+      const bool void_after = i + 1 < lines.first[k + 1] && lines.runs[static_cast<std::size_t>(i) + 1].id < 0 &&
+                              lines.runs[static_cast<std::size_t>(i) + 1].begin == r.end;
+      if (edge_line || r.begin == 0 || r.end == length || void_before || void_after) l.cut[static_cast<std::size_t>(r.id)] = 1;
     }
   }
 }
-
-// Ids of components below the minimum area become wall (0).
-void drop_small(LumenLabels& l, int min_area_px) {
-  std::vector<int> remap(static_cast<std::size_t>(l.count));
-  bool any = false;
-  for (int i = 0; i < l.count; ++i) {
-    const bool small = i > 0 && l.stats.at<int>(i, cv::CC_STAT_AREA) < min_area_px;
-    remap[static_cast<std::size_t>(i)] = small ? 0 : i;
-    if (small) l.lumen_px -= static_cast<std::uint64_t>(l.stats.at<int>(i, cv::CC_STAT_AREA)), any = true;
-  }
-  if (!any) return;
-  for (int y = 0; y < l.labels.rows; ++y) {
-    int* row = l.labels.ptr<int>(y);
-    for (int x = 0; x < l.labels.cols; ++x)
-      if (row[x] > 0) row[x] = remap[static_cast<std::size_t>(row[x])];
-  }
-  for (int i = 1; i < l.count; ++i)
-    if (remap[static_cast<std::size_t>(i)] == 0) l.stats.at<int>(i, cv::CC_STAT_AREA) = 0;
-}
-
-// The run currently open on one line, and the two closed before it.
-struct LineState {
-  int value = std::numeric_limits<int>::min();
-  int start = 0;
-  int prev_value = -1, prev_len = 0;  // the run just before
-  int prev2_value = -1;               // the one before that
-};
 
 // Central band of each lumen across the scan direction: [lo, hi] of line indices.
 struct Bands {
@@ -71,12 +150,12 @@ Bands central_bands(const LumenLabels& l, bool lines_are_rows) {
   Bands b;
   b.lo.assign(static_cast<std::size_t>(l.count), 1);
   b.hi.assign(static_cast<std::size_t>(l.count), 0);
-  for (int i = 1; i < l.count; ++i) {
-    const double c = l.centroids.at<double>(i, lines_are_rows ? 1 : 0);
-    const int extent = l.stats.at<int>(i, lines_are_rows ? cv::CC_STAT_HEIGHT : cv::CC_STAT_WIDTH);
+  for (std::size_t i = 1; i < static_cast<std::size_t>(l.count); ++i) {
+    const double c = lines_are_rows ? l.cy[i] : l.cx[i];
+    const int extent = lines_are_rows ? l.bottom[i] - l.top[i] + 1 : l.right[i] - l.left[i] + 1;
     const double q = std::max(0.5, 0.25 * extent);
-    b.lo[static_cast<std::size_t>(i)] = static_cast<int>(std::ceil(c - q));
-    b.hi[static_cast<std::size_t>(i)] = static_cast<int>(std::floor(c + q));
+    b.lo[i] = static_cast<int>(std::ceil(c - q));
+    b.hi[i] = static_cast<int>(std::floor(c + q));
   }
   return b;
 }
@@ -88,60 +167,49 @@ struct Sample {
   int kind;  // 0 chord, 1 wall before, 2 wall after
 };
 
-class Scanner {
- public:
-  Scanner(const LumenLabels& l, bool lines_are_rows)
-      : bands_(central_bands(l, lines_are_rows)), count_(l.count), size_(static_cast<std::size_t>(l.count), 0) {
-    for (int i = 1; i < l.count; ++i)
-      size_[static_cast<std::size_t>(i)] = std::max(l.stats.at<int>(i, cv::CC_STAT_WIDTH), l.stats.at<int>(i, cv::CC_STAT_HEIGHT));
-  }
-
-  void step(LineState& st, int value, int pos, int line) {
-    if (value == st.value) return;
-    close(st, pos, line);
-    st.value = value, st.start = pos;
-  }
-  // Closes the open run, which ends before `pos`.
-  void close(LineState& st, int pos, int line) {
-    const int v = st.value, len = pos - st.start;
-    if (v > 0) {
-      if (bands_.in(v, line)) samples_.push_back({v, len, 0});
-      const int a = st.prev2_value;
-      if (st.prev_value == 0 && a > 0 && a != v) {
-        if (bands_.in(a, line)) samples_.push_back({a, st.prev_len, 2});
-        if (bands_.in(v, line)) samples_.push_back({v, st.prev_len, 1});
+std::vector<Sample> collect(const LumenLabels& l, const Lines& lines, bool lines_are_rows) {
+  const Bands bands = central_bands(l, lines_are_rows);
+  std::vector<Sample> samples;
+  for (std::size_t k = 0; k + 1 < lines.first.size(); ++k) {
+    const int line = static_cast<int>(k);
+    const Run* prev = nullptr;
+    for (int i = lines.first[k]; i < lines.first[k + 1]; ++i) {
+      const Run& r = lines.runs[static_cast<std::size_t>(i)];
+      if (r.id > 0) {
+        if (bands.in(r.id, line)) samples.push_back({r.id, r.end - r.begin, 0});
+        if (prev != nullptr && prev->id > 0 && prev->id != r.id && r.begin > prev->end) {
+          const int wall = r.begin - prev->end;
+          if (bands.in(prev->id, line)) samples.push_back({prev->id, wall, 2});
+          if (bands.in(r.id, line)) samples.push_back({r.id, wall, 1});
+        }
       }
+      prev = &r;
     }
-    st.prev2_value = st.prev_value;
-    st.prev_value = v, st.prev_len = len;
   }
-  AxisMeasures finish() const;
-
- private:
-  Bands bands_;
-  int count_;
-  std::vector<int> size_;  // per id: the longer side of its bounding box, px
-  std::vector<Sample> samples_;
-};
+  return samples;
+}
 
 // Per id and kind the extreme run (longest chord, shortest wall), then the
 // mean of the runs within a pixel of it. A wall run longer than the lumen
 // itself is large (its bounding box's longer side) has passed beside the
 // lumens across, not into one (lengthwise through a neighbour's wall, to a
 // lumen beyond: latewood files side by side): no wall of this lumen.
-AxisMeasures Scanner::finish() const {
-  const auto n = static_cast<std::size_t>(count_);
+AxisMeasures summarise(const LumenLabels& l, const std::vector<Sample>& samples) {
+  const auto n = static_cast<std::size_t>(l.count);
   constexpr int kNone = -1;
   std::vector<int> extreme(3 * n, kNone);
-  auto usable = [&](const Sample& s) { return s.kind == 0 || s.length <= size_[static_cast<std::size_t>(s.id)]; };
-  for (const Sample& s : samples_) {
+  auto usable = [&](const Sample& s) {
+    const auto i = static_cast<std::size_t>(s.id);
+    return s.kind == 0 || s.length <= std::max(l.right[i] - l.left[i], l.bottom[i] - l.top[i]) + 1;
+  };
+  for (const Sample& s : samples) {
     if (!usable(s)) continue;
     int& e = extreme[3 * static_cast<std::size_t>(s.id) + static_cast<std::size_t>(s.kind)];
     if (e == kNone || (s.kind == 0 ? s.length > e : s.length < e)) e = s.length;
   }
   std::vector<double> sum(3 * n, 0);
   std::vector<int> num(3 * n, 0);
-  for (const Sample& s : samples_) {
+  for (const Sample& s : samples) {
     const std::size_t k = 3 * static_cast<std::size_t>(s.id) + static_cast<std::size_t>(s.kind);
     if (usable(s) && std::abs(s.length - extreme[k]) <= 1) sum[k] += s.length, ++num[k];
   }
@@ -163,42 +231,32 @@ AxisMeasures Scanner::finish() const {
 
 LumenLabels label_lumens(const cv::Mat& wall, const cv::Mat& coverage, int min_area_px) {
   LumenLabels l;
-  cv::Mat lumen = wall == 0;
-  const bool partial = !coverage.empty() && cv::countNonZero(coverage) < coverage.rows * coverage.cols;
-  if (partial) lumen.setTo(0, coverage == 0);
-  l.count = cv::connectedComponentsWithStats(lumen, l.labels, l.stats, l.centroids, 4, CV_32S);
-  l.covered_px = partial ? static_cast<std::uint64_t>(cv::countNonZero(coverage))
-                         : static_cast<std::uint64_t>(wall.rows) * static_cast<std::uint64_t>(wall.cols);
-  l.lumen_px = static_cast<std::uint64_t>(cv::countNonZero(lumen));
-  if (partial) l.labels.setTo(-1, coverage == 0);
+  l.width = wall.cols, l.height = wall.rows;
+  cv::Mat cls = wall != 0;  // 255 wall, 0 lumen
+  const bool partial = !coverage.empty() && cv::countNonZero(coverage) < static_cast<int>(coverage.total());
+  if (partial) cls.setTo(kVoid, coverage == 0);
+  l.rows = extract(cls);
+  l.count = label_rows(l.rows);
+  gather_stats(l);
+  std::vector<std::uint8_t> small(static_cast<std::size_t>(l.count), 0);
+  for (std::size_t i = 1; i < small.size(); ++i) small[i] = l.area[i] < min_area_px;
+  erase_runs(l.rows, [&](const Run& r) { return r.id > 0 && small[static_cast<std::size_t>(r.id)]; });
+  for (std::size_t i = 1; i < small.size(); ++i)
+    if (small[i]) l.area[i] = 0;
+  cv::Mat cls_t;
+  cv::transpose(cls, cls_t);
+  l.columns = extract(cls_t);
+  label_columns(l);
+  erase_runs(l.columns, [](const Run& r) { return r.id == 0; });
   l.cut.assign(static_cast<std::size_t>(l.count), 0);
-  drop_small(l, min_area_px);
-  mark_cut(l);
+  mark_cut(l, l.rows, l.width);
+  mark_cut(l, l.columns, l.height);
+  l.covered_px = partial ? static_cast<std::uint64_t>(cv::countNonZero(coverage)) : static_cast<std::uint64_t>(wall.total());
+  for (int a : l.area) l.lumen_px += static_cast<std::uint64_t>(a);
   return l;
 }
 
-AxisMeasures scan_along_x(const LumenLabels& l) {
-  Scanner s(l, true);
-  for (int y = 0; y < l.labels.rows; ++y) {
-    const int* row = l.labels.ptr<int>(y);
-    LineState st;
-    for (int x = 0; x < l.labels.cols; ++x) s.step(st, row[x], x, y);
-    s.close(st, l.labels.cols, y);
-  }
-  return s.finish();
-}
-
-// Column lines scanned row by row, one state per column, so that the
-// label image is read in memory order.
-AxisMeasures scan_along_y(const LumenLabels& l) {
-  Scanner s(l, false);
-  std::vector<LineState> states(static_cast<std::size_t>(l.labels.cols));
-  for (int y = 0; y < l.labels.rows; ++y) {
-    const int* row = l.labels.ptr<int>(y);
-    for (int x = 0; x < l.labels.cols; ++x) s.step(states[static_cast<std::size_t>(x)], row[x], y, x);
-  }
-  for (int x = 0; x < l.labels.cols; ++x) s.close(states[static_cast<std::size_t>(x)], l.labels.rows, x);
-  return s.finish();
-}
+AxisMeasures scan_along_x(const LumenLabels& l) { return summarise(l, collect(l, l.rows, true)); }
+AxisMeasures scan_along_y(const LumenLabels& l) { return summarise(l, collect(l, l.columns, false)); }
 
 }  // namespace wood3d::anatomy

@@ -1,11 +1,14 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #pragma once
 
-// Lumen components and the run-length scans that measure them: along every
-// image line, the chords of each lumen and the wall runs between two
-// lumens. A lumen's own measures use only the lines through its central half
-// (a quarter of its extent either side of its centroid), where a chord is its
-// diameter and a wall run crosses one wall, not a corner.
+// Lumen components as runs, and the run-length scans that measure them.
+// Every image row and every column is held as its runs of lumen (id > 0)
+// and of void (outside the coverage, id -1); what lies between is wall. The
+// components are 4-connected (run overlap between rows); no label image is
+// made. Along every line the scans see each lumen's chords and the wall runs
+// between two lumens. A lumen's own measures use only the lines through its
+// central half (a quarter of its extent either side of its centroid), where
+// a chord is its diameter and a wall run crosses one wall, not a corner.
 
 #include <cstdint>
 #include <vector>
@@ -14,16 +17,28 @@
 
 namespace wood3d::anatomy {
 
+struct Run {
+  int begin, end;  // [begin, end) along the line
+  int id;          // > 0 lumen, -1 void
+};
+
+// The runs of every line: line k's are runs[first[k]] .. runs[first[k + 1] - 1], in order.
+struct Lines {
+  std::vector<Run> runs;
+  std::vector<int> first;
+};
+
 struct LumenLabels {
-  cv::Mat labels;      // CV_32S: -1 outside the coverage, 0 wall, >0 lumen id
-  int count = 0;       // ids are 1 .. count-1
-  cv::Mat stats;       // cv::connectedComponentsWithStats' rows (CC_STAT_*), by id
-  cv::Mat centroids;   // CV_64F, x y per id
-  std::vector<std::uint8_t> cut;   // 1: touches the image border or the coverage edge
+  int width = 0, height = 0;
+  Lines rows, columns;  // rows: runs along x per y; columns: runs along y per x
+  int count = 0;        // ids are 1 .. count-1
+  std::vector<int> area, left, top, right, bottom;  // px; bounding box inclusive
+  std::vector<double> cx, cy;                        // centroids, px
+  std::vector<std::uint8_t> cut;  // 1: touches the image border or the coverage edge
   std::uint64_t covered_px = 0, lumen_px = 0;
 };
 
-// Lumens are 4-connected runs of zero `wall` inside `coverage` (empty: the
+// Lumens are 4-connected zero pixels of `wall` inside `coverage` (empty: the
 // whole image); components below `min_area_px` are made wall.
 LumenLabels label_lumens(const cv::Mat& wall, const cv::Mat& coverage, int min_area_px);
 

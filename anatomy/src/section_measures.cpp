@@ -7,7 +7,6 @@
 #include <string>
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "lumen_scan.h"
 #include "ring_profile.h"
@@ -81,11 +80,11 @@ std::vector<Raw> complete_lumens(const LumenLabels& l, const AxisMeasures& ax, c
   std::vector<Raw> out;
   const double px2 = o.pixel_um * o.pixel_um;
   for (int i = 1; i < l.count; ++i) {
-    const int area = l.stats.at<int>(i, cv::CC_STAT_AREA);
+    const int area = l.area[static_cast<std::size_t>(i)];
     if (area == 0 || l.cut[static_cast<std::size_t>(i)]) continue;
     Raw r;
     r.m.area_um2 = area * px2;
-    r.m.cx_px = l.centroids.at<double>(i, 0), r.m.cy_px = l.centroids.at<double>(i, 1);
+    r.m.cx_px = l.cx[static_cast<std::size_t>(i)], r.m.cy_px = l.cy[static_cast<std::size_t>(i)];
     r.m.vessel = 2 * std::sqrt(r.m.area_um2 / kPi) >= o.vessel_min_diameter_um;
     const auto k = static_cast<std::size_t>(i);
     r.chord_x = ax.chord[k], r.chord_y = ay.chord[k];
@@ -119,7 +118,7 @@ void summarise_lumens(const LumenLabels& l, const MeasureOptions& o, SectionMeas
   const double vessel_area_px = kPi / 4 * std::pow(o.vessel_min_diameter_um / o.pixel_um, 2);
   int cut = 0, cut_vessels = 0, late = 0, with_mork = 0;
   for (int i = 1; i < l.count; ++i) {
-    const int area = l.stats.at<int>(i, cv::CC_STAT_AREA);
+    const int area = l.area[static_cast<std::size_t>(i)];
     if (area == 0 || !l.cut[static_cast<std::size_t>(i)]) continue;
     ++cut;
     if (area >= vessel_area_px) ++cut_vessels;
@@ -153,6 +152,8 @@ Status check(const cv::Mat& wall, const cv::Mat& coverage, const MeasureOptions&
   if (!std::isfinite(o.pixel_um) || o.pixel_um <= 0)
     return invalid_argument("pixel size " + std::to_string(o.pixel_um) + " um: must be a positive number");
   if (!coverage.empty() && cv::countNonZero(coverage) == 0) return invalid_argument("coverage mask: no covered pixel");
+  if (o.thickness_stride < 0 || o.thickness_stride > 16 || (o.thickness_stride & (o.thickness_stride - 1)) != 0)
+    return invalid_argument("thickness stride " + std::to_string(o.thickness_stride) + ": must be 0, 1, 2, 4, 8 or 16");
   if (o.radial_axis != RadialAxis::kX && o.radial_axis != RadialAxis::kY && o.radial_axis != RadialAxis::kAuto)
     return invalid_argument("radial axis: not x, y or auto");
   return Status::ok();
@@ -175,7 +176,13 @@ SectionMeasures measure(const cv::Mat& wall, const cv::Mat& coverage, const Meas
   assign_axis(raw, s.radial_axis, o.pixel_um);
   for (const Raw& r : raw) s.lumens.push_back(r.m);
   summarise_lumens(l, o, s);
-  s.local_thickness_um = thickness_distribution(local_thickness(wall, coverage), o.pixel_um);
+  if (o.thickness_stride > 0) {
+    thread_local cv::Mat lt;  // reused: a fresh section-sized buffer costs its page faults
+    local_thickness(wall, coverage, o.thickness_stride, lt);
+    s.local_thickness_um = thickness_distribution(lt, o.pixel_um);
+  } else {
+    s.local_thickness_um = distribution_of({});
+  }
   if (s.vessels == 0) {
     const int extent = s.radial_axis == RadialAxis::kX ? wall.cols : wall.rows;
     s.boundaries = find_boundaries(s.lumens, o.profile_bin_um / o.pixel_um, extent);

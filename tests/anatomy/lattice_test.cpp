@@ -225,6 +225,13 @@ TEST(AnatomyLocalThickness, MatchesBruteForceOnIrregularWalls) {
   }
   EXPECT_GT(measured, 1000);  // the rest lies within reach of the border
   EXPECT_EQ(differ, 0) << "of " << measured << " measured pixels";
+  // Sampled at every other pixel of every other row: the full map's values there.
+  const cv::Mat half = local_thickness(wall, {}, 2);
+  ASSERT_EQ(half.size(), cv::Size((wall.cols + 1) / 2, (wall.rows + 1) / 2));
+  int sampled_differ = 0;
+  for (int y = 0; y < half.rows; ++y)
+    for (int x = 0; x < half.cols; ++x) sampled_differ += half.at<float>(y, x) != lt.at<float>(2 * y, 2 * x);
+  EXPECT_EQ(sampled_differ, 0);
 }
 
 TEST(AnatomyInput, RefusesWhatCannotBeMeasured) {

@@ -20,7 +20,14 @@ namespace wood3d::anatomy {
 
 // `wall` CV_8UC1 nonzero = wall; `coverage` empty (all) or CV_8UC1 nonzero =
 // covered. Returns CV_32F: the local thickness in pixels at measured wall
-// pixels, 0 elsewhere.
-cv::Mat local_thickness(const cv::Mat& wall, const cv::Mat& coverage);
+// pixels, 0 elsewhere. With `stride` s > 1 (a power of two up to 16; others
+// are rounded down to one) only every s-th pixel of every
+// s-th row is painted (the map is ceil(W/s) x ceil(H/s), element (Y, X) the
+// pixel (s X, s Y), with the same value as in the full map): a sample for
+// the distribution at a fraction of the cost, the discs themselves found at
+// full resolution.
+cv::Mat local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride = 1);
+// The same into `out`, whose buffer is reused when it has the size already.
+void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, cv::Mat& out);
 
 }  // namespace wood3d::anatomy

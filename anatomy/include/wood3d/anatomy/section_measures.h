@@ -38,6 +38,10 @@ struct MeasureOptions {
   double min_lumen_area_um2 = 2.0;        // smaller lumen components are noise, counted as wall
   double vessel_min_diameter_um = 45.0;   // equivalent-circle lumen diameter from which a lumen is a vessel
   double profile_bin_um = 10.0;           // radial bins of the earlywood/latewood profile
+  // The local thickness distribution from every n-th pixel of every n-th row
+  // (1, 2, 4, 8 or 16; 2: a quarter of the wall pixels), or 0: not measured
+  // (it costs ~90 % of a section's time; bench_anatomy).
+  int thickness_stride = 2;
 };
 
 // One complete lumen (not cut by the border). NaN where a measure has no
@@ -75,7 +79,7 @@ struct SectionMeasures {
   // Tracheids / fibres (complete lumens that are not vessels): means.
   int fibres = 0;
   double drad_um = 0, dtan_um = 0, dwt_rad_um = 0, dwt_tan_um = 0;  // NaN when nothing measured
-  Distribution local_thickness_um;  // wall pixels whose largest inscribed disc lies inside the coverage
+  Distribution local_thickness_um;  // sampled wall pixels whose largest inscribed disc lies inside the coverage
   double latewood_fraction = 0;     // of the fibres with a Mork's index, those with mork >= 1
   std::vector<WoodBoundary> boundaries;
   int vessels = 0;                  // complete vessels

@@ -76,7 +76,7 @@ void BM_MeasureSection(benchmark::State& state) {
                                           : "local thickness at stride " + std::to_string(o.thickness_stride)));
 }
 // Args: species (0 spruce, 1 walnut), local thickness stride (0: off; 2: the default).
-BENCHMARK(BM_MeasureSection)->Args({0, 2})->Args({1, 2})->Args({0, 0})->Args({1, 0})->Args({0, 1})
+BENCHMARK(BM_MeasureSection)->Args({0, 2})->Args({1, 2})->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({0, 4})
     ->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
 void BM_LocalThickness(benchmark::State& state) {

@@ -3,7 +3,8 @@
 // labels, on one core (issue 17: <= 10 ms per section), beside the render
 // reference of bench_render (a clean spruce section) measured in the same run:
 // the machine's speed drifts by 2x between days, the ratio does not. The
-// OpenCV calls the measures make are timed alone too, to show where the time goes.
+// OpenCV calls the run-based labelling and the bounded distance transform
+// replaced are timed alone too, for comparison (docs/anatomy.md).
 
 #include <benchmark/benchmark.h>
 
@@ -86,8 +87,8 @@ void BM_LocalThickness(benchmark::State& state) {
 }
 BENCHMARK(BM_LocalThickness)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
-// The OpenCV calls alone: 0 connected components, 1 precise distance
-// transform, 2 labelled (Voronoi) distance transform.
+// The OpenCV calls alone, for comparison: 0 connected components, 1 precise
+// distance transform, 2 labelled (Voronoi) distance transform.
 void BM_OpenCvStage(benchmark::State& state) {
   cv::setNumThreads(0);
   const cv::Mat wall = wall_of(sim::Species::kSpruce);

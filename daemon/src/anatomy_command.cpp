@@ -85,7 +85,8 @@ Result<int> count_masks(const fs::path& masks) {
   std::vector<int> numbers;
   for (const fs::directory_entry& e : fs::directory_iterator(masks, ec)) {
     const std::string stem = e.path().stem().string();
-    const bool digits = !stem.empty() && stem.size() <= 6 && std::all_of(stem.begin(), stem.end(), ::isdigit);
+    const bool digits = !stem.empty() && stem.size() <= 6 &&
+                        std::all_of(stem.begin(), stem.end(), [](char c) { return c >= '0' && c <= '9'; });
     if (e.path().extension() != ".png" || !digits)
       return invalid_argument(e.path().string() + ": not a mask; masks/ holds NNNN.png only");
     numbers.push_back(std::stoi(stem));
@@ -193,7 +194,7 @@ std::vector<Column> columns(double um) {
 struct Row {
   std::string name;
   std::optional<anatomy::SectionMeasures> measures;  // none: no wall in the section (void)
-  std::uint64_t wall_px = 0, lumen_px = 0;
+  std::uint64_t wall_px = 0;
   double ms = 0;
 };
 
@@ -212,28 +213,27 @@ Result<Row> measure_one(const Stack& stack, int k, const std::optional<pipeline:
   Row row;
   row.name = stack.name(k);
   const std::string where = stack.source.string() + " " + row.name;
-  Result<cv::Mat> loaded = stack.load(k);
-  if (!loaded.is_ok()) return loaded.status();
-  if (size && loaded->size() != *size)
-    return invalid_argument(where + ": " + std::to_string(loaded->cols) + "x" + std::to_string(loaded->rows) +
-                            ", the sections before it are " + std::to_string(size->width) + "x" +
-                            std::to_string(size->height));
-  size = loaded->size();
-  const auto t0 = std::chrono::steady_clock::now();
   try {
+    Result<cv::Mat> loaded = stack.load(k);
+    if (!loaded.is_ok()) return loaded.status();
+    if (size && loaded->size() != *size)
+      return invalid_argument(where + ": " + std::to_string(loaded->cols) + "x" + std::to_string(loaded->rows) +
+                              ", the sections before it are " + std::to_string(size->width) + "x" +
+                              std::to_string(size->height));
+    size = loaded->size();
+    const auto t0 = std::chrono::steady_clock::now();
     Result<cv::Mat> wall = crop(*loaded, roi, where);
     if (!wall.is_ok()) return wall.status();
     row.wall_px = static_cast<std::uint64_t>(cv::countNonZero(*wall));
-    row.lumen_px = wall->total() - row.wall_px;
     if (row.wall_px == 0) return row;  // void: nothing of a section here
     const cv::Mat coverage = anatomy::section_coverage(*wall, o.pixel_um);
     Result<anatomy::SectionMeasures> m = anatomy::measure_section(*wall, coverage, o);
     if (!m.is_ok()) return m.status().with_context(where);
     row.measures = std::move(*m);
+    row.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   } catch (const cv::Exception& e) {
     return internal_error(where + ": OpenCV: " + e.what());
   }
-  row.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return row;
 }
 
@@ -330,16 +330,14 @@ Status run_anatomy(const AnatomyOptions& options, AnatomySummary* summary) {
   if (!axis_section.is_ok()) return axis_section.status();
   std::vector<Row> rows;
   std::optional<cv::Size> size;
-  std::uint64_t lumen_px = 0;
+  bool any_lumen = false;  // inside a section (the void around it is no lumen)
   for (int k = 0; k < stack->count; ++k) {
     Result<Row> r = measure_one(*stack, k, roi, mo, size);
     if (!r.is_ok()) return r.status();
-    lumen_px += r->measures ? static_cast<std::uint64_t>(std::llround(r->measures->porosity * r->measures->covered_mm2 * 1e6 /
-                                                                      (mo.pixel_um * mo.pixel_um)))
-                            : 0;
+    any_lumen = any_lumen || (r->measures && r->measures->porosity > 0);
     rows.push_back(std::move(*r));
   }
-  if (lumen_px == 0) return invalid_argument(stack->source.string() + ": no lumen in any section (all wall)");
+  if (!any_lumen) return invalid_argument(stack->source.string() + ": no lumen in any section (all wall)");
 
   const std::vector<Column> cols = columns(mo.pixel_um);
   Result<StagedDirectory> staged = StagedDirectory::create(options.output, options.force);

@@ -43,6 +43,7 @@ add_subdirectory(hal)
 add_subdirectory(sim)
 add_subdirectory(pipeline)
 add_subdirectory(mesh)
+add_subdirectory(anatomy)
 add_subdirectory(acquisition)
 add_subdirectory(daemon)
 

@@ -619,10 +619,12 @@ Result<SectionResult> SectionPipeline::push(const cv::Mat& rgb, const std::strin
 }
 
 Result<SectionResult> SectionPipeline::replay(const cv::Mat& rgb, const std::string& name, const SectionResult& first_pass) {
+  struct Given {  // set for this push only, whatever push does
+    const SectionResult*& slot;
+    ~Given() { slot = nullptr; }
+  } given{given_};
   given_ = &first_pass;
-  Result<SectionResult> out = push(rgb, name);
-  given_ = nullptr;
-  return out;
+  return push(rgb, name);
 }
 
 // Registration (affine, elastic) and the verdicts that need the map; on a

@@ -487,6 +487,7 @@ void SectionPipeline::judge(SectionResult& out) {
                "); kept with the transform of the last good section";
     out.to_reference = s.previous_to_ref;
     out.field = DisplacementField();
+    out.relative_field = DisplacementField();  // nor does the global pass give it one
     out.field_stats = {};
     return;
   }

@@ -96,17 +96,16 @@ double quantile(std::vector<double> v, double q) {
   return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
 }
 
-// The stack's mean residual over the last `window` sections (per grid
-// point, where at least half of them compared it), averaged over the points.
-double window_drift(const std::vector<std::vector<Point2>>& residuals, int window) {
-  const std::size_t k = residuals.size();
-  const std::size_t points = residuals.back().size();
+// The stack's mean residual over the `window` sections before `end` (per
+// grid point, where at least half of them compared it), averaged over the points.
+double window_drift(const std::vector<std::vector<Point2>>& residuals, std::size_t end, int window) {
+  const std::size_t points = residuals[end - 1].size();
   double magnitude = 0;
   int used = 0;
   for (std::size_t g = 0; g < points; ++g) {
     double mx = 0, my = 0;
     int n = 0;
-    for (std::size_t j = k - static_cast<std::size_t>(window); j < k; ++j) {
+    for (std::size_t j = end - static_cast<std::size_t>(window); j < end; ++j) {
       const Point2 q = residuals[j][g];
       if (!std::isnan(q.x)) mx += q.x, my += q.y, ++n;
     }
@@ -277,9 +276,9 @@ int main(int argc, char** argv) {
     if (r->verdict != pipeline::Verdict::kOk) std::fill(res_section0.begin(), res_section0.end(), Point2{NAN, NAN});
     residuals_section0.push_back(std::move(res_section0));
     if (k + 1 >= kDriftWindow) {
-      drift = std::max(drift, window_drift(residuals, kDriftWindow));
-      section0_drift = std::max(section0_drift, window_drift(residuals_section0, kDriftWindow));
-      if (std::getenv("EVAL_DRIFT") != nullptr) std::fprintf(stderr, "drift %d %.3f against section 0 %.3f\n", k, window_drift(residuals, kDriftWindow), window_drift(residuals_section0, kDriftWindow));
+      drift = std::max(drift, window_drift(residuals, residuals.size(), kDriftWindow));
+      section0_drift = std::max(section0_drift, window_drift(residuals_section0, residuals_section0.size(), kDriftWindow));
+      if (std::getenv("EVAL_DRIFT") != nullptr) std::fprintf(stderr, "drift %d %.3f against section 0 %.3f\n", k, window_drift(residuals, residuals.size(), kDriftWindow), window_drift(residuals_section0, residuals_section0.size(), kDriftWindow));
     }
     if (!r->field.empty()) {
       field_mean.push_back(r->field_stats.mean_px);
@@ -401,11 +400,8 @@ int main(int argc, char** argv) {
   }
   const std::vector<double> global_beyond = beyond_shape(global_residuals);
   double global_drift = 0;
-  for (std::size_t k = kDriftWindow; k <= global_residuals.size(); ++k) {
-    const std::vector<std::vector<Point2>> last(global_residuals.begin() + static_cast<std::ptrdiff_t>(k - kDriftWindow),
-                                                global_residuals.begin() + static_cast<std::ptrdiff_t>(k));
-    global_drift = std::max(global_drift, window_drift(last, kDriftWindow));
-  }
+  for (std::size_t k = kDriftWindow; k <= global_residuals.size(); ++k)
+    global_drift = std::max(global_drift, window_drift(global_residuals, k, kDriftWindow));
 
   auto mean = [](const std::vector<double>& v) {
     double s = 0;

@@ -16,7 +16,7 @@ LiveHexMesh::LiveHexMesh(LiveMeshConfig config, std::filesystem::path output)
   // resumed session rebuilds the mesh from the stored sections, so earlier
   // temporaries are only litter.
   std::error_code ec;
-  const std::string prefixes[] = {staged_prefix(output_), staged_prefix(output_.string() + ".elements")};
+  const std::string prefixes[] = {staged_prefix(output_), staged_prefix(mesh::inp_stream_side_file(output_))};
   for (const auto& entry : std::filesystem::directory_iterator(output_.parent_path(), ec)) {
     const std::string name = entry.path().filename().string();
     for (const std::string& prefix : prefixes)

@@ -52,6 +52,8 @@ Result<std::unique_ptr<MeshSink>> open_inp_stream(const fs::path& path, const Pr
   return detail::open_inp_writer(path, provenance, options, Orientation{});
 }
 
+std::filesystem::path inp_stream_side_file(const std::filesystem::path& path) { return path.string() + ".elements"; }
+
 namespace detail {
 
 void TextBuffer::put_e21_13e3(double v) {

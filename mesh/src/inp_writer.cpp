@@ -250,7 +250,7 @@ Result<std::unique_ptr<MeshSink>> open_inp_writer(const std::filesystem::path& p
                                                   const ExportOptions& options, const Orientation& orientation) {
   Result<StagedFile> file = StagedFile::create(path);
   if (!file) return file.status();
-  Result<StagedFile> side = StagedFile::create(path.string() + ".elements");
+  Result<StagedFile> side = StagedFile::create(inp_stream_side_file(path));
   if (!side) return side.status();
   auto writer = std::make_unique<InpStreamWriter>(std::move(file).value(), std::move(side).value(), options, orientation);
   writer->write_heading(provenance);

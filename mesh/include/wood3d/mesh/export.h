@@ -46,5 +46,8 @@ Status write_mesh(const Mesh& mesh, Format format, const std::filesystem::path& 
 // material at the end. The file appears under `path` only at finish().
 Result<std::unique_ptr<MeshSink>> open_inp_stream(const std::filesystem::path& path, const Provenance& provenance,
                                                   const ExportOptions& options = {});
+// The side file the stream keeps its elements in until finish() joins them
+// to `path` (staged too, so that a crash leaves only temporaries of both).
+std::filesystem::path inp_stream_side_file(const std::filesystem::path& path);
 
 }  // namespace wood3d::mesh

@@ -680,11 +680,15 @@ Status SectionPipeline::process(const cv::Mat& rgb, SectionResult& out) {
   out.threshold = pre.smoothed;
   out.timings.threshold_ms = ms_since(t);
 
-  const cv::Mat reg = registration_image(config_.prefilter ? pre.mask : density.density, config_.prefilter);
-  // The elastic stage and its window work in 8 bits (a density of 1.5, the
-  // registration image's cap, as 255).
-  cv::Mat reg8 = reg;
-  if (reg.depth() != CV_8U) reg.convertTo(reg8, CV_8U, 255.0 / 1.5);
+  // The registration image (not on a replay: its map is given). The elastic
+  // stage and its window work in 8 bits (a density of 1.5, the registration
+  // image's cap, as 255).
+  cv::Mat reg, reg8;
+  if (given_ == nullptr) {
+    reg = registration_image(config_.prefilter ? pre.mask : density.density, config_.prefilter);
+    reg8 = reg;
+    if (reg.depth() != CV_8U) reg.convertTo(reg8, CV_8U, 255.0 / 1.5);
+  }
   const double prepared_ms = ms_since(t);
   register_section(reg, reg8, out);
   Resampler& resample = s.resample;

@@ -12,11 +12,18 @@ add_library(wood3d_pipeline
   src/lumens.cpp
   src/anomalies.cpp
   src/section_pipeline.cpp
+  src/stages/resample.cpp
+  src/stages/register.cpp
+  src/stages/segment.cpp
+  src/stages/continuity.cpp
+  src/stages/append.cpp
   src/volume.cpp
   src/nrrd.cpp
   src/nrrd_reader.cpp
 )
-target_include_directories(wood3d_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(wood3d_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  # The stages of SectionPipeline (stages/*.h): private, and the pipeline tests'.
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 find_package(ZLIB REQUIRED)
 find_package(BZip2 REQUIRED)
 target_link_libraries(wood3d_pipeline

@@ -10,13 +10,15 @@ function(wood3d_test name)
     PROPERTIES ENVIRONMENT "WOOD3D_LOG=warning")
 endfunction()
 
+# base's tests (status, file_util, the PNG encoder against libpng) and hal's.
 wood3d_test(base_hal_tests
   SOURCES
     base/status_test.cpp
     base/file_util_test.cpp
+    base/png_test.cpp
     hal/camera_settings_test.cpp
     hal/output_line_test.cpp
-  LIBS wood3d_hal)
+  LIBS wood3d_hal opencv_imgcodecs)
 
 # One conformance suite per hal interface, run against every backend: the
 # simulated ones here; real devices when named in the environment (the QEMU
@@ -96,7 +98,10 @@ wood3d_test(pipeline_tests
     pipeline/elastic_test.cpp
     pipeline/section_pipeline_test.cpp
     pipeline/anomalies_test.cpp
+    pipeline/stages_test.cpp
   LIBS wood3d_pipeline wood3d_sim opencv_imgproc ZLIB::ZLIB BZip2::BZip2)
+# The stages' private headers (pipeline/src/stages/).
+target_include_directories(pipeline_tests PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/src)
 
 # The meshers themselves (the exporters have their own binary).
 wood3d_test(mesher_tests

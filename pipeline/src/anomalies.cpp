@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <optional>
 
 #include <opencv2/imgproc.hpp>
 
@@ -47,15 +49,11 @@ const char* anomaly_name(AnomalyKind kind) {
   return "?";
 }
 
-std::vector<Anomaly> AnomalyDetector::find(const cv::Mat& rgb, const cv::Mat& log_background,
-                                           const std::array<float, 3>& stain, double input_gamma) const {
-  Scratch& k = scratch_;
-  cv::Mat& half = k.half;
-  cv::Mat& background = k.background;
-  cv::resize(rgb, half, cv::Size(rgb.cols / kShrink, rgb.rows / kShrink), 0, 0, cv::INTER_AREA);
-  cv::resize(log_background, background, half.size(), 0, 0, cv::INTER_LINEAR);
+namespace {
 
-  // The neutral direction: (1,1,1) with its stain component removed.
+// The neutral direction: (1,1,1) with its stain component removed; empty
+// for a grey stain, which leaves nothing to tell dust from wood by.
+std::optional<std::array<float, 3>> neutral_direction(const std::array<float, 3>& stain) {
   std::array<float, 3> neutral{1.0f, 1.0f, 1.0f};
   const float along = stain[0] + stain[1] + stain[2];
   float n2 = 0;
@@ -63,16 +61,19 @@ std::vector<Anomaly> AnomalyDetector::find(const cv::Mat& rgb, const cv::Mat& lo
     neutral[c] -= along * stain[c];
     n2 += neutral[c] * neutral[c];
   }
-  if (n2 < 1e-6f) return {};  // a grey stain: nothing to tell dust from wood by
+  if (n2 < 1e-6f) return std::nullopt;
   for (float& v : neutral) v /= std::sqrt(n2);
+  return neutral;
+}
 
-  // Encoded values are linear light to the power gamma: dividing the log by
-  // gamma gives the optical density of the specimen.
+// The optical density of every half-resolution pixel along the stain and
+// the neutral directions. Encoded values are linear light to the power
+// gamma: dividing the log by gamma gives the optical density of the specimen.
+void split_densities(const cv::Mat& half, const cv::Mat& background, const std::array<float, 3>& stain,
+                     const std::array<float, 3>& neutral, double input_gamma, cv::Mat& stain_od, cv::Mat& neutral_od) {
   const float inv_gamma = static_cast<float>(1.0 / std::max(0.05, input_gamma));
   std::array<float, 256> nlog{};
   for (int v = 0; v < 256; ++v) nlog[static_cast<std::size_t>(v)] = -std::log(std::max(0.5f, static_cast<float>(v)));
-  cv::Mat& stain_od = k.stain_od;
-  cv::Mat& neutral_od = k.neutral_od;
   stain_od.create(half.size(), CV_32F);
   neutral_od.create(half.size(), CV_32F);
   for (int y = 0; y < half.rows; ++y) {
@@ -87,9 +88,11 @@ std::vector<Anomaly> AnomalyDetector::find(const cv::Mat& rgb, const cv::Mat& lo
       n[x] = od[0] * neutral[0] + od[1] * neutral[1] + od[2] * neutral[2];
     }
   }
+}
 
-  // The typical single wall: median stain density of what Otsu calls wall.
-  std::vector<float>& samples = k.samples;
+// The typical single wall: median stain density of what Otsu calls wall
+// (samples and walls: reused buffers). Empty without any.
+std::optional<double> typical_wall(const cv::Mat& stain_od, std::vector<float>& samples, std::vector<float>& walls) {
   samples.clear();
   samples.reserve(stain_od.total() / 4 + 1);
   for (int y = 0; y < stain_od.rows; y += 2) {
@@ -97,34 +100,44 @@ std::vector<Anomaly> AnomalyDetector::find(const cv::Mat& rgb, const cv::Mat& lo
     for (int x = 0; x < stain_od.cols; x += 2) samples.push_back(s[x]);
   }
   const float top = *std::max_element(samples.begin(), samples.end());
-  if (!(top > 0)) return {};
+  if (!(top > 0)) return std::nullopt;
   const double split = otsu_threshold(samples, 0.0, top, 256);
-  std::vector<float>& walls = k.walls;
   walls.clear();
   for (float v : samples)
     if (v > split) walls.push_back(v);
-  if (walls.empty()) return {};
+  if (walls.empty()) return std::nullopt;
   std::nth_element(walls.begin(), walls.begin() + static_cast<std::ptrdiff_t>(walls.size() / 2), walls.end());
-  const double wall = walls[walls.size() / 2];
+  return walls[walls.size() / 2];
+}
 
-  cv::Mat& opaque = k.opaque;
-  cv::Mat& dense = k.dense;
-  cv::Mat& near_opaque = k.near_opaque;
-  cv::compare(neutral_od, config_.opaque_od, opaque, cv::CMP_GT);
-  cv::compare(stain_od, config_.double_layer_ratio * wall, dense, cv::CMP_GT);
+}  // namespace
+
+std::vector<Anomaly> AnomalyDetector::find(const cv::Mat& rgb, const cv::Mat& log_background,
+                                           const std::array<float, 3>& stain, double input_gamma) const {
+  Scratch& k = scratch_;
+  cv::resize(rgb, k.half, cv::Size(rgb.cols / kShrink, rgb.rows / kShrink), 0, 0, cv::INTER_AREA);
+  cv::resize(log_background, k.background, k.half.size(), 0, 0, cv::INTER_LINEAR);
+  const std::optional<std::array<float, 3>> neutral = neutral_direction(stain);
+  if (!neutral) return {};
+  split_densities(k.half, k.background, stain, *neutral, input_gamma, k.stain_od, k.neutral_od);
+  const std::optional<double> wall = typical_wall(k.stain_od, k.samples, k.walls);
+  if (!wall) return {};
+
+  cv::compare(k.neutral_od, config_.opaque_od, k.opaque, cv::CMP_GT);
+  cv::compare(k.stain_od, config_.double_layer_ratio * *wall, k.dense, cv::CMP_GT);
   // Dust is dense along the stain vector too: a double layer is dense
   // wood, away from anything opaque.
-  cv::dilate(opaque, near_opaque, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
-  cv::subtract(dense, near_opaque, dense);  // saturating: dense and not near opaque
+  cv::dilate(k.opaque, k.near_opaque, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
+  cv::subtract(k.dense, k.near_opaque, k.dense);  // saturating: dense and not near opaque
 
   // Opaque things are kept as they are: a bubble's rim is only a few
   // pixels wide. Double layers are opened first (the noise of the darkest
   // walls leaves single pixels), and a fold shows as many pieces, one
   // wherever a wall of the flap lies over a wall of the section, along a
   // band: they are one finding.
-  std::vector<Anomaly> out = regions(opaque, AnomalyKind::kOpaque, config_.min_opaque_px);
-  cv::morphologyEx(dense, dense, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
-  const std::vector<Anomaly> pieces = regions(dense, AnomalyKind::kDoubleLayer, config_.min_double_layer_px);
+  std::vector<Anomaly> out = regions(k.opaque, AnomalyKind::kOpaque, config_.min_opaque_px);
+  cv::morphologyEx(k.dense, k.dense, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
+  const std::vector<Anomaly> pieces = regions(k.dense, AnomalyKind::kDoubleLayer, config_.min_double_layer_px);
   if (!pieces.empty()) {
     Anomaly fold = pieces.front();
     for (std::size_t i = 1; i < pieces.size(); ++i) {
@@ -156,6 +169,108 @@ std::string AnomalyDetector::describe(const std::vector<Anomaly>& found) {
          "," + std::to_string(a.box.y);
   }
   return s;
+}
+
+// -- Between two sections: the tear test (anomalies.h)
+
+namespace {
+
+constexpr int kTearScale = 4;
+constexpr int kMinLumenPx = 4 * kTearScale * kTearScale;
+
+// `a` (full-resolution pixels) on quarter-resolution pixels: block centres
+// sit at 4 x + 1.5 of the full image.
+cv::Matx23d to_quarter(const Affine2& a) {
+  constexpr double c = 0.5 * (kTearScale - 1);
+  const auto t = [&](int i) { return (a.m[i][2] + c * (a.m[i][0] + a.m[i][1]) - c) / kTearScale; };
+  return {a.m[0][0], a.m[0][1], t(0), a.m[1][0], a.m[1][1], t(1)};
+}
+
+}  // namespace
+
+cv::Mat quarter_wall(const cv::Mat& mask) {
+  cv::Mat q;
+  cv::resize(mask, q, cv::Size(mask.cols / kTearScale, mask.rows / kTearScale), 0, 0, cv::INTER_AREA);
+  return q;
+}
+
+LumenMerge largest_lumen_merge(const cv::Mat& cur_wall, const cv::Mat& prev_wall, const cv::Mat& inside) {
+  const cv::Size small = cur_wall.size();
+  const cv::Mat cur_lumen = (cur_wall == 0) & inside, prev_lumen = (prev_wall == 0) & inside;
+  cv::Mat cur_id, prev_id, prev_stats, centroids;
+  const int n_cur = cv::connectedComponents(cur_lumen, cur_id, 4, CV_32S);
+  const int n_prev = cv::connectedComponentsWithStats(prev_lumen, prev_id, prev_stats, centroids, 4, CV_32S);
+  // Where each previous lumen went: a majority vote per lumen, then a count.
+  std::vector<int> candidate(static_cast<std::size_t>(n_prev), 0), votes(static_cast<std::size_t>(n_prev), 0);
+  std::vector<int> lost(static_cast<std::size_t>(n_cur), 0);
+  for (int y = 0; y < small.height; ++y) {
+    const int* c = cur_id.ptr<int>(y);
+    const int* p = prev_id.ptr<int>(y);
+    const std::uint8_t* w = prev_wall.ptr<std::uint8_t>(y);
+    for (int x = 0; x < small.width; ++x) {
+      if (c[x] == 0) continue;
+      // Lost wall: blocks that were mostly wall (the previous section is
+      // resampled, so its lumen edges read in between).
+      if (w[x] > 127) ++lost[static_cast<std::size_t>(c[x])];
+      if (p[x] == 0) continue;
+      const auto j = static_cast<std::size_t>(p[x]);
+      if (votes[j] == 0) candidate[j] = c[x];
+      votes[j] += candidate[j] == c[x] ? 1 : -1;
+    }
+  }
+  std::vector<int> inside_candidate(static_cast<std::size_t>(n_prev), 0);
+  for (int y = 0; y < small.height; ++y) {
+    const int* c = cur_id.ptr<int>(y);
+    const int* p = prev_id.ptr<int>(y);
+    for (int x = 0; x < small.width; ++x)
+      if (p[x] != 0 && c[x] == candidate[static_cast<std::size_t>(p[x])]) ++inside_candidate[static_cast<std::size_t>(p[x])];
+  }
+  constexpr int kBlock = kTearScale * kTearScale;
+  std::vector<int> swallowed(static_cast<std::size_t>(n_cur), 0);
+  for (int j = 1; j < n_prev; ++j) {
+    const int area = prev_stats.at<int>(j, cv::CC_STAT_AREA);
+    // Whole lumens of a real cell: 2 x 2 blocks at least. A walnut fibre's
+    // lumen is only some 100-250 px, and a tear through the fibre matrix
+    // runs those together; a smaller speck could be a lumen cut in two by
+    // a noisy block, which the lost-wall floor below rules out anyway.
+    if (area * kBlock >= kMinLumenPx && candidate[static_cast<std::size_t>(j)] != 0 && 10 * inside_candidate[static_cast<std::size_t>(j)] >= 9 * area)
+      ++swallowed[static_cast<std::size_t>(candidate[static_cast<std::size_t>(j)])];
+  }
+  LumenMerge worst;
+  for (int c = 1; c < n_cur; ++c) {
+    const auto k = static_cast<std::size_t>(c);
+    const int lost_px = kBlock * lost[k];
+    if (swallowed[k] >= 2 && lost_px > worst.lost_wall_px) worst = {swallowed[k], lost_px};
+  }
+  return worst;
+}
+
+LumenMerge lumen_merge_as_captured(const cv::Mat& cur_wall, const cv::Mat& prev_wall, const Affine2& cur_to_ref,
+                                   const Affine2& prev_to_ref) {
+  const cv::Matx23d prev_to_cur = to_quarter(cur_to_ref.inverse() * prev_to_ref);
+  cv::Mat prev_here, inside;
+  cv::warpAffine(prev_wall, prev_here, prev_to_cur, cur_wall.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(255));
+  // Where the previous image reaches, with a block's margin for the resampling.
+  cv::warpAffine(cv::Mat(prev_wall.size(), CV_8U, cv::Scalar(255)), inside, prev_to_cur, cur_wall.size(), cv::INTER_LINEAR,
+                 cv::BORDER_CONSTANT, cv::Scalar(0));
+  inside = inside == 255;
+  return largest_lumen_merge(cur_wall, prev_here, inside);
+}
+
+int largest_disagreement_px(const cv::Mat& mask, const cv::Mat& previous_mask, const cv::Mat& common) {
+  // At 1/4 resolution: a 9 px opening there removes the thin slivers that
+  // every wall edge contributes, and costs 1/16 of full size.
+  cv::Mat differ, small;
+  cv::bitwise_xor(mask, previous_mask, differ);
+  cv::bitwise_and(differ, common, differ);
+  cv::resize(differ, small, cv::Size(differ.cols / 4, differ.rows / 4), 0, 0, cv::INTER_AREA);
+  small = small > 127;
+  cv::morphologyEx(small, small, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(3, 3)));
+  cv::Mat cc, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(small, cc, stats, centroids, 8, CV_32S);
+  int largest = 0;
+  for (int c = 1; c < n; ++c) largest = std::max(largest, 16 * stats.at<int>(c, cv::CC_STAT_AREA));
+  return largest;
 }
 
 }  // namespace wood3d::pipeline

@@ -78,24 +78,15 @@ void ColourNormaliser::flat_field(const cv::Mat& rgb, cv::Mat* log_background) c
   cv::log(*log_background, *log_background);
 }
 
-DensityImage ColourNormaliser::apply(const cv::Mat& rgb) {
-  DensityImage out;
-  if (mode_ == ColourMode::kGrey) {
-    // The paper's conversion: plain grey, inverted so that walls read high.
-    cv::Mat grey;
-    cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
-    grey.convertTo(out.density, CV_32F, -1.0 / 255.0, 1.0);
-    out.wall_level = 1.0;
-    return out;
-  }
+namespace {
 
-  cv::Mat log_i0;
-  flat_field(rgb, &log_i0);
+using Od = std::array<float, 3>;
+
+// Optical densities on a sparse grid: enough to find the stain direction
+// and the wall level, at 1/16 of the cost.
+std::vector<Od> sample_od(const cv::Mat& rgb, const cv::Mat& log_i0) {
   const auto& nlog = neg_log_table();
-
-  // Optical densities on a sparse grid: enough to find the stain direction
-  // and the wall level, at 1/16 of the cost.
-  std::vector<std::array<float, 3>> od;
+  std::vector<Od> od;
   od.reserve(static_cast<std::size_t>(rgb.rows / kSampleStep + 1) * static_cast<std::size_t>(rgb.cols / kSampleStep + 1));
   for (int y = 0; y < rgb.rows; y += kSampleStep) {
     const auto* p = rgb.ptr<cv::Vec3b>(y);
@@ -105,12 +96,13 @@ DensityImage ColourNormaliser::apply(const cv::Mat& rgb) {
       od.push_back({l0[0] + nlog[p[x][0]], l0[1] + nlog[p[x][1]], l0[2] + nlog[p[x][2]]});
     }
   }
+  return od;
+}
 
-  out.saturated_share = white_point_share(rgb);
-
-  // The stain direction: the mean OD of the most absorbing quarter of the
-  // samples (walls), normalised; tracked across sections so that one bad
-  // section cannot swing it.
+// The stain direction: the mean OD of the most absorbing quarter of the
+// samples (walls), normalised; tracked across sections so that one bad
+// section cannot swing it.
+void track_stain(const std::vector<Od>& od, std::array<float, 3>& stain, bool& have_stain) {
   std::vector<float> total(od.size());
   for (std::size_t i = 0; i < od.size(); ++i) total[i] = od[i][0] + od[i][1] + od[i][2];
   std::vector<float> sorted = total;
@@ -123,46 +115,53 @@ DensityImage ColourNormaliser::apply(const cv::Mat& rgb) {
       for (int c = 0; c < 3; ++c) sum[c] += std::max(0.0f, od[i][static_cast<std::size_t>(c)]);
   const double norm = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
   if (norm > 0) {
-    const double alpha = have_stain_ ? 0.2 : 1.0;
+    const double alpha = have_stain ? 0.2 : 1.0;
     double s[3];
     double n2 = 0;
     for (int c = 0; c < 3; ++c) {
-      s[c] = (1 - alpha) * stain_[static_cast<std::size_t>(c)] + alpha * sum[c] / norm;
+      s[c] = (1 - alpha) * stain[static_cast<std::size_t>(c)] + alpha * sum[c] / norm;
       n2 += s[c] * s[c];
     }
-    for (int c = 0; c < 3; ++c) stain_[static_cast<std::size_t>(c)] = static_cast<float>(s[c] / std::sqrt(n2));
-    have_stain_ = true;
+    for (int c = 0; c < 3; ++c) stain[static_cast<std::size_t>(c)] = static_cast<float>(s[c] / std::sqrt(n2));
+    have_stain = true;
   }
+}
 
-  // The wall signal, linear in how much of the pixel is wall: per channel
-  // the linear transmission (I / I0)^(1/gamma) (walls and lumens mix
-  // linearly in light, not in encoded values or in their logarithms),
-  // weighted by the stain vector, then 1 - that, so lumens read 0. The
-  // flat field I0 is smooth, so its 1/4-resolution value serves the 4x4
-  // block: exponent applied there once per channel.
-  const double inv_gamma = 1.0 / std::max(0.05, gamma_);
-  const float weight_sum = stain_[0] + stain_[1] + stain_[2];
+// The wall signal, linear in how much of the pixel is wall: per channel
+// the linear transmission (I / I0)^(1/gamma) (walls and lumens mix
+// linearly in light, not in encoded values or in their logarithms),
+// weighted by the stain vector, then 1 - that, so lumens read 0. The
+// flat field I0 is smooth, so its 1/4-resolution value serves the 4x4
+// block: exponent applied there once per channel.
+struct WallSignal {
   std::array<std::array<float, 256>, 3> linear{};
-  for (int c = 0; c < 3; ++c)
-    for (int v = 0; v < 256; ++v)
-      linear[static_cast<std::size_t>(c)][static_cast<std::size_t>(v)] =
-          stain_[static_cast<std::size_t>(c)] / weight_sum * static_cast<float>(std::pow(v / 255.0, inv_gamma));
-  // I0^(-1/gamma) per channel, in 255ths (OpenCV's vectorised exp: a quarter
-  // of a million of them).
-  cv::Mat gain;
-  log_i0.convertTo(gain, CV_32FC3, -inv_gamma, std::log(255.0) * inv_gamma);
-  cv::exp(gain, gain);
-  auto signal_at = [&](const cv::Vec3b& p, const cv::Vec3f& g) {
-    return 1.0f - (linear[0][p[0]] * g[0] + linear[1][p[1]] * g[1] + linear[2][p[2]] * g[2]);
-  };
+  cv::Mat gain;  // I0^(-1/gamma) per channel, in 255ths, at 1/kShrink resolution
 
-  // The wall level: the median signal of the samples Otsu calls wall.
+  WallSignal(const cv::Mat& log_i0, const std::array<float, 3>& stain, double gamma) {
+    const double inv_gamma = 1.0 / std::max(0.05, gamma);
+    const float weight_sum = stain[0] + stain[1] + stain[2];
+    for (int c = 0; c < 3; ++c)
+      for (int v = 0; v < 256; ++v)
+        linear[static_cast<std::size_t>(c)][static_cast<std::size_t>(v)] =
+            stain[static_cast<std::size_t>(c)] / weight_sum * static_cast<float>(std::pow(v / 255.0, inv_gamma));
+    // OpenCV's vectorised exp: a quarter of a million of them.
+    log_i0.convertTo(gain, CV_32FC3, -inv_gamma, std::log(255.0) * inv_gamma);
+    cv::exp(gain, gain);
+  }
+  float at(const cv::Vec3b& p, const cv::Vec3f& g) const {
+    return 1.0f - (linear[0][p[0]] * g[0] + linear[1][p[1]] * g[1] + linear[2][p[2]] * g[2]);
+  }
+};
+
+// The wall level: the median signal of the samples Otsu calls wall.
+double wall_level(const cv::Mat& rgb, const WallSignal& signal, std::size_t expected_samples) {
+  const cv::Mat& gain = signal.gain;
   std::vector<float> samples;
-  samples.reserve(od.size());
+  samples.reserve(expected_samples);
   for (int y = 0; y < rgb.rows; y += kSampleStep) {
     const auto* p = rgb.ptr<cv::Vec3b>(y);
     const auto* g = gain.ptr<cv::Vec3f>(std::min(y / kShrink, gain.rows - 1));
-    for (int x = 0; x < rgb.cols; x += kSampleStep) samples.push_back(signal_at(p[x], g[std::min(x / kShrink, gain.cols - 1)]));
+    for (int x = 0; x < rgb.cols; x += kSampleStep) samples.push_back(signal.at(p[x], g[std::min(x / kShrink, gain.cols - 1)]));
   }
   const double split = otsu_threshold(samples, 0.0, 1.0, 256);
   std::vector<float> walls;
@@ -174,23 +173,50 @@ DensityImage ColourNormaliser::apply(const cv::Mat& rgb) {
     std::nth_element(walls.begin(), walls.begin() + static_cast<std::ptrdiff_t>(walls.size() / 2), walls.end());
     level = std::max(1e-3f, walls[walls.size() / 2]);
   }
-  out.wall_level = level;
-  out.wall_od = 0;
-  out.log_background = log_i0;  // the signal is already linear: threshold it as it is
+  return level;
+}
 
+// The signal of every pixel over the wall level: a typical wall reads 1.
+void fill_density(const cv::Mat& rgb, const WallSignal& signal, double level, cv::Mat& density) {
+  const cv::Mat& gain = signal.gain;
   const float inv = static_cast<float>(1.0 / level);
-  out.density.create(rgb.size(), CV_32F);
+  density.create(rgb.size(), CV_32F);
   for (int y = 0; y < rgb.rows; ++y) {
     const auto* p = rgb.ptr<cv::Vec3b>(y);
     const auto* g = gain.ptr<cv::Vec3f>(std::min(y / kShrink, gain.rows - 1));
-    auto* d = out.density.ptr<float>(y);
+    auto* d = density.ptr<float>(y);
     // A gain serves kShrink pixels: fetched once per block, not per pixel.
     for (int x0 = 0; x0 < rgb.cols; x0 += kShrink) {
       const cv::Vec3f gb = g[std::min(x0 / kShrink, gain.cols - 1)];
       const int x1 = std::min(x0 + kShrink, rgb.cols);
-      for (int x = x0; x < x1; ++x) d[x] = std::max(0.0f, signal_at(p[x], gb)) * inv;
+      for (int x = x0; x < x1; ++x) d[x] = std::max(0.0f, signal.at(p[x], gb)) * inv;
     }
   }
+}
+
+}  // namespace
+
+DensityImage ColourNormaliser::apply(const cv::Mat& rgb) {
+  DensityImage out;
+  if (mode_ == ColourMode::kGrey) {
+    // The paper's conversion: plain grey, inverted so that walls read high.
+    cv::Mat grey;
+    cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+    grey.convertTo(out.density, CV_32F, -1.0 / 255.0, 1.0);
+    out.wall_level = 1.0;
+    return out;
+  }
+  cv::Mat log_i0;
+  flat_field(rgb, &log_i0);
+  const std::vector<Od> od = sample_od(rgb, log_i0);
+  out.saturated_share = white_point_share(rgb);
+  track_stain(od, stain_, have_stain_);
+  const WallSignal signal(log_i0, stain_, gamma_);
+  const double level = wall_level(rgb, signal, od.size());
+  out.wall_level = level;
+  out.wall_od = 0;
+  out.log_background = log_i0;  // the signal is already linear: threshold it as it is
+  fill_density(rgb, signal, level, out.density);
   return out;
 }
 

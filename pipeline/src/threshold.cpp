@@ -2,8 +2,12 @@
 #include "wood3d/pipeline/threshold.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
 #include <numeric>
+#include <utility>
 
 #include <opencv2/imgproc.hpp>
 
@@ -184,6 +188,69 @@ void clean_mask(cv::Mat& mask, int radius) {
   const cv::Mat disc = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
   cv::morphologyEx(mask, mask, cv::MORPH_OPEN, disc);
   cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, disc);
+}
+
+namespace {
+
+// Pixel counts of a region by density (in 1/100), and how many of
+// them another mask calls wall.
+struct ShareHistogram {
+  std::array<std::int64_t, 256> counts{};
+  std::int64_t n = 0, walls = 0;
+
+  // The cut c at which `density > c` covers as many pixels as `walls`.
+  int matching_cut() const {
+    std::int64_t above = n - counts[0];  // pixels with density > c, falling as c rises
+    int best = 0;
+    std::int64_t best_gap = std::llabs(above - walls);
+    for (int c = 1; c < 255; ++c) {
+      above -= counts[static_cast<std::size_t>(c)];
+      const std::int64_t gap = std::llabs(above - walls);
+      if (gap < best_gap) best = c, best_gap = gap;
+    }
+    return best;
+  }
+};
+
+}  // namespace
+
+// The wall share moves only slowly with the cut (edge pixels are a
+// minority), so the match wants many pixels; but a tear or a fold must not
+// move it: hence the tiles (threshold.h).
+std::optional<int> cut_for_wall_share(const cv::Mat& density8, const cv::Mat& where, const cv::Mat& wall) {
+  constexpr int kTiles = 4;
+  std::vector<ShareHistogram> tiles;
+  for (int ty = 0; ty < kTiles; ++ty)
+    for (int tx = 0; tx < kTiles; ++tx) {
+      const int x0 = density8.cols * tx / kTiles, x1 = density8.cols * (tx + 1) / kTiles;
+      const int y0 = density8.rows * ty / kTiles, y1 = density8.rows * (ty + 1) / kTiles;
+      ShareHistogram h;
+      for (int y = y0; y < y1; y += 2) {  // every other row: plenty of pixels, half the time
+        const std::uint8_t* d = density8.ptr<std::uint8_t>(y);
+        const std::uint8_t* m = where.ptr<std::uint8_t>(y);
+        const std::uint8_t* v = wall.ptr<std::uint8_t>(y);
+        for (int x = x0; x < x1; ++x)
+          if (m[x] != 0) {
+            ++h.counts[d[x]];
+            ++h.n;
+            h.walls += v[x] != 0;
+          }
+      }
+      if (8 * h.n >= static_cast<std::int64_t>(x1 - x0) * (y1 - y0)) tiles.push_back(h);  // mostly inside the overlap
+    }
+  if (tiles.size() < 4) return std::nullopt;
+  std::vector<std::pair<int, std::size_t>> by_cut;
+  for (std::size_t i = 0; i < tiles.size(); ++i) by_cut.emplace_back(tiles[i].matching_cut(), i);
+  std::sort(by_cut.begin(), by_cut.end());
+  const std::size_t drop = by_cut.size() / 4;
+  ShareHistogram kept;
+  for (std::size_t j = drop; j + drop < by_cut.size(); ++j) {
+    const ShareHistogram& h = tiles[by_cut[j].second];
+    for (std::size_t c = 0; c < h.counts.size(); ++c) kept.counts[c] += h.counts[c];
+    kept.n += h.n;
+    kept.walls += h.walls;
+  }
+  return kept.matching_cut();
 }
 
 }  // namespace wood3d::pipeline

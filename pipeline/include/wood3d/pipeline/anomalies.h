@@ -21,6 +21,8 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "wood3d/base/affine2.h"
+
 namespace wood3d::pipeline {
 
 enum class AnomalyKind { kOpaque, kDoubleLayer };
@@ -86,5 +88,43 @@ class AnomalyDetector {
   };
   mutable Scratch scratch_;
 };
+
+// -- Between two sections: a tear, a fold or a bubble (SectionPipeline's
+// comparison of a section with the last good one).
+
+// A tear takes the tissue out of a patch: there the lumens of the previous
+// section run together into one void. Lumens never merge between sound
+// sections (the walls between cells persist), so a lumen of this section
+// that swallows two or more whole lumens of the previous one, with enough of
+// the previous wall gone between them, is a tear.
+struct LumenMerge {
+  int lumens = 0;        // whole lumens of the previous section in one lumen of this one
+  int lost_wall_px = 0;  // full-resolution pixels of the previous section's wall gone inside it
+};
+
+// The tear test works at quarter resolution: a block reads 0 only where all
+// of its 4 x 4 pixels are lumen (an area mean of a 255 = wall mask), so
+// walls thicken and lumens never join by the scaling.
+cv::Mat quarter_wall(const cv::Mat& mask);
+
+// The merge of most lost wall. cur_wall and prev_wall are quarter_wall()
+// images of one frame, `inside` a mask of it: only that is compared, the
+// rest counted as wall, so that a tear cut by an edge stays one region.
+LumenMerge largest_lumen_merge(const cv::Mat& cur_wall, const cv::Mat& prev_wall, const cv::Mat& inside);
+
+// The tear test on the sections as captured, not in the reference frame:
+// the previous section's quarter wall image (its map into the reference
+// frame prev_to_ref) is mapped into this section's image, and all that both
+// images show is compared. A tear at the image edge often lies mostly
+// outside the reference frame (the first section's field of view), where
+// the registered masks do not reach.
+LumenMerge lumen_merge_as_captured(const cv::Mat& cur_wall, const cv::Mat& prev_wall, const Affine2& cur_to_ref,
+                                   const Affine2& prev_to_ref);
+
+// The largest region (full-resolution pixels, counted at 1/4 resolution
+// after an opening) where two registered masks (255 = wall) disagree within
+// `common`: a tapering tracheid closing its lumen changes ~4000 px; tears,
+// folds and bubbles are larger.
+int largest_disagreement_px(const cv::Mat& mask, const cv::Mat& previous_mask, const cv::Mat& common);
 
 }  // namespace wood3d::pipeline

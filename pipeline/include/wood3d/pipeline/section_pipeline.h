@@ -13,6 +13,7 @@
 //
 // Thread-safety: one thread pushes; nothing is shared.
 
+#include <chrono>
 #include <memory>
 #include <optional>
 #include <string>
@@ -169,9 +170,13 @@ class SectionPipeline {
   const PipelineConfig& config() const { return config_; }
 
  private:
-  // The stages of push(), in the order of the diagram above.
+  // The stages of push(), in the order of the diagram above; each stage's
+  // members are in its own file (pipeline/src/stages/).
   Status start_stack(const cv::Mat& rgb, const std::string& name);
   Status process(const cv::Mat& rgb, SectionResult& out);
+  // register.cpp
+  cv::Mat align(const cv::Mat& density, const cv::Mat& prefiltered, SectionResult& out,
+                std::chrono::steady_clock::time_point& t);
   void register_affine(const RegistrationTemplate& self, SectionResult& out);
   void register_section(const cv::Mat& reg, const cv::Mat& reg8, SectionResult& out);
   void register_elastic(const cv::Mat& reg8, SectionResult& out);
@@ -184,9 +189,16 @@ class SectionPipeline {
   };
   ElasticFit fit_field(const cv::Mat& reg8, const Affine2& to_reference);
   void judge(SectionResult& out);
+  // segment.cpp
+  cv::Mat segment(const cv::Mat& density, SectionResult& out);
   double matched_cut(const cv::Mat& warped8, const cv::Mat& coverage, bool saturated, SectionResult& out);
+  // continuity.cpp
   void compare_with_previous(const cv::Mat& coverage, const cv::Mat& raw_mask, const cv::Mat& own_wall,
                              SectionResult& out);
+  // append.cpp
+  Status append(const SectionResult& out);
+  void keep_as_template(const cv::Mat& coverage, const cv::Mat& own_wall, const cv::Mat& reg8, const cv::Mat& raw_mask,
+                        const SectionResult& out);
 
   struct State;
   const SectionResult* given_ = nullptr;  // replay(): the map and verdict to use

@@ -70,4 +70,13 @@ class Thresholder {
 // Morphological clean-up: opening then closing with a disc of `radius` px.
 void clean_mask(cv::Mat& mask, int radius);
 
+// Matching a clipped section's threshold to its neighbour's walls. With its
+// lumens at the white point, a section's own threshold is off (colour.h):
+// the cut c (density in 1/100) at which `density8 > c` covers, inside
+// `where`, the share of pixels that `wall` (255 = wall) covers there. A cut
+// per tile of a 4 x 4 grid, the quarter highest and lowest left out (a tear
+// or a fold must not move the match), the match made on the rest together.
+// Empty when fewer than 4 tiles lie mostly inside `where`.
+std::optional<int> cut_for_wall_share(const cv::Mat& density8, const cv::Mat& where, const cv::Mat& wall);
+
 }  // namespace wood3d::pipeline

@@ -1,0 +1,74 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// The PNG encoder (base/png.h) against an independent decoder (libpng, through
+// OpenCV), and its checksum against the standard check value.
+
+#include "wood3d/base/png.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <string>
+
+#include <opencv2/imgcodecs.hpp>
+
+namespace wood3d {
+namespace {
+
+ImageU8 noisy_image(int w, int h, int c, unsigned seed) {
+  ImageU8 img;
+  img.reset(w, h, c, 0);
+  std::mt19937 rng(seed);
+  // A smooth ramp plus noise: like a section, neither constant nor random.
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w * c; ++x)
+      img.row(y)[x] = static_cast<std::uint8_t>((x / c + 2 * y) % 200 + static_cast<int>(rng() % 40));
+  return img;
+}
+
+cv::Mat decode(const std::vector<std::uint8_t>& bytes) {
+  return cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<std::uint8_t*>(bytes.data())),
+                      cv::IMREAD_UNCHANGED);
+}
+
+TEST(PngEncoder, LibpngDecodesExactlyWhatWasEncodedInBothModes) {
+  for (const PngCompression mode : {PngCompression::kFast, PngCompression::kStored}) {
+    for (const int channels : {1, 3}) {
+      const ImageU8 img = noisy_image(317, 211, channels, 3);
+      Result<std::vector<std::uint8_t>> png = encode_png_fast(img, mode);
+      ASSERT_TRUE(png.is_ok()) << png.status().to_string();
+      const cv::Mat m = decode(*png);
+      ASSERT_EQ(m.cols, 317);
+      ASSERT_EQ(m.rows, 211);
+      ASSERT_EQ(m.channels(), channels);
+      int differing = 0;
+      for (int y = 0; y < m.rows; ++y)
+        for (int x = 0; x < m.cols; ++x)
+          for (int ch = 0; ch < channels; ++ch) {
+            // OpenCV decodes colour as B G R; we store R G B.
+            const int cv_ch = channels == 3 ? 2 - ch : 0;
+            const std::uint8_t v = channels == 3 ? m.at<cv::Vec3b>(y, x)[cv_ch] : m.at<std::uint8_t>(y, x);
+            differing += v != img.row(y)[x * channels + ch];
+          }
+      EXPECT_EQ(differing, 0);
+      if (mode == PngCompression::kFast) {
+        EXPECT_LT(png->size(), img.pixels.size()) << "Huffman coding saves something";
+      }
+    }
+  }
+}
+
+TEST(PngEncoder, RefusesAnEmptyImageNamingIt) {
+  ImageU8 empty;
+  Result<std::vector<std::uint8_t>> png = encode_png_fast(empty, PngCompression::kFast);
+  ASSERT_FALSE(png.is_ok());
+  EXPECT_NE(png.status().message().find("0x0"), std::string::npos);
+}
+
+TEST(Crc32, GivesTheStandardCheckValue) {
+  const std::string text = "123456789";  // the CRC-32 catalogue's check input
+  EXPECT_EQ(crc32_of(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()), 0xCBF43926u);
+  EXPECT_EQ(crc32_of(nullptr, 0), 0u);
+}
+
+}  // namespace
+}  // namespace wood3d

@@ -21,15 +21,8 @@ constexpr std::int64_t kMaxId = 999'999'999;  // what fits in i9
 int ansys_type_number(ElementType t) { return t == ElementType::kTet10 ? 2 : 1; }
 int ansys_element(ElementType t) { return t == ElementType::kTet10 ? 187 : 185; }
 
-}  // namespace
-
-Status write_cdb(const Mesh& mesh, const std::filesystem::path& path, const ExportOptions&) {
-  const auto node_count = static_cast<std::int64_t>(mesh.nodes.size());
-  const auto element_count = static_cast<std::int64_t>(mesh.element_count());
-  if (node_count > kMaxId || element_count > kMaxId) {
-    return invalid_argument(path.string() + ": more than 999999999 nodes or elements do not fit the cdb i9 fields");
-  }
-  TextBuffer b(static_cast<std::size_t>(node_count) * 100 + static_cast<std::size_t>(element_count) * 200 + 4096);
+// The comment lines and /PREP7.
+void put_header(TextBuffer& b, const Mesh& mesh) {
   b.put("! wood3d mesh, ANSYS blocked format (NBLOCK/EBLOCK)\n");
   b.put("! units: length mm, stress MPa, force N\n");
   for (const auto& [key, value] : mesh.provenance.fields) {
@@ -40,31 +33,29 @@ Status write_cdb(const Mesh& mesh, const std::filesystem::path& path, const Expo
     b.put('\n');
   }
   b.put("/PREP7\n");
-  if (mesh.orientation.enabled) {
-    // Element coordinate system 11: x = R, y = T, z = L. LOCAL takes the
-    // rotations about z, then the new x, then the new y (THXY, THYZ, THZX);
-    // for the matrix with columns R, T, L = Rz(a) Rx(b) Ry(c) they are
-    // a = atan2(-T_x, T_y), b = asin(T_z), c = atan2(-R_z, L_z).
-    const Point3& r = mesh.orientation.radial;
-    const Point3& t = mesh.orientation.tangential;
-    const Point3 l{r[1] * t[2] - r[2] * t[1], r[2] * t[0] - r[0] * t[2], r[0] * t[1] - r[1] * t[0]};
-    auto degrees = [](double radians) { return radians * (180.0 / 3.14159265358979323846) + 0.0; };  // no "-0"
-    b.put("! material orientation for orthotropic wood: element system 11, x = R, y = T, z = L (along the stack)\n");
-    b.put("LOCAL,11,0,0,0,0,");
-    b.put_double(degrees(std::atan2(-t[0], t[1])));
-    b.put(',');
-    b.put_double(degrees(std::asin(std::clamp(t[2], -1.0, 1.0))));
-    b.put(',');
-    b.put_double(degrees(std::atan2(-r[2], l[2])));
-    b.put("\nCSYS,0\n");
-  }
-  const ElementType type = mesh.type;
-  b.put("ET,");
-  b.put_int(ansys_type_number(type));
-  b.put(',');
-  b.put_int(ansys_element(type));
-  b.put('\n');
+}
 
+// Element coordinate system 11: x = R, y = T, z = L. LOCAL takes the
+// rotations about z, then the new x, then the new y (THXY, THYZ, THZX);
+// for the matrix with columns R, T, L = Rz(a) Rx(b) Ry(c) they are
+// a = atan2(-T_x, T_y), b = asin(T_z), c = atan2(-R_z, L_z).
+void put_orientation(TextBuffer& b, const Mesh& mesh) {
+  const Point3& r = mesh.orientation.radial;
+  const Point3& t = mesh.orientation.tangential;
+  const Point3 l{r[1] * t[2] - r[2] * t[1], r[2] * t[0] - r[0] * t[2], r[0] * t[1] - r[1] * t[0]};
+  auto degrees = [](double radians) { return radians * (180.0 / 3.14159265358979323846) + 0.0; };  // no "-0"
+  b.put("! material orientation for orthotropic wood: element system 11, x = R, y = T, z = L (along the stack)\n");
+  b.put("LOCAL,11,0,0,0,0,");
+  b.put_double(degrees(std::atan2(-t[0], t[1])));
+  b.put(',');
+  b.put_double(degrees(std::asin(std::clamp(t[2], -1.0, 1.0))));
+  b.put(',');
+  b.put_double(degrees(std::atan2(-r[2], l[2])));
+  b.put("\nCSYS,0\n");
+}
+
+void put_nblock(TextBuffer& b, const Mesh& mesh) {
+  const auto node_count = static_cast<std::int64_t>(mesh.nodes.size());
   b.put("NBLOCK,6,SOLID,");
   b.put_int_width(node_count, 9);
   b.put(',');
@@ -81,10 +72,14 @@ Status write_cdb(const Mesh& mesh, const std::filesystem::path& path, const Expo
     b.put('\n');
   }
   b.put("N,R5.3,LOC,       -1,\n");
+}
 
-  // Solid format: material, type, real, section, esys, birth/death, solid
-  // model ref, shape, node count, (unused), element id, then at most 8
-  // nodes on the first line and the rest on a second.
+// Solid format: material, type, real, section, esys, birth/death, solid
+// model ref, shape, node count, (unused), element id, then at most 8
+// nodes on the first line and the rest on a second.
+void put_eblock(TextBuffer& b, const Mesh& mesh) {
+  const auto element_count = static_cast<std::int64_t>(mesh.element_count());
+  const ElementType type = mesh.type;
   b.put("EBLOCK,19,SOLID,");
   b.put_int_width(element_count, 9);
   b.put(',');
@@ -114,10 +109,12 @@ Status write_cdb(const Mesh& mesh, const std::filesystem::path& path, const Expo
     b.put('\n');
   }
   b.put("       -1\n");
+}
 
-  // Ties: u_dep - sum w_i u_i = 0 for UX, UY and UZ; ANSYS eliminates the
-  // first degree of freedom of an equation, the dependent one. A CE
-  // command takes three terms; "HIGH" continues the last equation.
+// Ties: u_dep - sum w_i u_i = 0 for UX, UY and UZ; ANSYS eliminates the
+// first degree of freedom of an equation, the dependent one. A CE
+// command takes three terms; "HIGH" continues the last equation.
+void put_ties(TextBuffer& b, const Mesh& mesh) {
   for (const NodeTie& tie : mesh.ties) {
     for (const char* dof : {"UX", "UY", "UZ"}) {
       b.put("CE,NEXT,0,");
@@ -143,6 +140,28 @@ Status write_cdb(const Mesh& mesh, const std::filesystem::path& path, const Expo
       b.put('\n');
     }
   }
+}
+
+}  // namespace
+
+Status write_cdb(const Mesh& mesh, const std::filesystem::path& path, const ExportOptions&) {
+  const auto node_count = static_cast<std::int64_t>(mesh.nodes.size());
+  const auto element_count = static_cast<std::int64_t>(mesh.element_count());
+  if (node_count > kMaxId || element_count > kMaxId) {
+    return invalid_argument(path.string() + ": more than 999999999 nodes or elements do not fit the cdb i9 fields");
+  }
+  TextBuffer b(static_cast<std::size_t>(node_count) * 100 + static_cast<std::size_t>(element_count) * 200 + 4096);
+  put_header(b, mesh);
+  if (mesh.orientation.enabled) put_orientation(b, mesh);
+  const ElementType type = mesh.type;
+  b.put("ET,");
+  b.put_int(ansys_type_number(type));
+  b.put(',');
+  b.put_int(ansys_element(type));
+  b.put('\n');
+  put_nblock(b, mesh);
+  put_eblock(b, mesh);
+  put_ties(b, mesh);
   b.put("FINISH\n");
   return write_file_atomically(path, b.bytes());
 }

@@ -28,18 +28,8 @@ int gmsh_type(ElementType t) {
 // and linear tetrahedra share our order.
 constexpr std::array<std::size_t, 10> kTet10ToGmsh = {0, 1, 2, 3, 4, 5, 6, 7, 9, 8};
 
-}  // namespace
-
-Status write_msh(const Mesh& mesh, const std::filesystem::path& path, const ExportOptions&) {
-  const auto node_count = static_cast<std::int64_t>(mesh.nodes.size());
-  const std::size_t element_count = mesh.element_count();
-  TextBuffer b(static_cast<std::size_t>(node_count) * 80 + element_count * 120 + 4096);
-
-  std::vector<Material> present;
-  for (Material m : {Material::kWall, Material::kLumen}) {
-    if (std::find(mesh.materials.begin(), mesh.materials.end(), m) != mesh.materials.end()) present.push_back(m);
-  }
-
+// The format, and provenance and units as comments.
+void put_head(TextBuffer& b, const Mesh& mesh) {
   b.put("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n");
   // Comments are sections Gmsh skips; provenance and units live there.
   b.put("$Comments\nwood3d mesh; units: length mm\n");
@@ -50,7 +40,9 @@ Status write_msh(const Mesh& mesh, const std::filesystem::path& path, const Expo
     b.put('\n');
   }
   b.put("$EndComments\n");
+}
 
+void put_physical_names(TextBuffer& b, const std::vector<Material>& present) {
   b.put("$PhysicalNames\n");
   b.put_int(static_cast<std::int64_t>(present.size()));
   b.put('\n');
@@ -62,9 +54,11 @@ Status write_msh(const Mesh& mesh, const std::filesystem::path& path, const Expo
     b.put("\"\n");
   }
   b.put("$EndPhysicalNames\n");
+}
 
-  // Bounding box of all nodes for every entity: a reader needs a box, not
-  // a tight one.
+// Bounding box of all nodes for every entity: a reader needs a box, not
+// a tight one.
+void put_entities(TextBuffer& b, const Mesh& mesh, const std::vector<Material>& present) {
   Point3 lo{0, 0, 0}, hi{0, 0, 0};
   if (!mesh.nodes.empty()) {
     lo = hi = mesh.nodes.front();
@@ -89,7 +83,10 @@ Status write_msh(const Mesh& mesh, const std::filesystem::path& path, const Expo
     b.put(" 0\n");
   }
   b.put("$EndEntities\n");
+}
 
+void put_nodes(TextBuffer& b, const Mesh& mesh, const std::vector<Material>& present) {
+  const auto node_count = static_cast<std::int64_t>(mesh.nodes.size());
   const int volume = present.empty() ? 1 : static_cast<int>(present.front());
   b.put("$Nodes\n");
   b.put(node_count > 0 ? "1 " : "0 ");
@@ -113,7 +110,11 @@ Status write_msh(const Mesh& mesh, const std::filesystem::path& path, const Expo
     }
   }
   b.put("$EndNodes\n");
+}
 
+// One block per material, in `present`'s order.
+void put_elements(TextBuffer& b, const Mesh& mesh, const std::vector<Material>& present) {
+  const std::size_t element_count = mesh.element_count();
   b.put("$Elements\n");
   b.put_int(static_cast<std::int64_t>(present.size()));
   b.put(' ');
@@ -143,6 +144,23 @@ Status write_msh(const Mesh& mesh, const std::filesystem::path& path, const Expo
     }
   }
   b.put("$EndElements\n");
+}
+
+}  // namespace
+
+Status write_msh(const Mesh& mesh, const std::filesystem::path& path, const ExportOptions&) {
+  const auto node_count = static_cast<std::int64_t>(mesh.nodes.size());
+  const std::size_t element_count = mesh.element_count();
+  TextBuffer b(static_cast<std::size_t>(node_count) * 80 + element_count * 120 + 4096);
+  std::vector<Material> present;
+  for (Material m : {Material::kWall, Material::kLumen}) {
+    if (std::find(mesh.materials.begin(), mesh.materials.end(), m) != mesh.materials.end()) present.push_back(m);
+  }
+  put_head(b, mesh);
+  put_physical_names(b, present);
+  put_entities(b, mesh, present);
+  put_nodes(b, mesh, present);
+  put_elements(b, mesh, present);
   return write_file_atomically(path, b.bytes());
 }
 

@@ -153,6 +153,166 @@ class LevelMap {
 
 }  // namespace
 
+namespace {
+
+// The grid's origin decides which 2-voxel cubes are whole: of the eight
+// shifts by one voxel, take the one with the fewest leaves before balancing
+// (balancing changes few of them; on spruce binned 2 a shift saved 10 %
+// on one ROI and nothing on another).
+Offset best_offset(const LabelGrid& grid, const OctreeOptions& options) {
+  Offset offset;
+  if (options.search_offset && options.max_level > 0) {
+    std::uint64_t best = UINT64_MAX;
+    for (int c = 0; c < 8; ++c) {
+      const Offset o{c & 1, (c >> 1) & 1, (c >> 2) & 1};
+      const std::uint64_t n = LevelMap(grid, options.max_level, options.surface_level, o).leaf_count();
+      if (n < best) { best = n; offset = o; }
+    }
+  }
+  return offset;
+}
+
+using Tie = std::vector<std::pair<NodeId, double>>;
+
+// The mesh's nodes by grid corner: created on first use, numbered in that order.
+class CornerNodes {
+ public:
+  CornerNodes(const LabelGrid& grid, Mesh& m)
+      : grid_(grid), m_(m), px_(static_cast<std::int64_t>(grid.nx) + 1), py_(static_cast<std::int64_t>(grid.ny) + 1) {}
+  NodeId node(int x, int y, int z) {
+    auto [it, fresh] = node_at_.emplace(key(x, y, z), 0);
+    if (fresh) {
+      m_.nodes.push_back({x * grid_.voxel.x_um / 1000.0, y * grid_.voxel.y_um / 1000.0, z * grid_.voxel.z_um / 1000.0});
+      it->second = static_cast<NodeId>(m_.nodes.size());
+    }
+    return it->second;
+  }
+  NodeId find(int x, int y, int z) const {  // 0: no node there
+    const auto it = node_at_.find(key(x, y, z));
+    return it == node_at_.end() ? 0 : it->second;
+  }
+
+ private:
+  std::int64_t key(int x, int y, int z) const { return (static_cast<std::int64_t>(z) * py_ + y) * px_ + x; }
+  const LabelGrid& grid_;
+  Mesh& m_;
+  std::int64_t px_, py_;
+  std::unordered_map<std::int64_t, NodeId> node_at_;
+};
+
+struct Leaf { int x, y, z, s; };
+
+// One hexahedron per leaf, in grid order; returns the leaves of side >= 2,
+// for the hanging-node search.
+std::vector<Leaf> emit_leaves(const LabelGrid& grid, const LevelMap& levels, CornerNodes& nodes, Mesh& m, OctreeReport& r) {
+  std::vector<Leaf> coarse;
+  for (int z = 0; z < grid.nz; ++z) {
+    for (int y = 0; y < grid.ny; ++y) {
+      for (int x = 0; x < grid.nx; ++x) {
+        const int L = levels.at(x, y, z);
+        if (L < 0 || !levels.is_leaf_origin(x, y, z, L)) continue;
+        const int s = 1 << L;
+        const NodeId ids[8] = {nodes.node(x, y, z), nodes.node(x + s, y, z), nodes.node(x + s, y + s, z), nodes.node(x, y + s, z),
+                               nodes.node(x, y, z + s), nodes.node(x + s, y, z + s), nodes.node(x + s, y + s, z + s), nodes.node(x, y + s, z + s)};
+        m.connectivity.insert(m.connectivity.end(), ids, ids + 8);
+        m.materials.push_back(Material::kWall);
+        ++r.leaves_per_level[L];
+        if (s >= 2) coarse.push_back({x, y, z, s});
+      }
+    }
+  }
+  return coarse;
+}
+
+// The nodes inside a coarse leaf's 12 edges, tied to the edge's two ends
+// (unless already tied by a coarser leaf).
+void tie_edges(const Leaf& c, const CornerNodes& nodes, std::map<NodeId, Tie>& ties) {
+  const int o[3] = {c.x, c.y, c.z};
+  auto node_at_offset = [&](const int d[3]) { return nodes.find(o[0] + d[0], o[1] + d[1], o[2] + d[2]); };
+  // Along `axis`, at the corner (p, q) of the two other axes.
+  for (int axis = 0; axis < 3; ++axis) {
+    const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+    for (int p = 0; p <= c.s; p += c.s) {
+      for (int q = 0; q <= c.s; q += c.s) {
+        int d[3];
+        d[u] = p;
+        d[v] = q;
+        d[axis] = 0;
+        const NodeId lo = node_at_offset(d);
+        d[axis] = c.s;
+        const NodeId hi = node_at_offset(d);
+        for (int t = 1; t < c.s; ++t) {
+          d[axis] = t;
+          const NodeId n = node_at_offset(d);
+          if (n == 0 || ties.count(n) != 0) continue;
+          const double w = static_cast<double>(t) / c.s;
+          ties[n] = {{lo, 1.0 - w}, {hi, w}};
+        }
+      }
+    }
+  }
+}
+
+// The nodes inside a coarse leaf's 6 faces, tied to the face's four corners
+// with bilinear weights (unless already tied).
+void tie_faces(const Leaf& c, const CornerNodes& nodes, std::map<NodeId, Tie>& ties) {
+  const int o[3] = {c.x, c.y, c.z};
+  auto node_at_offset = [&](const int d[3]) { return nodes.find(o[0] + d[0], o[1] + d[1], o[2] + d[2]); };
+  // Normal to `axis`, on `side`.
+  for (int axis = 0; axis < 3; ++axis) {
+    const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+    for (int side = 0; side <= c.s; side += c.s) {
+      NodeId corner[2][2];
+      for (int a = 0; a < 2; ++a) {
+        for (int b = 0; b < 2; ++b) {
+          int d[3];
+          d[axis] = side;
+          d[u] = a * c.s;
+          d[v] = b * c.s;
+          corner[a][b] = node_at_offset(d);
+        }
+      }
+      for (int i = 1; i < c.s; ++i) {
+        for (int j = 1; j < c.s; ++j) {
+          int d[3];
+          d[axis] = side;
+          d[u] = i;
+          d[v] = j;
+          const NodeId n = node_at_offset(d);
+          if (n == 0 || ties.count(n) != 0) continue;
+          const double wu = static_cast<double>(i) / c.s, wv = static_cast<double>(j) / c.s;
+          Tie tie;
+          for (int a = 0; a < 2; ++a) {
+            for (int b = 0; b < 2; ++b) {
+              const double w = (a != 0 ? wu : 1.0 - wu) * (b != 0 ? wv : 1.0 - wv);
+              if (w != 0.0) tie.emplace_back(corner[a][b], w);
+            }
+          }
+          ties[n] = std::move(tie);
+        }
+      }
+    }
+  }
+}
+
+// Resolve ties of ties: substitute until every independent is free.
+// Dependents always hang on coarser corners, so this terminates.
+void resolve_ties(const std::map<NodeId, Tie>& ties, Mesh& m) {
+  std::map<NodeId, Tie> resolved;
+  std::function<const Tie&(NodeId)> resolve = [&](NodeId n) -> const Tie& {
+    if (auto it = resolved.find(n); it != resolved.end()) return it->second;
+    std::map<NodeId, double> sum;
+    for (const auto& [ind, w] : ties.at(n)) {
+      if (ties.count(ind) == 0) { sum[ind] += w; continue; }
+      for (const auto& [ind2, w2] : resolve(ind)) sum[ind2] += w * w2;
+    }
+    return resolved[n] = Tie(sum.begin(), sum.end());
+  };
+  for (const auto& [dep, _] : ties) m.ties.push_back(NodeTie{dep, resolve(dep)});
+}
+
+}  // namespace
+
 Result<Mesh> octree_mesh(LabelGrid& grid, const OctreeOptions& options, OctreeReport* report) {
   if (Status s = check_voxel_size(grid.voxel); !s) return s;
   if (options.max_level < 0 || options.max_level > 15) {
@@ -167,53 +327,15 @@ Result<Mesh> octree_mesh(LabelGrid& grid, const OctreeOptions& options, OctreeRe
   r.uniform_elements = grid.solid_count();
   if (r.uniform_elements == 0) return invalid_argument("the volume has no solid voxel: nothing to mesh");
 
-  // The grid's origin decides which 2-voxel cubes are whole: of the eight
-  // shifts by one voxel, take the one with the fewest leaves before balancing
-  // (balancing changes few of them; on spruce binned 2 a shift saved 10 %
-  // on one ROI and nothing on another).
-  Offset offset;
-  if (options.search_offset && options.max_level > 0) {
-    std::uint64_t best = UINT64_MAX;
-    for (int c = 0; c < 8; ++c) {
-      const Offset o{c & 1, (c >> 1) & 1, (c >> 2) & 1};
-      const std::uint64_t n = LevelMap(grid, options.max_level, options.surface_level, o).leaf_count();
-      if (n < best) { best = n; offset = o; }
-    }
-  }
+  const Offset offset = best_offset(grid, options);
   r.offset[0] = offset.x; r.offset[1] = offset.y; r.offset[2] = offset.z;
   LevelMap levels(grid, options.max_level, options.surface_level, offset);
   while (levels.balance_pass(options.balance == OctreeBalance::kFull)) ++r.balance_passes;
 
   Mesh m;
   m.type = ElementType::kHex8;
-  const auto px = static_cast<std::int64_t>(grid.nx) + 1, py = static_cast<std::int64_t>(grid.ny) + 1;
-  std::unordered_map<std::int64_t, NodeId> node_at;
-  auto key = [&](int x, int y, int z) { return (static_cast<std::int64_t>(z) * py + y) * px + x; };
-  auto node = [&](int x, int y, int z) {
-    auto [it, fresh] = node_at.emplace(key(x, y, z), 0);
-    if (fresh) {
-      m.nodes.push_back({x * grid.voxel.x_um / 1000.0, y * grid.voxel.y_um / 1000.0, z * grid.voxel.z_um / 1000.0});
-      it->second = static_cast<NodeId>(m.nodes.size());
-    }
-    return it->second;
-  };
-  struct Leaf { int x, y, z, s; };
-  std::vector<Leaf> coarse;  // leaves of side >= 2, for the hanging-node search
-  for (int z = 0; z < grid.nz; ++z) {
-    for (int y = 0; y < grid.ny; ++y) {
-      for (int x = 0; x < grid.nx; ++x) {
-        const int L = levels.at(x, y, z);
-        if (L < 0 || !levels.is_leaf_origin(x, y, z, L)) continue;
-        const int s = 1 << L;
-        const NodeId ids[8] = {node(x, y, z), node(x + s, y, z), node(x + s, y + s, z), node(x, y + s, z),
-                               node(x, y, z + s), node(x + s, y, z + s), node(x + s, y + s, z + s), node(x, y + s, z + s)};
-        m.connectivity.insert(m.connectivity.end(), ids, ids + 8);
-        m.materials.push_back(Material::kWall);
-        ++r.leaves_per_level[L];
-        if (s >= 2) coarse.push_back({x, y, z, s});
-      }
-    }
-  }
+  CornerNodes nodes(grid, m);
+  std::vector<Leaf> coarse = emit_leaves(grid, levels, nodes, m, r);
 
   // Hanging nodes: a node inside a coarse leaf's edge or face. It is tied to
   // that edge's two ends or that face's four corners with the coarse
@@ -221,86 +343,13 @@ Result<Mesh> octree_mesh(LabelGrid& grid, const OctreeOptions& options, OctreeRe
   // (two levels across an edge) is conforming too. Coarsest leaves first: a
   // node on the boundary of several takes its tie from the coarsest, whose
   // field the finer ones follow.
-  std::map<NodeId, std::vector<std::pair<NodeId, double>>> ties;
-  auto find = [&](int x, int y, int z) -> NodeId {
-    const auto it = node_at.find(key(x, y, z));
-    return it == node_at.end() ? 0 : it->second;
-  };
+  std::map<NodeId, Tie> ties;
   std::stable_sort(coarse.begin(), coarse.end(), [](const Leaf& a, const Leaf& b) { return a.s > b.s; });
   for (const Leaf& c : coarse) {
-    const int o[3] = {c.x, c.y, c.z};
-    auto node_at_offset = [&](const int d[3]) { return find(o[0] + d[0], o[1] + d[1], o[2] + d[2]); };
-    // 12 edges: along `axis`, at the corner (p, q) of the two other axes.
-    for (int axis = 0; axis < 3; ++axis) {
-      const int u = (axis + 1) % 3, v = (axis + 2) % 3;
-      for (int p = 0; p <= c.s; p += c.s) {
-        for (int q = 0; q <= c.s; q += c.s) {
-          int d[3];
-          d[u] = p;
-          d[v] = q;
-          d[axis] = 0;
-          const NodeId lo = node_at_offset(d);
-          d[axis] = c.s;
-          const NodeId hi = node_at_offset(d);
-          for (int t = 1; t < c.s; ++t) {
-            d[axis] = t;
-            const NodeId n = node_at_offset(d);
-            if (n == 0 || ties.count(n) != 0) continue;
-            const double w = static_cast<double>(t) / c.s;
-            ties[n] = {{lo, 1.0 - w}, {hi, w}};
-          }
-        }
-      }
-    }
-    // 6 faces: normal to `axis`, on `side`.
-    for (int axis = 0; axis < 3; ++axis) {
-      const int u = (axis + 1) % 3, v = (axis + 2) % 3;
-      for (int side = 0; side <= c.s; side += c.s) {
-        NodeId corner[2][2];
-        for (int a = 0; a < 2; ++a) {
-          for (int b = 0; b < 2; ++b) {
-            int d[3];
-            d[axis] = side;
-            d[u] = a * c.s;
-            d[v] = b * c.s;
-            corner[a][b] = node_at_offset(d);
-          }
-        }
-        for (int i = 1; i < c.s; ++i) {
-          for (int j = 1; j < c.s; ++j) {
-            int d[3];
-            d[axis] = side;
-            d[u] = i;
-            d[v] = j;
-            const NodeId n = node_at_offset(d);
-            if (n == 0 || ties.count(n) != 0) continue;
-            const double wu = static_cast<double>(i) / c.s, wv = static_cast<double>(j) / c.s;
-            std::vector<std::pair<NodeId, double>> tie;
-            for (int a = 0; a < 2; ++a) {
-              for (int b = 0; b < 2; ++b) {
-                const double w = (a != 0 ? wu : 1.0 - wu) * (b != 0 ? wv : 1.0 - wv);
-                if (w != 0.0) tie.emplace_back(corner[a][b], w);
-              }
-            }
-            ties[n] = std::move(tie);
-          }
-        }
-      }
-    }
+    tie_edges(c, nodes, ties);
+    tie_faces(c, nodes, ties);
   }
-  // Resolve ties of ties: substitute until every independent is free.
-  // Dependents always hang on coarser corners, so this terminates.
-  std::map<NodeId, std::vector<std::pair<NodeId, double>>> resolved;
-  std::function<const std::vector<std::pair<NodeId, double>>&(NodeId)> resolve = [&](NodeId n) -> const std::vector<std::pair<NodeId, double>>& {
-    if (auto it = resolved.find(n); it != resolved.end()) return it->second;
-    std::map<NodeId, double> sum;
-    for (const auto& [ind, w] : ties.at(n)) {
-      if (ties.count(ind) == 0) { sum[ind] += w; continue; }
-      for (const auto& [ind2, w2] : resolve(ind)) sum[ind2] += w * w2;
-    }
-    return resolved[n] = std::vector<std::pair<NodeId, double>>(sum.begin(), sum.end());
-  };
-  for (const auto& [dep, _] : ties) m.ties.push_back(NodeTie{dep, resolve(dep)});
+  resolve_ties(ties, m);
   r.hanging_nodes = m.ties.size();
   for (const auto& t : m.ties) {
     for (const auto& [ind, w] : t.independents) {

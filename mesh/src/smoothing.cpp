@@ -76,24 +76,21 @@ struct Setup {
   double cap = 0;                           // the largest offset from the start, mm
 };
 
-Result<Setup> prepare(const Mesh& mesh, const SmoothingOptions& o, SmoothingReport& report) {
-  auto boundary = hex_boundary(mesh);
-  if (!boundary.is_ok()) return boundary.status();
-  const std::size_t n = mesh.nodes.size();
-
-  std::array<Point3, 2> box;
-  if (o.box) {
-    box = *o.box;
-  } else {
-    const double inf = std::numeric_limits<double>::infinity();
-    box = {Point3{inf, inf, inf}, Point3{-inf, -inf, -inf}};
-    for (const Point3& p : mesh.nodes) {
-      for (std::size_t a = 0; a < 3; ++a) {
-        box[0][a] = std::min(box[0][a], p[a]);
-        box[1][a] = std::max(box[1][a], p[a]);
-      }
+// The box the ROI cut: the one given, or the nodes' bounding box.
+std::array<Point3, 2> roi_box(const Mesh& mesh, const SmoothingOptions& o) {
+  if (o.box) return *o.box;
+  const double inf = std::numeric_limits<double>::infinity();
+  std::array<Point3, 2> box = {Point3{inf, inf, inf}, Point3{-inf, -inf, -inf}};
+  for (const Point3& p : mesh.nodes) {
+    for (std::size_t a = 0; a < 3; ++a) {
+      box[0][a] = std::min(box[0][a], p[a]);
+      box[1][a] = std::max(box[1][a], p[a]);
     }
   }
+  return box;
+}
+
+double shortest_edge(const Mesh& mesh) {
   double shortest = std::numeric_limits<double>::infinity();
   for (std::size_t e = 0; e < mesh.element_count(); ++e) {
     const auto el = mesh.element(e);
@@ -104,19 +101,32 @@ Result<Setup> prepare(const Mesh& mesh, const SmoothingOptions& o, SmoothingRepo
                            distance(mesh.node(el[k]), mesh.node(el[k + 4]))});
     }
   }
-  // A node is on a box face when it is within a millionth of an edge of it:
-  // the mesher's coordinates and the box's are products of the same numbers,
-  // rounded perhaps differently.
-  const double tolerance = 1e-6 * shortest;
-  // Bit 2a: on the min face of axis a; bit 2a + 1: on the max face.
-  auto box_faces = [&](const Point3& p) {
+  return shortest;
+}
+
+// The box faces a point lies on: bit 2a on the min face of axis a, bit
+// 2a + 1 on the max face. A node is on a box face when it is within a
+// millionth of an edge of it: the mesher's coordinates and the box's are
+// products of the same numbers, rounded perhaps differently.
+struct BoxFaces {
+  std::array<Point3, 2> box;
+  double tolerance = 0;
+  unsigned operator()(const Point3& p) const {
     unsigned faces = 0;
     for (std::size_t a = 0; a < 3; ++a) {
       if (std::abs(p[a] - box[0][a]) <= tolerance) faces |= 1u << (2 * a);
       if (std::abs(p[a] - box[1][a]) <= tolerance) faces |= 1u << (2 * a + 1);
     }
     return faces;
-  };
+  }
+};
+
+Result<Setup> prepare(const Mesh& mesh, const SmoothingOptions& o, SmoothingReport& report) {
+  auto boundary = hex_boundary(mesh);
+  if (!boundary.is_ok()) return boundary.status();
+  const std::size_t n = mesh.nodes.size();
+  const double shortest = shortest_edge(mesh);
+  const BoxFaces box_faces{roi_box(mesh, o), 1e-6 * shortest};
 
   // The surface to smooth: boundary faces not lying in one box face (those
   // are the ROI's cuts, flat by definition).

@@ -52,14 +52,8 @@ void put_string_array(TextBuffer& b, std::string_view name, std::string_view val
   b.put("</DataArray>\n");
 }
 
-}  // namespace
-
-Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const ExportOptions& options) {
-  const std::size_t node_count = mesh.nodes.size();
-  const std::size_t element_count = mesh.element_count();
-  const auto n = static_cast<std::size_t>(nodes_per_element(mesh.type));
-  TextBuffer b(node_count * (80 + 70 * options.point_fields.size()) + element_count * (n * 10 + 16) + 4096);
-
+// The XML head with provenance as comments and as field data.
+void put_head(TextBuffer& b, const Mesh& mesh) {
   b.put("<?xml version=\"1.0\"?>\n");
   b.put("<!-- wood3d mesh; units: length mm -->\n");
   for (const auto& [key, value] : mesh.provenance.fields) {
@@ -85,20 +79,11 @@ Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const Expo
     }
   }
   b.put("    </FieldData>\n");
-  b.put("    <Piece NumberOfPoints=\"");
-  b.put_int(static_cast<std::int64_t>(node_count));
-  b.put("\" NumberOfCells=\"");
-  b.put_int(static_cast<std::int64_t>(element_count));
-  b.put("\">\n");
+}
 
-  b.put("      <Points>\n        <DataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\" "
-        "format=\"ascii\">\n");
-  for (const Point3& p : mesh.nodes) {
-    b.put_coords(p, " ");
-    b.put('\n');
-  }
-  b.put("        </DataArray>\n      </Points>\n");
-
+void put_cells(TextBuffer& b, const Mesh& mesh) {
+  const std::size_t element_count = mesh.element_count();
+  const auto n = static_cast<std::size_t>(nodes_per_element(mesh.type));
   b.put("      <Cells>\n        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
   for (std::size_t e = 0; e < element_count; ++e) {
     const auto el = mesh.element(e);
@@ -119,7 +104,48 @@ Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const Expo
     b.put(e % 32 == 0 || e == element_count ? '\n' : ' ');
   }
   b.put("        </DataArray>\n      </Cells>\n");
+}
 
+void put_point_fields(TextBuffer& b, const std::vector<PointField>& fields) {
+  b.put("      <PointData Vectors=\"");
+  b.put(xml_escaped(fields.front().name));
+  b.put("\">\n");
+  for (const PointField& f : fields) {
+    b.put("        <DataArray type=\"Float64\" Name=\"");
+    b.put(xml_escaped(f.name));
+    b.put("\" NumberOfComponents=\"3\" format=\"ascii\">\n");
+    for (const Point3& v : f.values) {
+      b.put_doubles(v, " ");
+      b.put('\n');
+    }
+    b.put("        </DataArray>\n");
+  }
+  b.put("      </PointData>\n");
+}
+
+}  // namespace
+
+Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const ExportOptions& options) {
+  const std::size_t node_count = mesh.nodes.size();
+  const std::size_t element_count = mesh.element_count();
+  const auto n = static_cast<std::size_t>(nodes_per_element(mesh.type));
+  TextBuffer b(node_count * (80 + 70 * options.point_fields.size()) + element_count * (n * 10 + 16) + 4096);
+  put_head(b, mesh);
+  b.put("    <Piece NumberOfPoints=\"");
+  b.put_int(static_cast<std::int64_t>(node_count));
+  b.put("\" NumberOfCells=\"");
+  b.put_int(static_cast<std::int64_t>(element_count));
+  b.put("\">\n");
+
+  b.put("      <Points>\n        <DataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\" "
+        "format=\"ascii\">\n");
+  for (const Point3& p : mesh.nodes) {
+    b.put_coords(p, " ");
+    b.put('\n');
+  }
+  b.put("        </DataArray>\n      </Points>\n");
+
+  put_cells(b, mesh);
   b.put("      <CellData Scalars=\"material\">\n        <DataArray type=\"Int32\" Name=\"material\" "
         "format=\"ascii\">\n");
   for (std::size_t e = 1; e <= element_count; ++e) {
@@ -128,22 +154,7 @@ Status write_vtu(const Mesh& mesh, const std::filesystem::path& path, const Expo
   }
   b.put("        </DataArray>\n      </CellData>\n");
 
-  if (!options.point_fields.empty()) {
-    b.put("      <PointData Vectors=\"");
-    b.put(xml_escaped(options.point_fields.front().name));
-    b.put("\">\n");
-    for (const PointField& f : options.point_fields) {
-      b.put("        <DataArray type=\"Float64\" Name=\"");
-      b.put(xml_escaped(f.name));
-      b.put("\" NumberOfComponents=\"3\" format=\"ascii\">\n");
-      for (const Point3& v : f.values) {
-        b.put_doubles(v, " ");
-        b.put('\n');
-      }
-      b.put("        </DataArray>\n");
-    }
-    b.put("      </PointData>\n");
-  }
+  if (!options.point_fields.empty()) put_point_fields(b, options.point_fields);
   b.put("    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
   return write_file_atomically(path, b.bytes());
 }

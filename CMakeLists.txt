@@ -45,6 +45,8 @@ add_subdirectory(pipeline)
 add_subdirectory(mesh)
 add_subdirectory(anatomy)
 add_subdirectory(acquisition)
+add_subdirectory(report)
+add_subdirectory(cli)
 add_subdirectory(daemon)
 
 if(WOOD3D_BUILD_TESTS)

@@ -5,6 +5,7 @@ add_library(wood3d_base
   src/file_util.cpp
   src/staged_directory.cpp
   src/png.cpp
+  src/interrupt_guard.cpp
 )
 target_include_directories(wood3d_base PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 find_package(ZLIB REQUIRED)

@@ -1,32 +1,7 @@
-# daemon: the `wood3d` command-line tool and the `wood3dd` daemon.
-# The commands live in a library so the tests can call them directly.
+# daemon: the acquisition daemon `wood3dd`. Its pieces are a library, for
+# the tests; toml++ (header-only, heavy) is compiled in daemon_config.cpp alone.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-add_library(wood3d_cli
-  src/simulate_command.cpp
-  src/json_forms.cpp
-  src/process_command.cpp
-  src/input_listing.cpp
-  src/interrupt_guard.cpp
-  src/previews.cpp
-  src/report_json.cpp
-  src/ctl_command.cpp
-  src/mesh_command.cpp
-  src/analyze_command.cpp
-  src/phantom_command.cpp
-  src/anatomy_command.cpp
-)
-target_include_directories(wood3d_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(wood3d_cli
-  PUBLIC wood3d_acquisition wood3d_sim wood3d_pipeline wood3d_mesh
-  PRIVATE wood3d_anatomy nlohmann_json::nlohmann_json opencv_imgproc PkgConfig::HTTPLIB wood3d_warnings)
-
-add_executable(wood3d src/wood3d_main.cpp)
-target_link_libraries(wood3d PRIVATE wood3d_cli CLI11::CLI11 wood3d_warnings)
-
-# wood3dd: the acquisition daemon. Its pieces are a library too, for the
-# tests; toml++ (header-only, heavy) is compiled in daemon_config.cpp alone.
-find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 find_package(tomlplusplus QUIET)
 add_library(wood3d_daemon
@@ -41,7 +16,7 @@ add_library(wood3d_daemon
 )
 target_include_directories(wood3d_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wood3d_daemon
-  PUBLIC wood3d_cli wood3d_acquisition wood3d_sim wood3d_pipeline
+  PUBLIC wood3d_report wood3d_acquisition wood3d_sim wood3d_pipeline wood3d_mesh
   PRIVATE PkgConfig::SYSTEMD PkgConfig::HTTPLIB opencv_core wood3d_warnings)
 # The real backends, where they were built.
 if(TARGET wood3d_hal_gpiod)

@@ -127,7 +127,7 @@ Status PipelineWorker::process(const acquisition::StoredSection& section) {
     WOOD3D_RETURN_IF_ERROR(mesh_->push(r->mask, spacing).with_context("live mesh"));
   }
 
-  cli::SectionRecord rec = cli::section_record(*r, section.index, "sections/" + section.png.filename().string());
+  report::SectionRecord rec = report::section_record(*r, section.index, "sections/" + section.png.filename().string());
   if (!r->field.empty()) {
     fs::create_directories(out_dir_ / "fields", ec);
     if (ec) return io_error("create " + (out_dir_ / "fields").string() + ": " + ec.message());
@@ -164,7 +164,7 @@ Status PipelineWorker::finish(const std::string& session_id, const std::function
   std::error_code ec;
   fs::create_directories(out_dir_, ec);
   if (ec) return io_error("create " + out_dir_.string() + ": " + ec.message());
-  WOOD3D_RETURN_IF_ERROR(write_file_atomically(out_dir_ / "transforms.json", cli::transforms_json(records_).dump(2) + "\n"));
+  WOOD3D_RETURN_IF_ERROR(write_file_atomically(out_dir_ / "transforms.json", report::transforms_json(records_).dump(2) + "\n"));
   if (const pipeline::Volume* v = pipeline_.volume(); v != nullptr) {
     pipeline::NrrdProvenance p;
     p.fields = {{"software", "wood3dd"}, {"session", session_id}, {"sections", std::to_string(records_.size())}};

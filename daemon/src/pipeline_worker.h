@@ -28,7 +28,7 @@
 #include <vector>
 
 #include "live_mesh.h"
-#include "report_json.h"
+#include "wood3d/report/report_json.h"
 #include "wood3d/acquisition/session.h"
 #include "wood3d/pipeline/section_pipeline.h"
 
@@ -70,7 +70,7 @@ class PipelineWorker final : public acquisition::SectionSink {
   Step step_;  // empty: process()
   std::filesystem::path out_dir_;
   std::optional<LiveHexMesh> mesh_;  // worker thread only, until joined
-  std::vector<cli::SectionRecord> records_;  // worker thread only, until joined
+  std::vector<report::SectionRecord> records_;  // worker thread only, until joined
   // Sections cut but never imaged: their index, and whether the volume holds
   // a repeated slice for it (not before the first image). Worker thread only.
   std::vector<int> gaps_;

@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include "station_daemon.h"
 
-#include <csignal>
 #include <cstdio>
 #include <ctime>
 #include <memory>
@@ -19,6 +18,7 @@
 #include "wood3d/acquisition/session_store.h"
 #include "wood3d/acquisition/storage.h"
 #include "wood3d/base/file_util.h"
+#include "wood3d/base/interrupt_guard.h"
 #include "wood3d/base/log.h"
 #include "wood3d/hal/clock.h"
 #include "wood3d/sim/faults.h"
@@ -31,30 +31,6 @@ namespace {
 namespace fs = std::filesystem;
 using ordered_json = nlohmann::ordered_json;
 using acquisition::Storage;
-
-volatile std::sig_atomic_t g_stop = 0;
-void on_signal(int) { g_stop = 1; }
-
-// SIGTERM and SIGINT set the stop flag for as long as the daemon runs.
-class StopSignals {
- public:
-  StopSignals() {
-    struct sigaction sa {};
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    ::sigaction(SIGTERM, &sa, &old_term_);
-    ::sigaction(SIGINT, &sa, &old_int_);
-  }
-  ~StopSignals() {
-    ::sigaction(SIGTERM, &old_term_, nullptr);
-    ::sigaction(SIGINT, &old_int_, nullptr);
-  }
-  StopSignals(const StopSignals&) = delete;
-  StopSignals& operator=(const StopSignals&) = delete;
-
- private:
-  struct sigaction old_term_ {}, old_int_ {};
-};
 
 std::string utc_session_id() {
   const std::time_t t = std::time(nullptr);
@@ -173,7 +149,7 @@ Result<SessionEnd> finish_session(const DaemonConfig& config, acquisition::Sessi
 // signal stops it, or an error ends it. `finish_now`: a finish that arrived
 // after the session had stopped; the session is resumed only to be finished.
 Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionStore& store, acquisition::FaultyStorage& storage,
-                               ControlState* control, bool finish_now) {
+                               ControlState* control, bool finish_now, const InterruptGuard& signals) {
   sim::Species species = config.species;
   if (const ordered_json info = store.info(); info.contains("species") && info["species"].is_string())
     if (Result<sim::Species> sp = sim::parse_species(info["species"].get<std::string>()); sp.is_ok()) species = *sp;
@@ -214,7 +190,7 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
         session.request_stop();
       }
     }
-    if (g_stop != 0) {
+    if (signals.interrupted()) {
       stopped_while_paused = SessionEnd::kSignal;
       session.request_stop();
     }
@@ -233,7 +209,7 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
       end = SessionEnd::kFinishRequested;
       break;
     }
-    if (g_stop != 0) {
+    if (signals.interrupted()) {
       end = SessionEnd::kSignal;
       break;
     }
@@ -317,7 +293,7 @@ Status run_daemon(const DaemonOptions& options) {
 
   acquisition::DiskStorage disk;
   acquisition::FaultyStorage storage(disk);
-  const StopSignals signals;
+  const InterruptGuard signals;  // SIGTERM and SIGINT, for as long as the daemon runs
 
   // The control API, when enabled; its address and token go to the data directory.
   ControlState control;
@@ -338,7 +314,7 @@ Status run_daemon(const DaemonOptions& options) {
 
   bool auto_open = true;  // at start: resume the open session, or open one if the config says so
   bool idle_published = false;
-  while (g_stop == 0) {
+  while (!signals.interrupted()) {
     std::unique_ptr<acquisition::SessionStore> store;
     std::optional<PendingCommand> start;
     if (!auto_open) {
@@ -394,7 +370,7 @@ Status run_daemon(const DaemonOptions& options) {
     auto_open = false;
     idle_published = false;
     store->set_compression(config.png);
-    Result<SessionEnd> end = run_session(config, *store, storage, config.control ? &control : nullptr, finish_now);
+    Result<SessionEnd> end = run_session(config, *store, storage, config.control ? &control : nullptr, finish_now, signals);
     if (!end.is_ok()) return end.status();
     if (*end == SessionEnd::kScriptDone && config.script.exit_when_done) break;
     if (*end == SessionEnd::kSignal) break;

@@ -3,7 +3,7 @@
 // process output's masks and as a label NRRD), and on bad input: each refused
 // with an error naming the file, key or value, and nothing written.
 
-#include "wood3d/daemon/anatomy_command.h"
+#include "wood3d/cli/anatomy_command.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

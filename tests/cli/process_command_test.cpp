@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include "wood3d/daemon/process_command.h"
+#include "wood3d/cli/process_command.h"
 
 #include <gtest/gtest.h>
 
@@ -12,8 +12,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "wood3d/base/file_util.h"
-#include "wood3d/daemon/input_listing.h"
-#include "wood3d/daemon/simulate_command.h"
+#include "wood3d/cli/input_listing.h"
+#include "wood3d/cli/simulate_command.h"
 #include "wood3d/pipeline/deformation.h"
 #include "wood3d/pipeline/image_io.h"
 #include "wood3d/sim/section_plan.h"

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include "wood3d/daemon/simulate_command.h"
+#include "wood3d/cli/simulate_command.h"
 
 #include <gtest/gtest.h>
 

@@ -149,8 +149,8 @@ done
 
 # Binaries, libcamera's IPA modules and proxies, udev; then every library
 # ldd names for them, at the same path.
-bins=("$build/tests/conformance_tests" "$build/daemon/wood3dd" "$build/daemon/wood3d" /lib/systemd/systemd-udevd /bin/udevadm)
-cp "$build/tests/conformance_tests" "$build/daemon/wood3dd" "$build/daemon/wood3d" "$ird/w3d/"
+bins=("$build/tests/conformance_tests" "$build/daemon/wood3dd" "$build/cli/wood3d" /lib/systemd/systemd-udevd /bin/udevadm)
+cp "$build/tests/conformance_tests" "$build/daemon/wood3dd" "$build/cli/wood3d" "$ird/w3d/"
 [ -x "$build/tests/vm/gpio_sim_tool" ] && { cp "$build/tests/vm/gpio_sim_tool" "$ird/w3d/"; bins+=("$build/tests/vm/gpio_sim_tool"); }
 mkdir -p "$ird/lib/systemd" "$ird/usr/bin"
 cp /lib/systemd/systemd-udevd "$ird/lib/systemd/"

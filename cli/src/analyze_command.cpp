@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include "wood3d/daemon/analyze_command.h"
+#include "wood3d/cli/analyze_command.h"
 
 #include <nlohmann/json.hpp>
 

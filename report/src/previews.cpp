@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include "previews.h"
+#include "wood3d/report/previews.h"
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -13,7 +13,7 @@
 #include "wood3d/pipeline/colour.h"
 #include "wood3d/pipeline/threshold.h"
 
-namespace wood3d::cli {
+namespace wood3d::report {
 namespace {
 
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
@@ -325,4 +325,4 @@ Result<ImageU8> stack_plot_image(const std::vector<StackPoint>& points, double l
   }
 }
 
-}  // namespace wood3d::cli
+}  // namespace wood3d::report

@@ -12,11 +12,11 @@
 #include "wood3d/sim/disturbances.h"
 #include "wood3d/sim/section_plan.h"
 
-namespace wood3d::cli {
+namespace wood3d::report {
 
 nlohmann::ordered_json affine_json(const Affine2& a);  // [[a, b, tx], [c, d, ty]]
 using acquisition::camera_settings_json;  // shared with the session sidecars
 nlohmann::ordered_json disturbances_json(const sim::Disturbances& d);
 nlohmann::ordered_json conditions_json(const sim::SectionConditions& c);
 
-}  // namespace wood3d::cli
+}  // namespace wood3d::report

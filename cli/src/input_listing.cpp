@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include "wood3d/daemon/input_listing.h"
+#include "wood3d/cli/input_listing.h"
 
 #include <algorithm>
 #include <array>

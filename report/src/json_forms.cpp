@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include "json_forms.h"
+#include "wood3d/report/json_forms.h"
 
-namespace wood3d::cli {
+namespace wood3d::report {
 
 using nlohmann::ordered_json;
 
@@ -68,4 +68,4 @@ ordered_json conditions_json(const sim::SectionConditions& c) {
   return j;
 }
 
-}  // namespace wood3d::cli
+}  // namespace wood3d::report

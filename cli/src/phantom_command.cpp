@@ -2,7 +2,7 @@
 #include <cstdio>
 #include <sstream>
 
-#include "wood3d/daemon/analyze_command.h"
+#include "wood3d/cli/analyze_command.h"
 #include "wood3d/pipeline/volume.h"
 #include "wood3d/sim/truth_volume.h"
 

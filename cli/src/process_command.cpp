@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include "wood3d/daemon/process_command.h"
+#include "wood3d/cli/process_command.h"
 
 #include <algorithm>
 #include <cctype>
@@ -9,12 +9,12 @@
 #include <optional>
 #include <sstream>
 
-#include "interrupt_guard.h"
-#include "previews.h"
-#include "report_json.h"
+#include "wood3d/base/interrupt_guard.h"
+#include "wood3d/report/previews.h"
+#include "wood3d/report/report_json.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/staged_directory.h"
-#include "wood3d/daemon/input_listing.h"
+#include "wood3d/cli/input_listing.h"
 #include "wood3d/hal/clock.h"
 #include "wood3d/pipeline/elastic.h"
 #include "wood3d/pipeline/image_io.h"
@@ -22,6 +22,24 @@
 
 namespace wood3d::cli {
 namespace {
+
+using report::RunFacts;
+using report::SectionRecord;
+using report::StackPoint;
+using report::WallPair;
+using report::as_captured_walls;
+using report::colour_mode_name;
+using report::common_coverage;
+using report::field_image;
+using report::image_from_mat;
+using report::overlay_image;
+using report::report_json;
+using report::section_record;
+using report::segmentation_image;
+using report::stack_plot_image;
+using report::threshold_method_name;
+using report::transforms_json;
+using report::wall_iou;
 
 // The registration's pyramid and the thresholds' windows need this much image.
 constexpr int kMinSide = 32;

@@ -1,13 +1,13 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include "report_json.h"
+#include "wood3d/report/report_json.h"
 
 #include <algorithm>
 #include <cmath>
 #include <utility>
 
-#include "json_forms.h"
+#include "wood3d/report/json_forms.h"
 
-namespace wood3d::cli {
+namespace wood3d::report {
 
 using nlohmann::ordered_json;
 
@@ -218,4 +218,4 @@ ordered_json report_json(const RunFacts& run) {
   return j;
 }
 
-}  // namespace wood3d::cli
+}  // namespace wood3d::report

@@ -1,15 +1,16 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include "wood3d/daemon/simulate_command.h"
+#include "wood3d/cli/simulate_command.h"
 
 #include <unistd.h>
 
 #include <cstdio>
 #include <sstream>
 
-#include "interrupt_guard.h"
-#include "json_forms.h"
+#include "wood3d/base/interrupt_guard.h"
+#include "wood3d/report/json_forms.h"
 #include "wood3d/acquisition/capture_cycle.h"
 #include "wood3d/acquisition/press_detector.h"
+#include "wood3d/acquisition/settings_json.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/log.h"
 #include "wood3d/base/staged_directory.h"
@@ -20,6 +21,10 @@
 
 namespace wood3d::cli {
 namespace {
+
+using report::affine_json;
+using report::conditions_json;
+using report::disturbances_json;
 
 namespace fs = std::filesystem;
 using nlohmann::ordered_json;
@@ -118,7 +123,7 @@ Status run_simulate(const SimulateOptions& o) {
   if (auto phi = station.specimen().exact_solid_fraction()) manifest["specimen"]["solid_fraction"] = *phi;
   manifest["pixel_size_um"] = sim::kPixelSizeUm;
   manifest["section_thickness_um"] = sim::kSectionThicknessUm;
-  manifest["camera"] = {{"name", station.camera().name()}, {"settings", camera_settings_json(settings)}};
+  manifest["camera"] = {{"name", station.camera().name()}, {"settings", acquisition::camera_settings_json(settings)}};
   manifest["disturbances"] = disturbances_json(o.disturbances);
   manifest["conventions"] = {
       {"pixels", "x right, y down, pixel centres at integer coordinates"},

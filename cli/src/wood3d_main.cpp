@@ -9,12 +9,12 @@
 #include <cstdio>
 #include <string>
 
-#include "wood3d/daemon/analyze_command.h"
-#include "wood3d/daemon/anatomy_command.h"
-#include "wood3d/daemon/ctl_command.h"
-#include "wood3d/daemon/mesh_command.h"
-#include "wood3d/daemon/process_command.h"
-#include "wood3d/daemon/simulate_command.h"
+#include "wood3d/cli/analyze_command.h"
+#include "wood3d/cli/anatomy_command.h"
+#include "wood3d/cli/ctl_command.h"
+#include "wood3d/cli/mesh_command.h"
+#include "wood3d/cli/process_command.h"
+#include "wood3d/cli/simulate_command.h"
 
 namespace {
 

@@ -22,6 +22,7 @@
 #include "wood3d/base/status.h"
 #include "wood3d/pipeline/image_io.h"
 #include "wood3d/pipeline/section_pipeline.h"
+#include "wood3d/report/skipped_file.h"
 
 namespace wood3d::cli {
 
@@ -43,10 +44,7 @@ struct ProcessOptions {
   std::function<void(int, int)> on_section;
 };
 
-struct SkippedFile {
-  std::string file;    // name in the input directory
-  std::string reason;  // the error that made it skipped
-};
+using report::SkippedFile;
 
 // What a finished run did, for the caller's one-line message.
 struct ProcessSummary {

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 // cpp-httplib is compiled here and in control_server.cpp only.
-#include "wood3d/daemon/ctl_command.h"
+#include "wood3d/cli/ctl_command.h"
 
 #include <cstdio>
 

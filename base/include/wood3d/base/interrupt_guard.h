@@ -1,14 +1,15 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #pragma once
 
-// SIGINT/SIGTERM as a flag a long command polls between units of work, so
-// that it can return kCancelled and let its StagedDirectory remove the
+// SIGINT/SIGTERM as a flag that a long command polls between units of work
+// (the daemon between cycles; a `wood3d` command between sections), so
+// a command can return kCancelled and let its StagedDirectory remove the
 // half-written output. The previous handlers come back when the guard goes.
 // One guard at a time (the flag is process-wide).
 
 #include <csignal>
 
-namespace wood3d::cli {
+namespace wood3d {
 
 class InterruptGuard {
  public:
@@ -24,4 +25,4 @@ class InterruptGuard {
   struct sigaction old_term_ {};
 };
 
-}  // namespace wood3d::cli
+}  // namespace wood3d

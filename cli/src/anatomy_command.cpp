@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include "wood3d/daemon/anatomy_command.h"
+#include "wood3d/cli/anatomy_command.h"
 
 #include <algorithm>
 #include <chrono>
@@ -18,7 +18,7 @@
 #include "wood3d/anatomy/section_measures.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/staged_directory.h"
-#include "wood3d/daemon/process_command.h"
+#include "wood3d/cli/process_command.h"
 #include "wood3d/pipeline/image_io.h"
 #include "wood3d/pipeline/volume.h"
 

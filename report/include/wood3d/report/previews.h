@@ -25,7 +25,7 @@
 #include "wood3d/base/status.h"
 #include "wood3d/pipeline/section_pipeline.h"
 
-namespace wood3d::cli {
+namespace wood3d::report {
 
 // A copy of a CV_8UC1 or CV_8UC3 (R,G,B) matrix as an ImageU8.
 ImageU8 image_from_mat(const cv::Mat& m);
@@ -76,4 +76,4 @@ struct StackPoint {
 Result<ImageU8> stack_plot_image(const std::vector<StackPoint>& points, double low_confidence,
                                  double failed_confidence, const std::string& threshold_label);
 
-}  // namespace wood3d::cli
+}  // namespace wood3d::report

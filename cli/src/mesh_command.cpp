@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include "wood3d/daemon/mesh_command.h"
+#include "wood3d/cli/mesh_command.h"
 
 #include <algorithm>
 #include <array>
@@ -12,7 +12,7 @@
 
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/log.h"
-#include "wood3d/daemon/process_command.h"
+#include "wood3d/cli/process_command.h"
 #include "wood3d/mesh/components.h"
 #include "wood3d/mesh/export.h"
 #include "wood3d/mesh/hex_mesher.h"

@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include "interrupt_guard.h"
+#include "wood3d/base/interrupt_guard.h"
 
 #include <atomic>
 
-namespace wood3d::cli {
+namespace wood3d {
 namespace {
 
 std::atomic<bool> g_interrupted{false};
@@ -27,4 +27,4 @@ InterruptGuard::~InterruptGuard() {
 
 bool InterruptGuard::interrupted() const { return g_interrupted.load(); }
 
-}  // namespace wood3d::cli
+}  // namespace wood3d

@@ -12,10 +12,10 @@
 #include <nlohmann/json.hpp>
 
 #include "wood3d/base/affine2.h"
-#include "wood3d/daemon/process_command.h"
 #include "wood3d/pipeline/section_pipeline.h"
+#include "wood3d/report/skipped_file.h"
 
-namespace wood3d::cli {
+namespace wood3d::report {
 
 // What the run keeps of each section (a few numbers; no images).
 struct SectionRecord {
@@ -72,4 +72,4 @@ SectionRecord section_record(const pipeline::SectionResult& r, int index, std::s
 nlohmann::ordered_json transforms_json(const std::vector<SectionRecord>& sections);
 nlohmann::ordered_json report_json(const RunFacts& run);
 
-}  // namespace wood3d::cli
+}  // namespace wood3d::report

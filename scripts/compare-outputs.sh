@@ -9,7 +9,8 @@
 #             volume.nrrd byte for byte (on the same simulated input), for
 #             several option sets; report.json less its timings;
 #   mesh      every mesh file byte for byte, and the counts the tool prints
-#             (its printed times left out), per mesh type and format.
+#             (its printed times left out), per mesh type and format;
+#   analyze   the ccx deck, ccx's results and the printed moduli (with ccx).
 # Prints one line per comparison and exits 1 if any differs.
 set -uo pipefail
 [[ $# -ge 2 ]] || { echo "usage: $0 OLD_WOOD3D NEW_WOOD3D [WORK_DIR]" >&2; exit 2; }
@@ -126,6 +127,29 @@ for m in "${meshes[@]}"; do
   same "mesh $file: report less times" "$work/report.old" "$work/report.new"
 done
 same_tree "mesh: every file written but reports" "$work/mesh.old" "$work/mesh.new" -not -name '*.log' -not -name '*.report.json'
+
+# -- analyze (CalculiX): the deck and the moduli, on two small meshes (an
+# octree's ties exercise the reaction's shares); skipped without ccx.
+if command -v ccx >/dev/null; then
+  for m in "hex|--type hex --subdivide 1 --roi 0,0,40,32" "octree|--type octree --subdivide 2 --roi 0,0,48,40 --max-level 2"; do
+    name=${m%%|*} opts=${m#*|}
+    for side in old new; do
+      bin=$old; [[ $side == new ]] && bin=$new
+      d=$work/analyze.$side
+      mkdir -p "$d"
+      # shellcheck disable=SC2086
+      run "$d/$name.mesh.log" "$bin" mesh --volume "$volume" --output "$d/$name.inp" $opts
+      run "$d/$name.analyze.log" "$bin" analyze --mesh "$d/$name.inp" --test compression-x --output "$d/$name.out"
+      sed -e "s|$d|DIR|g" "$d/$name.out/job.inp" >"$work/deck.$side"
+      sed -E -e 's/[0-9.]+ ?(ms|s)\b/T/g' -e "s|$d|DIR|g" "$d/$name.analyze.log" >"$work/counts.$side"
+    done
+    same "analyze $name: deck" "$work/deck.old" "$work/deck.new"
+    same "analyze $name: job.dat" "$work/analyze.old/$name.out/job.dat" "$work/analyze.new/$name.out/job.dat"
+    same "analyze $name: printed moduli" "$work/counts.old" "$work/counts.new"
+  done
+else
+  echo "skipped  analyze: no ccx (Debian's calculix-ccx)"
+fi
 
 if [[ $failures -gt 0 ]]; then echo "$failures comparison(s) differ"; exit 1; fi
 echo "all outputs the same"

@@ -227,8 +227,7 @@ std::vector<Leaf> emit_leaves(const LabelGrid& grid, const LevelMap& levels, Cor
 // The nodes inside a coarse leaf's 12 edges, tied to the edge's two ends
 // (unless already tied by a coarser leaf).
 void tie_edges(const Leaf& c, const CornerNodes& nodes, std::map<NodeId, Tie>& ties) {
-  const int o[3] = {c.x, c.y, c.z};
-  auto node_at_offset = [&](const int d[3]) { return nodes.find(o[0] + d[0], o[1] + d[1], o[2] + d[2]); };
+  auto node_at_offset = [&](const int d[3]) { return nodes.find(c.x + d[0], c.y + d[1], c.z + d[2]); };
   // Along `axis`, at the corner (p, q) of the two other axes.
   for (int axis = 0; axis < 3; ++axis) {
     const int u = (axis + 1) % 3, v = (axis + 2) % 3;
@@ -256,8 +255,7 @@ void tie_edges(const Leaf& c, const CornerNodes& nodes, std::map<NodeId, Tie>& t
 // The nodes inside a coarse leaf's 6 faces, tied to the face's four corners
 // with bilinear weights (unless already tied).
 void tie_faces(const Leaf& c, const CornerNodes& nodes, std::map<NodeId, Tie>& ties) {
-  const int o[3] = {c.x, c.y, c.z};
-  auto node_at_offset = [&](const int d[3]) { return nodes.find(o[0] + d[0], o[1] + d[1], o[2] + d[2]); };
+  auto node_at_offset = [&](const int d[3]) { return nodes.find(c.x + d[0], c.y + d[1], c.z + d[2]); };
   // Normal to `axis`, on `side`.
   for (int axis = 0; axis < 3; ++axis) {
     const int u = (axis + 1) % 3, v = (axis + 2) % 3;

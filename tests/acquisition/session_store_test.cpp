@@ -7,9 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
-#include <random>
 
 #include "wood3d/base/file_util.h"
+#include "../support/test_images.h"
 
 namespace wood3d::acquisition {
 namespace {
@@ -23,15 +23,7 @@ fs::path scratch(const std::string& name) {
   return p;
 }
 
-ImageU8 noisy_image(int w, int h, int c, unsigned seed) {
-  ImageU8 img;
-  img.reset(w, h, c, 0);
-  std::mt19937 rng(seed);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w * c; ++x)
-      img.row(y)[x] = static_cast<std::uint8_t>((x / c + 2 * y) % 200 + static_cast<int>(rng() % 40));
-  return img;
-}
+using test_support::noisy_image;
 
 class Store : public ::testing::Test {
  protected:

@@ -6,24 +6,16 @@
 
 #include <gtest/gtest.h>
 
-#include <random>
 #include <string>
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "../support/test_images.h"
+
 namespace wood3d {
 namespace {
 
-ImageU8 noisy_image(int w, int h, int c, unsigned seed) {
-  ImageU8 img;
-  img.reset(w, h, c, 0);
-  std::mt19937 rng(seed);
-  // A smooth ramp plus noise: like a section, neither constant nor random.
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w * c; ++x)
-      img.row(y)[x] = static_cast<std::uint8_t>((x / c + 2 * y) % 200 + static_cast<int>(rng() % 40));
-  return img;
-}
+using test_support::noisy_image;
 
 cv::Mat decode(const std::vector<std::uint8_t>& bytes) {
   return cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<std::uint8_t*>(bytes.data())),

@@ -10,7 +10,9 @@
 #             several option sets; report.json less its timings;
 #   mesh      every mesh file byte for byte, and the counts the tool prints
 #             (its printed times left out), per mesh type and format;
-#   analyze   the ccx deck, ccx's results and the printed moduli (with ccx).
+#   analyze   the ccx deck byte for byte, ccx's results (to 1e-12: its
+#             threaded solver is not bitwise repeatable) and the printed
+#             moduli (with ccx).
 # Prints one line per comparison and exits 1 if any differs.
 set -uo pipefail
 [[ $# -ge 2 ]] || { echo "usage: $0 OLD_WOOD3D NEW_WOOD3D [WORK_DIR]" >&2; exit 2; }
@@ -144,7 +146,20 @@ if command -v ccx >/dev/null; then
       sed -E -e 's/[0-9.]+ ?(ms|s)\b/T/g' -e "s|$d|DIR|g" "$d/$name.analyze.log" >"$work/counts.$side"
     done
     same "analyze $name: deck" "$work/deck.old" "$work/deck.new"
-    same "analyze $name: job.dat" "$work/analyze.old/$name.out/job.dat" "$work/analyze.new/$name.out/job.dat"
+    # ccx's threaded solver is not bitwise repeatable: values that are zero
+    # in exact arithmetic come out as +-1e-19 noise, different each run.
+    # Its results are compared to 1e-12 of their largest value.
+    if python3 -c '
+import re, sys
+num = re.compile(r"-?\d\.\d+E[-+]\d+")
+a, b = ([float(x) for x in num.findall(open(f).read())] for f in sys.argv[1:3])
+scale = max([abs(x) for x in a] + [1e-300])
+sys.exit(0 if len(a) == len(b) and all(abs(x - y) <= 1e-12 * scale for x, y in zip(a, b)) else 1)
+' "$work/analyze.old/$name.out/job.dat" "$work/analyze.new/$name.out/job.dat"; then
+      echo "same     analyze $name: job.dat (to 1e-12 of its largest value)"
+    else
+      echo "DIFFERS  analyze $name: job.dat"; failures=$((failures + 1))
+    fi
     same "analyze $name: printed moduli" "$work/counts.old" "$work/counts.new"
   done
 else

@@ -6,6 +6,7 @@ add_library(wood3d_base
   src/staged_directory.cpp
   src/png.cpp
   src/interrupt_guard.cpp
+  src/text.cpp
 )
 target_include_directories(wood3d_base PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 find_package(ZLIB REQUIRED)

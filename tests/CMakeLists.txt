@@ -14,6 +14,7 @@ wood3d_test(base_hal_tests
   SOURCES
     base/status_test.cpp
     base/file_util_test.cpp
+    base/text_test.cpp
     hal/camera_settings_test.cpp
     hal/output_line_test.cpp
   LIBS wood3d_hal)

@@ -1,7 +1,12 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include "wood3d/cli/analyze_command.h"
 
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <memory>
 #include <nlohmann/json.hpp>
+
+#include "command_line.h"
 
 #include "wood3d/base/file_util.h"
 #include "wood3d/mesh/export.h"
@@ -58,6 +63,29 @@ Status run_analyze(const AnalyzeOptions& o, mesh::AnalysisResult* out) {
   if (Status s = write_file_atomically(dir / "result.json", j.dump(2) + "\n"); !s) return s;
   if (out != nullptr) *out = std::move(*r);
   return Status::ok();
+}
+
+
+Command add_analyze(CLI::App& app) {
+  auto o = std::make_shared<AnalyzeOptions>();
+  CLI::App* c = app.add_subcommand("analyze", "Compress a mesh in CalculiX and report its apparent modulus");
+  c->add_option("--mesh", o->mesh, "Mesh in .inp (from wood3d mesh)")->required();
+  c->add_option("--test", o->test, "compression-x | compression-y | compression-z")->capture_default_str();
+  c->add_option("--strain", o->analysis.strain, "Compressive strain")->capture_default_str();
+  c->add_option("--E", o->analysis.modulus_mpa, "Young's modulus of the cell wall, MPa")->capture_default_str();
+  c->add_option("--nu", o->analysis.poisson, "Poisson's ratio of the cell wall")->capture_default_str();
+  c->add_option("--output", o->output, "Directory for the deck and results (default: MESH.analysis)");
+  c->add_option("--ccx", o->analysis.ccx, "The CalculiX binary")->capture_default_str();
+  c->add_option("--solver", o->analysis.solver, "direct (exact) | iterative (faster, approximate)")->capture_default_str();
+  return {c, [o] {
+            mesh::AnalysisResult r;
+            WOOD3D_RETURN_IF_ERROR(run_analyze(*o, &r));
+            std::printf("%s: reaction %.6g N on %.6g mm^2, apparent modulus %.6g MPa = %.4f x E_s (%zu elements, ccx %.1f s, "
+                        "%s solver, %zu warnings)\n",
+                        o->test.c_str(), r.reaction_n, r.area_mm2, r.apparent_modulus_mpa, r.relative_modulus, r.elements,
+                        r.solver_seconds, r.solver.c_str(), r.solver_warnings.size());
+            return Status::ok();
+          }};
 }
 
 }  // namespace wood3d::cli

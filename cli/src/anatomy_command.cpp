@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include "wood3d/cli/anatomy_command.h"
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -8,11 +9,12 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-#include <opencv2/core.hpp>
+#include "command_line.h"
 
 #include "wood3d/anatomy/coverage.h"
 #include "wood3d/anatomy/section_measures.h"
@@ -358,6 +360,27 @@ Status run_anatomy(const AnatomyOptions& options, AnatomySummary* summary) {
     summary->ms_per_section = ms / static_cast<double>(rows.size());
   }
   return Status::ok();
+}
+
+
+Command add_anatomy(CLI::App& app) {
+  auto o = std::make_shared<AnatomyOptions>();
+  CLI::App* c = app.add_subcommand("anatomy", "Wood anatomy per section: porosity, cells, walls, Mork, vessels");
+  c->add_option("--input", o->input, "A `wood3d process` output directory or a label NRRD")->required();
+  c->add_option("--output", o->output, "Directory for anatomy.json and sections.csv (created)")->required();
+  c->add_option("--roi", o->roi, "x,y,w,h in section pixels (default: the whole section)");
+  c->add_option("--radial-axis", o->radial_axis, "x | y | auto (decided on the middle section)")->capture_default_str();
+  c->add_option("--vessel-min-diameter", o->vessel_min_diameter_um, "Lumens of this equal-area diameter (um) and more are vessels")
+      ->capture_default_str();
+  c->add_flag("--force", o->force, "Replace an existing output directory");
+  return {c, [o] {
+            AnatomySummary done;
+            WOOD3D_RETURN_IF_ERROR(run_anatomy(*o, &done));
+            std::printf("measured %d sections (radial axis %s): porosity %.3f, %.0f cells/mm^2 (means), %.1f ms per section; wrote %s\n",
+                        done.sections, done.radial_axis.c_str(), done.porosity_mean, done.cell_density_mean_per_mm2,
+                        done.ms_per_section, o->output.c_str());
+            return Status::ok();
+          }};
 }
 
 }  // namespace wood3d::cli

@@ -2,10 +2,14 @@
 // cpp-httplib is compiled here and in control_server.cpp only.
 #include "wood3d/cli/ctl_command.h"
 
-#include <cstdio>
-
 #include <httplib.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <memory>
 #include <nlohmann/json.hpp>
+
+#include "command_line.h"
 
 #include "wood3d/base/file_util.h"
 
@@ -60,6 +64,20 @@ Status run_ctl(const CtlOptions& o) {
   }
   std::fputs(res->body.c_str(), stdout);
   return Status::ok();
+}
+
+
+Command add_ctl(CLI::App& app) {
+  auto o = std::make_shared<CtlOptions>();
+  CLI::App* c = app.add_subcommand("ctl", "Talk to a running wood3dd: status | start | stop | finish | sessions");
+  c->add_option("command", o->command, "status | start | stop | finish | sessions")->required();
+  c->add_option("--data-dir", o->data_dir, "the daemon's data directory (finds its URL and token there)");
+  c->add_option("--url", o->url, "the daemon's control URL, e.g. http://127.0.0.1:8733");
+  c->add_option("--token-file", o->token_file, "the daemon's token file");
+  c->add_option("--species", o->species, "start: spruce | walnut | honeycomb");
+  c->add_option("--specimen", o->specimen, "start: the specimen's name or label");
+  c->add_option("--notes", o->notes, "start: free text kept with the session");
+  return {c, [o] { return run_ctl(*o); }};
 }
 
 }  // namespace wood3d::cli

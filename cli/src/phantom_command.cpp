@@ -1,8 +1,13 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-#include <cstdio>
-#include <sstream>
+#include "wood3d/cli/phantom_command.h"
 
-#include "wood3d/cli/analyze_command.h"
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <memory>
+
+#include "command_line.h"
+
+#include "wood3d/base/text.h"
 #include "wood3d/pipeline/volume.h"
 #include "wood3d/sim/truth_volume.h"
 
@@ -14,16 +19,15 @@ namespace {
 
 template <typename T>
 Result<std::array<T, 3>> parse_triple(const std::string& text, const char* what) {
-  std::array<T, 3> v{};
-  std::istringstream in(text);
-  char c1 = 0, c2 = 0;
-  if (!(in >> v[0] >> c1 >> v[1] >> c2 >> v[2]) || c1 != ',' || c2 != ',' || !(in >> std::ws).eof()) {
-    return invalid_argument(std::string(what) + " '" + text + "': expected three comma-separated numbers");
+  const std::optional<std::vector<double>> v = parse_number_list(text, 3);
+  if (!v) return invalid_argument(std::string(what) + " '" + text + "': expected three comma-separated numbers");
+  std::array<T, 3> out{};
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (!((*v)[i] > 0)) return invalid_argument(std::string(what) + " '" + text + "': every value must be positive");
+    out[i] = static_cast<T>((*v)[i]);
+    if (static_cast<double>(out[i]) != (*v)[i]) return invalid_argument(std::string(what) + " '" + text + "': expected whole numbers");
   }
-  for (T x : v) {
-    if (!(x > 0)) return invalid_argument(std::string(what) + " '" + text + "': every value must be positive");
-  }
-  return v;
+  return out;
 }
 
 }  // namespace
@@ -55,6 +59,25 @@ Status run_phantom(const PhantomOptions& o) {
   p.fields.emplace_back("window_origin_um", std::to_string(grid.origin_x_um) + "," + std::to_string(grid.origin_y_um));
   if (auto phi = specimen->exact_solid_fraction()) p.fields.emplace_back("exact_solid_fraction", std::to_string(*phi));
   return pipeline::write_nrrd(o.output, volume, p);
+}
+
+
+Command add_phantom(CLI::App& app) {
+  auto o = std::make_shared<PhantomOptions>();
+  CLI::App* c = app.add_subcommand("phantom", "Write a simulated specimen's exact label volume as NRRD");
+  c->add_option("--specimen", o->specimen, "spruce | walnut | honeycomb")->capture_default_str();
+  c->add_option("--seed", o->seed, "Seed of the specimen")->capture_default_str();
+  c->add_option("--size", o->size, "nx,ny,nz voxels")->capture_default_str();
+  c->add_option("--voxel", o->voxel, "Voxel size x,y,z in um")->capture_default_str();
+  c->add_option("--offset-x", o->offset_x_um, "Shift of the window along x, um")->capture_default_str();
+  c->add_option("--offset-y", o->offset_y_um, "Shift of the window along y, um")->capture_default_str();
+  c->add_option("--output", o->output, "NRRD file")->required();
+  c->add_flag("--force", o->force, "Replace an existing file");
+  return {c, [o] {
+            WOOD3D_RETURN_IF_ERROR(run_phantom(*o));
+            std::printf("wrote %s (%s)\n", o->output.c_str(), o->specimen.c_str());
+            return Status::ok();
+          }};
 }
 
 }  // namespace wood3d::cli

@@ -1,24 +1,30 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include "wood3d/cli/process_command.h"
 
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <optional>
-#include <sstream>
 
-#include "wood3d/base/interrupt_guard.h"
-#include "wood3d/report/previews.h"
-#include "wood3d/report/report_json.h"
+#include "command_line.h"
+
 #include "wood3d/base/file_util.h"
+#include "wood3d/base/interrupt_guard.h"
 #include "wood3d/base/staged_directory.h"
+#include "wood3d/base/text.h"
 #include "wood3d/cli/input_listing.h"
 #include "wood3d/hal/clock.h"
 #include "wood3d/pipeline/elastic.h"
 #include "wood3d/pipeline/image_io.h"
 #include "wood3d/pipeline/volume.h"
+#include "wood3d/report/previews.h"
+#include "wood3d/report/report_json.h"
 
 namespace wood3d::cli {
 namespace {
@@ -86,21 +92,6 @@ std::string shortest(double v) {
   char buf[32];
   const auto r = std::to_chars(buf, buf + sizeof buf, v);
   return std::string(buf, r.ptr);
-}
-
-std::optional<std::vector<double>> numbers(const std::string& text, std::size_t count) {
-  std::vector<double> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    double v = 0;
-    const char* end = item.data() + item.size();
-    const auto r = std::from_chars(item.data(), end, v);
-    if (item.empty() || r.ec != std::errc() || r.ptr != end || !std::isfinite(v)) return std::nullopt;
-    out.push_back(v);
-  }
-  if (out.size() != count || (!text.empty() && text.back() == ',')) return std::nullopt;
-  return out;
 }
 
 Status validate(const ProcessOptions& o) {
@@ -325,7 +316,7 @@ Result<std::vector<pipeline::SectionResult>> register_whole_stack(const std::vec
 }  // namespace
 
 Result<pipeline::Roi> parse_roi(const std::string& text) {
-  const std::optional<std::vector<double>> v = numbers(text, 4);
+  const std::optional<std::vector<double>> v = parse_number_list(text, 4);
   if (!v) return invalid_argument("--roi '" + text + "': expected x,y,w,h (four integers)");
   for (double x : *v)
     if (x != std::floor(x) || std::fabs(x) > 1e6) return invalid_argument("--roi '" + text + "': expected integers");
@@ -337,7 +328,7 @@ Result<pipeline::Roi> parse_roi(const std::string& text) {
 }
 
 Result<pipeline::Spacing> parse_spacing(const std::string& text) {
-  const std::optional<std::vector<double>> v = numbers(text, 3);
+  const std::optional<std::vector<double>> v = parse_number_list(text, 3);
   if (!v) return invalid_argument("--spacing '" + text + "': expected sx,sy,sz in um (three numbers)");
   for (double x : *v)
     if (x <= 0) return invalid_argument("--spacing '" + text + "': spacings must be positive");
@@ -489,6 +480,111 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
     summary->volume_depth = volume->depth();
   }
   return Status::ok();
+}
+
+
+Result<ProcessOptions> process_options(const ProcessArgs& a) {
+  ProcessOptions o = a.options;
+  pipeline::PipelineConfig& c = o.pipeline;
+  Result<pipeline::ColourMode> cm = pipeline::parse_colour_mode(a.colour);
+  if (!cm.is_ok()) return cm.status().with_context("--colour");
+  c.colour = *cm;
+  Result<pipeline::ThresholdMethod> tm = pipeline::parse_threshold_method(a.threshold);
+  if (!tm.is_ok()) return tm.status().with_context("--threshold");
+  c.threshold.method = *tm;
+  if ((a.th1 || a.th2 || a.k) && c.threshold.method != pipeline::ThresholdMethod::kBinary)
+    return invalid_argument("--th1, --th2 and --k set the binary filter: use them with --threshold binary");
+  if (a.th1) c.threshold.th1 = *a.th1;
+  if (a.th2) c.threshold.th2 = *a.th2;
+  if (a.k) c.threshold.k = *a.k;
+  Result<pipeline::MotionModel> mm = pipeline::parse_motion_model(a.motion);
+  if (!mm.is_ok()) return mm.status().with_context("--motion");
+  c.motion = *mm;
+  Result<pipeline::Deformation> dm = pipeline::parse_deformation(a.deformation);
+  if (!dm.is_ok()) return dm.status().with_context("--deformation");
+  c.elastic.mode = *dm;
+  if (a.elastic != "incremental" && a.elastic != "global")
+    return invalid_argument("--elastic '" + a.elastic + "': expected incremental or global");
+  o.elastic_global = a.elastic == "global";
+  if (o.elastic_global && c.elastic.mode == pipeline::Deformation::kNone)
+    return invalid_argument("--elastic global needs the elastic stage: not with --deformation none");
+  c.prefilter = !a.no_prefilter;
+  if (!a.roi.empty()) {
+    Result<pipeline::Roi> r = parse_roi(a.roi);
+    if (!r.is_ok()) return r.status();
+    c.roi = *r;
+  }
+  if (!a.spacing.empty()) {
+    Result<pipeline::Spacing> sp = parse_spacing(a.spacing);
+    if (!sp.is_ok()) return sp.status();
+    c.spacing = *sp;
+  }
+  WOOD3D_RETURN_IF_ERROR(validate(o));
+  return o;
+}
+
+namespace {
+
+void add_pipeline_options(CLI::App* c, ProcessArgs& a) {
+  pipeline::PipelineConfig& p = a.options.pipeline;
+  c->add_option("--colour", a.colour, "stain | grey: stain density (default) or the plain grey conversion")->capture_default_str();
+  c->add_option("--input-gamma", p.input_gamma, "Gamma the camera encoded the images with (Table I: 0.6; 1 for linear images)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 5.0));
+  c->add_option("--threshold", a.threshold, "otsu | binary | sauvola")->capture_default_str();
+  c->add_option("--th1", a.th1, "Binary filter: lower limit (default 0)");
+  c->add_option("--th2", a.th2, "Binary filter: upper limit (default mean + k sigma)");
+  c->add_option("--k", a.k, "Binary filter: k of th2 = mean + k sigma (default 1)");
+  c->add_flag("--no-prefilter", a.no_prefilter, "Register the density image instead of the thresholded one");
+  c->add_option("--motion", a.motion, "translation | rigid | similarity | affine")->capture_default_str();
+  c->add_option("--deformation", a.deformation, "none | elastic: a smooth field beyond the affine against the last good sections")
+      ->capture_default_str();
+  c->add_option("--elastic", a.elastic,
+                "incremental | global: global registers the whole stack first and centres every section's "
+                "field on the mean shape of all sections (two passes)")
+      ->capture_default_str();
+  c->add_option("--grid-spacing", p.elastic.grid_spacing_px, "Elastic: control point spacing, px")->capture_default_str();
+  c->add_option("--regularisation", p.elastic.regularisation, "Elastic: bending weight relative to the data (larger: smoother)")
+      ->capture_default_str();
+  c->add_option("--window", p.elastic.window_sections, "Elastic: the reference is the mean of this many last good sections")
+      ->capture_default_str();
+  c->add_option("--max-distortion-px", p.elastic.max_displacement_px,
+                "Elastic: a larger field beyond the affine is flagged as implausible")
+      ->capture_default_str();
+  c->add_option("--roi", a.roi, "x,y,w,h: region of the reference frame in the volume (default: all)");
+  c->add_option("--bin", p.bin, "In-plane binning of the volume")->capture_default_str();
+  c->add_option("--spacing", a.spacing, "sx,sy,sz: pixel size and section thickness in um (default 0.47,0.47,15)");
+  c->add_option("--keyframe-interval", p.keyframe_interval, "Sections between registration keyframes")->capture_default_str();
+  c->add_option("--unmoved-px", p.unmoved_px,
+                "Flag a section that moved less than this against the previous one (the same slide again; 0: off)")
+      ->capture_default_str();
+}
+
+}  // namespace
+
+Command add_process(CLI::App& app) {
+  auto a = std::make_shared<ProcessArgs>();
+  ProcessOptions& o = a->options;
+  CLI::App* c = app.add_subcommand("process", "Register and segment a directory of sections into a volume");
+  c->add_option("--input", o.input, "Directory of section images (png, tif, jpg, bmp; natural order)")->required();
+  c->add_option("--output", o.output, "Output directory (created; must not exist unless --force)")->required();
+  c->add_flag("--force", o.force, "Replace an existing output directory");
+  c->add_flag("--skip-bad", o.skip_bad, "Skip unreadable images and size mismatches (listed in report.json)");
+  c->add_option("--max-pixels", o.max_pixels, "Largest image accepted, in pixels, decided from its header before decoding")
+      ->capture_default_str()
+      ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 40));
+  add_pipeline_options(c, *a);
+  return {c, [a] {
+            Result<ProcessOptions> options = process_options(*a);
+            if (!options.is_ok()) return options.status();
+            options->progress = ::isatty(STDERR_FILENO) != 0;
+            ProcessSummary done;
+            WOOD3D_RETURN_IF_ERROR(run_process(*options, &done));
+            std::printf("processed %d sections (%d ok, %d low confidence, %d failed; %zu files skipped) into %s: volume %dx%dx%d\n",
+                        done.sections, done.ok, done.low_confidence, done.failed, done.skipped.size(),
+                        options->output.c_str(), done.volume_width, done.volume_height, done.volume_depth);
+            return Status::ok();
+          }};
 }
 
 }  // namespace wood3d::cli

@@ -3,18 +3,22 @@
 
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <cstdio>
-#include <sstream>
+#include <memory>
 
-#include "wood3d/base/interrupt_guard.h"
-#include "wood3d/report/json_forms.h"
+#include "command_line.h"
+
 #include "wood3d/acquisition/capture_cycle.h"
 #include "wood3d/acquisition/press_detector.h"
 #include "wood3d/acquisition/settings_json.h"
 #include "wood3d/base/file_util.h"
+#include "wood3d/base/interrupt_guard.h"
 #include "wood3d/base/log.h"
 #include "wood3d/base/staged_directory.h"
+#include "wood3d/base/text.h"
 #include "wood3d/pipeline/image_io.h"
+#include "wood3d/report/json_forms.h"
 #include "wood3d/sim/random.h"
 #include "wood3d/sim/sim_station.h"
 #include "wood3d/sim/virtual_clock.h"
@@ -62,9 +66,8 @@ const std::vector<std::string>& disturbance_switch_names() {
 }
 
 Status disable_disturbances(const std::string& list, sim::Disturbances* d) {
-  std::stringstream ss(list);
-  std::string name;
-  while (std::getline(ss, name, ',')) {
+  for (const std::string_view field : split(list, ',')) {
+    const std::string name(field);
     if (name.empty()) continue;
     if (name == "all") *d = sim::Disturbances::none();
     else if (name == "motion") d->motion = false;
@@ -179,6 +182,42 @@ Status run_simulate(const SimulateOptions& o) {
   WOOD3D_RETURN_IF_ERROR(write_file_atomically(dir / "manifest.json", manifest.dump(2) + "\n"));
   if (interrupts.interrupted()) return Status(ErrorCode::kCancelled, "interrupted; nothing was written to " + o.output.string());
   return staged->commit();
+}
+
+
+Result<SimulateOptions> simulate_options(const SimulateArgs& a) {
+  SimulateOptions o = a.options;
+  Result<sim::Species> species = sim::parse_species(a.specimen);
+  if (!species.is_ok()) return species.status().with_context("--specimen");
+  o.species = *species;
+  WOOD3D_RETURN_IF_ERROR(disable_disturbances(a.clean ? "all," + a.disable : a.disable, &o.disturbances));
+  return o;
+}
+
+Command add_simulate(CLI::App& app) {
+  auto a = std::make_shared<SimulateArgs>();
+  SimulateOptions& o = a->options;
+  CLI::App* c = app.add_subcommand("simulate", "Run the simulated station and write a session with ground truth");
+  c->add_option("--specimen", a->specimen, "spruce | walnut | honeycomb")->required();
+  c->add_option("--sections", o.sections, "Number of sections (pedal presses)")->required();
+  c->add_option("--seed", o.seed, "Seed: the same seed gives byte-identical files")->default_val(1);
+  c->add_option("--output", o.output, "Output directory (created; must not exist unless --force)")->required();
+  c->add_flag("--force", o.force, "Replace an existing output directory");
+  c->add_option("--width", o.width, "Image width in pixels")->default_val(1280);
+  c->add_option("--height", o.height, "Image height in pixels")->default_val(1024);
+  c->add_option("--disable", a->disable,
+                "Comma-separated disturbances to switch off: all, motion, illumination, stain, "
+                "white_balance, vignetting, noise, defocus, defects, distortion");
+  c->add_flag("--clean", a->clean, "Switch every disturbance off (same as --disable all)");
+  c->add_option("--press-interval-ms", o.press_interval_ms, "Virtual time between pedal presses")->default_val(2000);
+  return {c, [a] {
+            Result<SimulateOptions> options = simulate_options(*a);
+            if (!options.is_ok()) return options.status();
+            options->progress = ::isatty(STDERR_FILENO) != 0;
+            WOOD3D_RETURN_IF_ERROR(run_simulate(*options));
+            std::printf("wrote %d sections of %s to %s\n", options->sections, a->specimen.c_str(), options->output.c_str());
+            return Status::ok();
+          }};
 }
 
 }  // namespace wood3d::cli

@@ -705,5 +705,87 @@ TEST(ProcessArguments, RoiSpacingAndLimitsAreChecked) {
   EXPECT_NE(s.message().find("--keyframe-interval = 0"), std::string::npos) << s.message();
 }
 
+// What main used to check alone: every combination of the command line's
+// words, as the command itself now checks them.
+TEST(ProcessArguments, TheCommandLineIsCheckedByTheCommand) {
+  ProcessArgs a;
+  a.options.input = "/in";
+  a.options.output = "/out";
+  a.threshold = "binary";
+  a.th1 = 0.1;
+  a.k = 2.5;
+  a.motion = "rigid";
+  a.deformation = "none";
+  a.roi = "1,2,30,40";
+  a.spacing = "0.5,0.5,10";
+  a.no_prefilter = true;
+  Result<ProcessOptions> o = process_options(a);
+  ASSERT_TRUE(o.is_ok()) << o.status().to_string();
+  EXPECT_EQ(o->pipeline.threshold.method, pipeline::ThresholdMethod::kBinary);
+  EXPECT_EQ(o->pipeline.threshold.th1, 0.1);
+  EXPECT_FALSE(o->pipeline.threshold.th2.has_value());
+  EXPECT_EQ(o->pipeline.threshold.k, 2.5);
+  EXPECT_EQ(o->pipeline.motion, pipeline::MotionModel::kRigid);
+  EXPECT_EQ(o->pipeline.elastic.mode, pipeline::Deformation::kNone);
+  EXPECT_EQ(o->pipeline.roi.width, 30);
+  EXPECT_EQ(o->pipeline.spacing.z_um, 10.0);
+  EXPECT_FALSE(o->pipeline.prefilter);
+  EXPECT_FALSE(o->elastic_global);
+
+  const auto refused = [](ProcessArgs bad, const std::string& named) {
+    const Result<ProcessOptions> r = process_options(bad);
+    EXPECT_EQ(r.status().code(), ErrorCode::kInvalidArgument) << named;
+    EXPECT_NE(r.status().message().find(named), std::string::npos) << r.status().message();
+  };
+  ProcessArgs base;
+  base.options.input = "/in";
+  base.options.output = "/out";
+  ASSERT_TRUE(process_options(base).is_ok());
+  ProcessArgs b = base;
+  b.th2 = 0.5;  // the binary filter's limit with Otsu
+  refused(b, "--th1, --th2 and --k");
+  b = base;
+  b.colour = "sepia";
+  refused(b, "--colour");
+  b = base;
+  b.motion = "wobbly";
+  refused(b, "--motion");
+  b = base;
+  b.elastic = "sometimes";
+  refused(b, "--elastic 'sometimes'");
+  b = base;
+  b.elastic = "global";
+  b.deformation = "none";
+  refused(b, "--elastic global needs the elastic stage");
+  b = base;
+  b.roi = "1,2,3";
+  refused(b, "--roi '1,2,3'");
+  b = base;
+  b.options.pipeline.bin = 99;
+  refused(b, "--bin = 99");
+}
+
+TEST(SimulateArguments, TheCommandLineIsCheckedByTheCommand) {
+  SimulateArgs a;
+  a.specimen = "walnut";
+  a.disable = "noise, defects";
+  Result<SimulateOptions> o = simulate_options(a);
+  ASSERT_TRUE(o.is_ok()) << o.status().to_string();
+  EXPECT_EQ(o->species, sim::Species::kWalnut);
+  EXPECT_FALSE(o->disturbances.noise);
+  EXPECT_FALSE(o->disturbances.defects);
+  EXPECT_TRUE(o->disturbances.motion);
+  a.clean = true;
+  o = simulate_options(a);
+  ASSERT_TRUE(o.is_ok());
+  EXPECT_FALSE(o->disturbances.motion);
+  EXPECT_FALSE(o->disturbances.distortion);
+  a.specimen = "oak";
+  EXPECT_NE(simulate_options(a).status().message().find("--specimen"), std::string::npos);
+  a.specimen = "spruce";
+  a.disable = "noise,glare";
+  EXPECT_NE(simulate_options(a).status().message().find("'glare'"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace wood3d::cli

@@ -16,6 +16,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -58,6 +59,18 @@ struct ProcessSummary {
 Result<pipeline::Roi> parse_roi(const std::string& text);
 // "sx,sy,sz" in µm, all positive: the input pixel size and the section thickness.
 Result<pipeline::Spacing> parse_spacing(const std::string& text);
+
+// The command line as typed, before it is checked.
+struct ProcessArgs {
+  ProcessOptions options;  // the pipeline's modes and the ROI come from the text below
+  std::string colour = "stain", threshold = "otsu", motion = "affine", deformation = "elastic", elastic = "incremental";
+  std::string roi, spacing;             // empty: the whole frame, the default spacing
+  std::optional<double> th1, th2, k;    // the binary filter's settings, when given
+  bool no_prefilter = false;
+};
+
+// The options the arguments give, or the error that names the argument.
+Result<ProcessOptions> process_options(const ProcessArgs& args);
 
 Status run_process(const ProcessOptions& options, ProcessSummary* summary = nullptr);
 

@@ -42,6 +42,17 @@ const std::vector<std::string>& disturbance_switch_names();
 // that lists the valid ones.
 Status disable_disturbances(const std::string& list, sim::Disturbances* d);
 
+// The command line as typed, before it is checked.
+struct SimulateArgs {
+  SimulateOptions options;  // species and disturbances come from the text below
+  std::string specimen;     // spruce | walnut | honeycomb
+  std::string disable;      // a comma list of disturbance_switch_names()
+  bool clean = false;       // every disturbance off
+};
+
+// The options the arguments give, or the error that names the argument.
+Result<SimulateOptions> simulate_options(const SimulateArgs& args);
+
 Status run_simulate(const SimulateOptions& options);
 
 }  // namespace wood3d::cli

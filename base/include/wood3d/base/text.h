@@ -1,0 +1,28 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+
+// The small text tools every parser of ours uses: trimming, splitting a
+// comma list, reading numbers exactly (the whole field or nothing).
+
+#include <cstddef>
+#include <optional>
+#include <string_view>
+#include <vector>
+
+namespace wood3d {
+
+// `s` without the spaces, tabs, CRs and LFs at either end.
+std::string_view trim(std::string_view s);
+
+// The fields of `s` between `separator`s, each trimmed; "" gives no field,
+// "a," gives "a" and "" (an empty field is the caller's to refuse).
+std::vector<std::string_view> split(std::string_view s, char separator);
+
+// The whole of `s` (trimmed) as a finite number, or nothing.
+std::optional<double> parse_double(std::string_view s);
+std::optional<long long> parse_integer(std::string_view s);
+
+// Exactly `count` comma-separated finite numbers, or nothing.
+std::optional<std::vector<double>> parse_number_list(std::string_view s, std::size_t count);
+
+}  // namespace wood3d

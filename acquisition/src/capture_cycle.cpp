@@ -52,20 +52,26 @@ Result<hal::Frame> CaptureCycle::capture_with_retries(int* attempts) {
 
 Result<CycleOutcome> CaptureCycle::run_once(hal::Nanos press_timeout, const BeforeStep& before_step) {
   CycleOutcome out;
+  stage_ = Stage::kPress;
   Result<Press> press = pedal_.wait_press(press_timeout);
   if (!press.is_ok()) return press.status();
   out.press = *press;
+  stage_ = Stage::kBeforeStep;
   if (before_step) WOOD3D_RETURN_IF_ERROR(before_step(out.press));
 
+  stage_ = Stage::kStep;
   out.step_at = clock_.now();
   WOOD3D_RETURN_IF_ERROR(microtome_.pulse(config_.step_pulse).with_context("microtome step"));
+  stage_ = Stage::kStepComplete;
   Result<hal::Nanos> done = wait_for_step(out.step_at);
   if (!done.is_ok()) return done.status();
   out.step_done_at = *done;
 
+  stage_ = Stage::kCapture;
   Result<hal::Frame> frame = capture_with_retries(&out.attempts);
   if (!frame.is_ok()) return frame.status().with_context("capture");
   out.frame = std::move(*frame);
+  stage_ = Stage::kDone;
   return out;
 }
 

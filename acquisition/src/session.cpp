@@ -123,7 +123,7 @@ Status Session::turn_once() {
       return st;
     }
     // Cut but not imaged: the step, the step-complete signal or the camera failed.
-    const bool gpio = st.message().find("microtome step") != std::string::npos;
+    const bool gpio = cycle_.last_stage() == CaptureCycle::Stage::kStep;
     const std::string reason = "cut, not imaged: " + st.message();
     log_error("session", "section " + std::to_string(index) + ": " + reason);
     WOOD3D_RETURN_IF_ERROR(record_missing(index, reason));

@@ -77,6 +77,25 @@ TEST(CaptureCycle, CameraTimeoutsAreRetriedAfterARestartThenGiveUp) {
   EXPECT_EQ(failed.status().code(), ErrorCode::kTimeout);
   EXPECT_EQ(camera.timeouts_fired(), 5);
   EXPECT_EQ(station.microtome().pulse_count(), 2) << "the section was cut even though it was not imaged";
+  EXPECT_EQ(cycle.last_stage(), CaptureCycle::Stage::kCapture);
+}
+
+TEST(CaptureCycle, TheStageThatFailedIsKnownWithoutReadingTheMessage) {
+  sim::VirtualClock clock;
+  sim::SimStation station(small_station(2), clock);
+  sim::FaultyOutputLine microtome(station.microtome(), clock);
+  PressDetector presses(station.pedal(), clock);
+  CaptureCycle cycle(presses, microtome, station.camera(), clock, &station.step_sensor());
+  ASSERT_TRUE(station.camera().configure(small_settings()).is_ok());
+  ASSERT_TRUE(station.camera().start().is_ok());
+  microtome.fail_next(1);
+  Result<CycleOutcome> out = cycle.run_once(std::chrono::seconds(5));
+  ASSERT_FALSE(out.is_ok());
+  EXPECT_EQ(out.status().code(), ErrorCode::kDevice);
+  EXPECT_EQ(cycle.last_stage(), CaptureCycle::Stage::kStep);
+  out = cycle.run_once(std::chrono::seconds(5));
+  ASSERT_TRUE(out.is_ok()) << out.status().to_string();
+  EXPECT_EQ(cycle.last_stage(), CaptureCycle::Stage::kDone);
 }
 
 TEST(CaptureCycle, AStepThatNeverCompletesIsATimeoutNotACapture) {
@@ -92,6 +111,7 @@ TEST(CaptureCycle, AStepThatNeverCompletesIsATimeoutNotACapture) {
   ASSERT_FALSE(out.is_ok());
   EXPECT_EQ(out.status().code(), ErrorCode::kTimeout);
   EXPECT_NE(out.status().message().find("step-complete"), std::string::npos);
+  EXPECT_EQ(cycle.last_stage(), CaptureCycle::Stage::kStepComplete);
   EXPECT_EQ(station.stage().completed_steps(), 0);
   EXPECT_FALSE(station.camera().last_truth().has_value()) << "nothing was captured";
 }

@@ -61,6 +61,12 @@ class CaptureCycle {
   // Camera restarts after timeouts, over the cycle's life.
   int restarts() const { return restarts_; }
 
+  // Where the last run_once stopped: kDone when it succeeded. The session
+  // tells a microtome fault (it ends the session) from a camera fault (the
+  // section is recorded as cut, not imaged) by this, not by the message.
+  enum class Stage { kPress, kBeforeStep, kStep, kStepComplete, kCapture, kDone };
+  Stage last_stage() const { return stage_; }
+
  private:
   Result<hal::Nanos> wait_for_step(hal::Nanos pulse_start);
   Result<hal::Frame> capture_with_retries(int* attempts);
@@ -72,6 +78,7 @@ class CaptureCycle {
   hal::EdgeInput* step_complete_;
   CaptureCycleConfig config_;
   int restarts_ = 0;
+  Stage stage_ = Stage::kDone;
 };
 
 }  // namespace wood3d::acquisition

@@ -55,3 +55,7 @@ add_subdirectory(fuzz)
 if(WOOD3D_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# cmake --install and the Debian package (scripts/package.sh).
+include(cmake/Install.cmake)
+include(cmake/Package.cmake)

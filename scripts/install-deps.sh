@@ -22,6 +22,9 @@ packages=(
   calculix-ccx             # the solver that checks every mesh (ccx)
   python3-meshio gmsh      # independent readers of the mesh exports, in the tests
   teem-apps                # teem-unu, the NRRD format's reference tool: reads volume.nrrd back in the tests
+  # scripts/package.sh: the Debian package (CPack DEB, dpkg-shlibdeps, lintian);
+  # tests/vm/package: a Debian 12 root file system for the systemd guest
+  dpkg-dev fakeroot lintian mmdebstrap
 )
 
 missing=()

@@ -168,7 +168,7 @@ add_test(NAME daemon.control_api
           ${PROJECT_SOURCE_DIR}/config/sim.toml)
 add_test(NAME daemon.systemd_notify
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/systemd_notify.py $<TARGET_FILE:wood3dd>
-          ${PROJECT_SOURCE_DIR}/config/sim.toml ${PROJECT_SOURCE_DIR}/config/wood3dd.service)
+          ${PROJECT_SOURCE_DIR}/config/sim.toml ${PROJECT_BINARY_DIR}/config/wood3dd.service)
 set_tests_properties(daemon.session_end_to_end daemon.kill9_resume daemon.control_api daemon.systemd_notify
   PROPERTIES TIMEOUT 900)
 

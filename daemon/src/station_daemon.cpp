@@ -353,6 +353,9 @@ Status run_daemon(const DaemonOptions& options) {
             idle["open_session"] = (*o)->filename().string();
           control.publish(idle, false);
           idle_published = true;
+          // Ready too when idle (a Type=notify service waits for it): the
+          // packaged default opens no session at launch.
+          notify_systemd("READY=1");
         }
         notify_systemd("WATCHDOG=1\nSTATUS=idle: no session");
         if (!config.control) break;  // nobody can start one

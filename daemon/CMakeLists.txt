@@ -38,6 +38,7 @@ add_library(wood3d_daemon
   src/control_server.cpp
   src/station_builder.cpp
   src/live_mesh.cpp
+  src/config_check.cpp
 )
 target_include_directories(wood3d_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wood3d_daemon

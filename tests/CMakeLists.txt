@@ -116,8 +116,10 @@ wood3d_test(mesh_tests
 
 # The daemon's own parts (its private headers are on wood3d_daemon's path).
 wood3d_test(daemon_tests
-  SOURCES daemon/pipeline_worker_test.cpp daemon/control_api_test.cpp
+  SOURCES daemon/pipeline_worker_test.cpp daemon/control_api_test.cpp daemon/shipped_configs_test.cpp
   LIBS wood3d_daemon)
+target_compile_definitions(daemon_tests PRIVATE WOOD3D_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
+  WOOD3D_PACKAGED_DEFAULT_CONFIG="${PROJECT_BINARY_DIR}/config/wood3dd.toml")
 
 # The exports read back by independent readers: meshio (/usr/bin/python3),
 # gmsh and ccx, all from scripts/install-deps.sh; a missing one fails the
@@ -166,10 +168,12 @@ add_test(NAME daemon.kill9_resume
 add_test(NAME daemon.control_api
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/control_api.sh $<TARGET_FILE:wood3dd> $<TARGET_FILE:wood3d>
           ${PROJECT_SOURCE_DIR}/config/sim.toml)
+add_test(NAME daemon.check_config
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_config.sh $<TARGET_FILE:wood3dd> ${PROJECT_SOURCE_DIR}/config)
 add_test(NAME daemon.systemd_notify
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/systemd_notify.py $<TARGET_FILE:wood3dd>
           ${PROJECT_SOURCE_DIR}/config/sim.toml ${PROJECT_BINARY_DIR}/config/wood3dd.service)
-set_tests_properties(daemon.session_end_to_end daemon.kill9_resume daemon.control_api daemon.systemd_notify
+set_tests_properties(daemon.session_end_to_end daemon.check_config daemon.kill9_resume daemon.control_api daemon.systemd_notify
   PROPERTIES TIMEOUT 900)
 
 # The real backends on kernel virtual devices, in a QEMU guest (tests/vm/run.sh).

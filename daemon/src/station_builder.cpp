@@ -58,7 +58,7 @@ Result<std::unique_ptr<Station>> build_station(const DaemonConfig& config, int a
   } else if (config.camera_backend == "v4l2") {
 #ifdef WOOD3D_HAVE_V4L2
     Result<std::unique_ptr<hal::v4l2::V4l2Camera>> cam = hal::v4l2::V4l2Camera::open(config.camera_device, *st->clock);
-    if (!cam.is_ok()) return cam.status().with_context("camera.device");
+    if (!cam.is_ok()) return cam.status().with_context("camera.device = \"" + config.camera_device + "\"");
     std::shared_ptr<hal::v4l2::V4l2Camera> owned(std::move(*cam));
     st->camera = owned.get();
     st->owned.push_back(owned);
@@ -69,7 +69,7 @@ Result<std::unique_ptr<Station>> build_station(const DaemonConfig& config, int a
 #ifdef WOOD3D_HAVE_LIBCAMERA
     Result<std::unique_ptr<hal::libcamera_backend::LibcameraCamera>> cam =
         hal::libcamera_backend::LibcameraCamera::open(config.camera_device, *st->clock);
-    if (!cam.is_ok()) return cam.status().with_context("camera.device");
+    if (!cam.is_ok()) return cam.status().with_context("camera.device = \"" + config.camera_device + "\"");
     std::shared_ptr<hal::libcamera_backend::LibcameraCamera> owned(std::move(*cam));
     st->camera = owned.get();
     st->owned.push_back(owned);
@@ -89,24 +89,24 @@ Result<std::unique_ptr<Station>> build_station(const DaemonConfig& config, int a
 #ifdef WOOD3D_HAVE_GPIOD
     namespace g = hal::gpiod;
     Result<std::shared_ptr<g::Chip>> chip = g::Chip::open(config.gpio_chip);
-    if (!chip.is_ok()) return chip.status().with_context("gpio.chip");
+    if (!chip.is_ok()) return chip.status().with_context("gpio.chip = \"" + config.gpio_chip + "\"");
     Result<g::Bias> pedal_bias = g::parse_bias(config.pedal_bias);
     if (!pedal_bias.is_ok()) return pedal_bias.status().with_context("gpio.pedal_bias");
     Result<std::unique_ptr<g::GpiodEdgeInput>> pedal = g::GpiodEdgeInput::open(*chip, config.pedal_line, *pedal_bias, "wood3d-pedal");
-    if (!pedal.is_ok()) return pedal.status().with_context("gpio.pedal_line");
+    if (!pedal.is_ok()) return pedal.status().with_context("gpio.pedal_line = " + std::to_string(config.pedal_line));
     std::shared_ptr<g::GpiodEdgeInput> p(std::move(*pedal));
     st->pedal = p.get();
     st->owned.push_back(p);
     Result<std::unique_ptr<g::GpiodOutputLine>> out =
         g::GpiodOutputLine::open(*chip, config.microtome_line, config.microtome_active_low, "wood3d-microtome", *st->clock);
-    if (!out.is_ok()) return out.status().with_context("gpio.microtome_line");
+    if (!out.is_ok()) return out.status().with_context("gpio.microtome_line = " + std::to_string(config.microtome_line));
     std::shared_ptr<g::GpiodOutputLine> m(std::move(*out));
     st->microtome = m.get();
     st->owned.push_back(m);
     if (config.step_complete_line >= 0) {
       Result<std::unique_ptr<g::GpiodEdgeInput>> step =
           g::GpiodEdgeInput::open(*chip, config.step_complete_line, g::Bias::kAsIs, "wood3d-step-complete");
-      if (!step.is_ok()) return step.status().with_context("gpio.step_complete_line");
+      if (!step.is_ok()) return step.status().with_context("gpio.step_complete_line = " + std::to_string(config.step_complete_line));
       std::shared_ptr<g::GpiodEdgeInput> s(std::move(*step));
       st->step_complete = s.get();
       st->owned.push_back(s);

@@ -48,7 +48,8 @@ done
 t0=$(date +%s.%N)
 elapsed() { python3 -c "import sys; print(f'{float(sys.argv[2]) - float(sys.argv[1]):.1f}')" "$1" "$(date +%s.%N)"; }
 
-cmake -DCMAKE_INSTALL_PREFIX=/usr "$build" >/dev/null
+prefix=$(sed -n 's/^CMAKE_INSTALL_PREFIX:PATH=//p' "$build/CMakeCache.txt")
+[ "$prefix" = /usr ] || cmake -DCMAKE_INSTALL_PREFIX=/usr "$build" >/dev/null
 cmake --build "$build" -j2 --target wood3dd wood3d
 version=$(sed -n 's/^CMAKE_PROJECT_VERSION:STATIC=//p' "$build/CMakeCache.txt")
 [ -n "$version" ] || version=$(grep -m1 -o 'project(wood3d VERSION [0-9.]*' CMakeLists.txt | awk '{print $3}')

@@ -40,3 +40,14 @@ configure_file(vm_cases.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/vm_cases.cmake.in.g
 file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/vm_cases.cmake
   INPUT ${CMAKE_CURRENT_BINARY_DIR}/vm_cases.cmake.in.gen)
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/vm_cases.cmake)
+
+# The Debian package: built and checked by lintian (package.deb), then
+# installed and run under systemd in a Debian 12 guest (vm.package,
+# tests/vm/package/run.sh; it boots the kernel vm.guest fetched).
+add_test(NAME package.deb
+  COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/package.sh --build-dir ${CMAKE_BINARY_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/deb)
+set_tests_properties(package.deb PROPERTIES FIXTURES_SETUP deb TIMEOUT 600 SKIP_RETURN_CODE 77)
+add_test(NAME vm.package
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/run.sh --deb ${CMAKE_CURRENT_BINARY_DIR}/deb/wood3d_${PROJECT_VERSION}_amd64.deb
+          --out ${CMAKE_CURRENT_BINARY_DIR}/package)
+set_tests_properties(vm.package PROPERTIES FIXTURES_REQUIRED "deb;vm" SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL ON LABELS vm)

@@ -1,0 +1,93 @@
+#!/bin/sh
+# SPDX-License-Identifier: AGPL-3.0-or-later
+# In the systemd guest of tests/vm/package/run.sh: installs the package,
+# runs the service, checks each point of the package's promise and logs one
+# line per check ("W3D: ok ..." / "W3D: FAIL ..."), then writes /root/out as
+# a tar onto /dev/vdc and powers off. The last line is W3D-RESULT: pass|fail.
+out=/root/out
+mkdir -p $out
+failed=0
+up() { cut -d' ' -f1 /proc/uptime; }
+say() { echo "W3D: [$(up)] $*" | tee -a $out/guest.log > /dev/console; }
+ok() { say "ok    $*"; }
+bad() { say "FAIL  $*"; failed=1; }
+check() { # check DESCRIPTION COMMAND...: ok when COMMAND succeeds
+  what=$1; shift
+  if "$@" >> $out/commands.log 2>&1; then ok "$what"; else bad "$what"; fi
+}
+finish() {
+  [ $failed -eq 0 ] && echo "W3D-RESULT: pass" >> $out/guest.log || echo "W3D-RESULT: fail" >> $out/guest.log
+  journalctl -b --no-pager > $out/journal.txt 2>&1
+  tar -c -f /dev/vdc -C $out . && sync
+  systemctl poweroff --force --force
+}
+say "booted: systemd $(systemctl --version | head -1 | cut -d' ' -f2) as PID 1 ($(cat /proc/1/comm)), system $(systemctl is-system-running)"
+deb=$(ls /root/in/wood3d_*_amd64.deb)
+conf=/etc/wood3d/wood3dd.toml
+state=/var/lib/wood3d
+export DEBIAN_FRONTEND=noninteractive
+
+# --- install -------------------------------------------------------------------
+t=$(up)
+if apt-get install -y "$deb" < /dev/null > $out/install.log 2>&1; then
+  ok "apt install ./$(basename "$deb") (offline) in $(echo "$t $(up)" | awk '{printf "%.1f", $2 - $1}') s"
+else
+  bad "apt install: $(tail -3 $out/install.log | tr '\n' ' ')"; finish
+fi
+say "user: $(id wood3d)"
+check "user wood3d is in the groups video and gpio" sh -c 'id -nG wood3d | grep -qw video && id -nG wood3d | grep -qw gpio'
+check "$state exists, owned by wood3d, mode 750" sh -c "[ \"\$(stat -c '%U %a' $state)\" = 'wood3d 750' ]"
+check "udev rule installed (/lib/udev/rules.d/60-wood3d-gpio.rules)" test -f /lib/udev/rules.d/60-wood3d-gpio.rules
+check "$conf is a conffile" sh -c "dpkg-query -W -f='\${Conffiles}' wood3d | grep -q $conf"
+check "service enabled" sh -c '[ "$(systemctl is-enabled wood3dd)" = enabled ]'
+check "service not started (the default config names no real hardware)" sh -c '! systemctl is-active --quiet wood3dd'
+
+# --- start: READY, user, watchdog, stop ----------------------------------------
+t=$(up)
+if systemctl start wood3dd; then
+  ok "systemctl start wood3dd returned after READY=1 (Type=notify) in $(echo "$t $(up)" | awk '{printf "%.1f", $2 - $1}') s: $(systemctl show -p StatusText --value wood3dd)"
+else
+  bad "systemctl start wood3dd: $(systemctl status wood3dd --no-pager 2>&1 | tail -5 | tr '\n' ' ')"
+fi
+pid=$(systemctl show -p MainPID --value wood3dd)
+say "running as user: $(ps -o user=,group=,supgrp= -p "$pid" 2>&1) (pid $pid)"
+check "the daemon runs as wood3d, not root" sh -c "[ \"\$(ps -o user= -p $pid)\" = wood3d ]"
+say "watchdog: WatchdogUSec=$(systemctl show -p WatchdogUSec --value wood3dd); waiting 40 s"
+sleep 40
+check "watchdog holds: still active after 40 s with WatchdogSec=30, no restart, same pid" \
+  sh -c "systemctl is-active --quiet wood3dd && [ \"\$(systemctl show -p NRestarts --value wood3dd)\" = 0 ] && [ \"\$(systemctl show -p MainPID --value wood3dd)\" = $pid ]"
+t=$(up)
+systemctl stop wood3dd
+say "systemctl stop: $(echo "$t $(up)" | awk '{printf "%.1f", $2 - $1}') s, Result=$(systemctl show -p Result --value wood3dd), ExecMainStatus=$(systemctl show -p ExecMainStatus --value wood3dd)"
+check "stop is clean (Result=success, exit status 0)" \
+  sh -c '[ "$(systemctl show -p Result --value wood3dd)" = success ] && [ "$(systemctl show -p ExecMainStatus --value wood3dd)" = 0 ]'
+
+# --- a session, from an edited conffile ----------------------------------------
+sed -i 's/^open_at_launch = false/open_at_launch = true /; s/^presses = 40 /presses = 3  /; s/^live_mesh = true /live_mesh = false/' $conf
+echo "# edited by the guest test" >> $conf
+t=$(up)
+systemctl start wood3dd
+i=0
+while systemctl is-active --quiet wood3dd && [ $i -lt 600 ]; do sleep 0.2; i=$((i + 1)); done
+say "session run: $(echo "$t $(up)" | awk '{printf "%.1f", $2 - $1}') s, Result=$(systemctl show -p Result --value wood3dd)"
+session=$(ls -d $state/sessions/*/ 2>/dev/null | head -1)
+n=$(ls "$session"sections/*.png 2>/dev/null | wc -l)
+say "session stored: $session ($n sections, owner $(stat -c %U "$session" 2>/dev/null))"
+check "a session of 3 sections stored under $state/sessions, owned by wood3d" \
+  sh -c "[ $n -eq 3 ] && [ \"\$(stat -c %U $session)\" = wood3d ] && [ -s ${session}manifest.jsonl ]"
+cp -r "$session" $out/session 2>/dev/null
+
+# --- reinstall keeps the edited conffile ---------------------------------------
+apt-get install -y --reinstall "$deb" < /dev/null > $out/reinstall.log 2>&1 || bad "reinstall: $(tail -3 $out/reinstall.log | tr '\n' ' ')"
+check "reinstall kept the edited conffile" grep -q "edited by the guest test" $conf
+say "conffile after reinstall: $(grep -c 'edited by the guest test' $conf) edited line, open_at_launch: $(grep '^open_at_launch' $conf | cut -c1-25)"
+
+# --- purge keeps the sessions ----------------------------------------------------
+apt-get purge -y wood3d < /dev/null > $out/purge.log 2>&1 || bad "purge: $(tail -3 $out/purge.log | tr '\n' ' ')"
+say "after purge: $(ls $state 2>&1 | tr '\n' ' ')| sessions: $(ls $state/sessions 2>&1 | tr '\n' ' ')"
+check "purge kept the session (its manifest and $n sections)" \
+  sh -c "[ -s ${session}manifest.jsonl ] && [ \$(ls ${session}sections/*.png | wc -l) -eq $n ]"
+check "purge removed the user, /etc/wood3d, the unit and the token" \
+  sh -c "! getent passwd wood3d && [ ! -e /etc/wood3d ] && [ ! -e /lib/systemd/system/wood3dd.service ] && [ ! -e $state/token ]"
+say "sessions now owned by $(stat -c %U:%G "$session" 2>&1)"
+finish

@@ -8,7 +8,7 @@ out=/root/out
 mkdir -p $out
 failed=0
 up() { cut -d' ' -f1 /proc/uptime; }
-say() { echo "W3D: [$(up)] $*" | tee -a $out/guest.log > /dev/console; }
+say() { echo "W3D: [$(up)] $*" | tee -a $out/guest.log; }
 ok() { say "ok    $*"; }
 bad() { say "FAIL  $*"; failed=1; }
 check() { # check DESCRIPTION COMMAND...: ok when COMMAND succeeds
@@ -26,6 +26,9 @@ deb=$(ls /root/in/wood3d_*_amd64.deb)
 conf=/etc/wood3d/wood3dd.toml
 state=/var/lib/wood3d
 export DEBIAN_FRONTEND=noninteractive
+# TCG is slow: no man-db index rebuild, no fsync in dpkg (the guest's disk is a throwaway snapshot).
+rm -f /var/lib/man-db/auto-update
+echo force-unsafe-io > /etc/dpkg/dpkg.cfg.d/wood3d-guest-unsafe-io
 
 # --- install -------------------------------------------------------------------
 t=$(up)
@@ -43,6 +46,11 @@ check "service enabled" sh -c '[ "$(systemctl is-enabled wood3dd)" = enabled ]'
 check "service not started (the default config names no real hardware)" sh -c '! systemctl is-active --quiet wood3dd'
 
 # --- start: READY, user, watchdog, stop ----------------------------------------
+# The shipped unit says WatchdogSec=30; the test tightens it to 5 s (a drop-in) and waits 15 s:
+# three watchdog periods in which the daemon's pings (every turn, ~200 ms apart) must come.
+mkdir -p /run/systemd/system/wood3dd.service.d
+printf '[Service]\nWatchdogSec=5\n' > /run/systemd/system/wood3dd.service.d/watchdog.conf
+systemctl daemon-reload
 t=$(up)
 if systemctl start wood3dd; then
   ok "systemctl start wood3dd returned after READY=1 (Type=notify) in $(echo "$t $(up)" | awk '{printf "%.1f", $2 - $1}') s: $(systemctl show -p StatusText --value wood3dd)"
@@ -52,9 +60,9 @@ fi
 pid=$(systemctl show -p MainPID --value wood3dd)
 say "running as user: $(ps -o user=,group=,supgrp= -p "$pid" 2>&1) (pid $pid)"
 check "the daemon runs as wood3d, not root" sh -c "[ \"\$(ps -o user= -p $pid)\" = wood3d ]"
-say "watchdog: WatchdogUSec=$(systemctl show -p WatchdogUSec --value wood3dd); waiting 40 s"
-sleep 40
-check "watchdog holds: still active after 40 s with WatchdogSec=30, no restart, same pid" \
+say "watchdog: WatchdogUSec=$(systemctl show -p WatchdogUSec --value wood3dd) (the shipped unit: 30s); waiting 15 s"
+sleep 15
+check "watchdog holds: still active after 15 s with WatchdogSec=5, no restart, same pid" \
   sh -c "systemctl is-active --quiet wood3dd && [ \"\$(systemctl show -p NRestarts --value wood3dd)\" = 0 ] && [ \"\$(systemctl show -p MainPID --value wood3dd)\" = $pid ]"
 t=$(up)
 systemctl stop wood3dd
@@ -63,7 +71,9 @@ check "stop is clean (Result=success, exit status 0)" \
   sh -c '[ "$(systemctl show -p Result --value wood3dd)" = success ] && [ "$(systemctl show -p ExecMainStatus --value wood3dd)" = 0 ]'
 
 # --- a session, from an edited conffile ----------------------------------------
-sed -i 's/^open_at_launch = false/open_at_launch = true /; s/^presses = 40 /presses = 3  /; s/^live_mesh = true /live_mesh = false/' $conf
+# A short session: 3 presses of 320x256 sections, no pipeline (TCG renders and registers slowly).
+sed -i 's/^open_at_launch = false/open_at_launch = true /; s/^presses = 40 /presses = 3  /; s/^width = 1280/width = 320/;
+        s/^height = 1024/height = 256/; s/^enabled = true                 # process/enabled = false                # process/' $conf
 echo "# edited by the guest test" >> $conf
 t=$(up)
 systemctl start wood3dd

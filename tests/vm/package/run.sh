@@ -109,12 +109,12 @@ rm -rf "$out/in" && mkdir -p "$out/in"
 cp "$deb" "$here/guest.sh" "$out/in/"
 tar -c -f "$out/in.tar" -C "$out/in" .
 rm -f "$out/results.img" && truncate -s 64M "$out/results.img"
-limit=${WOOD3D_VM_PACKAGE_TIMEOUT:-290}
+limit=${WOOD3D_VM_PACKAGE_TIMEOUT:-300}  # the 5 minutes for the guest
 t2=$(date +%s.%N)
 set +e
 timeout "$limit" qemu-system-x86_64 -accel tcg -cpu max -smp 2 -m 2048 -display none -monitor none -no-reboot \
   -kernel "$kroot/boot/vmlinuz-$uname_r" -initrd "$out/initramfs.cpio" \
-  -append "console=ttyS0 panic=-1 loglevel=4 rdinit=/init systemd.show_status=0" \
+  -append "console=ttyS0 panic=-1 loglevel=4 rdinit=/init systemd.show_status=0 systemd.mask=serial-getty@ttyS0.service" \
   -snapshot -drive "file=$rdir/root.img,format=raw,if=virtio" \
   -drive "file=$out/in.tar,format=raw,if=virtio,readonly=on" \
   -drive "file=$out/results.img,format=raw,if=virtio,snapshot=off" \

@@ -22,6 +22,7 @@ finish() {
   systemctl poweroff --force --force
 }
 say "booted: systemd $(systemctl --version | head -1 | cut -d' ' -f2) as PID 1 ($(cat /proc/1/comm)), system $(systemctl is-system-running)"
+say "boot: $(systemd-analyze time 2>&1 | head -1)"
 deb=$(ls /root/in/wood3d_*_amd64.deb)
 conf=/etc/wood3d/wood3dd.toml
 state=/var/lib/wood3d
@@ -88,12 +89,17 @@ check "a session of 3 sections stored under $state/sessions, owned by wood3d" \
 cp -r "$session" $out/session 2>/dev/null
 
 # --- reinstall keeps the edited conffile ---------------------------------------
-apt-get install -y --reinstall "$deb" < /dev/null > $out/reinstall.log 2>&1 || bad "reinstall: $(tail -3 $out/reinstall.log | tr '\n' ' ')"
+# dpkg itself (apt's solver adds nothing to a reinstall or a purge and costs TCG seconds).
+t=$(up)
+dpkg -i "$deb" < /dev/null > $out/reinstall.log 2>&1 || bad "reinstall: $(tail -3 $out/reinstall.log | tr '\n' ' ')"
+say "reinstall (dpkg -i, the same version): $(echo "$t $(up)" | awk '{printf "%.1f", $2 - $1}') s"
 check "reinstall kept the edited conffile" grep -q "edited by the guest test" $conf
 say "conffile after reinstall: $(grep -c 'edited by the guest test' $conf) edited line, open_at_launch: $(grep '^open_at_launch' $conf | cut -c1-25)"
 
 # --- purge keeps the sessions ----------------------------------------------------
-apt-get purge -y wood3d < /dev/null > $out/purge.log 2>&1 || bad "purge: $(tail -3 $out/purge.log | tr '\n' ' ')"
+t=$(up)
+dpkg --purge wood3d < /dev/null > $out/purge.log 2>&1 || bad "purge: $(tail -3 $out/purge.log | tr '\n' ' ')"
+say "purge (dpkg --purge): $(echo "$t $(up)" | awk '{printf "%.1f", $2 - $1}') s"
 say "after purge: $(ls $state 2>&1 | tr '\n' ' ')| sessions: $(ls $state/sessions 2>&1 | tr '\n' ' ')"
 check "purge kept the session (its manifest and $n sections)" \
   sh -c "[ -s ${session}manifest.jsonl ] && [ \$(ls ${session}sections/*.png | wc -l) -eq $n ]"

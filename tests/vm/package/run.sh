@@ -114,7 +114,7 @@ t2=$(date +%s.%N)
 set +e
 timeout "$limit" qemu-system-x86_64 -accel tcg -cpu max -smp 2 -m 2048 -display none -monitor none -no-reboot \
   -kernel "$kroot/boot/vmlinuz-$uname_r" -initrd "$out/initramfs.cpio" \
-  -append "console=ttyS0 panic=-1 loglevel=4 rdinit=/init systemd.show_status=0 systemd.mask=serial-getty@ttyS0.service" \
+  -append "console=ttyS0 panic=-1 loglevel=4 rdinit=/init systemd.show_status=0 systemd.mask=serial-getty@ttyS0.service systemd.mask=systemd-logind.service systemd.mask=e2scrub_reap.service systemd.mask=systemd-update-utmp.service systemd.mask=systemd-update-utmp-runlevel.service systemd.mask=systemd-journal-flush.service" \
   -snapshot -drive "file=$rdir/root.img,format=raw,if=virtio" \
   -drive "file=$out/in.tar,format=raw,if=virtio,readonly=on" \
   -drive "file=$out/results.img,format=raw,if=virtio,snapshot=off" \

@@ -42,7 +42,13 @@ add_library(wood3d_daemon
 target_include_directories(wood3d_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wood3d_daemon
   PUBLIC wood3d_cli wood3d_acquisition wood3d_sim wood3d_pipeline
-  PRIVATE PkgConfig::SYSTEMD PkgConfig::HTTPLIB opencv_core wood3d_warnings)
+  PRIVATE PkgConfig::SYSTEMD PkgConfig::HTTPLIB opencv_core opencv_imgproc wood3d_warnings)
+# The operator's console (console/) that wood3dd serves unless [console]
+# web_root says otherwise: the source tree's by default; a package sets the
+# installed copy (share/wood3d/console).
+set(WOOD3D_CONSOLE_DIR "${PROJECT_SOURCE_DIR}/console" CACHE PATH "the console's files wood3dd serves by default")
+set_source_files_properties(src/daemon_config.cpp PROPERTIES
+  COMPILE_DEFINITIONS "WOOD3D_CONSOLE_DIR=\"${WOOD3D_CONSOLE_DIR}\"")
 # The real backends, where they were built.
 if(TARGET wood3d_hal_gpiod)
   target_link_libraries(wood3d_daemon PRIVATE wood3d_hal_gpiod)

@@ -22,7 +22,11 @@ packages=(
   calculix-ccx             # the solver that checks every mesh (ccx)
   python3-meshio gmsh      # independent readers of the mesh exports, in the tests
   teem-apps                # teem-unu, the NRRD format's reference tool: reads volume.nrrd back in the tests
+  chromium                 # the console's browser test (headless, driven by puppeteer-core; tests/console/)
 )
+# node and npm for the console's packages (console/package-lock.json):
+# Debian's, unless a node is there already (its npm comes with it).
+command -v npm >/dev/null || packages+=(nodejs npm)
 
 missing=()
 for p in "${packages[@]}"; do
@@ -30,11 +34,22 @@ for p in "${packages[@]}"; do
 done
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#packages[@]} packages present"
-  exit 0
+else
+  echo "install-deps: installing ${missing[*]}"
+  if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; else SUDO=; fi
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  echo "install-deps: done"
 fi
-echo "install-deps: installing ${missing[*]}"
-if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; else SUDO=; fi
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
-echo "install-deps: done"
+
+# The console's npm packages (three.js for the page, puppeteer-core for its
+# test), exactly as package-lock.json says; skipped offline when
+# node_modules already matches the lock.
+console_dir="$(dirname "$0")/../console"
+if [ -f "$console_dir/node_modules/.package-lock.json" ] && [ "$console_dir/node_modules/.package-lock.json" -nt "$console_dir/package-lock.json" ]; then
+  echo "install-deps: console/node_modules matches package-lock.json"
+else
+  (cd "$console_dir" && npm ci --no-audit --no-fund --loglevel=error --prefer-offline --cache "$HOME/.cache/npm")
+  echo "install-deps: console/node_modules installed (npm ci)"
+fi

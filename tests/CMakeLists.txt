@@ -172,6 +172,20 @@ add_test(NAME daemon.systemd_notify
 set_tests_properties(daemon.session_end_to_end daemon.kill9_resume daemon.control_api daemon.systemd_notify
   PROPERTIES TIMEOUT 900)
 
+# The operator's console in Debian's chromium, headless, driven by
+# puppeteer-core from console/node_modules (scripts/install-deps.sh installs
+# both): docs/console.md. Without node the test is there and fails, so that
+# a machine without it cannot pass quietly.
+find_program(WOOD3D_NODE node)
+if(WOOD3D_NODE)
+  add_test(NAME daemon.console_browser
+    COMMAND ${WOOD3D_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/console/console_test.mjs $<TARGET_FILE:wood3dd> $<TARGET_FILE:wood3d>
+            ${PROJECT_SOURCE_DIR}/config/sim.toml ${PROJECT_SOURCE_DIR}/console ${CMAKE_CURRENT_BINARY_DIR}/console)
+else()
+  add_test(NAME daemon.console_browser COMMAND sh -c "echo 'node not found: run scripts/install-deps.sh'; exit 1")
+endif()
+set_tests_properties(daemon.console_browser PROPERTIES TIMEOUT 300)
+
 # The real backends on kernel virtual devices, in a QEMU guest (tests/vm/run.sh).
 add_subdirectory(vm)
 

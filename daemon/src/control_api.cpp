@@ -47,6 +47,54 @@ std::optional<PendingCommand> ControlState::take() {
   return c;
 }
 
+void ControlState::publish_sections(std::string session, ordered_json sections) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  sections_session_ = std::move(session);
+  sections_ = std::move(sections);
+}
+
+std::optional<ordered_json> ControlState::sections(const std::string& session) const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (session.empty() || session != sections_session_) return std::nullopt;
+  return sections_;
+}
+
+void ControlState::set_sim_pedal(bool available) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  sim_pedal_ = available;
+  if (!available) presses_ = 0;
+}
+
+bool ControlState::sim_pedal() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return sim_pedal_;
+}
+
+void ControlState::set_simulated_camera(bool simulated) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  simulated_camera_ = simulated;
+}
+
+bool ControlState::simulated_camera() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return simulated_camera_;
+}
+
+Status ControlState::request_press() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (!sim_pedal_) return failed_precondition("this station's pedal is not simulated (or no session runs): press the real pedal");
+  // A press under way makes the next one stale; more than a few queued
+  // are a stuck button, not an operator.
+  if (presses_ >= 3) return failed_precondition("three presses are waiting already; wait for the cycles");
+  ++presses_;
+  return Status::ok();
+}
+
+int ControlState::take_presses() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return std::exchange(presses_, 0);
+}
+
 namespace {
 
 // Replies never throw: text from a request (a path, a field name) may not be
@@ -128,10 +176,16 @@ std::string header_value(const ApiRequest& req, const std::string& name) {
   return {};
 }
 
-ControlApi::ControlApi(ControlState& state, fs::path data_dir, std::string token)
-    : state_(state), data_dir_(std::move(data_dir)), bearer_("Bearer " + token) {}
+ControlApi::ControlApi(ControlState& state, fs::path data_dir, std::string token, fs::path console_root)
+    : state_(state), data_dir_(std::move(data_dir)), console_root_(std::move(console_root)), bearer_("Bearer " + token) {}
 
 ApiReply ControlApi::handle(const ApiRequest& req) const {
+  // The page's own files hold no secret and need no token: everything
+  // outside /v1/ is the console (its script then sends the token).
+  if (!starts_with(req.path, "/v1/") && req.path != "/v1") {
+    if (req.method != "GET" && req.method != "HEAD") return error(405, req.method + " " + req.path + ": method not allowed here");
+    return console_file(req.path);
+  }
   if (!same_secret(header_value(req, "Authorization"), bearer_))
     return error(401, "missing or wrong bearer token (see the daemon's token file)");
   return route(req);
@@ -144,7 +198,13 @@ ApiReply ControlApi::route(const ApiRequest& req) const {
     return allowed ? answer() : error(405, req.method + " " + req.path + ": method not allowed here");
   };
   const std::string& p = req.path;
-  if (p == "/v1/status") return only(get, [&] { return reply(200, state_.status()); });
+  if (p == "/v1/status")
+    return only(get, [&] {
+      ordered_json st = state_.status();
+      st["sim_pedal"] = state_.sim_pedal();
+      st["simulated_camera"] = state_.simulated_camera();
+      return reply(200, st);
+    });
   if (p == "/v1/sessions") {
     if (get) return reply(200, {{"sessions", list_sessions(data_dir_)}});
     return only(post, [&] { return start_session(req.body); });
@@ -158,9 +218,16 @@ ApiReply ControlApi::route(const ApiRequest& req) const {
     });
   }
   if (p == "/v1/preview/latest.png") return only(get, [&] { return latest_preview(); });
+  if (p == "/v1/sim/press")
+    return only(post, [&] {
+      const Status st = state_.request_press();
+      return st.is_ok() ? reply(202, {{"accepted", "press"}}) : error(409, st.message());
+    });
   static constexpr std::string_view kSessions = "/v1/sessions/";
   if (starts_with(p, kSessions)) {
     const std::size_t slash = p.find('/', kSessions.size());
+    if (slash != std::string::npos && slash > kSessions.size() && p.compare(slash, std::string::npos, "/sections") == 0)
+      return only(get, [&] { return session_sections(p.substr(kSessions.size(), slash - kSessions.size())); });
     if (slash != std::string::npos && slash > kSessions.size() && p.compare(slash, 7, "/files/") == 0 && p.size() > slash + 7)
       return only(get, [&] { return session_file(p.substr(kSessions.size())); });
   }
@@ -175,10 +242,15 @@ ApiReply ControlApi::start_session(const std::string& text) const {
       return error(400, "body: unknown field '" + it.key() + "' (expected species, specimen, notes)");
     if (!it.value().is_string()) return error(400, "body: " + it.key() + " must be a string");
   }
+  for (const char* key : {"species", "specimen", "notes"})
+    if (body.contains(key) && body[key].get<std::string>().size() > 1000) return error(400, std::string("body: ") + key + ": longer than 1000 bytes");
   if (body.contains("species")) {
     const std::string sp = body["species"].get<std::string>();
-    if (sp != "spruce" && sp != "walnut" && sp != "honeycomb")
-      return error(400, "body: species '" + sp + "': expected spruce, walnut or honeycomb");
+    // The simulator renders only its own specimens; a real camera sees
+    // whatever the lab cuts (oak, beech, ...), named as free text.
+    if (state_.simulated_camera() && sp != "spruce" && sp != "walnut" && sp != "honeycomb")
+      return error(400, "body: species '" + sp + "': the simulated camera has spruce, walnut or honeycomb");
+    if (sp.empty()) return error(400, "body: species must not be empty");
   }
   const ordered_json now = state_.status();
   if (now.contains("open_session") && now["open_session"].is_string() && !body.empty())
@@ -200,6 +272,44 @@ ApiReply ControlApi::session_file(const std::string& rest) const {
   // The session is opened under sessions/ like any other part: a session id
   // that is a symbolic link is refused as well.
   return file_reply(data_dir_ / "sessions", fs::path(id) / rel);
+}
+
+ApiReply ControlApi::session_sections(const std::string& id) const {
+  if (!plain_relative(id) || fs::path(id).has_parent_path()) return error(400, "session id '" + id + "': not a plain name");
+  if (std::optional<ordered_json> s = state_.sections(id)) return reply(200, {{"session", id}, {"sections", std::move(*s)}});
+  std::error_code ec;
+  if (!fs::is_directory(data_dir_ / "sessions" / id, ec)) return error(404, "session '" + id + "': no such session");
+  return error(404, "session '" + id + "': per-section feedback is kept for the running session only; its files are under "
+                    "/v1/sessions/" + id + "/files/");
+}
+
+// The console's files: "/" is index.html, "/vendor/three.module.js" is
+// three.js from console/node_modules (installed by npm ci), anything else a
+// regular file beneath the root outside node_modules/.
+ApiReply ControlApi::console_file(const std::string& path) const {
+  if (console_root_.empty()) return error(404, "no console on this daemon ([console] web_root is empty); the API is under /v1/");
+  std::string rel = path == "/" ? "index.html" : path.substr(1);
+  if (rel == "vendor/three.module.js") rel = "node_modules/three/build/three.module.js";
+  else if (starts_with(rel, "node_modules/")) return error(404, path + ": not found");
+  if (!plain_relative(rel)) return error(400, "path '" + path + "': must be relative, without '..'");
+  Result<OpenedFile> file = open_regular_beneath(console_root_, rel);
+  if (!file.is_ok()) {
+    if (file.status().code() == ErrorCode::kNotFound) return error(404, path + ": not found");
+    return error(403, path + ": not served (only regular files of the console are)");
+  }
+  const std::string ext = fs::path(rel).extension().string();
+  ApiReply r;
+  r.status = 200;
+  r.content_type = ext == ".html"  ? "text/html; charset=utf-8"
+                   : ext == ".js"  ? "text/javascript; charset=utf-8"
+                   : ext == ".css" ? "text/css; charset=utf-8"
+                   : ext == ".png" ? "image/png"
+                   : ext == ".svg" ? "image/svg+xml"
+                   : ext == ".json" ? "application/json"
+                                    : "application/octet-stream";
+  r.file = std::make_shared<UniqueFd>(std::move(file->fd));
+  r.file_size = file->size;
+  return r;
 }
 
 ApiReply ControlApi::latest_preview() const {

@@ -41,11 +41,35 @@ class ControlState {
   Status post(PendingCommand c);
   std::optional<PendingCommand> take();
 
+  // The console's per-section feedback of the active session (an array,
+  // see GET /v1/sessions/<id>/sections), published by the daemon's loop.
+  void publish_sections(std::string session, nlohmann::ordered_json sections);
+  // The published array when `session` is the one published, else null.
+  std::optional<nlohmann::ordered_json> sections(const std::string& session) const;
+
+  // The simulated pedal: whether this station has one (set by the daemon's
+  // loop while a session runs on it), a press asked for by the console
+  // (kFailedPrecondition without a simulated pedal or session), and the
+  // presses asked for since the last take (at most a few are kept).
+  void set_sim_pedal(bool available);
+  bool sim_pedal() const;
+  // Whether the camera is the simulator's: then a session's species is one
+  // of its specimens; a real camera takes any species as free text.
+  void set_simulated_camera(bool simulated);
+  bool simulated_camera() const;
+  Status request_press();
+  int take_presses();
+
  private:
   mutable std::mutex mutex_;
   nlohmann::ordered_json status_ = nlohmann::ordered_json::object();  // guarded by mutex_
   bool active_ = false;                                                // guarded by mutex_
   std::optional<PendingCommand> pending_;                              // guarded by mutex_
+  std::string sections_session_;                                       // guarded by mutex_
+  nlohmann::ordered_json sections_ = nlohmann::ordered_json::array();  // guarded by mutex_
+  bool sim_pedal_ = false;                                             // guarded by mutex_
+  bool simulated_camera_ = true;                                       // guarded by mutex_
+  int presses_ = 0;                                                    // guarded by mutex_
 };
 
 struct ApiRequest {
@@ -66,7 +90,10 @@ struct ApiReply {
 class ControlApi {
  public:
   // `state` is borrowed and must outlive this object.
-  ControlApi(ControlState& state, std::filesystem::path data_dir, std::string token);
+  // `console_root`: the operator's page (console/), served without the
+  // token (it holds none); empty: no page.
+  ControlApi(ControlState& state, std::filesystem::path data_dir, std::string token,
+             std::filesystem::path console_root = {});
   ApiReply handle(const ApiRequest& req) const;
 
  private:
@@ -74,9 +101,12 @@ class ControlApi {
   ApiReply start_session(const std::string& body) const;
   ApiReply session_file(const std::string& rest) const;
   ApiReply latest_preview() const;
+  ApiReply session_sections(const std::string& id) const;
+  ApiReply console_file(const std::string& path) const;
 
   ControlState& state_;
   std::filesystem::path data_dir_;
+  std::filesystem::path console_root_;
   std::string bearer_;  // "Bearer <token>"
 };
 

@@ -121,8 +121,9 @@ std::string control_url(const std::string& host, int port) {
   return "http://" + (v6 ? "[" + host + "]" : host) + ":" + std::to_string(port);
 }
 
-ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string token)
-    : impl_(std::make_unique<Impl>()), api_(std::make_unique<ControlApi>(state, std::move(data_dir), std::move(token))) {
+ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string token, fs::path console_root)
+    : impl_(std::make_unique<Impl>()),
+      api_(std::make_unique<ControlApi>(state, std::move(data_dir), std::move(token), std::move(console_root))) {
   httplib::Server& s = impl_->server;
   set_limits(s);
   // Every method and path (newlines too, hence not ".*") goes to

@@ -14,6 +14,9 @@
 //   GET  /v1/sessions/<id>/files/<path>  a regular file inside a session (sections/0003.png, pipeline/volume.nrrd, ...),
 //                                        streamed; symbolic links, devices, FIFOs and directories are refused (403)
 //   GET  /v1/preview/latest.png          the newest mask of the active session
+//   GET  /v1/sessions/<id>/sections      the running session's per-section feedback (verdict, confidence, porosity, thumbnail)
+//   POST /v1/sim/press                   press the simulated pedal (409 when the pedal is real)
+//   GET  /, /<file>                      the operator's console (console/, no token: it holds none), docs/console.md
 // Errors are 4xx with {"error": "..."}; cpp-httplib's exceptions stop here.
 // The requests are answered by ControlApi (control_api.h); this is the HTTP around it.
 #include <filesystem>
@@ -42,7 +45,8 @@ Result<std::string> load_or_create_token(const std::filesystem::path& path);
 
 class ControlServer {
  public:
-  ControlServer(ControlState& state, std::filesystem::path data_dir, std::string token);
+  ControlServer(ControlState& state, std::filesystem::path data_dir, std::string token,
+                std::filesystem::path console_root = {});
   ~ControlServer();
   ControlServer(const ControlServer&) = delete;
   ControlServer& operator=(const ControlServer&) = delete;

@@ -31,13 +31,19 @@ Status run_ctl(const CtlOptions& o) {
   std::string t = *token;
   while (!t.empty() && (t.back() == '\n' || t.back() == '\r' || t.back() == ' ')) t.pop_back();
 
+  // The console's link: the token in the fragment, which a browser keeps
+  // to itself (the page moves it to the tab's storage and clears it).
+  if (o.command == "console-url") {
+    std::printf("%s/#token=%s\n", url.c_str(), t.c_str());
+    return Status::ok();
+  }
   httplib::Client client(url);
   client.set_connection_timeout(3);
   client.set_read_timeout(10);
   const httplib::Headers headers = {{"Authorization", "Bearer " + t}};
   if (o.command != "status" && o.command != "sessions" && o.command != "start" && o.command != "stop" &&
       o.command != "finish")
-    return invalid_argument("ctl command '" + o.command + "': expected status, start, stop, finish or sessions");
+    return invalid_argument("ctl command '" + o.command + "': expected status, start, stop, finish, sessions or console-url");
   nlohmann::json body = nlohmann::json::object();
   if (!o.species.empty()) body["species"] = o.species;
   if (!o.specimen.empty()) body["specimen"] = o.specimen;

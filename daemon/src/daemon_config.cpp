@@ -9,6 +9,12 @@
 
 #include <toml++/toml.h>
 
+// The console's files as built (CMake sets it to the source tree's console/);
+// an installed wood3dd is configured with [console] web_root.
+#ifndef WOOD3D_CONSOLE_DIR
+#define WOOD3D_CONSOLE_DIR ""
+#endif
+
 namespace wood3d::daemon {
 namespace {
 
@@ -250,6 +256,14 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   if (c.port < 0 || c.port > 65535) control.bad("port", std::to_string(c.port), "must be 0..65535");
   if (c.listen.empty()) control.bad("listen", "\"\"", "must be an address such as 127.0.0.1");
   control.reject_unknown();
+
+  TableReader console = top.sub("console");
+  std::string web_root = WOOD3D_CONSOLE_DIR;
+  console.get("web_root", &web_root);
+  // A relative root is taken from the config file's folder, as the file names it.
+  c.console_root = web_root;
+  if (!web_root.empty() && c.console_root.is_relative()) c.console_root = path.parent_path() / c.console_root;
+  console.reject_unknown();
 
   TableReader simt = top.sub("sim");
   std::string species = "spruce", clock = "virtual";

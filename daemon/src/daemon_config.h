@@ -71,6 +71,12 @@ struct DaemonConfig {
   int port = 8733;                   // 0: any free port (written to DATA_DIR/control.json)
   std::filesystem::path token_file;  // empty: DATA_DIR/token
 
+  // [console]
+  // The operator's page (console/: index.html, its modules, and three.js
+  // under node_modules/three/build/); empty: no page, the API alone. The
+  // default is the build's WOOD3D_CONSOLE_DIR (the source tree's console/).
+  std::filesystem::path console_root;
+
   // [sim]
   sim::Species species = sim::Species::kSpruce;
   std::uint64_t seed = 1;

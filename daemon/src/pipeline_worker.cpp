@@ -5,6 +5,8 @@
 #include <chrono>
 #include <new>
 
+#include <opencv2/imgproc.hpp>
+
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/log.h"
 #include "wood3d/pipeline/image_io.h"
@@ -46,6 +48,49 @@ std::size_t PipelineWorker::backlog() const {
   const std::lock_guard<std::mutex> lock(mutex_);
   return queue_.size();
 }
+
+nlohmann::ordered_json PipelineWorker::feedback() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return feedback_;
+}
+
+namespace {
+
+// The section at 320 px wide (area-averaged), for the console's gallery.
+Status write_thumbnail(const fs::path& path, const ImageU8& rgb) {
+  const cv::Mat full = pipeline::as_mat(rgb);
+  const int width = std::min(320, full.cols);
+  const int height = std::max(1, full.rows * width / std::max(1, full.cols));
+  ImageU8 thumb;
+  thumb.reset(width, height, rgb.channels, 0);
+  cv::Mat out = pipeline::as_mat(thumb);
+  cv::resize(full, out, out.size(), 0, 0, cv::INTER_AREA);
+  return pipeline::write_png(path, thumb);
+}
+
+nlohmann::ordered_json feedback_of(const cli::SectionRecord& rec, const std::string& stem) {
+  nlohmann::ordered_json anomalies = nlohmann::ordered_json::array();
+  for (const pipeline::Anomaly& a : rec.anomalies)
+    anomalies.push_back({{"kind", pipeline::anomaly_name(a.kind)}, {"serious", a.serious}, {"area_px", a.area_px},
+                         {"box", {a.box.x, a.box.y, a.box.width, a.box.height}}});
+  const auto now = std::chrono::system_clock::now().time_since_epoch();
+  return {{"index", rec.index},
+          {"verdict", pipeline::verdict_name(rec.verdict)},
+          {"note", rec.note},
+          {"confidence", rec.confidence},
+          {"porosity", rec.porosity},
+          {"threshold", rec.threshold},
+          {"saturated_share", rec.saturated_share},
+          {"lumens", rec.lumens},
+          {"anomalies", anomalies},
+          {"image", "sections/" + stem + ".png"},
+          {"sidecar", "sections/" + stem + ".json"},
+          {"mask", "pipeline/masks/" + stem + ".png"},
+          {"thumbnail", "pipeline/thumbs/" + stem + ".png"},
+          {"processed_unix_ms", std::chrono::duration_cast<std::chrono::milliseconds>(now).count()}};
+}
+
+}  // namespace
 
 PipelineStatus PipelineWorker::status() const {
   const std::lock_guard<std::mutex> lock(mutex_);
@@ -134,9 +179,14 @@ Status PipelineWorker::process(const acquisition::StoredSection& section) {
     rec.field_file = "fields/" + stem + ".nrrd";
     WOOD3D_RETURN_IF_ERROR(pipeline::write_field((out_dir_ / rec.field_file).string(), r->field));
   }
+  fs::create_directories(out_dir_ / "thumbs", ec);
+  if (ec) return io_error("create " + (out_dir_ / "thumbs").string() + ": " + ec.message());
+  WOOD3D_RETURN_IF_ERROR(write_thumbnail(out_dir_ / "thumbs" / (stem + ".png"), *rgb));
   records_.push_back(rec);
+  nlohmann::ordered_json fb = feedback_of(rec, stem);
 
   const std::lock_guard<std::mutex> lock(mutex_);
+  feedback_.push_back(std::move(fb));
   ++status_.processed;
   status_.last_verdict = stem + " " + pipeline::verdict_name(r->verdict) + (r->note.empty() ? "" : ": " + r->note);
   return Status::ok();

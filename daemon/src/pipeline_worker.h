@@ -6,6 +6,7 @@
 // runs pipeline::SectionPipeline on it and writes, under OUT (the session's
 // pipeline/ folder):
 //   masks/NNNN.png     as each section is processed
+//   thumbs/NNNN.png    the section at 320 px wide, for the console's gallery
 //   transforms.json    and volume.nrrd at finish()
 // A section the store recorded as cut but not imaged (its index skipped)
 // repeats the slice before it in the volume and the mesh, so that every
@@ -26,6 +27,8 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "live_mesh.h"
 #include "report_json.h"
@@ -55,6 +58,11 @@ class PipelineWorker final : public acquisition::SectionSink {
   void push(const acquisition::StoredSection& section) override;
   std::size_t backlog() const override;
   PipelineStatus status() const;
+  // One object per processed section, in order: index, verdict, note,
+  // confidence, porosity, threshold, anomalies and the files (section,
+  // sidecar, mask, thumbnail) relative to the session (the console's
+  // gallery; GET /v1/sessions/<id>/sections).
+  nlohmann::ordered_json feedback() const;
 
   // Processes what is queued, stops the thread, writes transforms.json and
   // volume.nrrd. The first error of the run, if any. `heartbeat` is called
@@ -83,6 +91,7 @@ class PipelineWorker final : public acquisition::SectionSink {
   bool closing_ = false;                          // guarded by mutex_
   bool exited_ = false;                           // guarded by mutex_: the thread's loop has returned
   PipelineStatus status_;                         // guarded by mutex_
+  nlohmann::ordered_json feedback_ = nlohmann::ordered_json::array();  // guarded by mutex_
   std::thread thread_;
 };
 

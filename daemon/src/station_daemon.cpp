@@ -101,6 +101,22 @@ void print_recovery(const acquisition::RecoveryReport& r, const fs::path& dir) {
   std::fflush(stdout);
 }
 
+// The console's address. The link with the token in its fragment (which no
+// browser sends to a server) is printed only to a terminal: under systemd
+// stdout is the journal, and the token stays out of logs there
+// (`wood3d ctl console-url` prints the link on demand).
+void print_console_link(const DaemonConfig& config, const std::string& url, const std::string& token) {
+  std::error_code ec;
+  if (config.console_root.empty() || !fs::is_regular_file(config.console_root / "index.html", ec)) {
+    if (!config.console_root.empty())
+      log_warning("wood3dd", "[console] web_root = " + config.console_root.string() + ": no index.html there; no console is served");
+    return;
+  }
+  if (::isatty(STDOUT_FILENO) != 0) std::printf("wood3dd: console on %s/#token=%s\n", url.c_str(), token.c_str());
+  else std::printf("wood3dd: console on %s/ (the link with the token: wood3d ctl console-url)\n", url.c_str());
+  std::fflush(stdout);
+}
+
 }  // namespace
 
 namespace {
@@ -132,6 +148,29 @@ ordered_json status_json(const acquisition::SessionStatus& st, const PipelineWor
   const Result<std::uint64_t> free = storage.free_bytes(data_dir);
   j["free_disk_bytes"] = free.is_ok() ? ordered_json(*free) : ordered_json(nullptr);
   return j;
+}
+
+// The console's gallery: what the pipeline made of each stored section,
+// and the cuts that were never imaged, in index order.
+ordered_json sections_json(const PipelineWorker* worker, const acquisition::SessionStore& store) {
+  ordered_json out = worker != nullptr ? worker->feedback() : ordered_json::array();
+  for (const acquisition::MissingSection& m : store.missing())
+    out.push_back({{"index", m.index}, {"verdict", "cut_not_imaged"}, {"note", m.reason}});
+  std::stable_sort(out.begin(), out.end(), [](const ordered_json& a, const ordered_json& b) {
+    return a["index"].get<int>() < b["index"].get<int>();
+  });
+  return out;
+}
+
+// The console's "press the pedal" on the simulated station: each press
+// asked for becomes a clean press a few milliseconds from now.
+void inject_presses(ControlState& control, Station& station) {
+  const int presses = control.take_presses();
+  for (int i = 0; i < presses && station.sim != nullptr; ++i) {
+    const Status st = station.sim->pedal().add_press(station.clock->now() + std::chrono::milliseconds(5 + 400 * i),
+                                                     std::chrono::milliseconds(150));
+    if (!st.is_ok()) log_warning("wood3dd", "console press ignored: " + st.message());
+  }
 }
 
 // Finishes the session (its outputs written, the pipeline's status given):
@@ -221,6 +260,9 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
   });
 
   notify_systemd("READY=1\nSTATUS=armed: session " + store.id());
+  // The console's pedal button exists where the pedal is the simulated one.
+  if (control != nullptr) control->set_sim_pedal(station.sim != nullptr && station.pedal == &station.sim->pedal());
+  std::size_t published_feedback = static_cast<std::size_t>(-1);
   // Only a scripted (simulated) pedal has an end.
   const std::vector<hal::Nanos> presses = station.scripted ? station.sim->pedal().press_times() : std::vector<hal::Nanos>{};
   const hal::Nanos script_end = station.scripted ? (presses.empty() ? clock->now() : presses.back()) + std::chrono::seconds(3)
@@ -249,6 +291,7 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
         }
       }
     }
+    if (control != nullptr) inject_presses(*control, station);
     faults.before_turn(store.next_index());
     const Status turn = session.run_turn();
     if (!turn.is_ok()) {
@@ -261,7 +304,14 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
     }
     const acquisition::SessionStatus st = session.status();
     notify_systemd("WATCHDOG=1");
-    if (control != nullptr) control->publish(status_json(st, worker.get(), config.data_dir, storage), true);
+    if (control != nullptr) {
+      control->publish(status_json(st, worker.get(), config.data_dir, storage), true);
+      const std::size_t done = (worker ? static_cast<std::size_t>(worker->status().processed) : 0) + store.missing().size();
+      if (done != published_feedback) {
+        published_feedback = done;
+        control->publish_sections(store.id(), sections_json(worker.get(), store));
+      }
+    }
     if (st.sections + st.missing != last_reported) {
       last_reported = st.sections + st.missing;
       notify_systemd("STATUS=" + std::string(acquisition::session_state_name(st.state)) + ": " +
@@ -278,6 +328,7 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
   }
 
   const acquisition::SessionStatus st = session.status();
+  if (control != nullptr) control->set_sim_pedal(false);
   Status pipeline_status;
   if (worker)
     pipeline_status = worker->finish(store.id(), [&] {
@@ -321,19 +372,20 @@ Status run_daemon(const DaemonOptions& options) {
 
   // The control API, when enabled; its address and token go to the data directory.
   ControlState control;
+  control.set_simulated_camera(config.camera_backend == "sim");
   std::unique_ptr<ControlServer> server;
   if (config.control) {
     const fs::path token_file = config.token_file.empty() ? config.data_dir / "token" : config.token_file;
     Result<std::string> token = load_or_create_token(token_file);
     if (!token.is_ok()) return token.status();
-    server = std::make_unique<ControlServer>(control, config.data_dir, *token);
+    server = std::make_unique<ControlServer>(control, config.data_dir, *token, config.console_root);
     WOOD3D_RETURN_IF_ERROR(server->start(config.listen, config.port));
     const std::string url = control_url(config.listen, server->port());
     WOOD3D_RETURN_IF_ERROR(write_file_atomically(
         config.data_dir / "control.json",
         ordered_json{{"url", url}, {"token_file", fs::absolute(token_file).string()}, {"pid", ::getpid()}}.dump(2) + "\n"));
     std::printf("wood3dd: control API on %s (token in %s)\n", url.c_str(), token_file.c_str());
-    std::fflush(stdout);
+    print_console_link(config, url, *token);
   }
 
   bool auto_open = true;  // at start: resume the open session, or open one if the config says so

@@ -106,12 +106,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
 
   wood3d::cli::CtlOptions ctl;
-  CLI::App* ctl_cmd = app.add_subcommand("ctl", "Talk to a running wood3dd: status | start | stop | finish | sessions");
-  ctl_cmd->add_option("command", ctl.command, "status | start | stop | finish | sessions")->required();
+  CLI::App* ctl_cmd = app.add_subcommand("ctl", "Talk to a running wood3dd: status | start | stop | finish | sessions | console-url");
+  ctl_cmd->add_option("command", ctl.command, "status | start | stop | finish | sessions | console-url (the console link with the token)")->required();
   ctl_cmd->add_option("--data-dir", ctl.data_dir, "the daemon's data directory (finds its URL and token there)");
   ctl_cmd->add_option("--url", ctl.url, "the daemon's control URL, e.g. http://127.0.0.1:8733");
   ctl_cmd->add_option("--token-file", ctl.token_file, "the daemon's token file");
-  ctl_cmd->add_option("--species", ctl.species, "start: spruce | walnut | honeycomb");
+  ctl_cmd->add_option("--species", ctl.species, "start: spruce | walnut | honeycomb (simulated camera), any name with a real one");
   ctl_cmd->add_option("--specimen", ctl.specimen, "start: the specimen's name or label");
   ctl_cmd->add_option("--notes", ctl.notes, "start: free text kept with the session");
 

@@ -138,6 +138,18 @@ Result<bool> SimPedal::read_level() {
   return std::prev(after)->edge == hal::Edge::kRising;
 }
 
+Status SimPedal::add_press(hal::Nanos at, hal::Nanos hold) {
+  if (!status_.is_ok()) return status_;
+  if (hold <= hal::Nanos::zero()) return invalid_argument("sim:pedal: a press must be held a positive time");
+  if (!edges_.empty() && at <= edges_.back().timestamp)
+    return failed_precondition("sim:pedal: a press is under way or scripted later; try again after it");
+  // Pressed is low when the idle level is high, and the other way round.
+  edges_.push_back({active_low_ ? hal::Edge::kFalling : hal::Edge::kRising, at});
+  edges_.push_back({active_low_ ? hal::Edge::kRising : hal::Edge::kFalling, at + hold});
+  presses_.push_back({at - origin_, hold});
+  return Status::ok();
+}
+
 std::vector<hal::Nanos> SimPedal::press_times() const {
   std::vector<hal::Nanos> out;
   for (const PedalPress& p : presses_) out.push_back(origin_ + p.start);

@@ -32,12 +32,18 @@ class ControlApiTest : public ::testing::Test {
     fs::create_symlink("../../token", s1 / "token");
     fs::create_symlink("/", data_ / "sessions" / "root");
     ASSERT_EQ(::mkfifo((s1 / "fifo").c_str(), 0600), 0);
+    fs::create_directories(data_ / "console" / "node_modules" / "three" / "build");
+    std::ofstream(data_ / "console" / "index.html") << "<!doctype html>";
+    std::ofstream(data_ / "console" / "app.js") << "export {};";
+    std::ofstream(data_ / "console" / "node_modules" / "three" / "build" / "three.module.js") << "// three";
+    std::ofstream(data_ / "console" / "node_modules" / "three" / "package.json") << "{}";
+    fs::create_symlink("../token", data_ / "console" / "token.js");
   }
   void TearDown() override { fs::remove_all(data_); }
 
   ApiReply call(const std::string& method, const std::string& path, const std::string& body = "",
                 const std::string& auth = std::string("Bearer ") + kToken) {
-    const ControlApi api(state_, data_, kToken);
+    const ControlApi api(state_, data_, kToken, data_ / "console");
     return api.handle({method, path, {{"Host", "x"}, {"authorization", auth}}, body});
   }
 
@@ -74,7 +80,7 @@ TEST_F(ControlApiTest, CommandsAreAcceptedOnlyWhenTheyMakeSense) {
   EXPECT_EQ(call("POST", "/v1/session/stop").status, 409) << "no session is active";
   const ApiReply bad = call("POST", "/v1/sessions", R"({"species":"oak"})");
   EXPECT_EQ(bad.status, 400);
-  EXPECT_NE(bad.body.find("species 'oak': expected spruce, walnut or honeycomb"), std::string::npos) << bad.body;
+  EXPECT_NE(bad.body.find("species 'oak': the simulated camera has spruce, walnut or honeycomb"), std::string::npos) << bad.body;
   EXPECT_EQ(call("POST", "/v1/sessions", R"({"colour":"red"})").status, 400);
   EXPECT_EQ(call("POST", "/v1/sessions", R"({"notes":3})").status, 400);
   EXPECT_EQ(call("POST", "/v1/sessions", "[1]").status, 400);
@@ -109,6 +115,61 @@ TEST_F(ControlApiTest, OnlyRegularFilesInsideTheSessionAreServed) {
   EXPECT_EQ(call("GET", "/v1/sessions/S2/files/x").status, 404);
   EXPECT_EQ(call("GET", "/v1/sessions//files/x").status, 404) << "no session id: no such endpoint";
   EXPECT_EQ(call("GET", "/v1/preview/latest.png").status, 404) << "no session is active";
+}
+
+TEST_F(ControlApiTest, TheConsolesFilesAreServedWithoutTheTokenAndNothingElse) {
+  const ApiReply index = call("GET", "/", "", "");
+  EXPECT_EQ(index.status, 200);
+  EXPECT_EQ(index.content_type, "text/html; charset=utf-8");
+  EXPECT_EQ(index.file_size, 15u);
+  EXPECT_EQ(call("GET", "/app.js", "", "").content_type, "text/javascript; charset=utf-8");
+  const ApiReply three = call("GET", "/vendor/three.module.js", "", "");
+  EXPECT_EQ(three.status, 200);
+  EXPECT_EQ(three.file_size, 8u);
+  EXPECT_EQ(call("GET", "/node_modules/three/package.json", "", "").status, 404) << "only three.js's module is served";
+  EXPECT_EQ(call("GET", "/token.js", "", "").status, 403) << "a symbolic link out of the console";
+  EXPECT_EQ(call("GET", "/../token", "", "").status, 400);
+  EXPECT_EQ(call("GET", "/missing.css", "", "").status, 404);
+  EXPECT_EQ(call("POST", "/", "", "").status, 405);
+  EXPECT_EQ(call("GET", "/v1/status", "", "").status, 401) << "the API still wants the token";
+  const ControlApi bare(state_, data_, kToken);
+  EXPECT_EQ(bare.handle({"GET", "/", {}, ""}).status, 404) << "no console configured";
+}
+
+TEST_F(ControlApiTest, TheSimulatedPedalIsPressedOnlyWhereThereIsOne) {
+  const ApiReply real = call("POST", "/v1/sim/press");
+  EXPECT_EQ(real.status, 409);
+  EXPECT_NE(real.body.find("press the real pedal"), std::string::npos) << real.body;
+  EXPECT_EQ(call("GET", "/v1/sim/press").status, 405);
+  state_.set_sim_pedal(true);
+  EXPECT_EQ(ordered_json::parse(call("GET", "/v1/status").body)["sim_pedal"], true);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(call("POST", "/v1/sim/press").status, 202);
+  EXPECT_EQ(call("POST", "/v1/sim/press").status, 409) << "at most three wait";
+  EXPECT_EQ(state_.take_presses(), 3);
+  EXPECT_EQ(state_.take_presses(), 0);
+  state_.set_sim_pedal(false);
+  EXPECT_EQ(call("POST", "/v1/sim/press").status, 409);
+}
+
+TEST_F(ControlApiTest, TheRunningSessionsSectionsAreListed) {
+  EXPECT_EQ(call("GET", "/v1/sessions/S1/sections").status, 404);
+  EXPECT_NE(call("GET", "/v1/sessions/S1/sections").body.find("running session only"), std::string::npos);
+  EXPECT_EQ(call("GET", "/v1/sessions/S9/sections").status, 404);
+  state_.publish_sections("S1", ordered_json::array({{{"index", 0}, {"verdict", "ok"}}, {{"index", 1}, {"verdict", "cut_not_imaged"}}}));
+  const ApiReply r = call("GET", "/v1/sessions/S1/sections");
+  ASSERT_EQ(r.status, 200);
+  const ordered_json j = ordered_json::parse(r.body);
+  ASSERT_EQ(j["sections"].size(), 2u);
+  EXPECT_EQ(j["sections"][1]["verdict"], "cut_not_imaged");
+  EXPECT_EQ(call("GET", "/v1/sessions/../sections").status, 400);
+}
+
+TEST_F(ControlApiTest, ARealCameraTakesAnySpecies) {
+  state_.set_simulated_camera(false);
+  EXPECT_EQ(call("POST", "/v1/sessions", R"({"species":"oak","specimen":"Q. robur 3"})").status, 202);
+  state_.take();
+  EXPECT_EQ(call("POST", "/v1/sessions", R"({"species":""})").status, 400);
+  EXPECT_EQ(call("POST", "/v1/sessions", R"({"species":")" + std::string(1001, 'x') + R"("})").status, 400);
 }
 
 }  // namespace

@@ -232,5 +232,22 @@ TEST(SimPedal, RunsOnTheSteadyClock) {
   EXPECT_EQ(got, pedal.edges());
 }
 
+TEST(SimPedal, AddedPressComesAfterTheScriptAndIsClean) {
+  VirtualClock clock;
+  SimPedal pedal(PedalScript::regular(1, 1s), clock);  // one press at 0.5 s
+  const std::size_t scripted = pedal.edges().size();
+  EXPECT_EQ(pedal.add_press(Nanos(500ms), 100ms).code(), ErrorCode::kFailedPrecondition);  // not after the last edge
+  EXPECT_EQ(pedal.add_press(3s, 0ms).code(), ErrorCode::kInvalidArgument);
+  ASSERT_TRUE(pedal.add_press(3s, 100ms).is_ok());
+  ASSERT_EQ(pedal.edges().size(), scripted + 2);
+  EXPECT_EQ(pedal.edges()[scripted], (EdgeEvent{Edge::kFalling, Nanos(3s)}));  // active low: pressed is low
+  EXPECT_EQ(pedal.edges()[scripted + 1], (EdgeEvent{Edge::kRising, Nanos(3100ms)}));
+  ASSERT_EQ(pedal.press_times().size(), 2u);
+  EXPECT_EQ(pedal.press_times()[1], Nanos(3s));
+  std::size_t seen = 0;
+  while (pedal.wait_edge(5s).is_ok()) ++seen;
+  EXPECT_EQ(seen, scripted + 2);
+}
+
 }  // namespace
 }  // namespace wood3d::sim

@@ -90,6 +90,13 @@ class SimPedal final : public hal::EdgeInput {
   std::vector<hal::Nanos> release_times() const;
   bool idle_level() const { return active_low_; }
 
+  // One more press, clean (no bounce), starting at `at` on the clock's
+  // timeline and held `hold`: the console's "press the pedal" on the
+  // simulated station. kFailedPrecondition when `at` is not after the last
+  // edge (a press is under way or scripted later), kInvalidArgument for a
+  // hold that is not positive.
+  Status add_press(hal::Nanos at, hal::Nanos hold);
+
  private:
   hal::Clock& clock_;
   Status status_;

@@ -1,0 +1,146 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// The console's main module: login, the state in words, session control,
+// and a poll of the status and the gallery once a second. Several tabs may
+// be open at once: each polls the daemon, which holds the one state.
+import { getJson, post, setToken, forget, token, tokenFromLink } from './api.js';
+import { Gallery } from './gallery.js';
+import { Plots } from './plots.js';
+
+const $ = (id) => document.getElementById(id);
+const POLL_MS = 1000;
+let gallery;
+let plots;
+let timer = null;
+let lastStatus = null;
+
+function stateInWords(st) {
+  const n = st.sections ?? 0;
+  const missing = st.missing ? `, ${st.missing} missing` : '';
+  switch (st.state) {
+    case 'idle':
+      return st.open_session ? `Idle: session ${st.open_session} is open (stopped); Resume continues it, Finish closes it`
+        : 'Idle: no session; start one';
+    case 'armed': return `Armed: session ${st.session}, ${n} sections stored${missing}; press the pedal for the next cut`;
+    case 'stepping': return `Cutting section ${n + (st.missing || 0)}…`;
+    case 'capturing': case 'verifying': return `Capturing section ${n + (st.missing || 0)}…`;
+    case 'persisting': return 'Storing the section…';
+    case 'paused': return `Paused: ${st.paused_reason || 'unknown reason'}`;
+    case 'finished': return `Finished: session ${st.session}, ${n} sections`;
+    case 'failed': return `Stopped by an error: ${st.last_error}`;
+    default: return `State: ${st.state}`;
+  }
+}
+
+function showLogin(message) {
+  if (timer) clearInterval(timer);
+  timer = null;
+  $('main').hidden = true;
+  $('login').hidden = false;
+  $('login-error').textContent = message || '';
+}
+
+async function login(tok) {
+  try {
+    const st = await getJson('/v1/status', tok);
+    setToken(tok);
+    $('login').hidden = true;
+    $('main').hidden = false;
+    render(st);
+    poll();
+    timer = setInterval(poll, POLL_MS);
+  } catch (e) {
+    forget();
+    showLogin(e.status === 401 ? `Refused: ${e.message}` : e.message);
+  }
+}
+
+function render(st) {
+  lastStatus = st;
+  $('state').textContent = stateInWords(st);
+  $('state').dataset.state = st.state;
+  const active = st.state !== 'idle';
+  $('start').disabled = active;
+  $('resume').hidden = active || !st.open_session;
+  $('stop').disabled = !active;
+  $('finish').disabled = !active && !st.open_session;
+  $('press').hidden = !st.sim_pedal;
+  const species = $('species-list');
+  if (st.simulated_camera && species.childElementCount === 0)
+    for (const s of ['spruce', 'walnut', 'honeycomb']) species.append(new Option(s, s));
+  const free = st.free_disk_bytes == null ? '?' : `${(st.free_disk_bytes / 1e9).toFixed(1)} GB`;
+  $('counts').textContent = active
+    ? `${st.sections} stored · ${st.missing} missing · backlog ${st.backlog} · ${st.ignored_presses} presses ignored · ` +
+      `${st.camera_restarts} camera restarts · free disk ${free}`
+    : `free disk ${free}`;
+}
+
+async function poll() {
+  try {
+    const st = await getJson('/v1/status');
+    render(st);
+    if (st.session) {
+      gallery.reset(st.session);
+      const r = await getJson(`/v1/sessions/${encodeURIComponent(st.session)}/sections`);
+      gallery.update(r.sections);
+      plots.update(r.sections, st);
+    }
+  } catch (e) {
+    if (e.status === 401) return showLogin(`Refused: ${e.message}`);
+    $('command-error').textContent = e.message;
+  }
+}
+
+function alertFlagged(s) {
+  const box = $('alert');
+  box.hidden = false;
+  box.textContent = `Section ${s.index}: ${s.verdict === 'cut_not_imaged' ? 'cut, not imaged' : s.verdict.replace('_', ' ')}` +
+    `${s.note ? ' — ' + s.note : ''}. Check the slide before the next cut.`;
+  if ($('sound').checked) {
+    const ctx = new AudioContext();
+    const osc = ctx.createOscillator();
+    osc.frequency.value = 880;
+    osc.connect(ctx.destination);
+    osc.start();
+    osc.stop(ctx.currentTime + 0.25);
+  }
+}
+
+async function command(path, body) {
+  $('command-error').textContent = '';
+  try {
+    await post(path, body);
+    await poll();
+  } catch (e) {
+    $('command-error').textContent = e.message;
+  }
+}
+
+function wire() {
+  $('login-form').addEventListener('submit', (ev) => { ev.preventDefault(); login($('token').value.trim()); });
+  $('logout').addEventListener('click', () => { forget(); showLogin('Logged out.'); });
+  $('start-form').addEventListener('submit', (ev) => {
+    ev.preventDefault();
+    const body = {};
+    if ($('species').value.trim()) body.species = $('species').value.trim();
+    if ($('specimen').value.trim()) body.specimen = $('specimen').value.trim();
+    command('/v1/sessions', body);
+  });
+  $('resume').addEventListener('click', () => command('/v1/sessions'));
+  $('stop').addEventListener('click', () => command('/v1/session/stop'));
+  $('finish').addEventListener('click', () => command('/v1/session/finish'));
+  $('press').addEventListener('click', () => command('/v1/sim/press'));
+  $('alert').addEventListener('click', () => { $('alert').hidden = true; });
+}
+
+gallery = new Gallery($('gallery'), $('gallery-count'), alertFlagged);
+plots = new Plots($('plots'));
+wire();
+tokenFromLink();
+if (token()) login(token()); else showLogin();
+// The console link opened in a tab that shows the page already.
+window.addEventListener('hashchange', () => {
+  if (!/token=/.test(location.hash)) return;
+  tokenFromLink();
+  login(token());
+});
+window.wood3d = { status: () => lastStatus };

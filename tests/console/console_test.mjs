@@ -1,0 +1,216 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// The operator's console in a real browser: Debian's chromium, headless,
+// driven by puppeteer-core from console/node_modules. It starts wood3dd on
+// the simulated station with a real clock, refuses a wrong token, logs in
+// from the console link, starts a session, presses the simulated pedal from
+// the page, and waits for the gallery to show the verdicts the script
+// makes: a scripted camera failure (cut, not imaged) and a slide with a
+// defect among ok ones. A second tab sees the same state. Screenshots (PNG)
+// go to OUT_DIR.
+// Usage: node console_test.mjs WOOD3DD WOOD3D CONFIG CONSOLE_DIR OUT_DIR
+import { spawn, execFileSync } from 'node:child_process';
+import { createRequire } from 'node:module';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+
+const [wood3dd, wood3d, configPath, consoleDir, outDir] = process.argv.slice(2);
+const require = createRequire(path.resolve(consoleDir, 'package.json'));
+let puppeteer;
+try {
+  puppeteer = require('puppeteer-core');
+} catch (e) {
+  console.error(`FAIL: puppeteer-core is not in ${consoleDir}/node_modules (run: cd console && npm ci): ${e.message}`);
+  process.exit(1);
+}
+
+// The scripted session (tests/console/README in docs/console.md): seed 1's
+// slides, a camera that times out on every attempt at section 2 (cut, not
+// imaged), and PRESSES presses from the page.
+const PRESSES = 6;
+const MISSING_INDEX = 2;
+const started = Date.now();
+const work = fs.mkdtempSync(path.join(os.tmpdir(), 'wood3d-console-'));
+const data = path.join(work, 'data');
+fs.mkdirSync(outDir, { recursive: true });
+let daemon = null;
+let browser = null;
+
+function fail(msg) {
+  console.error(`FAIL: ${msg}`);
+  const log = path.join(work, 'log');
+  if (fs.existsSync(log)) console.error(fs.readFileSync(log, 'utf8').split('\n').slice(-25).join('\n'));
+  throw new Error(msg);
+}
+function check(cond, msg) { if (!cond) fail(msg); }
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+function writeConfig() {
+  let c = fs.readFileSync(configPath, 'utf8');
+  const set = (key, value) => {
+    const re = new RegExp(`^${key} = .*$`, 'm');
+    check(re.test(c), `config has no ${key}`);
+    c = c.replace(re, `${key} = ${value}`);
+  };
+  set('clock', '"real"');
+  set('open_at_launch', 'false');
+  set('exit_when_done', 'false');
+  set('presses', '0');
+  set('port', '0');
+  set('capture_timeout_ms', '400');
+  set('live_mesh', 'false');
+  set('camera_timeout_sections', `[${MISSING_INDEX}]`);
+  const file = path.join(work, 'console.toml');
+  fs.writeFileSync(file, c);
+  return file;
+}
+
+async function startDaemon() {
+  const log = fs.openSync(path.join(work, 'log'), 'w');
+  daemon = spawn(wood3dd, ['--config', writeConfig(), '--data-dir', data], { stdio: ['ignore', log, log] });
+  for (let i = 0; i < 100 && !fs.existsSync(path.join(data, 'control.json')); ++i) await sleep(100);
+  check(fs.existsSync(path.join(data, 'control.json')), 'wood3dd wrote no control.json');
+  const { url } = JSON.parse(fs.readFileSync(path.join(data, 'control.json'), 'utf8'));
+  return { url, token: fs.readFileSync(path.join(data, 'token'), 'utf8').trim() };
+}
+
+async function checkStatic(url) {
+  const page = await fetch(`${url}/`);
+  check(page.status === 200 && page.headers.get('content-type').startsWith('text/html'), `GET /: ${page.status} ${page.headers.get('content-type')}`);
+  const three = await fetch(`${url}/vendor/three.module.js`);
+  check(three.status === 200 && three.headers.get('content-type').startsWith('text/javascript'), `three.js: ${three.status}`);
+  check((await fetch(`${url}/node_modules/three/package.json`)).status === 404, 'node_modules is served');
+  check((await fetch(`${url}/v1/status`)).status === 401, 'the API answered without a token');
+}
+
+const text = (page, sel) => page.$eval(sel, (e) => e.textContent);
+const visible = (page, sel) => page.$eval(sel, (e) => !e.hidden && e.offsetParent !== null);
+
+async function waitFor(page, what, fn, arg, timeout = 30000) {
+  try {
+    await page.waitForFunction(fn, { timeout, polling: 100 }, arg);
+  } catch {
+    await page.screenshot({ path: path.join(outDir, 'failure.png') });
+    fail(`${what} (waited ${timeout / 1000} s; failure.png)`);
+  }
+}
+
+async function cards(page) {
+  return page.$$eval('#gallery .card', (els) => els.map((e) => ({
+    index: Number(e.dataset.index),
+    badges: [...e.querySelectorAll('.badge')].map((b) => b.textContent),
+    flagged: e.classList.contains('flagged'),
+    thumb: e.querySelector('img').naturalWidth,
+  })));
+}
+
+async function run() {
+  const { url, token } = await startDaemon();
+  await checkStatic(url);
+  browser = await puppeteer.launch({
+    executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+    headless: true,
+    args: ['--no-sandbox', '--use-gl=angle', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+  });
+  const page = await browser.newPage();
+  await page.setViewport({ width: 1280, height: 900 });
+
+  // Without a token: the login form and nothing else; a wrong one refused in words.
+  await page.goto(`${url}/`);
+  await waitFor(page, 'the login form', () => !document.getElementById('login').hidden);
+  check(!(await visible(page, '#main')), 'the console shows without a token');
+  await page.type('#token', 'not-the-token');
+  await page.click('#login-form button');
+  await waitFor(page, 'the refusal', () => document.getElementById('login-error').textContent.length > 0);
+  const refusal = await text(page, '#login-error');
+  check(/wrong bearer token/.test(refusal), `refusal in words: "${refusal}"`);
+  check(!(await visible(page, '#main')), 'the console shows after a wrong token');
+  await page.screenshot({ path: path.join(outDir, 'login-refused.png') });
+
+  // The console link logs in; the token leaves the address bar.
+  await page.goto(`${url}/#token=${token}`);
+  await waitFor(page, 'the console after login', () => !document.getElementById('main').hidden);
+  check(!page.url().includes(token), `the token stays in the address bar: ${page.url()}`);
+  await waitFor(page, 'idle', () => /^Idle: no session/.test(document.getElementById('state').textContent));
+
+  // Start; a second start is refused with the API's words.
+  await page.$eval('#specimen', (e) => { e.value = 'console test block'; });
+  await page.click('#start');
+  await waitFor(page, 'armed', () => /^Armed/.test(document.getElementById('state').textContent));
+  check(await visible(page, '#press'), 'no pedal button on the simulated station');
+  const st = await page.evaluate(() => window.wood3d.status());
+  const manifest = fs.readFileSync(path.join(data, 'sessions', st.session, 'manifest.jsonl'), 'utf8');
+  check(manifest.includes('"specimen":"console test block"'), 'the specimen is not in the manifest');
+
+  // The pedal, pressed from the page: one press per cycle.
+  const t0 = Date.now();
+  for (let i = 0; i < PRESSES; ++i) {
+    await page.click('#press');
+    await waitFor(page, `section ${i} accounted`, (n) => {
+      const s = window.wood3d.status();
+      return s && s.sections + s.missing >= n && s.state === 'armed';
+    }, i + 1, 20000);
+  }
+  const pressSeconds = (Date.now() - t0) / 1000;
+  await waitFor(page, `${PRESSES} cards`, (n) => document.querySelectorAll('#gallery .card').length >= n, PRESSES, 30000);
+  await waitFor(page, 'thumbnails', () => [...document.querySelectorAll('#gallery .card:not(.missing) img')].every((i) => i.naturalWidth > 0));
+  const got = await cards(page);
+  console.log('gallery:', JSON.stringify(got.map((c) => [c.index, c.badges.join('+')])));
+  check(got.length === PRESSES, `${got.length} cards for ${PRESSES} presses`);
+  check(got.map((c) => c.index).join() === [...Array(PRESSES).keys()].join(), `card indices ${got.map((c) => c.index)}`);
+  const missing = got.find((c) => c.index === MISSING_INDEX);
+  check(missing.badges.join() === 'cut, not imaged' && missing.flagged, `section ${MISSING_INDEX}: ${missing.badges}`);
+  const imaged = got.filter((c) => c.index !== MISSING_INDEX);
+  check(imaged.every((c) => c.thumb === 320), `thumbnails not 320 px wide: ${imaged.map((c) => c.thumb)}`);
+  const ok = imaged.filter((c) => c.badges.join() === 'ok');
+  check(ok.length >= 3, `only ${ok.length} ok sections`);
+  check(/\(6, [1-9] flagged\)/.test(await text(page, '#gallery-count')), `count: ${await text(page, '#gallery-count')}`);
+  const alert = await text(page, '#alert');
+  check(await visible(page, '#alert') && /Section \d+: /.test(alert), `no alert: "${alert}"`);
+  await page.screenshot({ path: path.join(outDir, 'gallery.png'), fullPage: true });
+
+  // A click opens the section at full resolution with its sidecar.
+  await page.click(`#gallery .card[data-index="${ok[0].index}"]`);
+  await waitFor(page, 'the sidecar', () => document.getElementById('detail-sidecar').textContent.includes('"verdicts"'));
+  const size = await page.$eval('#detail-canvas', (c) => [c.width, c.height]);
+  check(size.join('x') === '1280x1024', `full resolution: ${size}`);
+  await page.screenshot({ path: path.join(outDir, 'section.png') });
+  await page.keyboard.press('Escape');
+
+  // A second tab (its own login from the link) sees the same state.
+  const tab2 = await browser.newPage();
+  await tab2.setViewport({ width: 1280, height: 900 });
+  await tab2.goto(`${url}/#token=${token}`);
+  await waitFor(tab2, 'the second tab\'s gallery', (n) => document.querySelectorAll('#gallery .card').length === n, PRESSES);
+  check((await text(tab2, '#state')) === (await text(page, '#state')), 'the tabs disagree on the state');
+  const got2 = await cards(tab2);
+  check(JSON.stringify(got2.map((c) => c.badges)) === JSON.stringify(got.map((c) => c.badges)), 'the tabs disagree on the badges');
+
+  // A command out of turn gets the API's words; finish from the page.
+  await page.bringToFront();  // a tab in the background draws no frames
+  await page.$eval('#start', (b) => { b.disabled = false; });
+  await page.click('#start');
+  await waitFor(page, 'the refused start', () => /active/.test(document.getElementById('command-error').textContent));
+  await page.click('#finish');
+  await waitFor(page, 'idle after finish', () => /^Idle/.test(document.getElementById('state').textContent), undefined, 60000);
+  await tab2.bringToFront();
+  await waitFor(tab2, 'idle in the second tab', () => /^Idle/.test(document.getElementById('state').textContent));
+  const sessions = execFileSync(wood3d, ['ctl', 'sessions', '--data-dir', data], { encoding: 'utf8' });
+  check(/"finished": true/.test(sessions) && new RegExp(`"sections": ${PRESSES - 1}`).test(sessions), `sessions: ${sessions}`);
+  const link = execFileSync(wood3d, ['ctl', 'console-url', '--data-dir', data], { encoding: 'utf8' }).trim();
+  check(link === `${url}/#token=${token}`, `console-url: ${link}`);
+  console.log(`console: ${PRESSES} presses from the page in ${pressSeconds.toFixed(1)} s; whole test ${((Date.now() - started) / 1000).toFixed(1)} s`);
+}
+
+try {
+  await run();
+  console.log('console: passed');
+} catch (e) {
+  if (!String(e.message).length) console.error(e);
+  console.error(e.stack);
+  process.exitCode = 1;
+} finally {
+  if (browser) await browser.close().catch(() => {});
+  if (daemon) daemon.kill('SIGKILL');
+  fs.rmSync(work, { recursive: true, force: true });
+}

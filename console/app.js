@@ -5,11 +5,13 @@
 import { getJson, post, setToken, forget, token, tokenFromLink } from './api.js';
 import { Gallery } from './gallery.js';
 import { Plots } from './plots.js';
+import { Viewfinder } from './viewfinder.js';
 
 const $ = (id) => document.getElementById(id);
 const POLL_MS = 1000;
 let gallery;
 let plots;
+let viewfinder;
 let timer = null;
 let lastStatus = null;
 
@@ -78,6 +80,9 @@ async function poll() {
   try {
     const st = await getJson('/v1/status');
     render(st);
+    // The viewfinder streams while a session is on: frames come between cycles.
+    if (st.session && st.state !== 'finished') viewfinder.start(); else viewfinder.stop();
+    viewfinder.newSlide((st.sections || 0) + (st.missing || 0));
     if (st.session) {
       gallery.reset(st.session);
       const r = await getJson(`/v1/sessions/${encodeURIComponent(st.session)}/sections`);
@@ -117,7 +122,7 @@ async function command(path, body) {
 
 function wire() {
   $('login-form').addEventListener('submit', (ev) => { ev.preventDefault(); login($('token').value.trim()); });
-  $('logout').addEventListener('click', () => { forget(); showLogin('Logged out.'); });
+  $('logout').addEventListener('click', () => { forget(); viewfinder.stop(); showLogin('Logged out.'); });
   $('start-form').addEventListener('submit', (ev) => {
     ev.preventDefault();
     const body = {};
@@ -134,6 +139,7 @@ function wire() {
 
 gallery = new Gallery($('gallery'), $('gallery-count'), alertFlagged);
 plots = new Plots($('plots'));
+viewfinder = new Viewfinder($('viewfinder'), $('histogram'), $('viewfinder-facts'));
 wire();
 tokenFromLink();
 if (token()) login(token()); else showLogin();
@@ -143,4 +149,4 @@ window.addEventListener('hashchange', () => {
   tokenFromLink();
   login(token());
 });
-window.wood3d = { status: () => lastStatus };
+window.wood3d = { status: () => lastStatus, viewfinder: () => ({ ...viewfinder.stats }) };

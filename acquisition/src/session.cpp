@@ -59,6 +59,10 @@ void Session::note_verdict(const std::string& v) {
   if (status_.last_verdicts.size() > 10) status_.last_verdicts.erase(status_.last_verdicts.begin());
 }
 
+void Session::frame_taken_between_turns(std::uint64_t sequence) {
+  if (last_sequence_) last_sequence_ = sequence;
+}
+
 Status Session::run_turn() {
   const auto started = std::chrono::steady_clock::now();
   const int stored_before = status().sections;

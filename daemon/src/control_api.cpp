@@ -203,6 +203,7 @@ ApiReply ControlApi::route(const ApiRequest& req) const {
       ordered_json st = state_.status();
       st["sim_pedal"] = state_.sim_pedal();
       st["simulated_camera"] = state_.simulated_camera();
+      st["preview"] = {{"viewers", state_.preview().watchers()}, {"frames", state_.preview().frames()}};
       return reply(200, st);
     });
   if (p == "/v1/sessions") {
@@ -218,6 +219,16 @@ ApiReply ControlApi::route(const ApiRequest& req) const {
     });
   }
   if (p == "/v1/preview/latest.png") return only(get, [&] { return latest_preview(); });
+  if (p == "/v1/preview/stream.mjpg")
+    return only(get, [&] {
+      std::shared_ptr<void> viewer = state_.preview().watch();
+      if (!viewer) return error(503, "the viewfinder has " + std::to_string(kMaxPreviewViewers) + " viewers already");
+      ApiReply r;
+      r.status = 200;
+      r.content_type = "multipart/x-mixed-replace; boundary=wood3dframe";
+      r.viewer = std::move(viewer);
+      return r;
+    });
   if (p == "/v1/sim/press")
     return only(post, [&] {
       const Status st = state_.request_press();

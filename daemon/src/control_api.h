@@ -20,6 +20,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "preview_hub.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/status.h"
 
@@ -60,7 +61,11 @@ class ControlState {
   Status request_press();
   int take_presses();
 
+  // The viewfinder's frames (its own lock).
+  PreviewHub& preview() { return preview_; }
+
  private:
+  PreviewHub preview_;
   mutable std::mutex mutex_;
   nlohmann::ordered_json status_ = nlohmann::ordered_json::object();  // guarded by mutex_
   bool active_ = false;                                                // guarded by mutex_
@@ -85,6 +90,9 @@ struct ApiReply {
   std::string body;                 // when `file` is empty
   std::shared_ptr<UniqueFd> file;   // a regular file to stream, `file_size` bytes
   std::uint64_t file_size = 0;
+  // The viewfinder's MJPEG stream (control_server.cpp streams it from
+  // `viewer`'s hub for as long as the client reads).
+  std::shared_ptr<void> viewer;
 };
 
 class ControlApi {

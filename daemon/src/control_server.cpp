@@ -65,6 +65,7 @@ Result<std::string> load_or_create_token(const fs::path& path) {
 
 struct ControlServer::Impl {
   httplib::Server server;
+  PreviewHub* hub = nullptr;  // the state's: closed at stop() so that viewers end
 };
 
 namespace {
@@ -77,7 +78,32 @@ ApiRequest to_api(const httplib::Request& req) {
   return r;
 }
 
-void to_httplib(ApiReply reply, httplib::Response& res) {
+// The viewfinder: one part per new frame; with no frame for a second a
+// keep-alive part (empty text/plain), so that a client that went away is
+// found by the failed write within seconds and its worker freed.
+void stream_preview(PreviewHub& hub, std::shared_ptr<void> viewer, httplib::Response& res) {
+  auto seq = std::make_shared<std::uint64_t>(hub.frames());
+  res.status = 200;
+  res.set_header("Cache-Control", "no-store");
+  res.set_chunked_content_provider(
+      "multipart/x-mixed-replace; boundary=wood3dframe",
+      [&hub, viewer, seq](std::size_t, httplib::DataSink& sink) {
+        const std::optional<PreviewHub::Jpeg> jpeg = hub.wait_newer(*seq, std::chrono::milliseconds(1000));
+        if (hub.closed()) return false;
+        if (!jpeg) {
+          static constexpr std::string_view kAlive = "--wood3dframe\r\nContent-Type: text/plain\r\nContent-Length: 0\r\n\r\n\r\n";
+          return sink.write(kAlive.data(), kAlive.size());
+        }
+        *seq = jpeg->seq;
+        const std::string head = "--wood3dframe\r\nContent-Type: image/jpeg\r\nContent-Length: " +
+                                 std::to_string(jpeg->bytes->size()) + "\r\nX-Frame: " + std::to_string(jpeg->seq) + "\r\n\r\n";
+        return sink.write(head.data(), head.size()) && sink.write(jpeg->bytes->data(), jpeg->bytes->size()) &&
+               sink.write("\r\n", 2);
+      });
+}
+
+void to_httplib(ApiReply reply, httplib::Response& res, PreviewHub& hub) {
+  if (reply.viewer) return stream_preview(hub, std::move(reply.viewer), res);
   res.status = reply.status;
   if (!reply.file) return res.set_content(reply.body, reply.content_type.c_str());
   std::shared_ptr<UniqueFd> fd = std::move(reply.file);
@@ -125,12 +151,13 @@ ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string
     : impl_(std::make_unique<Impl>()),
       api_(std::make_unique<ControlApi>(state, std::move(data_dir), std::move(token), std::move(console_root))) {
   httplib::Server& s = impl_->server;
+  impl_->hub = &state.preview();
   set_limits(s);
   // Every method and path (newlines too, hence not ".*") goes to
   // ControlApi, which checks the token first and answers unknown ones.
   const char* any = R"([\s\S]*)";
-  const auto forward = [api = api_.get()](const httplib::Request& req, httplib::Response& res) {
-    to_httplib(api->handle(to_api(req)), res);
+  const auto forward = [api = api_.get(), hub = &state.preview()](const httplib::Request& req, httplib::Response& res) {
+    to_httplib(api->handle(to_api(req)), res, *hub);
   };
   s.Get(any, forward);
   s.Post(any, forward);
@@ -162,7 +189,8 @@ ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string
       what = e.what();
     } catch (...) {
     }
-    to_httplib(error_reply(500, what), res);
+    res.status = 500;
+    res.set_content(error_reply(500, what).body, "application/json");
   });
 }
 
@@ -187,6 +215,7 @@ Status ControlServer::start(const std::string& host, int port) {
 }
 
 void ControlServer::stop() {
+  if (impl_ && impl_->hub != nullptr) impl_->hub->close();
   if (impl_) impl_->server.stop();
   if (thread_.joinable()) thread_.join();
 }

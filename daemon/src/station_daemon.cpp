@@ -173,6 +173,25 @@ void inject_presses(ControlState& control, Station& station) {
   }
 }
 
+// The console's viewfinder: while someone watches and the session is armed,
+// a frame at the session's settings between turns, at most one per
+// kPreviewEvery, handed to the hub (which encodes it on its own thread).
+// A simulated camera with scripted faults is asked directly, so that a
+// preview never takes a fault meant for a section.
+constexpr std::chrono::milliseconds kPreviewEvery{200};
+void grab_preview(ControlState& control, Station& station, acquisition::Session& session,
+                  std::chrono::steady_clock::time_point& last) {
+  if (!control.preview().wanted() || session.status().state != acquisition::SessionState::kArmed) return;
+  const auto now = std::chrono::steady_clock::now();
+  if (now - last < kPreviewEvery) return;
+  last = now;
+  hal::Camera& camera = station.faulty ? static_cast<hal::Camera&>(station.sim->camera()) : *station.camera;
+  Result<hal::Frame> frame = camera.capture(std::chrono::seconds(2));
+  if (!frame.is_ok()) return;  // the next section's capture reports a failing camera
+  session.frame_taken_between_turns(frame->metadata.sequence);  // one counter, wrapped or not
+  control.preview().offer(std::move(frame->rgb));
+}
+
 // Finishes the session (its outputs written, the pipeline's status given):
 // every cut is listed in the manifest's finished line. Storage still failing
 // leaves it open instead.
@@ -263,6 +282,7 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
   // The console's pedal button exists where the pedal is the simulated one.
   if (control != nullptr) control->set_sim_pedal(station.sim != nullptr && station.pedal == &station.sim->pedal());
   std::size_t published_feedback = static_cast<std::size_t>(-1);
+  std::chrono::steady_clock::time_point last_preview{};
   // Only a scripted (simulated) pedal has an end.
   const std::vector<hal::Nanos> presses = station.scripted ? station.sim->pedal().press_times() : std::vector<hal::Nanos>{};
   const hal::Nanos script_end = station.scripted ? (presses.empty() ? clock->now() : presses.back()) + std::chrono::seconds(3)
@@ -311,6 +331,7 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
         published_feedback = done;
         control->publish_sections(store.id(), sections_json(worker.get(), store));
       }
+      grab_preview(*control, station, session, last_preview);
     }
     if (st.sections + st.missing != last_reported) {
       last_reported = st.sections + st.missing;

@@ -104,6 +104,63 @@ async function cards(page) {
   })));
 }
 
+function procStatus(pid) {
+  const t = fs.readFileSync(`/proc/${pid}/status`, 'utf8');
+  return { threads: Number(/Threads:\s+(\d+)/.exec(t)[1]), rss_kb: Number(/VmRSS:\s+(\d+)/.exec(t)[1]) };
+}
+
+// Frames while armed: the rate the daemon gives between turns (a turn waits
+// 200 ms for a press, then a 248.64 ms exposure), all drawn by the page.
+async function checkViewfinder(page) {
+  await waitFor(page, 'a first viewfinder frame', () => window.wood3d.viewfinder().frames > 0, undefined, 15000);
+  const a = await page.evaluate(() => window.wood3d.viewfinder());
+  await sleep(4000);
+  const b = await page.evaluate(() => window.wood3d.viewfinder());
+  const shown = b.frames - a.frames;
+  const rate = shown / ((b.last_ms - a.last_ms) / 1000);
+  const skipped = b.seq - a.seq - shown;
+  console.log(`viewfinder: ${shown} frames in ${((b.last_ms - a.last_ms) / 1000).toFixed(2)} s = ${rate.toFixed(2)} frames/s, ` +
+    `${skipped} encoded but not shown; focus ${b.focus.toFixed(0)} (max ${b.focus_max.toFixed(0)}), clipped ${(100 * b.clipped).toFixed(2)} %`);
+  check(rate >= 1.2 && rate <= 5, `viewfinder rate ${rate.toFixed(2)} frames/s`);
+  check(skipped === 0, `${skipped} frames encoded but not shown`);
+  check(b.focus > 0 && b.focus_max >= b.focus && b.clipped >= 0 && b.clipped < 0.5, `viewfinder figures ${JSON.stringify(b)}`);
+  await page.screenshot({ path: path.join(outDir, 'viewfinder.png') });
+}
+
+// 200 viewers that connect, take a frame and vanish leave the daemon's
+// threads and memory where they were.
+async function churnStream(url, token, page) {
+  const viewers = async () => (await (await fetch(`${url}/v1/status`, { headers: { Authorization: `Bearer ${token}` } })).json()).preview.viewers;
+  const base = await viewers();
+  // Half take a frame before they go, half go as soon as the headers came.
+  const churn = async (n) => {
+    const pending = [];
+    for (let i = 0; i < n; ++i) {
+      while ((await viewers()) >= base + 12) await sleep(50);
+      const ac = new AbortController();
+      const res = await fetch(`${url}/v1/preview/stream.mjpg`, { headers: { Authorization: `Bearer ${token}` }, signal: ac.signal });
+      check(res.status === 200, `stream connect ${i}: ${res.status}`);
+      if (i % 2) ac.abort();
+      else pending.push(res.body.getReader().read().then(() => ac.abort()).catch(() => {}));
+      if (pending.length >= 6) await Promise.all(pending.splice(0));
+    }
+    await Promise.all(pending);
+    for (let i = 0; i < 100 && (await viewers()) > base; ++i) await sleep(100);
+  };
+  await churn(40);  // the allocator's first growth is not a leak
+  const before = procStatus(daemon.pid);
+  const t0 = Date.now();
+  await churn(200);
+  const left = await viewers();
+  const after = procStatus(daemon.pid);
+  console.log(`stream churn: 200 connects/disconnects in ${((Date.now() - t0) / 1000).toFixed(1)} s; threads ${before.threads} -> ` +
+    `${after.threads}, RSS ${before.rss_kb} -> ${after.rss_kb} kB; viewers ${base} -> ${left}`);
+  check(left === base, `${left - base} viewers left behind`);
+  check(after.threads === before.threads, `threads ${before.threads} -> ${after.threads}`);
+  check(after.rss_kb - before.rss_kb < 4096, `RSS grew ${after.rss_kb - before.rss_kb} kB`);
+  check((await page.evaluate(() => window.wood3d.viewfinder())).frames > 0, 'the page lost its stream');
+}
+
 async function run() {
   const { url, token } = await startDaemon();
   await checkStatic(url);
@@ -142,9 +199,14 @@ async function run() {
   const manifest = fs.readFileSync(path.join(data, 'sessions', st.session, 'manifest.jsonl'), 'utf8');
   check(manifest.includes('"specimen":"console test block"'), 'the specimen is not in the manifest');
 
-  // The pedal, pressed from the page: one press per cycle.
+  // The pedal, pressed from the page: one press per cycle. After the first
+  // (a slide under the objective) the viewfinder is checked.
   const t0 = Date.now();
   for (let i = 0; i < PRESSES; ++i) {
+    if (i === 1) {
+      await checkViewfinder(page);
+      await churnStream(url, token, page);
+    }
     await page.click('#press');
     await waitFor(page, `section ${i} accounted`, (n) => {
       const s = window.wood3d.status();
@@ -188,8 +250,7 @@ async function run() {
 
   // A command out of turn gets the API's words; finish from the page.
   await page.bringToFront();  // a tab in the background draws no frames
-  await page.$eval('#start', (b) => { b.disabled = false; });
-  await page.click('#start');
+  await page.evaluate(() => document.getElementById('start-form').requestSubmit());
   await waitFor(page, 'the refused start', () => /active/.test(document.getElementById('command-error').textContent));
   await page.click('#finish');
   await waitFor(page, 'idle after finish', () => /^Idle/.test(document.getElementById('state').textContent), undefined, 60000);

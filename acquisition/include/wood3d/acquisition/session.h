@@ -86,6 +86,11 @@ class Session {
 
   SessionStatus status() const;
 
+  // A frame the owner took from the camera between turns (the console's
+  // viewfinder; never stored): its sequence number is taken as seen, so
+  // that the next section does not count it as a dropped frame.
+  void frame_taken_between_turns(std::uint64_t sequence);
+
  private:
   Status turn_once();
   Status handle_frame(int index, const CycleOutcome& cycle, hal::Frame frame, int attempts);

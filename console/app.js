@@ -6,12 +6,14 @@ import { getJson, post, setToken, forget, token, tokenFromLink } from './api.js'
 import { Gallery } from './gallery.js';
 import { Plots } from './plots.js';
 import { Viewfinder } from './viewfinder.js';
+import { View3d } from './view3d.js';
 
 const $ = (id) => document.getElementById(id);
 const POLL_MS = 1000;
 let gallery;
 let plots;
 let viewfinder;
+let view3d = null;
 let timer = null;
 let lastStatus = null;
 
@@ -87,6 +89,7 @@ async function poll() {
       gallery.reset(st.session);
       const r = await getJson(`/v1/sessions/${encodeURIComponent(st.session)}/sections`);
       gallery.update(r.sections);
+      if (view3d) { view3d.reset(st.session); view3d.update(r.sections); }
       plots.update(r.sections, st);
     }
   } catch (e) {
@@ -140,6 +143,8 @@ function wire() {
 gallery = new Gallery($('gallery'), $('gallery-count'), alertFlagged);
 plots = new Plots($('plots'));
 viewfinder = new Viewfinder($('viewfinder'), $('histogram'), $('viewfinder-facts'));
+// Without WebGL the rest of the page works on.
+try { view3d = new View3d($('view3d')); } catch (e) { $('view3d').replaceWith(document.createTextNode(`no 3D view: ${e.message}`)); }
 wire();
 tokenFromLink();
 if (token()) login(token()); else showLogin();
@@ -149,4 +154,5 @@ window.addEventListener('hashchange', () => {
   tokenFromLink();
   login(token());
 });
-window.wood3d = { status: () => lastStatus, viewfinder: () => ({ ...viewfinder.stats }) };
+window.wood3d = { status: () => lastStatus, viewfinder: () => ({ ...viewfinder.stats }),
+  view3d: () => (view3d ? { sections: view3d.done.size, points: view3d.points } : null) };

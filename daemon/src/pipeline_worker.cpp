@@ -68,7 +68,7 @@ Status write_thumbnail(const fs::path& path, const ImageU8& rgb) {
   return pipeline::write_png(path, thumb);
 }
 
-nlohmann::ordered_json feedback_of(const cli::SectionRecord& rec, const std::string& stem) {
+nlohmann::ordered_json feedback_of(const report::SectionRecord& rec, const std::string& stem) {
   nlohmann::ordered_json anomalies = nlohmann::ordered_json::array();
   for (const pipeline::Anomaly& a : rec.anomalies)
     anomalies.push_back({{"kind", pipeline::anomaly_name(a.kind)}, {"serious", a.serious}, {"area_px", a.area_px},

@@ -287,7 +287,12 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
         }
       }
     }
-    if (control != nullptr) inject_presses(*control, station);
+    if (control != nullptr) {
+      inject_presses(*control, station);
+      // With viewers a turn waits briefly, so that the frames come as fast
+      // as the exposure allows; a press's time is its edge's either way.
+      session.set_press_poll(control->preview().wanted() ? std::chrono::milliseconds(20) : config.session.press_poll);
+    }
     faults.before_turn(store.next_index());
     const Status turn = session.run_turn();
     if (!turn.is_ok()) {

@@ -231,6 +231,27 @@ async function run() {
   check(await visible(page, '#alert') && /Section \d+: /.test(alert), `no alert: "${alert}"`);
   await page.screenshot({ path: path.join(outDir, 'gallery.png'), fullPage: true });
 
+  // The 3D view draws the specimen: its canvas's pixels, not its presence.
+  await waitFor(page, 'the 3D view', (n) => { const v = window.wood3d.view3d(); return v && v.sections === n; }, imaged.length);
+  const drawn = await page.evaluate(() => {
+    const src = document.getElementById('view3d');
+    const c = document.createElement('canvas');
+    c.width = src.width; c.height = src.height;
+    const g = c.getContext('2d');
+    g.drawImage(src, 0, 0);
+    const d = g.getImageData(0, 0, c.width, c.height).data;
+    let wood = 0, red = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      if (Math.abs(d[i] - 0xd9) < 40 && Math.abs(d[i + 1] - 0xb4) < 40 && Math.abs(d[i + 2] - 0x8f) < 40) ++wood;
+      if (d[i] > 150 && d[i + 1] < 80 && d[i + 2] < 90) ++red;
+    }
+    return { wood: wood / (d.length / 4), red: red / (d.length / 4), ...window.wood3d.view3d() };
+  });
+  console.log(`3D view: ${drawn.points} wall points of ${drawn.sections} sections; ${(100 * drawn.wood).toFixed(1)} % of the canvas wood-coloured, ${(100 * drawn.red).toFixed(1)} % red (flagged)`);
+  check(drawn.points > 5000, `3D view: ${drawn.points} points`);
+  check(drawn.wood > 0.02 && drawn.red > 0.005, `3D view pixels: ${JSON.stringify(drawn)}`);
+  await (await page.$('#view3d')).screenshot({ path: path.join(outDir, 'view3d.png') });
+
   // A click opens the section at full resolution with its sidecar.
   await page.click(`#gallery .card[data-index="${ok[0].index}"]`);
   await waitFor(page, 'the sidecar', () => document.getElementById('detail-sidecar').textContent.includes('"verdicts"'));

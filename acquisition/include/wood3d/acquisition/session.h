@@ -90,6 +90,9 @@ class Session {
   // viewfinder; never stored): its sequence number is taken as seen, so
   // that the next section does not count it as a dropped frame.
   void frame_taken_between_turns(std::uint64_t sequence);
+  // How long the next turns wait for a press (SessionConfig::press_poll at
+  // first): shorter while the owner takes frames between turns.
+  void set_press_poll(hal::Nanos poll) { config_.press_poll = poll; }
 
  private:
   Status turn_once();

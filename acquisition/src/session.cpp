@@ -59,6 +59,10 @@ void Session::note_verdict(const std::string& v) {
   if (status_.last_verdicts.size() > 10) status_.last_verdicts.erase(status_.last_verdicts.begin());
 }
 
+void Session::frame_taken_between_turns(std::uint64_t sequence) {
+  if (last_sequence_) last_sequence_ = sequence;
+}
+
 Status Session::run_turn() {
   const auto started = std::chrono::steady_clock::now();
   const int stored_before = status().sections;
@@ -123,7 +127,7 @@ Status Session::turn_once() {
       return st;
     }
     // Cut but not imaged: the step, the step-complete signal or the camera failed.
-    const bool gpio = st.message().find("microtome step") != std::string::npos;
+    const bool gpio = cycle_.last_stage() == CaptureCycle::Stage::kStep;
     const std::string reason = "cut, not imaged: " + st.message();
     log_error("session", "section " + std::to_string(index) + ": " + reason);
     WOOD3D_RETURN_IF_ERROR(record_missing(index, reason));

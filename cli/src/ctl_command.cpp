@@ -35,13 +35,19 @@ Status run_ctl(const CtlOptions& o) {
   std::string t = *token;
   while (!t.empty() && (t.back() == '\n' || t.back() == '\r' || t.back() == ' ')) t.pop_back();
 
+  // The console's link: the token in the fragment, which a browser keeps
+  // to itself (the page moves it to the tab's storage and clears it).
+  if (o.command == "console-url") {
+    std::printf("%s/#token=%s\n", url.c_str(), t.c_str());
+    return Status::ok();
+  }
   httplib::Client client(url);
   client.set_connection_timeout(3);
   client.set_read_timeout(10);
   const httplib::Headers headers = {{"Authorization", "Bearer " + t}};
   if (o.command != "status" && o.command != "sessions" && o.command != "start" && o.command != "stop" &&
       o.command != "finish")
-    return invalid_argument("ctl command '" + o.command + "': expected status, start, stop, finish or sessions");
+    return invalid_argument("ctl command '" + o.command + "': expected status, start, stop, finish, sessions or console-url");
   nlohmann::json body = nlohmann::json::object();
   if (!o.species.empty()) body["species"] = o.species;
   if (!o.specimen.empty()) body["specimen"] = o.specimen;
@@ -69,12 +75,12 @@ Status run_ctl(const CtlOptions& o) {
 
 Command add_ctl(CLI::App& app) {
   auto o = std::make_shared<CtlOptions>();
-  CLI::App* c = app.add_subcommand("ctl", "Talk to a running wood3dd: status | start | stop | finish | sessions");
-  c->add_option("command", o->command, "status | start | stop | finish | sessions")->required();
+  CLI::App* c = app.add_subcommand("ctl", "Talk to a running wood3dd: status | start | stop | finish | sessions | console-url");
+  c->add_option("command", o->command, "status | start | stop | finish | sessions | console-url (the console link with the token)")->required();
   c->add_option("--data-dir", o->data_dir, "the daemon's data directory (finds its URL and token there)");
   c->add_option("--url", o->url, "the daemon's control URL, e.g. http://127.0.0.1:8733");
   c->add_option("--token-file", o->token_file, "the daemon's token file");
-  c->add_option("--species", o->species, "start: spruce | walnut | honeycomb");
+  c->add_option("--species", o->species, "start: spruce | walnut | honeycomb (simulated camera), any name with a real one");
   c->add_option("--specimen", o->specimen, "start: the specimen's name or label");
   c->add_option("--notes", o->notes, "start: free text kept with the session");
   return {c, [o] { return run_ctl(*o); }};

@@ -79,10 +79,10 @@ Result<std::uint64_t> free_bytes(const fs::path& path) {
 
 std::string staged_prefix(const fs::path& path) { return "." + path.filename().string() + ".tmp-"; }
 
-Result<StagedFile> StagedFile::create(const fs::path& path) {
+Result<StagedFile> StagedFile::create(const fs::path& path, unsigned mode) {
   if (path.filename().empty()) return invalid_argument(path.string() + ": not a file name");
   fs::path temp = dir_of(path) / temp_name_for(path);
-  Fd fd(::open(temp.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0644));
+  Fd fd(::open(temp.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, static_cast<mode_t>(mode)));
   if (!fd.valid()) return errno_status("create", path, errno);
   return StagedFile(path, std::move(temp), std::move(fd));
 }
@@ -176,9 +176,11 @@ Status write_file_atomically(const fs::path& path, std::span<const std::uint8_t>
   return write_parts_atomically(path, std::span<const std::span<const std::uint8_t>>(&bytes, 1));
 }
 
-Status write_file_atomically(const fs::path& path, const std::string& text) {
-  return write_file_atomically(
-      path, std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+Status write_file_atomically(const fs::path& path, const std::string& text, unsigned mode) {
+  Result<StagedFile> file = StagedFile::create(path, mode);
+  if (!file.is_ok()) return file.status();
+  WOOD3D_RETURN_IF_ERROR(file->write(text));
+  return file->commit();
 }
 
 namespace {

@@ -1,9 +1,6 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include "control_server.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
@@ -46,20 +43,9 @@ Result<std::string> load_or_create_token(const fs::path& path) {
     token += hex[b >> 4];
     token += hex[b & 15];
   }
-  // Written whole under a temporary name (mode 0600 from the start), then
-  // renamed: a crash never leaves an empty or partial token file.
-  const std::filesystem::path temp = path.string() + ".tmp";
-  ::unlink(temp.c_str());
-  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
-  if (fd < 0) return errno_status("create token file", temp, errno);
-  const std::string line = token + "\n";
-  const bool ok = ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size()) && ::fsync(fd) == 0;
-  ::close(fd);
-  if (!ok || ::rename(temp.c_str(), path.c_str()) != 0) {
-    ::unlink(temp.c_str());
-    return io_error("write token file " + path.string());
-  }
-  WOOD3D_RETURN_IF_ERROR(fsync_directory(path.has_parent_path() ? path.parent_path() : std::filesystem::path(".")));
+  // Mode 0600 from the start; written whole and renamed (base's one durable
+  // write): a crash never leaves an empty or partial token file.
+  WOOD3D_RETURN_IF_ERROR(write_file_atomically(path, token + "\n", 0600).with_context("token file"));
   return token;
 }
 

@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "wood3d/base/file_util.h"
+#include "wood3d/base/text.h"
 
 namespace wood3d::mesh {
 
@@ -18,12 +19,7 @@ std::string upper(std::string s) {
   return s;
 }
 
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r");
-  return s.substr(b, e - b + 1);
-}
+std::string trimmed(std::string_view s) { return std::string(trim(s)); }
 
 // The value of `key=` in a keyword line ("*ELEMENT, TYPE=C3D8, ELSET=WALL").
 std::string parameter(const std::string& keyword_line, const std::string& key) {
@@ -33,20 +29,14 @@ std::string parameter(const std::string& keyword_line, const std::string& key) {
     if (at > 0 && (std::isalnum(static_cast<unsigned char>(u[at - 1])) != 0)) { at += key.size(); continue; }
     const auto start = at + key.size() + 1;
     const auto end = u.find(',', start);
-    return trim(keyword_line.substr(start, end == std::string::npos ? std::string::npos : end - start));
+    return trimmed(std::string_view(keyword_line).substr(start, end == std::string::npos ? std::string::npos : end - start));
   }
   return {};
 }
 
 std::vector<std::string> fields(const std::string& line) {
   std::vector<std::string> out;
-  std::size_t start = 0;
-  for (;;) {
-    const auto comma = line.find(',', start);
-    out.push_back(trim(line.substr(start, comma == std::string::npos ? std::string::npos : comma - start)));
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
+  for (std::string_view field : split(line, ',')) out.emplace_back(field);
   if (!out.empty() && out.back().empty()) out.pop_back();  // a trailing comma continues a data line
   return out;
 }
@@ -86,7 +76,7 @@ class InpParser {
   Status run() {
     while (std::getline(in_, line_)) {
       ++line_no_;
-      line_ = trim(line_);
+      line_ = trimmed(line_);
       if (line_.empty() || line_.rfind("**", 0) == 0) continue;
       if (line_[0] == '*') {
         WOOD3D_RETURN_IF_ERROR(keyword(line_));
@@ -210,7 +200,7 @@ class InpParser {
     std::vector<std::string> terms = f;
     while (terms.size() < 3 * static_cast<std::size_t>(equation_terms_) && std::getline(in_, line_)) {
       ++line_no_;
-      const auto more = fields(trim(line_));
+      const auto more = fields(trimmed(line_));
       terms.insert(terms.end(), more.begin(), more.end());
     }
     if (terms.size() != 3 * static_cast<std::size_t>(equation_terms_)) {

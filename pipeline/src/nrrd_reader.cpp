@@ -30,6 +30,7 @@
 #include <string_view>
 
 #include "wood3d/base/file_util.h"
+#include "wood3d/base/text.h"
 #include "wood3d/pipeline/volume.h"
 
 namespace wood3d::pipeline {
@@ -43,12 +44,6 @@ std::string lower(std::string_view s) {
   std::string r(s);
   for (char& c : r) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return r;
-}
-
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
-  return s;
 }
 
 std::vector<std::string_view> words(std::string_view s) {

@@ -35,6 +35,21 @@ TEST(FileUtil, AtomicWriteReplacesAndLeavesNoTemporary) {
   fs::remove_all(dir);
 }
 
+TEST(FileUtil, ASecretIsNeverReadableByOthers) {
+  const fs::path dir = fresh_dir("secret");
+  const mode_t old = ::umask(0);  // the mode is the file's own, not the umask's luck
+  ASSERT_TRUE(write_file_atomically(dir / "token", std::string("0123456789abcdef\n"), 0600).is_ok());
+  ASSERT_TRUE(write_file_atomically(dir / "plain", std::string("x\n")).is_ok());
+  ::umask(old);
+  struct stat st {};
+  ASSERT_EQ(::stat((dir / "token").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  ASSERT_EQ(::stat((dir / "plain").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0644u);
+  EXPECT_EQ(*read_file(dir / "token"), "0123456789abcdef\n");
+  fs::remove_all(dir);
+}
+
 TEST(FileUtil, PartsAreWrittenInOrderAsOneFile) {
   const fs::path dir = fresh_dir("parts");
   const std::string head = "head\n";

@@ -61,6 +61,11 @@ fi
 pid=$(systemctl show -p MainPID --value wood3dd)
 say "running as user: $(ps -o user=,group=,supgrp= -p "$pid" 2>&1) (pid $pid)"
 check "the daemon runs as wood3d, not root" sh -c "[ \"\$(ps -o user= -p $pid)\" = wood3d ]"
+# The console as installed (/usr/share/wood3d/console, found beside the program): its page and three.js.
+http_status() { bash -c 'exec 3<>/dev/tcp/127.0.0.1/8733 && printf "GET %s HTTP/1.0\r\nHost: localhost\r\n\r\n" "$1" >&3 && head -1 <&3 | cut -d" " -f2' _ "$1"; }
+page=$(http_status /); three=$(http_status /vendor/three.module.js)
+say "console: GET / -> $page, GET /vendor/three.module.js -> $three"
+check "the installed console is served (/ and /vendor/three.module.js: 200)" sh -c "[ '$page' = 200 ] && [ '$three' = 200 ]"
 say "watchdog: WatchdogUSec=$(systemctl show -p WatchdogUSec --value wood3dd) (the shipped unit: 30s); waiting 15 s"
 sleep 15
 check "watchdog holds: still active after 15 s with WatchdogSec=5, no restart, same pid" \

@@ -26,7 +26,9 @@ Status errno_status(const std::string& what, const std::filesystem::path& path, 
 // one way wood3d writes a file durably: the functions below use it.
 class StagedFile {
  public:
-  static Result<StagedFile> create(const std::filesystem::path& path);
+  // `mode`: the file's permissions from its creation on (0600 for a secret:
+  // never readable by others, not even while it is written).
+  static Result<StagedFile> create(const std::filesystem::path& path, unsigned mode = 0644);
   StagedFile(StagedFile&& other) noexcept;
   StagedFile& operator=(StagedFile&&) = delete;
   StagedFile(const StagedFile&) = delete;
@@ -61,7 +63,7 @@ std::string staged_prefix(const std::filesystem::path& path);
 // write, fsync, rename, fsync the directory. On any failure the temporary is
 // removed and `path` is untouched.
 Status write_file_atomically(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
-Status write_file_atomically(const std::filesystem::path& path, const std::string& text);
+Status write_file_atomically(const std::filesystem::path& path, const std::string& text, unsigned mode = 0644);
 // The same for a file made of several pieces (a header and a large body),
 // written one after the other without first joining them in memory.
 Status write_parts_atomically(const std::filesystem::path& path, std::span<const std::span<const std::uint8_t>> parts);

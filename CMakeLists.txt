@@ -32,6 +32,15 @@ add_library(wood3d_warnings INTERFACE)
 target_compile_options(wood3d_warnings INTERFACE -Wall -Wextra -Wpedantic
   $<$<BOOL:${WOOD3D_WERROR}>:-Werror>)
 
+# Pixel-exact on every architecture (docs/arm64.md): g++ contracts a*b+c into
+# one fused multiply-add by default where the target has the instruction, as
+# aarch64 does, and the rounding then differs from amd64's (whose baseline
+# x86-64 has no FMA, so nothing to turn off there; not adding the flag keeps
+# amd64's compile commands, and its ccache, as they are).
+if(NOT CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|i[3-6]86)$")
+  add_compile_options(-ffp-contract=off)
+endif()
+
 find_package(Threads REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(nlohmann_json 3 REQUIRED)

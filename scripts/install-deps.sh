@@ -1,6 +1,10 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages wood3d builds and tests with. Idempotent:
 # when everything is present it only checks, without touching apt.
+# `install-deps.sh --arm64` installs instead the host tools of the arm64 cross
+# build (scripts/cross-arm64.sh): the cross compiler, qemu-user and mmdebstrap.
+# The arm64 libraries go into a sysroot, never onto the host: libopencv-dev:arm64
+# is not co-installable, and apt would remove the host's OpenCV and CalculiX.
 set -euo pipefail
 
 packages=(
@@ -23,6 +27,16 @@ packages=(
   python3-meshio gmsh      # independent readers of the mesh exports, in the tests
   teem-apps                # teem-unu, the NRRD format's reference tool: reads volume.nrrd back in the tests
 )
+
+if [ "${1:-}" = --arm64 ]; then
+  packages=(
+    crossbuild-essential-arm64   # aarch64-linux-gnu-gcc/g++ 12 and the arm64 libc
+    qemu-user-static             # qemu-aarch64-static: runs the arm64 tests (ctest's emulator)
+    mmdebstrap                   # extracts the arm64 -dev packages into a sysroot
+    dpkg-dev                     # dpkg-shlibdeps for the arm64 package's Depends
+    cmake ninja-build pkg-config ccache
+  )
+fi
 
 missing=()
 for p in "${packages[@]}"; do

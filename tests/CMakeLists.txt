@@ -1,5 +1,27 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
+# A cross build (cmake/toolchain-aarch64.cmake) lists each binary's cases when
+# ctest runs, under the emulator, instead of after every link: the build does
+# not wait on qemu-user.
+if(CMAKE_CROSSCOMPILING)
+  set(CMAKE_GTEST_DISCOVER_TESTS_DISCOVERY_MODE PRE_TEST)
+endif()
+
+# What a test script runs a program of the build by: the program itself, or
+# in a cross build a wrapper that runs it under the emulator (qemu-user with
+# the sysroot; cmake/toolchain-aarch64.cmake). Sets run_<target>.
+function(wood3d_runner target)
+  if(CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_EMULATOR)
+    list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " emulator)
+    set(path ${CMAKE_CURRENT_BINARY_DIR}/run/${target})
+    file(GENERATE OUTPUT ${path}
+      CONTENT "#!/bin/sh\nexec ${emulator} $<TARGET_FILE:${target}> \"$@\"\n"
+      FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+    set(run_${target} ${path} PARENT_SCOPE)
+  else()
+    set(run_${target} $<TARGET_FILE:${target}> PARENT_SCOPE)
+  endif()
+endfunction()
 
 # One test binary per layer keeps link times short on a 2-core machine.
 function(wood3d_test name)
@@ -66,6 +88,7 @@ wood3d_test(sim_tests
     support/render_helpers.cpp
     sim/specimen_test.cpp
     sim/renderer_test.cpp
+    sim/pixel_exact_test.cpp
     sim/sim_camera_test.cpp
   LIBS wood3d_sim opencv_imgproc)
 
@@ -125,8 +148,11 @@ wood3d_test(daemon_tests
 # (mesh_export_tool speed FILE NX NY NZ).
 add_executable(mesh_export_tool mesh/mesh_export_tool.cpp mesh/mesh_fixtures.cpp)
 target_link_libraries(mesh_export_tool PRIVATE wood3d_mesh wood3d_warnings)
+wood3d_runner(mesh_export_tool)
+wood3d_runner(wood3d)
+wood3d_runner(wood3dd)
 add_test(NAME mesh.export_readers
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/export_readers.sh $<TARGET_FILE:mesh_export_tool>
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/export_readers.sh ${run_mesh_export_tool}
           ${CMAKE_CURRENT_SOURCE_DIR}/mesh/check_exports.py)
 set_tests_properties(mesh.export_readers PROPERTIES TIMEOUT 300)
 
@@ -134,43 +160,51 @@ set_tests_properties(mesh.export_readers PROPERTIES TIMEOUT 300)
 # modulus equals the solid fraction, in-plane moduli agree (also between the
 # three mesh types in bending), components kept.
 add_test(NAME mesh.mechanics
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/mesh_mechanics.sh $<TARGET_FILE:wood3d>
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/mesh_mechanics.sh ${run_wood3d}
           ${CMAKE_CURRENT_SOURCE_DIR}/mesh/check_mechanics.py)
 set_tests_properties(mesh.mechanics PROPERTIES TIMEOUT 1800)
 
 # `wood3d mesh` / `analyze` on other tools' files and on hostile ones.
 add_test(NAME mesh.inputs
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/mesh_inputs.sh $<TARGET_FILE:wood3d>)
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/mesh_inputs.sh ${run_wood3d})
 set_tests_properties(mesh.inputs PROPERTIES TIMEOUT 120)
 
 # `wood3d mesh --smooth` on a phantom: the quality report holds the limit.
 add_test(NAME mesh.smoothing
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/mesh_smoothing.sh $<TARGET_FILE:wood3d>)
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mesh/mesh_smoothing.sh ${run_wood3d})
 set_tests_properties(mesh.smoothing PROPERTIES TIMEOUT 120)
 
 # The installed command, end to end: exit codes, messages, byte-identical
 # output for the same seed, nothing left behind on bad input.
 add_test(NAME cli.simulate_end_to_end
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/simulate_end_to_end.sh $<TARGET_FILE:wood3d>)
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/simulate_end_to_end.sh ${run_wood3d})
 add_test(NAME cli.process_end_to_end
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/process_end_to_end.sh $<TARGET_FILE:wood3d>)
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/process_end_to_end.sh ${run_wood3d})
 
 # wood3dd end to end on the simulated station: presses, faults, bad configs;
 # and twenty SIGKILLs across one session.
 add_test(NAME daemon.session_end_to_end
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/daemon_session.sh $<TARGET_FILE:wood3dd>
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/daemon_session.sh ${run_wood3dd}
           ${PROJECT_SOURCE_DIR}/config/sim.toml ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_session.py)
 add_test(NAME daemon.kill9_resume
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/kill9.sh $<TARGET_FILE:wood3dd>
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/kill9.sh ${run_wood3dd}
           ${PROJECT_SOURCE_DIR}/config/sim.toml ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_session.py 20)
 add_test(NAME daemon.control_api
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/control_api.sh $<TARGET_FILE:wood3dd> $<TARGET_FILE:wood3d>
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/control_api.sh ${run_wood3dd} ${run_wood3d}
           ${PROJECT_SOURCE_DIR}/config/sim.toml)
 add_test(NAME daemon.systemd_notify
-  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/systemd_notify.py $<TARGET_FILE:wood3dd>
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/systemd_notify.py ${run_wood3dd}
           ${PROJECT_SOURCE_DIR}/config/sim.toml ${PROJECT_SOURCE_DIR}/config/wood3dd.service)
 set_tests_properties(daemon.session_end_to_end daemon.kill9_resume daemon.control_api daemon.systemd_notify
   PROPERTIES TIMEOUT 900)
+
+# The scripted end-to-end tests (host tools beside the programs: python3,
+# meshio, gmsh, ccx, curl): labelled, so that the arm64 build under qemu-user
+# can run its unit suites alone (scripts/cross-arm64.sh, docs/arm64.md).
+set_tests_properties(mesh.export_readers mesh.mechanics mesh.inputs mesh.smoothing
+  cli.simulate_end_to_end cli.process_end_to_end
+  daemon.session_end_to_end daemon.kill9_resume daemon.control_api daemon.systemd_notify
+  PROPERTIES LABELS script)
 
 # The real backends on kernel virtual devices, in a QEMU guest (tests/vm/run.sh).
 add_subdirectory(vm)

@@ -8,6 +8,10 @@
 # plus vm.gpiosim.broken_debounce_is_caught and vm.daemon.{vimc,vivid}.
 # Without the kernel packages (or qemu) every one of them reports SKIPPED
 # with the reason.
+if(CMAKE_CROSSCOMPILING)
+  message(STATUS "wood3d: cross build: the QEMU guest tests (an amd64 guest) are not registered")
+  return()
+endif()
 if(NOT (TARGET wood3d_hal_gpiod AND TARGET wood3d_hal_v4l2 AND TARGET wood3d_hal_libcamera))
   message(STATUS "wood3d: the QEMU guest tests need the libgpiod, V4L2 and libcamera backends; not registered")
   return()

@@ -59,13 +59,15 @@ make_alternatives() {
 # dpkg-shlibdeps asks for it (with the sysroot's path in front, as found
 # through its -l directories).
 make_dpkg_database() {
-  local root=$1 final=$2 deb name ctl
+  local root=$1 final=$2 deb name ctl fields
   local db=$root/var/lib/dpkg
   ctl=$(mktemp -d)
+  echo 1 > "$db/info/format"  # info files named <package>:<arch> for Multi-Arch: same
   for deb in "$root"/var/cache/apt/archives/*.deb; do
-    name=$(dpkg-deb -f "$deb" Package)
-    if [ "$(dpkg-deb -f "$deb" Multi-Arch)" = same ]; then name=$name:$(dpkg-deb -f "$deb" Architecture); fi
-    { dpkg-deb -f "$deb"; echo "Status: install ok installed"; echo; } >> "$db/status"
+    fields=$(dpkg-deb -f "$deb")
+    name=$(sed -n 's/^Package: //p' <<<"$fields")
+    if grep -qx 'Multi-Arch: same' <<<"$fields"; then name=$name:$(sed -n 's/^Architecture: //p' <<<"$fields"); fi
+    printf '%s\nStatus: install ok installed\n\n' "$fields" >> "$db/status"
     rm -rf "$ctl"/* && dpkg-deb -e "$deb" "$ctl"
     for f in shlibs symbols; do [ -f "$ctl/$f" ] && cp "$ctl/$f" "$db/info/$name.$f"; done
     dpkg-deb --fsys-tarfile "$deb" | tar -t | sed -e 's|^\./|/|' -e 's|/$||' -e 's|^$|/.|' |

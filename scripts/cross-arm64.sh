@@ -108,10 +108,18 @@ if command -v ccache >/dev/null; then
   export CCACHE_NOHASHDIR=${CCACHE_NOHASHDIR:-1}
   launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
 fi
+# The systemd unit and udev rule directories of the package: Debian 12's, as
+# the host (the same release as the sysroot) says them; the sysroot has no
+# systemd.pc or udev.pc (they come with systemd and udev, not -dev packages).
+dirs=()
+unitdir=$(pkg-config --variable=systemdsystemunitdir systemd 2>/dev/null || true)
+udevdir=$(pkg-config --variable=udevdir udev 2>/dev/null || true)
+[ -n "$unitdir" ] && dirs+=("-DWOOD3D_SYSTEMD_UNITDIR=$unitdir")
+[ -n "$udevdir" ] && dirs+=("-DWOOD3D_UDEV_RULESDIR=$udevdir/rules.d")
 export WOOD3D_SYSROOT=$sysroot
 cmake -S . -B "$build" "${launcher[@]}" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWOOD3D_WERROR=ON \
   -DCMAKE_TOOLCHAIN_FILE="$PWD/cmake/toolchain-aarch64.cmake" -DWOOD3D_SYSROOT="$sysroot" \
-  -DWOOD3D_BUILD_BENCH=OFF "$@" >/dev/null
+  -DWOOD3D_BUILD_BENCH=OFF "${dirs[@]}" "$@" >/dev/null
 start=$SECONDS
 nice -n 10 cmake --build "$build" -j2
 echo "cross-arm64: built in $((SECONDS - start)) s"

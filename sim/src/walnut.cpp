@@ -212,7 +212,13 @@ class Walnut final : public Specimen {
     const double span = 2 * (kSpecimenHalfExtentUm + 60);
     const int target = static_cast<int>(28e-6 * span * span);
     for (int attempt = 0; attempt < 4000 && static_cast<int>(vessels_.size()) < target; ++attempt) {
-      Vessel v = random_vessel(rng, rng.uniform(-span / 2, span / 2), rng.uniform(-span / 2, span / 2));
+      // Two draws in a fixed order: as arguments of one call they would be
+      // unsequenced, and g++ draws them right to left on amd64 but left to
+      // right on aarch64 (every vessel mirrored; docs/arm64.md). This order is
+      // amd64's, so its sections stay what they were.
+      const double cy = rng.uniform(-span / 2, span / 2);
+      const double cx = rng.uniform(-span / 2, span / 2);
+      Vessel v = random_vessel(rng, cx, cy);
       if (!fits(v)) continue;
       vessels_.push_back(v);
       if (rng.chance(0.25)) {

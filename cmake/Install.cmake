@@ -62,6 +62,11 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/console)
   # The operator console's web files, served as they are (no build step).
   install(DIRECTORY console/ DESTINATION ${CMAKE_INSTALL_DATADIR}/wood3d/console
     PATTERN node_modules EXCLUDE PATTERN "*test*" EXCLUDE PATTERN "package*.json" EXCLUDE)
+  # three.js, the one module the page loads from npm (served as
+  # /vendor/three.module.js; scripts/install-deps.sh runs npm ci).
+  install(FILES console/node_modules/three/build/three.module.js
+    DESTINATION ${CMAKE_INSTALL_DATADIR}/wood3d/console/node_modules/three/build)
+  install(FILES console/node_modules/three/LICENSE DESTINATION ${CMAKE_INSTALL_DATADIR}/wood3d/console/node_modules/three)
 endif()
 install(FILES ${PROJECT_BINARY_DIR}/config/wood3dd.service DESTINATION ${WOOD3D_SYSTEMD_UNITDIR})
 install(FILES packaging/60-wood3d-gpio.rules DESTINATION ${WOOD3D_UDEV_RULESDIR})

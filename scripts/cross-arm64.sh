@@ -120,17 +120,32 @@ export WOOD3D_SYSROOT=$sysroot
 cmake -S . -B "$build" "${launcher[@]}" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWOOD3D_WERROR=ON \
   -DCMAKE_TOOLCHAIN_FILE="$PWD/cmake/toolchain-aarch64.cmake" -DWOOD3D_SYSROOT="$sysroot" \
   -DWOOD3D_BUILD_BENCH=OFF "${dirs[@]}" "$@" >/dev/null
+# The layers run under qemu-user in CI (WOOD3D_ARM64_SUITES="all" builds and
+# runs every suite: pipeline, mesh, cli, daemon and anatomy too, which take
+# tens of minutes emulated and are run by hand; docs/arm64.md).
+suites=${WOOD3D_ARM64_SUITES:-base_hal_tests sim_tests acquisition_tests conformance_tests libcamera_tests v4l2_tests gpiod_tests}
+targets=(wood3d wood3dd)
+if [ "$suites" != all ]; then
+  # A backend's suite exists where its library was found in the sysroot.
+  known=$(cmake --build "$build" --target help 2>/dev/null | sed -n 's/^\([A-Za-z0-9_]*\): .*/\1/p')
+  for s in $suites; do grep -qx "$s" <<<"$known" && targets+=("$s"); done
+fi
 start=$SECONDS
-nice -n 10 cmake --build "$build" -j2
-echo "cross-arm64: built in $((SECONDS - start)) s"
+if [ "$suites" = all ]; then nice -n 10 cmake --build "$build" -j2
+else nice -n 10 cmake --build "$build" -j2 --target "${targets[@]}"; fi
+echo "cross-arm64: built ${targets[*]} in $((SECONDS - start)) s"
 [ $run_tests -eq 1 ] || exit 0
 
 # The unit suites under qemu-user: every test but the scripted end-to-end ones
 # (label "script": they drive the programs with host tools beside them) and
 # the QEMU guest's (an amd64 guest; not registered in a cross build).
 start=$SECONDS
-ctest --test-dir "$build" -j2 --output-on-failure --timeout 900 -LE script
-echo "cross-arm64: unit suites under qemu-user passed in $((SECONDS - start)) s"
+if [ "$suites" = all ]; then
+  ctest --test-dir "$build" -j2 --output-on-failure --timeout 900 -LE script
+else
+  ctest --test-dir "$build" -j2 --output-on-failure --timeout 900 -L "^($(echo "${targets[@]:2}" | tr ' ' '|'))\$"
+fi
+echo "cross-arm64: unit suites (${suites}) under qemu-user passed in $((SECONDS - start)) s"
 
 # The same simulated sections, byte for byte, as the host's build writes (when
 # there is one: scripts/test.sh, before this in .ci/run, makes it).

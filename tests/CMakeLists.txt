@@ -28,8 +28,10 @@ function(wood3d_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main wood3d_warnings)
+  # Each case is labelled with its binary: `ctest -L sim_tests` runs one layer
+  # (scripts/cross-arm64.sh picks the layers it runs under qemu-user so).
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT "WOOD3D_LOG=warning")
+    PROPERTIES ENVIRONMENT "WOOD3D_LOG=warning" LABELS ${name})
 endfunction()
 
 # base's tests (status, file_util, the PNG encoder against libpng) and hal's.

@@ -44,7 +44,10 @@ done
 sed 's/^clock = .*/clock = "real"/' "$work/k.toml" >"$work/real.toml"
 "$wood3dd" --config "$work/real.toml" --data-dir "$work/data" >"$work/term.log" 2>&1 &
 pid=$!
-sleep 0.8
+# Once it has resumed the session (its signal guard is in place by then; a
+# loaded machine can take seconds to get there), a little into the cycle.
+for _ in $(seq 300); do grep -q "resumed" "$work/term.log" && break; sleep 0.1; done
+sleep 0.5
 kill -TERM "$pid"
 wait "$pid"; rc=$?
 [ "$rc" = 0 ] || { cat "$work/term.log"; fail "SIGTERM: exit code $rc"; }

@@ -53,5 +53,5 @@ add_test(NAME package.deb
 set_tests_properties(package.deb PROPERTIES FIXTURES_SETUP deb TIMEOUT 600 SKIP_RETURN_CODE 77)
 add_test(NAME vm.package
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/run.sh --deb ${CMAKE_CURRENT_BINARY_DIR}/deb/wood3d_${PROJECT_VERSION}_amd64.deb
-          --out ${CMAKE_CURRENT_BINARY_DIR}/package)
+          --out ${CMAKE_CURRENT_BINARY_DIR}/package --tool $<TARGET_FILE:gpio_sim_tool>)
 set_tests_properties(vm.package PROPERTIES FIXTURES_REQUIRED "deb;vm" SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL ON LABELS vm)

@@ -101,6 +101,59 @@ say "reinstall (dpkg -i, the same version): $(echo "$t $(up)" | awk '{printf "%.
 check "reinstall kept the edited conffile" grep -q "edited by the guest test" $conf
 say "conffile after reinstall: $(grep -c 'edited by the guest test' $conf) edited line, open_at_launch: $(grep '^open_at_launch' $conf | cut -c1-25)"
 
+# --- the installed service on kernel devices, with the shipped libcamera bench config ---
+# vimc (a libcamera camera) and gpio-sim (pedal line 0, microtome line 1): the
+# service opens them as user wood3d through the groups video and gpio (the
+# package's udev rule). The bench config changes only where vimc and gpio-sim
+# are not a Pi: the chip and lines, vimc's frame size, no step-complete line,
+# no pipeline, and the session opened at start.
+tool=/root/in/gpio_sim_tool
+if [ -x $tool ] && modprobe vimc && modprobe gpio-sim; then
+  cfg=/sys/kernel/config/gpio-sim/w3d
+  mkdir -p $cfg/bank0 && echo 4 > $cfg/bank0/num_lines && echo 1 > $cfg/live
+  udevadm settle --timeout=30
+  gpiosim=$(ls -d /sys/devices/platform/gpio-sim.*/gpiochip* 2>/dev/null | head -1)
+  chip=$(basename "$gpiosim")
+  say "devices: /dev/$chip ($(stat -c '%G %a' /dev/$chip 2>&1)), $(ls /dev/media* 2>&1 | tr '\n' ' ')(group $(stat -c %G /dev/media0 2>&1))"
+  check "udev rule: /dev/$chip belongs to group gpio" sh -c "[ \"\$(stat -c %G /dev/$chip)\" = gpio ]"
+  bench=/etc/wood3d/bench-vimc.toml
+  sed -e "s/^chip = \"gpiochip0\"/chip = \"$chip\"/" -e 's/^pedal_line = 17 /pedal_line = 0  /' \
+      -e 's/^microtome_line = 27 /microtome_line = 1  /' -e 's/^step_complete_line = 22 /step_complete_line = -1 /' \
+      -e 's/^settle_ms = 600 /settle_ms = 50  /' -e 's/^width = 1280 /width = 636  /' -e 's/^height = 1024 /height = 480  /' \
+      -e 's/^enabled = true                 # process/enabled = false                # process/' \
+      -e 's/^open_at_launch = false/open_at_launch = true /' -e 's/^id = ""/id = "bench-vimc"/' \
+      /usr/share/wood3d/bench-libcamera.toml > $bench
+  echo pull-up > "$gpiosim/sim_gpio0/pull"
+  printf '[Service]\nExecStart=\nExecStart=/usr/bin/wood3dd --config %s --data-dir %s\n' $bench $state \
+    > /run/systemd/system/wood3dd.service.d/bench.conf
+  systemctl daemon-reload
+  t=$(up)
+  systemctl start wood3dd || bad "start with $bench: $(journalctl -u wood3dd -n 5 --no-pager | tr '\n' ' ')"
+  i=0
+  until wood3d ctl status --data-dir $state 2>/dev/null | grep -q '"armed"'; do
+    i=$((i + 1)); [ $i -gt 300 ] && break; sleep 0.2
+  done
+  say "bench config on vimc + $chip: armed after $(echo "$t $(up)" | awk '{printf "%.1f", $2 - $1}') s"
+  $tool press "$gpiosim/sim_gpio0/pull" 3 1000 150 4 3 >> $out/commands.log 2>&1
+  i=0
+  until wood3d ctl status --data-dir $state 2>/dev/null | grep -Eq '"sections": ?3[^0-9]'; do
+    i=$((i + 1)); [ $i -gt 150 ] && break; sleep 0.2
+  done
+  wood3d ctl status --data-dir $state > $out/bench-status.json 2>&1
+  wood3d ctl finish --data-dir $state >> $out/commands.log 2>&1
+  sleep 1
+  systemctl stop wood3dd
+  bs=$state/sessions/bench-vimc
+  nb=$(ls $bs/sections/*.png 2>/dev/null | wc -l)
+  say "bench session: $nb sections in $bs, $(grep -o '"camera": *"[^"]*"' $bs/sections/0000.json 2>/dev/null | head -1), owner $(stat -c %U $bs 2>&1)"
+  check "the installed service ran 3 pedal presses on vimc + gpio-sim with the shipped libcamera config" \
+    sh -c "[ $nb -eq 3 ] && [ \"\$(stat -c %U $bs)\" = wood3d ]"
+  cp $bs/sections/0000.json $out/bench-0000.json 2>/dev/null
+  rm -f /run/systemd/system/wood3dd.service.d/bench.conf && systemctl daemon-reload
+else
+  bad "vimc and gpio-sim for the bench config: no $tool or the modules did not load"
+fi
+
 # --- purge keeps the sessions ----------------------------------------------------
 t=$(up)
 dpkg --purge wood3d < /dev/null > $out/purge.log 2>&1 || bad "purge: $(tail -3 $out/purge.log | tr '\n' ' ')"

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: AGPL-3.0-or-later
 # The Debian package installed and run under systemd in a QEMU guest:
 #
-#   bash tests/vm/package/run.sh --deb FILE [--out DIR]
+#   bash tests/vm/package/run.sh --deb FILE [--out DIR] [--tool GPIO_SIM_TOOL]
 #
 # 1. A Debian 12 root file system made by mmdebstrap (systemd as PID 1,
 #    udev, and every package the .deb Depends on, so that `apt install
@@ -23,10 +23,12 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 deb=
 out=
+gpio_tool=
 while [ $# -gt 0 ]; do
   case $1 in
     --deb) deb=$(realpath "$2"); shift 2 ;;
     --out) out=$2; shift 2 ;;
+    --tool) gpio_tool=$(realpath "$2"); shift 2 ;;
     *) echo "package/run.sh: unknown argument '$1'" >&2; exit 2 ;;
   esac
 done
@@ -107,6 +109,7 @@ chmod +x "$ird/init"
 # --- 3. boot ------------------------------------------------------------------
 rm -rf "$out/in" && mkdir -p "$out/in"
 cp "$deb" "$here/guest.sh" "$out/in/"
+[ -n "$gpio_tool" ] && cp "$gpio_tool" "$out/in/gpio_sim_tool"
 tar -c -f "$out/in.tar" -C "$out/in" .
 rm -f "$out/results.img" && truncate -s 64M "$out/results.img"
 # The guest takes 250-270 s on the two shared cores (TCG); the limit is a

@@ -164,12 +164,20 @@ Status StagedFile::commit() {
   return fsync_directory(dir_of(path_));
 }
 
-Status write_parts_atomically(const fs::path& path, std::span<const std::span<const std::uint8_t>> parts) {
-  Result<StagedFile> file = StagedFile::create(path);
+namespace {
+
+Status write_parts_with_mode(const fs::path& path, std::span<const std::span<const std::uint8_t>> parts, unsigned mode) {
+  Result<StagedFile> file = StagedFile::create(path, mode);
   if (!file.is_ok()) return file.status();
   for (std::span<const std::uint8_t> bytes : parts)
     WOOD3D_RETURN_IF_ERROR(file->write(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size())));
   return file->commit();
+}
+
+}  // namespace
+
+Status write_parts_atomically(const fs::path& path, std::span<const std::span<const std::uint8_t>> parts) {
+  return write_parts_with_mode(path, parts, 0644);
 }
 
 Status write_file_atomically(const fs::path& path, std::span<const std::uint8_t> bytes) {
@@ -177,10 +185,8 @@ Status write_file_atomically(const fs::path& path, std::span<const std::uint8_t>
 }
 
 Status write_file_atomically(const fs::path& path, const std::string& text, unsigned mode) {
-  Result<StagedFile> file = StagedFile::create(path, mode);
-  if (!file.is_ok()) return file.status();
-  WOOD3D_RETURN_IF_ERROR(file->write(text));
-  return file->commit();
+  const std::span<const std::uint8_t> bytes(reinterpret_cast<const std::uint8_t*>(text.data()), text.size());
+  return write_parts_with_mode(path, std::span<const std::span<const std::uint8_t>>(&bytes, 1), mode);
 }
 
 namespace {

@@ -9,16 +9,6 @@ namespace {
 
 bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
 
-template <typename T>
-std::optional<T> parse_whole(std::string_view s) {
-  s = trim(s);
-  T v{};
-  const char* end = s.data() + s.size();
-  const auto r = std::from_chars(s.data(), end, v);
-  if (s.empty() || r.ec != std::errc() || r.ptr != end) return std::nullopt;
-  return v;
-}
-
 }  // namespace
 
 std::string_view trim(std::string_view s) {
@@ -41,12 +31,13 @@ std::vector<std::string_view> split(std::string_view s, char separator) {
 }
 
 std::optional<double> parse_double(std::string_view s) {
-  const std::optional<double> v = parse_whole<double>(s);
-  if (!v || !std::isfinite(*v)) return std::nullopt;
+  s = trim(s);
+  double v = 0;
+  const char* end = s.data() + s.size();
+  const auto r = std::from_chars(s.data(), end, v);
+  if (s.empty() || r.ec != std::errc() || r.ptr != end || !std::isfinite(v)) return std::nullopt;
   return v;
 }
-
-std::optional<long long> parse_integer(std::string_view s) { return parse_whole<long long>(s); }
 
 std::optional<std::vector<double>> parse_number_list(std::string_view s, std::size_t count) {
   std::vector<double> out;

@@ -30,9 +30,6 @@ TEST(Text, NumbersAreReadWholeOrNotAtAll) {
   EXPECT_FALSE(parse_double(""));
   EXPECT_FALSE(parse_double("nan"));
   EXPECT_FALSE(parse_double("inf"));
-  EXPECT_EQ(parse_integer("42"), 42);
-  EXPECT_FALSE(parse_integer("4.2"));
-  EXPECT_FALSE(parse_integer("99999999999999999999"));
 }
 
 TEST(Text, NumberListNeedsExactlyTheCount) {

@@ -20,7 +20,6 @@ std::vector<std::string_view> split(std::string_view s, char separator);
 
 // The whole of `s` (trimmed) as a finite number, or nothing.
 std::optional<double> parse_double(std::string_view s);
-std::optional<long long> parse_integer(std::string_view s);
 
 // Exactly `count` comma-separated finite numbers, or nothing.
 std::optional<std::vector<double>> parse_number_list(std::string_view s, std::size_t count);

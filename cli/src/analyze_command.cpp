@@ -66,6 +66,17 @@ Status run_analyze(const AnalyzeOptions& o, mesh::AnalysisResult* out) {
 }
 
 
+namespace {
+
+void print_analysis(const AnalyzeOptions& o, const mesh::AnalysisResult& r) {
+  std::printf("%s: reaction %.6g N on %.6g mm^2, apparent modulus %.6g MPa = %.4f x E_s (%zu elements, ccx %.1f s, "
+              "%s solver, %zu warnings)\n",
+              o.test.c_str(), r.reaction_n, r.area_mm2, r.apparent_modulus_mpa, r.relative_modulus, r.elements,
+              r.solver_seconds, r.solver.c_str(), r.solver_warnings.size());
+}
+
+}  // namespace
+
 Command add_analyze(CLI::App& app) {
   auto o = std::make_shared<AnalyzeOptions>();
   CLI::App* c = app.add_subcommand("analyze", "Compress a mesh in CalculiX and report its apparent modulus");
@@ -77,15 +88,7 @@ Command add_analyze(CLI::App& app) {
   c->add_option("--output", o->output, "Directory for the deck and results (default: MESH.analysis)");
   c->add_option("--ccx", o->analysis.ccx, "The CalculiX binary")->capture_default_str();
   c->add_option("--solver", o->analysis.solver, "direct (exact) | iterative (faster, approximate)")->capture_default_str();
-  return {c, [o] {
-            mesh::AnalysisResult r;
-            WOOD3D_RETURN_IF_ERROR(run_analyze(*o, &r));
-            std::printf("%s: reaction %.6g N on %.6g mm^2, apparent modulus %.6g MPa = %.4f x E_s (%zu elements, ccx %.1f s, "
-                        "%s solver, %zu warnings)\n",
-                        o->test.c_str(), r.reaction_n, r.area_mm2, r.apparent_modulus_mpa, r.relative_modulus, r.elements,
-                        r.solver_seconds, r.solver.c_str(), r.solver_warnings.size());
-            return Status::ok();
-          }};
+  return {c, [o] { return run_and_print(*o, run_analyze, print_analysis); }};
 }
 
 }  // namespace wood3d::cli

@@ -363,6 +363,16 @@ Status run_anatomy(const AnatomyOptions& options, AnatomySummary* summary) {
 }
 
 
+namespace {
+
+void print_anatomy_summary(const AnatomyOptions& o, const AnatomySummary& done) {
+  std::printf("measured %d sections (radial axis %s): porosity %.3f, %.0f cells/mm^2 (means), %.1f ms per section; wrote %s\n",
+              done.sections, done.radial_axis.c_str(), done.porosity_mean, done.cell_density_mean_per_mm2,
+              done.ms_per_section, o.output.c_str());
+}
+
+}  // namespace
+
 Command add_anatomy(CLI::App& app) {
   auto o = std::make_shared<AnatomyOptions>();
   CLI::App* c = app.add_subcommand("anatomy", "Wood anatomy per section: porosity, cells, walls, Mork, vessels");
@@ -373,14 +383,7 @@ Command add_anatomy(CLI::App& app) {
   c->add_option("--vessel-min-diameter", o->vessel_min_diameter_um, "Lumens of this equal-area diameter (um) and more are vessels")
       ->capture_default_str();
   c->add_flag("--force", o->force, "Replace an existing output directory");
-  return {c, [o] {
-            AnatomySummary done;
-            WOOD3D_RETURN_IF_ERROR(run_anatomy(*o, &done));
-            std::printf("measured %d sections (radial axis %s): porosity %.3f, %.0f cells/mm^2 (means), %.1f ms per section; wrote %s\n",
-                        done.sections, done.radial_axis.c_str(), done.porosity_mean, done.cell_density_mean_per_mm2,
-                        done.ms_per_section, o->output.c_str());
-            return Status::ok();
-          }};
+  return {c, [o] { return run_and_print(*o, run_anatomy, print_anatomy_summary); }};
 }
 
 }  // namespace wood3d::cli

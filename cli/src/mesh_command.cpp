@@ -174,6 +174,14 @@ struct Job {
   }
 };
 
+// The connection rule's counts, which every mesher reports alike.
+template <class MesherReport>
+void take_repair_counts(const MesherReport& r, MeshSummary& s) {
+  s.components_before = r.components_before;
+  s.components_after = r.components_after;
+  s.repaired_voxels = r.repaired_voxels;
+}
+
 // The volume and its ROI; one pass over it counts its solid voxels and its
 // components (26-connected), so that the report says what binning did.
 Status read_input(Job& j) {
@@ -338,9 +346,7 @@ Status mesh_hex(Job& j) {
   MeshSummary& s = j.s;
   s.nodes = r->counts.nodes;
   s.elements = r->counts.wall_elements + r->counts.lumen_elements;
-  s.components_before = r->components_before;
-  s.components_after = r->components_after;
-  s.repaired_voxels = r->repaired_voxels;
+  take_repair_counts(*r, s);
   s.voxel_volume_mm3 = r->solid_volume_mm3;
   s.mesh_volume_mm3 = r->solid_volume_mm3;
   j.report["wall_elements"] = r->counts.wall_elements;
@@ -390,9 +396,7 @@ Status mesh_tet(Job& j, mesh::LabelGrid& grid) {
   auto m = mesh::tet_mesh(grid, to, &tr);
   if (!m.is_ok()) return m.status();
   j.whole = std::move(*m);
-  j.s.components_before = tr.components_before;
-  j.s.components_after = tr.components_after;
-  j.s.repaired_voxels = tr.repaired_voxels;
+  take_repair_counts(tr, j.s);
   j.s.voxel_volume_mm3 = tr.voxel_volume_mm3;
   j.s.mesh_volume_mm3 = tr.mesh_volume_mm3;
   j.report["tetgen_switches"] = tr.switches;
@@ -415,9 +419,7 @@ Status mesh_octree(Job& j, mesh::LabelGrid& grid) {
   auto m = mesh::octree_mesh(grid, octree, &orp);
   if (!m.is_ok()) return m.status();
   j.whole = std::move(*m);
-  j.s.components_before = orp.components_before;
-  j.s.components_after = orp.components_after;
-  j.s.repaired_voxels = orp.repaired_voxels;
+  take_repair_counts(orp, j.s);
   j.s.voxel_volume_mm3 = static_cast<double>(orp.uniform_elements) * j.voxel.x_um * j.voxel.y_um * j.voxel.z_um * 1e-9;
   j.s.mesh_volume_mm3 = mesh::mesh_volume(*j.whole);
   j.report["uniform_hex_elements"] = orp.uniform_elements;
@@ -530,6 +532,13 @@ void add_mesher_options(CLI::App* c, MeshOptions& o) {
       ->capture_default_str();
 }
 
+void print_mesh_summary(const MeshOptions&, const MeshSummary& done) {
+  std::printf("%s mesh: %zu nodes, %zu elements, components %zu -> %zu -> %zu (input, binned, mesh), volume %.6g mm^3 "
+              "(voxels %.6g), %.1f s; report %s\n",
+              done.type.c_str(), done.nodes, done.elements, done.components_input, done.components_before,
+              done.components_after, done.mesh_volume_mm3, done.voxel_volume_mm3, done.seconds, done.report.c_str());
+}
+
 }  // namespace
 
 Command add_mesh(CLI::App& app) {
@@ -547,15 +556,7 @@ Command add_mesh(CLI::App& app) {
   c->add_option("--max-memory", o->max_memory_gib, "GiB; refuse meshes estimated above (0: 3/4 of available)");
   c->add_option("--label", o->wall_labels, "V[,V...]: the stored values that are wall (default: every nonzero value)")->delimiter(',');
   c->add_flag("--force", o->force, "Replace an existing output file");
-  return {c, [o] {
-            MeshSummary done;
-            WOOD3D_RETURN_IF_ERROR(run_mesh(*o, &done));
-            std::printf("%s mesh: %zu nodes, %zu elements, components %zu -> %zu -> %zu (input, binned, mesh), volume %.6g mm^3 "
-                        "(voxels %.6g), %.1f s; report %s\n",
-                        done.type.c_str(), done.nodes, done.elements, done.components_input, done.components_before,
-                        done.components_after, done.mesh_volume_mm3, done.voxel_volume_mm3, done.seconds, done.report.c_str());
-            return Status::ok();
-          }};
+  return {c, [o] { return run_and_print(*o, run_mesh, print_mesh_summary); }};
 }
 
 }  // namespace wood3d::cli

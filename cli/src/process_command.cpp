@@ -335,11 +335,10 @@ Result<pipeline::Spacing> parse_spacing(const std::string& text) {
   return pipeline::Spacing{(*v)[0], (*v)[1], (*v)[2]};
 }
 
-Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
-  WOOD3D_RETURN_IF_ERROR(validate(o));
-  Result<std::vector<fs::path>> listed = list_section_images(o.input);
-  if (!listed.is_ok()) return listed.status().with_context("--input");
-  const std::vector<SectionInput> files = expand_pages(*listed);
+namespace {
+
+// OUT, staged beside where it will be, with the folders every section writes into.
+Result<StagedDirectory> open_output(const ProcessOptions& o) {
   WOOD3D_RETURN_IF_ERROR(check_separate(o.input, o.output));
   Result<StagedDirectory> staged = StagedDirectory::create(o.output, o.force);
   if (!staged.is_ok()) return staged.status().with_context("--output");
@@ -348,177 +347,224 @@ Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
     std::error_code ec;
     if (!fs::create_directory(dir / sub, ec)) return errno_status("create directory", dir / sub, ec.value());
   }
-  InterruptGuard interrupts;
-  hal::SteadyClock clock;
-  const hal::Nanos started = clock.now();
+  return staged;
+}
 
-  pipeline::PipelineConfig config = o.pipeline;
-  config.keep_registered_rgb = true;
-  config.keep_lumen_labels = false;  // lumens are drawn and counted from their contours
-  std::vector<pipeline::SectionResult> first_pass;
-  if (o.elastic_global) {
-    Result<std::vector<pipeline::SectionResult>> maps = register_whole_stack(files, o, interrupts);
-    if (!maps.is_ok()) return maps.status().code() == ErrorCode::kCancelled ? cancelled(o.output) : maps.status();
-    first_pass = std::move(*maps);
+// One run over the listed sections: what the loop gathers (records, skipped
+// files, the stack plot's points) and what it holds from one section to the next.
+struct ProcessRun {
+  ProcessRun(const ProcessOptions& options, const std::vector<SectionInput>& inputs, fs::path out)
+      : o(options), files(inputs), dir(std::move(out)), started(clock.now()) {
+    config.keep_registered_rgb = true;
+    config.keep_lumen_labels = false;  // lumens are drawn and counted from their contours
   }
-  pipeline::SectionPipeline pipe(config);
-
   // Previews: the first pair and the middle one (by listed file: skipped
   // files shift them a little), the first and the middle section.
-  const int total = static_cast<int>(files.size());
-  const int middle = (total - 1) / 2;
-  auto starts_pair = [&](int k) { return (k == 0 || k == middle) && k + 1 < total; };
+  int total() const { return static_cast<int>(files.size()); }
+  int middle() const { return (total() - 1) / 2; }
+  bool starts_pair(int k) const { return (k == 0 || k == middle()) && k + 1 < total(); }
+  double seconds() { return std::chrono::duration<double>(clock.now() - started).count(); }
 
+  const ProcessOptions& o;
+  const std::vector<SectionInput>& files;
+  const fs::path dir;
+  pipeline::PipelineConfig config = o.pipeline;
+  hal::SteadyClock clock;
+  const hal::Nanos started;
+  std::vector<pipeline::SectionResult> first_pass;  // --elastic global: the maps to replay
   std::vector<SectionRecord> records;
   std::vector<SkippedFile> skipped;
   std::vector<StackPoint> plot;
-  std::optional<cv::Size> size;
+  std::optional<cv::Size> size;  // of the first section read
   std::string first_file;
-  cv::Rect roi;
+  cv::Rect roi;  // in reference pixels
   HeldSection held;
+};
+
+// registered/NNNN.png, masks/NNNN.png and fields/NNNN.nrrd (when there is a
+// field); returns the field's file, relative to the output ("" if none).
+Result<std::string> write_section_files(const fs::path& dir, const pipeline::SectionResult& r) {
+  const std::string name = index_name(r.index) + ".png";
+  WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "registered" / name, image_from_mat(r.registered_rgb)));
+  WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "masks" / name, image_from_mat(r.mask)));
+  const std::string field_file = r.field.empty() ? std::string() : "fields/" + index_name(r.index) + ".nrrd";
+  if (!field_file.empty()) WOOD3D_RETURN_IF_ERROR(pipeline::write_field((dir / field_file).string(), r.field));
+  return field_file;
+}
+
+// preview/segmentation_NNNN.png: the registered section with its lumens' contours.
+Status write_segmentation_preview(const fs::path& dir, const pipeline::SectionResult& r, const std::string& file,
+                                  const cv::Rect& roi) {
+  const int k = r.index;
+  return write_preview(
+      dir / ("segmentation_" + index_name(k) + ".png"),
+      segmentation_image(r.registered_rgb, roi, r.mask.size(), r.contours,
+                         {"section " + std::to_string(k) + " (" + file +
+                              ") registered; lumen contours coloured by tracked id; ROI in yellow",
+                          std::to_string(r.contours.size()) + " lumens, porosity " + fixed(r.porosity) +
+                              ", threshold " + fixed(r.threshold) + ", confidence " + fixed(r.confidence) + " (" +
+                              pipeline::verdict_name(r.verdict) + ")"}));
+}
+
+// The previews section k takes part in; the first of a pair is held (image
+// and all) until its successor arrives.
+Status write_section_previews(ProcessRun& run, ImageU8& image, const pipeline::SectionResult& r,
+                              const std::string& file) {
+  const int k = r.index;
+  const fs::path preview = run.dir / "preview";
+  if (run.held.index >= 0 && run.held.index + 1 == k) {
+    WOOD3D_RETURN_IF_ERROR(write_pair_previews(preview, run.held, image, r, file, run.config, run.roi));
+    run.held = HeldSection{};
+  }
+  if (k == 0 || k == run.middle()) WOOD3D_RETURN_IF_ERROR(write_segmentation_preview(preview, r, file, run.roi));
+  if (!r.field.empty()) WOOD3D_RETURN_IF_ERROR(write_field_preview(preview, r, file));
+  if (run.starts_pair(k)) run.held = HeldSection{k, std::move(image), r.mask, r.threshold, file, r.to_reference};
+  return Status::ok();
+}
+
+// One listed input: read (or skipped, with --skip-bad), through the
+// pipeline (or replayed from the first pass), its files and previews
+// written, its record kept.
+Status process_section(ProcessRun& run, pipeline::SectionPipeline& pipe, const SectionInput& input) {
+  const ProcessOptions& o = run.o;
+  const std::string& file = input.name;
+  const hal::Nanos t0 = run.clock.now();
+  Result<ImageU8> image = read_section(input, o, run.size, run.first_file);
+  if (!image.is_ok()) {
+    if (!o.skip_bad) return Status(image.status().code(), image.status().message() + " (--skip-bad skips such files)");
+    run.skipped.push_back({file, image.status().message()});
+    return Status::ok();
+  }
+  if (!run.size) run.size = cv::Size(image->width, image->height), run.first_file = file;
+  const hal::Nanos t1 = run.clock.now();
+
+  if (o.elastic_global && run.records.size() >= run.first_pass.size())
+    return internal_error(file + ": the first pass registered fewer sections than the second reads");
+  Result<pipeline::SectionResult> pushed =
+      o.elastic_global ? pipe.replay(pipeline::as_mat(*image), file, run.first_pass[run.records.size()])
+                       : pipe.push(pipeline::as_mat(*image), file);
+  if (!pushed.is_ok()) return pushed.status();
+  const pipeline::SectionResult& r = *pushed;
+  const pipeline::Roi& roi = run.config.roi;
+  if (r.index == 0)
+    run.roi = roi.whole() ? cv::Rect(0, 0, run.size->width, run.size->height) : cv::Rect(roi.x, roi.y, roi.width, roi.height);
+
+  const hal::Nanos t2 = run.clock.now();
+  Result<std::string> field_file = write_section_files(run.dir, r);
+  if (!field_file.is_ok()) return field_file.status();
+  const hal::Nanos t3 = run.clock.now();
+  WOOD3D_RETURN_IF_ERROR(write_section_previews(run, *image, r, file));
+
+  SectionRecord rec = section_record(r, r.index, file);
+  rec.field_file = *field_file;
+  rec.read_ms = ms_between(t0, t1);
+  rec.write_ms = ms_between(t2, t3);
+  run.records.push_back(std::move(rec));
+  run.plot.push_back({r.confidence, r.threshold, r.raw_threshold, r.verdict});
+  if (o.progress)
+    draw_progress(static_cast<int>(run.records.size() + run.skipped.size()), run.total(),
+                  file + " " + pipeline::verdict_name(r.verdict), run.seconds());
+  if (o.on_section) o.on_section(static_cast<int>(run.records.size()), run.total());
+  return Status::ok();
+}
+
+// What describes the whole stack: transforms.json, volume.nrrd, the stack
+// plot and report.json (last, with the run's wall time).
+Status write_stack_outputs(ProcessRun& run, const pipeline::Volume& volume, const fs::path& final_path) {
+  const fs::path& dir = run.dir;
+  WOOD3D_RETURN_IF_ERROR(write_file_atomically(dir / "transforms.json", transforms_json(run.records).dump(2) + "\n"));
+  WOOD3D_RETURN_IF_ERROR(
+      pipeline::write_nrrd(dir / "volume.nrrd", volume, provenance(run.o, volume, run.records, run.skipped.size())));
+  const std::string threshold_label =
+      std::string("threshold (") + threshold_method_name(run.config.threshold.method) + ")";
+  WOOD3D_RETURN_IF_ERROR(write_preview(dir / "preview" / "stack_plot.png",
+                                       stack_plot_image(run.plot, run.config.low_confidence,
+                                                        run.config.failed_confidence, threshold_label)));
+  std::error_code ec;
+  RunFacts facts;
+  facts.input = run.o.input;
+  facts.output = final_path;
+  facts.config = &run.config;
+  facts.elastic_global = run.o.elastic_global;
+  facts.sections = &run.records;
+  facts.skipped = &run.skipped;
+  facts.volume = {volume.width(), volume.height(), volume.depth(), volume.bytes(),
+                  static_cast<std::size_t>(fs::file_size(dir / "volume.nrrd", ec)), volume.spacing()};
+  facts.wall_time_s = run.seconds();
+  return write_file_atomically(dir / "report.json", report_json(facts).dump(2) + "\n");
+}
+
+ProcessSummary summarise(const std::vector<SectionRecord>& records, std::vector<SkippedFile> skipped,
+                         const pipeline::Volume& volume) {
+  ProcessSummary summary;
+  summary.sections = static_cast<int>(records.size());
+  for (const SectionRecord& r : records)
+    (r.verdict == pipeline::Verdict::kOk                ? summary.ok
+     : r.verdict == pipeline::Verdict::kLowConfidence ? summary.low_confidence
+                                                      : summary.failed)++;
+  summary.skipped = std::move(skipped);
+  summary.volume_width = volume.width();
+  summary.volume_height = volume.height();
+  summary.volume_depth = volume.depth();
+  return summary;
+}
+
+}  // namespace
+
+Status run_process(const ProcessOptions& o, ProcessSummary* summary) {
+  WOOD3D_RETURN_IF_ERROR(validate(o));
+  Result<std::vector<fs::path>> listed = list_section_images(o.input);
+  if (!listed.is_ok()) return listed.status().with_context("--input");
+  const std::vector<SectionInput> files = expand_pages(*listed);
+  Result<StagedDirectory> staged = open_output(o);
+  if (!staged.is_ok()) return staged.status();
+  InterruptGuard interrupts;
+  ProcessRun run(o, files, staged->path());
+  if (o.elastic_global) {
+    Result<std::vector<pipeline::SectionResult>> maps = register_whole_stack(files, o, interrupts);
+    if (!maps.is_ok()) return maps.status().code() == ErrorCode::kCancelled ? cancelled(o.output) : maps.status();
+    run.first_pass = std::move(*maps);
+  }
+  pipeline::SectionPipeline pipe(run.config);
   for (const SectionInput& input : files) {
     if (interrupts.interrupted()) return cancelled(o.output);
-    const std::string& file = input.name;
-    const hal::Nanos t0 = clock.now();
-    Result<ImageU8> image = read_section(input, o, size, first_file);
-    if (!image.is_ok()) {
-      if (!o.skip_bad) return Status(image.status().code(), image.status().message() + " (--skip-bad skips such files)");
-      skipped.push_back({file, image.status().message()});
-      continue;
-    }
-    if (!size) size = cv::Size(image->width, image->height), first_file = file;
-    const hal::Nanos t1 = clock.now();
-
-    if (o.elastic_global && records.size() >= first_pass.size())
-      return internal_error(file + ": the first pass registered fewer sections than the second reads");
-    Result<pipeline::SectionResult> pushed =
-        o.elastic_global ? pipe.replay(pipeline::as_mat(*image), file, first_pass[records.size()])
-                         : pipe.push(pipeline::as_mat(*image), file);
-    if (!pushed.is_ok()) return pushed.status();
-    const pipeline::SectionResult& r = *pushed;
-    const int k = r.index;
-    if (k == 0)
-      roi = config.roi.whole() ? cv::Rect(0, 0, size->width, size->height)
-                               : cv::Rect(config.roi.x, config.roi.y, config.roi.width, config.roi.height);
-
-    const hal::Nanos t2 = clock.now();
-    const std::string name = index_name(k) + ".png";
-    WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "registered" / name, image_from_mat(r.registered_rgb)));
-    WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "masks" / name, image_from_mat(r.mask)));
-    const std::string field_file = r.field.empty() ? std::string() : "fields/" + index_name(k) + ".nrrd";
-    if (!field_file.empty()) WOOD3D_RETURN_IF_ERROR(pipeline::write_field((dir / field_file).string(), r.field));
-    const hal::Nanos t3 = clock.now();
-
-    if (held.index >= 0 && held.index + 1 == k) {
-      WOOD3D_RETURN_IF_ERROR(write_pair_previews(dir / "preview", held, *image, r, file, config, roi));
-      held = HeldSection{};
-    }
-    if (k == 0 || k == middle)
-      WOOD3D_RETURN_IF_ERROR(write_preview(
-          dir / "preview" / ("segmentation_" + index_name(k) + ".png"),
-          segmentation_image(r.registered_rgb, roi, r.mask.size(), r.contours,
-                             {"section " + std::to_string(k) + " (" + file +
-                                  ") registered; lumen contours coloured by tracked id; ROI in yellow",
-                              std::to_string(r.contours.size()) + " lumens, porosity " + fixed(r.porosity) +
-                                  ", threshold " + fixed(r.threshold) + ", confidence " + fixed(r.confidence) + " (" +
-                                  pipeline::verdict_name(r.verdict) + ")"})));
-    if (!r.field.empty()) WOOD3D_RETURN_IF_ERROR(write_field_preview(dir / "preview", r, file));
-    if (starts_pair(k)) held = HeldSection{k, std::move(*image), r.mask, r.threshold, file, r.to_reference};
-
-    SectionRecord rec = section_record(r, k, file);
-    rec.field_file = field_file;
-    rec.read_ms = ms_between(t0, t1);
-    rec.write_ms = ms_between(t2, t3);
-    records.push_back(std::move(rec));
-    plot.push_back({r.confidence, r.threshold, r.raw_threshold, r.verdict});
-
-    if (o.progress)
-      draw_progress(static_cast<int>(records.size() + skipped.size()), total,
-                    file + " " + pipeline::verdict_name(r.verdict),
-                    std::chrono::duration<double>(clock.now() - started).count());
-    if (o.on_section) o.on_section(static_cast<int>(records.size()), total);
+    WOOD3D_RETURN_IF_ERROR(process_section(run, pipe, input));
   }
   if (o.progress) std::fprintf(stderr, "\n");
-  if (records.empty())
-    return not_found(o.input.string() + ": none of the " + std::to_string(total) +
-                     " section images could be used; the first: " + skipped.front().reason);
+  if (run.records.empty())
+    return not_found(o.input.string() + ": none of the " + std::to_string(run.total()) +
+                     " section images could be used; the first: " + run.skipped.front().reason);
   if (interrupts.interrupted()) return cancelled(o.output);
 
   const pipeline::Volume* volume = pipe.volume();
   if (volume == nullptr) return internal_error("the pipeline took sections but has no volume");
-  WOOD3D_RETURN_IF_ERROR(write_file_atomically(dir / "transforms.json", transforms_json(records).dump(2) + "\n"));
-  WOOD3D_RETURN_IF_ERROR(pipeline::write_nrrd(dir / "volume.nrrd", *volume, provenance(o, *volume, records, skipped.size())));
-  const std::string threshold_label = std::string("threshold (") + threshold_method_name(config.threshold.method) + ")";
-  WOOD3D_RETURN_IF_ERROR(write_preview(dir / "preview" / "stack_plot.png",
-                                       stack_plot_image(plot, config.low_confidence, config.failed_confidence,
-                                                        threshold_label)));
-  std::error_code ec;
-  RunFacts run;
-  run.input = o.input;
-  run.output = staged->final_path();
-  run.config = &config;
-  run.elastic_global = o.elastic_global;
-  run.sections = &records;
-  run.skipped = &skipped;
-  run.volume = {volume->width(), volume->height(), volume->depth(), volume->bytes(),
-                static_cast<std::size_t>(fs::file_size(dir / "volume.nrrd", ec)), volume->spacing()};
-  run.wall_time_s = std::chrono::duration<double>(clock.now() - started).count();
-  WOOD3D_RETURN_IF_ERROR(write_file_atomically(dir / "report.json", report_json(run).dump(2) + "\n"));
-
+  WOOD3D_RETURN_IF_ERROR(write_stack_outputs(run, *volume, staged->final_path()));
   if (interrupts.interrupted()) return cancelled(o.output);
   WOOD3D_RETURN_IF_ERROR(staged->commit());
-  if (summary != nullptr) {
-    *summary = ProcessSummary{};
-    summary->sections = static_cast<int>(records.size());
-    for (const SectionRecord& r : records)
-      (r.verdict == pipeline::Verdict::kOk                ? summary->ok
-       : r.verdict == pipeline::Verdict::kLowConfidence ? summary->low_confidence
-                                                        : summary->failed)++;
-    summary->skipped = std::move(skipped);
-    summary->volume_width = volume->width();
-    summary->volume_height = volume->height();
-    summary->volume_depth = volume->depth();
-  }
+  if (summary != nullptr) *summary = summarise(run.records, std::move(run.skipped), *volume);
   return Status::ok();
 }
-
 
 Result<ProcessOptions> process_options(const ProcessArgs& a) {
   ProcessOptions o = a.options;
   pipeline::PipelineConfig& c = o.pipeline;
-  Result<pipeline::ColourMode> cm = pipeline::parse_colour_mode(a.colour);
-  if (!cm.is_ok()) return cm.status().with_context("--colour");
-  c.colour = *cm;
-  Result<pipeline::ThresholdMethod> tm = pipeline::parse_threshold_method(a.threshold);
-  if (!tm.is_ok()) return tm.status().with_context("--threshold");
-  c.threshold.method = *tm;
+  WOOD3D_RETURN_IF_ERROR(parse_into(pipeline::parse_colour_mode(a.colour), "--colour", c.colour));
+  WOOD3D_RETURN_IF_ERROR(parse_into(pipeline::parse_threshold_method(a.threshold), "--threshold", c.threshold.method));
   if ((a.th1 || a.th2 || a.k) && c.threshold.method != pipeline::ThresholdMethod::kBinary)
     return invalid_argument("--th1, --th2 and --k set the binary filter: use them with --threshold binary");
   if (a.th1) c.threshold.th1 = *a.th1;
   if (a.th2) c.threshold.th2 = *a.th2;
   if (a.k) c.threshold.k = *a.k;
-  Result<pipeline::MotionModel> mm = pipeline::parse_motion_model(a.motion);
-  if (!mm.is_ok()) return mm.status().with_context("--motion");
-  c.motion = *mm;
-  Result<pipeline::Deformation> dm = pipeline::parse_deformation(a.deformation);
-  if (!dm.is_ok()) return dm.status().with_context("--deformation");
-  c.elastic.mode = *dm;
+  WOOD3D_RETURN_IF_ERROR(parse_into(pipeline::parse_motion_model(a.motion), "--motion", c.motion));
+  WOOD3D_RETURN_IF_ERROR(parse_into(pipeline::parse_deformation(a.deformation), "--deformation", c.elastic.mode));
   if (a.elastic != "incremental" && a.elastic != "global")
     return invalid_argument("--elastic '" + a.elastic + "': expected incremental or global");
   o.elastic_global = a.elastic == "global";
   if (o.elastic_global && c.elastic.mode == pipeline::Deformation::kNone)
     return invalid_argument("--elastic global needs the elastic stage: not with --deformation none");
   c.prefilter = !a.no_prefilter;
-  if (!a.roi.empty()) {
-    Result<pipeline::Roi> r = parse_roi(a.roi);
-    if (!r.is_ok()) return r.status();
-    c.roi = *r;
-  }
-  if (!a.spacing.empty()) {
-    Result<pipeline::Spacing> sp = parse_spacing(a.spacing);
-    if (!sp.is_ok()) return sp.status();
-    c.spacing = *sp;
-  }
+  if (!a.roi.empty()) WOOD3D_RETURN_IF_ERROR(parse_into(parse_roi(a.roi), "", c.roi));
+  if (!a.spacing.empty()) WOOD3D_RETURN_IF_ERROR(parse_into(parse_spacing(a.spacing), "", c.spacing));
   WOOD3D_RETURN_IF_ERROR(validate(o));
   return o;
 }
@@ -560,6 +606,12 @@ void add_pipeline_options(CLI::App* c, ProcessArgs& a) {
       ->capture_default_str();
 }
 
+void print_process_summary(const ProcessOptions& o, const ProcessSummary& done) {
+  std::printf("processed %d sections (%d ok, %d low confidence, %d failed; %zu files skipped) into %s: volume %dx%dx%d\n",
+              done.sections, done.ok, done.low_confidence, done.failed, done.skipped.size(), o.output.c_str(),
+              done.volume_width, done.volume_height, done.volume_depth);
+}
+
 }  // namespace
 
 Command add_process(CLI::App& app) {
@@ -578,12 +630,7 @@ Command add_process(CLI::App& app) {
             Result<ProcessOptions> options = process_options(*a);
             if (!options.is_ok()) return options.status();
             options->progress = ::isatty(STDERR_FILENO) != 0;
-            ProcessSummary done;
-            WOOD3D_RETURN_IF_ERROR(run_process(*options, &done));
-            std::printf("processed %d sections (%d ok, %d low confidence, %d failed; %zu files skipped) into %s: volume %dx%dx%d\n",
-                        done.sections, done.ok, done.low_confidence, done.failed, done.skipped.size(),
-                        options->output.c_str(), done.volume_width, done.volume_height, done.volume_depth);
-            return Status::ok();
+            return run_and_print(*options, run_process, print_process_summary);
           }};
 }
 

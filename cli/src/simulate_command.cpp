@@ -87,18 +87,15 @@ Status disable_disturbances(const std::string& list, sim::Disturbances* d) {
   return Status::ok();
 }
 
-Status run_simulate(const SimulateOptions& o) {
-  WOOD3D_RETURN_IF_ERROR(validate(o));
-  Result<StagedDirectory> staged = StagedDirectory::create(o.output, o.force);
-  if (!staged.is_ok()) return staged.status().with_context("--output");
-  const fs::path dir = staged->path();
-  std::error_code ec;
-  if (!fs::create_directory(dir / "truth", ec)) return errno_status("create directory", dir / "truth", ec.value());
-  InterruptGuard interrupts;
+namespace {
 
-  // The station, in virtual time: the pedal is pressed every interval, each
-  // press steps the microtome and captures one section.
-  sim::VirtualClock clock;
+Status cancelled(const fs::path& output) {
+  return Status(ErrorCode::kCancelled, "interrupted; nothing was written to " + output.string());
+}
+
+// The station, in virtual time: the pedal is pressed every interval, each
+// press steps the microtome and captures one section.
+sim::SimStationConfig station_config(const SimulateOptions& o) {
   sim::SimStationConfig config;
   config.species = o.species;
   config.seed = o.seed;
@@ -107,16 +104,12 @@ Status run_simulate(const SimulateOptions& o) {
   config.disturbances = o.disturbances;
   config.pedal = sim::PedalScript::regular(o.sections, std::chrono::milliseconds(o.press_interval_ms),
                                            sim::stream_seed(o.seed, 0x504544414Cull));
-  sim::SimStation station(config, clock);
-  acquisition::PressDetector presses(station.pedal(), clock);
-  acquisition::CaptureCycle cycle(presses, station.microtome(), station.camera(), clock, &station.step_sensor());
+  return config;
+}
 
-  hal::CameraSettings settings;  // Table I
-  settings.width = o.width;
-  settings.height = o.height;
-  WOOD3D_RETURN_IF_ERROR(station.camera().configure(settings));
-  WOOD3D_RETURN_IF_ERROR(station.camera().start());
-
+// manifest.json less its sections and the pedal's counts: the specimen, the
+// camera, the disturbances and the conventions the truth is written in.
+ordered_json manifest_head(const SimulateOptions& o, sim::SimStation& station, const hal::CameraSettings& settings) {
   ordered_json manifest;
   manifest["format"] = "wood3d-simulated-session";
   manifest["version"] = 1;
@@ -138,41 +131,72 @@ Status run_simulate(const SimulateOptions& o) {
        "the section as mounted -> the block face: image pixel p shows block point q + u(q), q = "
        "specimen_to_image^-1 (p), u the sum of the compression, waves, wrinkles and stretches listed (sim/distortion.h)"},
       {"labels", "255 = cell wall, 0 = lumen"}};
-  ordered_json sections = ordered_json::array();
+  return manifest;
+}
 
+// Section k's image and truth files, and its manifest entry.
+Result<ordered_json> write_section(const fs::path& dir, int k, const acquisition::CycleOutcome& outcome,
+                                   const sim::FrameTruth& truth, const Affine2& reference_to_image) {
+  const std::string name = section_name(k);
+  WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / (name + ".png"), outcome.frame.rgb));
+  WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "truth" / (name + "_labels.png"), truth.labels));
+  ordered_json entry;
+  entry["index"] = k;
+  entry["file"] = name + ".png";
+  entry["labels"] = "truth/" + name + "_labels.png";
+  if (any_set(truth.defect_mask)) {
+    WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "truth" / (name + "_defects.png"), truth.defect_mask));
+    entry["defect_mask"] = "truth/" + name + "_defects.png";
+  } else {
+    entry["defect_mask"] = nullptr;
+  }
+  entry["specimen_to_image"] = affine_json(truth.specimen_to_image);
+  entry["image_to_reference"] = affine_json(reference_to_image * truth.specimen_to_image.inverse());
+  entry["conditions"] = conditions_json(truth.conditions);
+  entry["frame"] = {{"sequence", outcome.frame.metadata.sequence},
+                    {"timestamp_ns", outcome.frame.metadata.timestamp.count()},
+                    {"capture_attempts", outcome.attempts}};
+  entry["pedal_press_ns"] = outcome.press.timestamp.count();
+  entry["step_pulse_ns"] = outcome.step_at.count();
+  entry["step_complete_ns"] = outcome.step_done_at.count();
+  return entry;
+}
+
+}  // namespace
+
+Status run_simulate(const SimulateOptions& o) {
+  WOOD3D_RETURN_IF_ERROR(validate(o));
+  Result<StagedDirectory> staged = StagedDirectory::create(o.output, o.force);
+  if (!staged.is_ok()) return staged.status().with_context("--output");
+  const fs::path dir = staged->path();
+  std::error_code ec;
+  if (!fs::create_directory(dir / "truth", ec)) return errno_status("create directory", dir / "truth", ec.value());
+  InterruptGuard interrupts;
+
+  sim::VirtualClock clock;
+  sim::SimStation station(station_config(o), clock);
+  acquisition::PressDetector presses(station.pedal(), clock);
+  acquisition::CaptureCycle cycle(presses, station.microtome(), station.camera(), clock, &station.step_sensor());
+  hal::CameraSettings settings;  // Table I
+  settings.width = o.width;
+  settings.height = o.height;
+  WOOD3D_RETURN_IF_ERROR(station.camera().configure(settings));
+  WOOD3D_RETURN_IF_ERROR(station.camera().start());
+
+  ordered_json manifest = manifest_head(o, station, settings);
+  ordered_json sections = ordered_json::array();
   Affine2 reference_to_image;
   const hal::Nanos press_wait = std::chrono::milliseconds(o.press_interval_ms) * 2 + std::chrono::seconds(1);
   for (int k = 0; k < o.sections; ++k) {
-    if (interrupts.interrupted()) return Status(ErrorCode::kCancelled, "interrupted; nothing was written to " + o.output.string());
+    if (interrupts.interrupted()) return cancelled(o.output);
     Result<acquisition::CycleOutcome> outcome = cycle.run_once(press_wait);
     if (!outcome.is_ok()) return outcome.status().with_context("section " + std::to_string(k));
     const sim::FrameTruth& truth = *station.camera().last_truth();
     if (!truth.tissue) return internal_error("section " + std::to_string(k) + ": the camera saw an empty slide");
     if (k == 0) reference_to_image = truth.specimen_to_image;
-
-    const std::string name = section_name(k);
-    WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / (name + ".png"), outcome->frame.rgb));
-    WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "truth" / (name + "_labels.png"), truth.labels));
-    ordered_json entry;
-    entry["index"] = k;
-    entry["file"] = name + ".png";
-    entry["labels"] = "truth/" + name + "_labels.png";
-    if (any_set(truth.defect_mask)) {
-      WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "truth" / (name + "_defects.png"), truth.defect_mask));
-      entry["defect_mask"] = "truth/" + name + "_defects.png";
-    } else {
-      entry["defect_mask"] = nullptr;
-    }
-    entry["specimen_to_image"] = affine_json(truth.specimen_to_image);
-    entry["image_to_reference"] = affine_json(reference_to_image * truth.specimen_to_image.inverse());
-    entry["conditions"] = conditions_json(truth.conditions);
-    entry["frame"] = {{"sequence", outcome->frame.metadata.sequence},
-                      {"timestamp_ns", outcome->frame.metadata.timestamp.count()},
-                      {"capture_attempts", outcome->attempts}};
-    entry["pedal_press_ns"] = outcome->press.timestamp.count();
-    entry["step_pulse_ns"] = outcome->step_at.count();
-    entry["step_complete_ns"] = outcome->step_done_at.count();
-    sections.push_back(std::move(entry));
+    Result<ordered_json> entry = write_section(dir, k, *outcome, truth, reference_to_image);
+    if (!entry.is_ok()) return entry.status();
+    sections.push_back(std::move(*entry));
     if (o.progress) std::fprintf(stderr, "\rsimulate: %d/%d sections", k + 1, o.sections);
   }
   if (o.progress) std::fprintf(stderr, "\n");
@@ -180,16 +204,13 @@ Status run_simulate(const SimulateOptions& o) {
                        {"microtome_pulses", station.microtome().pulse_count()}};
   manifest["sections"] = std::move(sections);
   WOOD3D_RETURN_IF_ERROR(write_file_atomically(dir / "manifest.json", manifest.dump(2) + "\n"));
-  if (interrupts.interrupted()) return Status(ErrorCode::kCancelled, "interrupted; nothing was written to " + o.output.string());
+  if (interrupts.interrupted()) return cancelled(o.output);
   return staged->commit();
 }
 
-
 Result<SimulateOptions> simulate_options(const SimulateArgs& a) {
   SimulateOptions o = a.options;
-  Result<sim::Species> species = sim::parse_species(a.specimen);
-  if (!species.is_ok()) return species.status().with_context("--specimen");
-  o.species = *species;
+  WOOD3D_RETURN_IF_ERROR(parse_into(sim::parse_species(a.specimen), "--specimen", o.species));
   WOOD3D_RETURN_IF_ERROR(disable_disturbances(a.clean ? "all," + a.disable : a.disable, &o.disturbances));
   return o;
 }

@@ -224,101 +224,133 @@ Result<ImageU8> field_image(const pipeline::DisplacementField& field, double sca
   }
 }
 
-Result<ImageU8> stack_plot_image(const std::vector<StackPoint>& points, double low_confidence,
-                                 double failed_confidence, const std::string& threshold_label) {
-  if (points.empty()) return invalid_argument("stack plot: no sections");
-  try {
-    constexpr int kW = 960, kH = 480, kLeft = 84, kRight = 96, kTop = 64, kBottom = 64;
-    cv::Mat img(kH, kW, CV_8UC3, kWhite);
-    const cv::Rect plot(kLeft, kTop, kW - kLeft - kRight, kH - kTop - kBottom);
-    const int n = static_cast<int>(points.size());
-    const double x_max = std::max(1, n - 1);
-    auto px = [&](double i) { return static_cast<int>(std::lround(plot.x + i / x_max * plot.width)); };
-    auto py_conf = [&](double c) {
-      return static_cast<int>(std::lround(plot.y + plot.height * (1.0 - std::clamp(c, 0.0, 1.0))));
-    };
-    double t_lo = INFINITY, t_hi = -INFINITY;
+namespace {
+
+// The stack plot's frame and its three scales: sections along x, confidence
+// (0..1) on the left, the thresholds' range (padded) on the right.
+struct StackAxes {
+  static constexpr int kW = 960, kH = 480, kLeft = 84, kRight = 96, kTop = 64, kBottom = 64;
+
+  explicit StackAxes(const std::vector<StackPoint>& points)
+      : n(static_cast<int>(points.size())), x_max(std::max(1, n - 1)) {
     for (const StackPoint& p : points)
       for (double t : {p.threshold, p.raw_threshold})
         if (std::isfinite(t)) t_lo = std::min(t_lo, t), t_hi = std::max(t_hi, t);
     if (!std::isfinite(t_lo)) t_lo = 0, t_hi = 1;
     const double pad = t_hi - t_lo > 1e-9 ? 0.08 * (t_hi - t_lo) : std::max(0.05 * std::fabs(t_hi), 0.01);
     t_lo -= pad, t_hi += pad;
-    auto py_thr = [&](double t) {
-      return static_cast<int>(std::lround(plot.y + plot.height * (1.0 - (t - t_lo) / (t_hi - t_lo))));
-    };
+  }
+  int x(double i) const { return static_cast<int>(std::lround(plot.x + i / x_max * plot.width)); }
+  int y_confidence(double c) const {
+    return static_cast<int>(std::lround(plot.y + plot.height * (1.0 - std::clamp(c, 0.0, 1.0))));
+  }
+  int y_threshold(double t) const {
+    return static_cast<int>(std::lround(plot.y + plot.height * (1.0 - (t - t_lo) / (t_hi - t_lo))));
+  }
 
-    // Grid, ticks and tick labels: confidence left, threshold right, sections below.
-    const double tick_scale = 0.42;
-    for (int i = 0; i <= 4; ++i) {
-      const double c = 0.25 * i;
-      const int y = py_conf(c);
-      cv::line(img, {plot.x, y}, {plot.x + plot.width, y}, kGrid, 1);
-      cv::line(img, {plot.x - 5, y}, {plot.x, y}, kInk, 1);
-      put_text(img, format("%.2f", c), {plot.x - 8, y}, tick_scale, kConfidence, 1);
-      const double t = t_lo + (t_hi - t_lo) * i / 4.0;
-      const int yt = py_thr(t);
-      cv::line(img, {plot.x + plot.width, yt}, {plot.x + plot.width + 5, yt}, kInk, 1);
-      put_text(img, format("%.3g", t), {plot.x + plot.width + 8, yt}, tick_scale, kThreshold, -1);
-    }
-    const double x_step = nice_step(x_max / 10.0);
-    for (double i = 0; i <= x_max + 1e-9; i += x_step) {
-      const int x = px(i);
-      cv::line(img, {x, plot.y + plot.height}, {x, plot.y + plot.height + 5}, kInk, 1);
-      put_text(img, format("%.0f", i), {x, plot.y + plot.height + 16}, tick_scale, kInk, 0);
-    }
-    dashed_hline(img, plot.x, plot.x + plot.width, py_conf(low_confidence), kLow);
-    dashed_hline(img, plot.x, plot.x + plot.width, py_conf(failed_confidence), kFailed);
-    put_text(img, "low", {plot.x + 4, py_conf(low_confidence) - 8}, 0.38, kLow);
-    put_text(img, "failed", {plot.x + 4, py_conf(failed_confidence) - 8}, 0.38, kFailed);
+  const cv::Rect plot{kLeft, kTop, kW - kLeft - kRight, kH - kTop - kBottom};
+  const int n;
+  const double x_max;
+  double t_lo = INFINITY, t_hi = -INFINITY;
+};
 
-    // The curves (a single section is a dot).
-    auto curve = [&](auto value, auto y_of, const cv::Scalar& colour, int thickness) {
-      std::vector<cv::Point> pts;
-      for (int i = 0; i < n; ++i) pts.emplace_back(px(i), y_of(value(points[static_cast<std::size_t>(i)])));
-      if (n == 1) cv::circle(img, pts[0], thickness + 2, colour, cv::FILLED, cv::LINE_AA);
-      else cv::polylines(img, std::vector<std::vector<cv::Point>>{pts}, false, colour, thickness, cv::LINE_AA);
-    };
-    curve([](const StackPoint& p) { return p.raw_threshold; }, py_thr, kRawThreshold, 1);
-    curve([](const StackPoint& p) { return p.threshold; }, py_thr, kThreshold, 2);
-    curve([](const StackPoint& p) { return p.confidence; }, py_conf, kConfidence, 2);
-    for (int i = 0; i < n; ++i) {
-      const StackPoint& p = points[static_cast<std::size_t>(i)];
-      const cv::Point at(px(i), py_conf(p.confidence));
-      if (p.verdict == pipeline::Verdict::kFailed) {
-        cv::line(img, at + cv::Point(-5, -5), at + cv::Point(5, 5), kFailed, 2, cv::LINE_AA);
-        cv::line(img, at + cv::Point(-5, 5), at + cv::Point(5, -5), kFailed, 2, cv::LINE_AA);
-      } else if (p.verdict == pipeline::Verdict::kLowConfidence) {
-        cv::circle(img, at, 5, kLow, 2, cv::LINE_AA);
-      }
-    }
-    cv::rectangle(img, plot, kInk, 1);
+// The failed section's mark: an X.
+void draw_cross(cv::Mat& img, cv::Point at) {
+  cv::line(img, at + cv::Point(-5, -5), at + cv::Point(5, 5), kFailed, 2, cv::LINE_AA);
+  cv::line(img, at + cv::Point(-5, 5), at + cv::Point(5, -5), kFailed, 2, cv::LINE_AA);
+}
 
-    // Title, axis labels, legend.
-    put_text(img, "Registration confidence and threshold over " + std::to_string(n) + " section" + (n == 1 ? "" : "s"),
-             {kW / 2, 22}, 0.62, kInk, 0);
-    put_text(img, "section (push index)", {plot.x + plot.width / 2, kH - 20}, 0.5, kInk, 0);
-    put_vertical(img, "confidence", {24, plot.y + plot.height / 2}, 0.5, kConfidence);
-    put_vertical(img, threshold_label, {kW - 20, plot.y + plot.height / 2}, 0.5, kThreshold);
-    int lx = plot.x + 8;
-    const int ly = kTop - 18;
-    auto legend = [&](const std::string& name, const cv::Scalar& colour, int thickness) {
-      cv::line(img, {lx, ly}, {lx + 22, ly}, colour, thickness, cv::LINE_AA);
-      put_text(img, name, {lx + 28, ly}, 0.42, kInk);
-      int base = 0;
-      lx += 28 + cv::getTextSize(name, kFont, 0.42, 1, &base).width + 22;
-    };
-    legend("confidence", kConfidence, 2);
-    legend("threshold used", kThreshold, 2);
-    legend("section's own threshold", kRawThreshold, 1);
-    const cv::Point x_at(lx + 6, ly);
-    cv::line(img, x_at + cv::Point(-5, -5), x_at + cv::Point(5, 5), kFailed, 2, cv::LINE_AA);
-    cv::line(img, x_at + cv::Point(-5, 5), x_at + cv::Point(5, -5), kFailed, 2, cv::LINE_AA);
-    put_text(img, "failed", {lx + 18, ly}, 0.42, kInk);
+// Grid, ticks and tick labels: confidence left, threshold right, sections
+// below; the verdicts' confidence limits dashed.
+void draw_axes(cv::Mat& img, const StackAxes& a, double low_confidence, double failed_confidence) {
+  const cv::Rect& plot = a.plot;
+  const double tick_scale = 0.42;
+  for (int i = 0; i <= 4; ++i) {
+    const double c = 0.25 * i;
+    const int y = a.y_confidence(c);
+    cv::line(img, {plot.x, y}, {plot.x + plot.width, y}, kGrid, 1);
+    cv::line(img, {plot.x - 5, y}, {plot.x, y}, kInk, 1);
+    put_text(img, format("%.2f", c), {plot.x - 8, y}, tick_scale, kConfidence, 1);
+    const double t = a.t_lo + (a.t_hi - a.t_lo) * i / 4.0;
+    const int yt = a.y_threshold(t);
+    cv::line(img, {plot.x + plot.width, yt}, {plot.x + plot.width + 5, yt}, kInk, 1);
+    put_text(img, format("%.3g", t), {plot.x + plot.width + 8, yt}, tick_scale, kThreshold, -1);
+  }
+  const double x_step = nice_step(a.x_max / 10.0);
+  for (double i = 0; i <= a.x_max + 1e-9; i += x_step) {
+    const int x = a.x(i);
+    cv::line(img, {x, plot.y + plot.height}, {x, plot.y + plot.height + 5}, kInk, 1);
+    put_text(img, format("%.0f", i), {x, plot.y + plot.height + 16}, tick_scale, kInk, 0);
+  }
+  dashed_hline(img, plot.x, plot.x + plot.width, a.y_confidence(low_confidence), kLow);
+  dashed_hline(img, plot.x, plot.x + plot.width, a.y_confidence(failed_confidence), kFailed);
+  put_text(img, "low", {plot.x + 4, a.y_confidence(low_confidence) - 8}, 0.38, kLow);
+  put_text(img, "failed", {plot.x + 4, a.y_confidence(failed_confidence) - 8}, 0.38, kFailed);
+}
+
+// The curves (a single section is a dot), the failed and low-confidence
+// sections marked on the confidence curve.
+void draw_curves(cv::Mat& img, const StackAxes& a, const std::vector<StackPoint>& points) {
+  const int n = a.n;
+  auto curve = [&](auto value, auto y_of, const cv::Scalar& colour, int thickness) {
+    std::vector<cv::Point> pts;
+    for (int i = 0; i < n; ++i) pts.emplace_back(a.x(i), y_of(value(points[static_cast<std::size_t>(i)])));
+    if (n == 1) cv::circle(img, pts[0], thickness + 2, colour, cv::FILLED, cv::LINE_AA);
+    else cv::polylines(img, std::vector<std::vector<cv::Point>>{pts}, false, colour, thickness, cv::LINE_AA);
+  };
+  auto y_threshold = [&](double t) { return a.y_threshold(t); };
+  auto y_confidence = [&](double c) { return a.y_confidence(c); };
+  curve([](const StackPoint& p) { return p.raw_threshold; }, y_threshold, kRawThreshold, 1);
+  curve([](const StackPoint& p) { return p.threshold; }, y_threshold, kThreshold, 2);
+  curve([](const StackPoint& p) { return p.confidence; }, y_confidence, kConfidence, 2);
+  for (int i = 0; i < n; ++i) {
+    const StackPoint& p = points[static_cast<std::size_t>(i)];
+    const cv::Point at(a.x(i), a.y_confidence(p.confidence));
+    if (p.verdict == pipeline::Verdict::kFailed) draw_cross(img, at);
+    else if (p.verdict == pipeline::Verdict::kLowConfidence) cv::circle(img, at, 5, kLow, 2, cv::LINE_AA);
+  }
+}
+
+// Title, axis labels and the legend along the top.
+void draw_titles(cv::Mat& img, const StackAxes& a, const std::string& threshold_label) {
+  const cv::Rect& plot = a.plot;
+  const int kW = StackAxes::kW, kH = StackAxes::kH;
+  put_text(img, "Registration confidence and threshold over " + std::to_string(a.n) + " section" + (a.n == 1 ? "" : "s"),
+           {kW / 2, 22}, 0.62, kInk, 0);
+  put_text(img, "section (push index)", {plot.x + plot.width / 2, kH - 20}, 0.5, kInk, 0);
+  put_vertical(img, "confidence", {24, plot.y + plot.height / 2}, 0.5, kConfidence);
+  put_vertical(img, threshold_label, {kW - 20, plot.y + plot.height / 2}, 0.5, kThreshold);
+  int lx = plot.x + 8;
+  const int ly = StackAxes::kTop - 18;
+  auto legend = [&](const std::string& name, const cv::Scalar& colour, int thickness) {
+    cv::line(img, {lx, ly}, {lx + 22, ly}, colour, thickness, cv::LINE_AA);
+    put_text(img, name, {lx + 28, ly}, 0.42, kInk);
     int base = 0;
-    lx += 18 + cv::getTextSize("failed", kFont, 0.42, 1, &base).width + 16;
-    cv::circle(img, {lx + 6, ly}, 5, kLow, 2, cv::LINE_AA);
-    put_text(img, "low confidence", {lx + 18, ly}, 0.42, kInk);
+    lx += 28 + cv::getTextSize(name, kFont, 0.42, 1, &base).width + 22;
+  };
+  legend("confidence", kConfidence, 2);
+  legend("threshold used", kThreshold, 2);
+  legend("section's own threshold", kRawThreshold, 1);
+  draw_cross(img, {lx + 6, ly});
+  put_text(img, "failed", {lx + 18, ly}, 0.42, kInk);
+  int base = 0;
+  lx += 18 + cv::getTextSize("failed", kFont, 0.42, 1, &base).width + 16;
+  cv::circle(img, {lx + 6, ly}, 5, kLow, 2, cv::LINE_AA);
+  put_text(img, "low confidence", {lx + 18, ly}, 0.42, kInk);
+}
+
+}  // namespace
+
+Result<ImageU8> stack_plot_image(const std::vector<StackPoint>& points, double low_confidence,
+                                 double failed_confidence, const std::string& threshold_label) {
+  if (points.empty()) return invalid_argument("stack plot: no sections");
+  try {
+    const StackAxes axes(points);
+    cv::Mat img(StackAxes::kH, StackAxes::kW, CV_8UC3, kWhite);
+    draw_axes(img, axes, low_confidence, failed_confidence);
+    draw_curves(img, axes, points);
+    cv::rectangle(img, axes.plot, kInk, 1);
+    draw_titles(img, axes, threshold_label);
     return image_from_mat(img);
   } catch (const cv::Exception& e) {
     return opencv_error("stack plot", e);

@@ -130,81 +130,81 @@ ordered_json transforms_json(const std::vector<SectionRecord>& sections) {
   return j;
 }
 
-ordered_json report_json(const RunFacts& run) {
-  const std::vector<SectionRecord>& sections = *run.sections;
-  ordered_json j;
-  j["format"] = "wood3d-process-report";
-  j["version"] = 1;
-  j["input"] = run.input.string();
-  j["output"] = run.output.string();
-  j["config"] = config_json(*run.config);
-  j["config"]["deformation"]["pass"] = run.elastic_global ? "global" : "incremental";
+namespace {
 
-  ordered_json list = ordered_json::array();
+// One section's entry in report.json: verdict, anomalies, confidences,
+// field, threshold, segmentation and stage times.
+ordered_json section_report(const SectionRecord& s) {
+  ordered_json e;
+  e["index"] = s.index;
+  e["file"] = s.file;
+  e["verdict"] = pipeline::verdict_name(s.verdict);
+  e["note"] = s.note;
+  ordered_json anomalies = ordered_json::array();
+  for (const pipeline::Anomaly& a : s.anomalies)
+    anomalies.push_back({{"kind", pipeline::anomaly_name(a.kind)},
+                         {"area_px", a.area_px},
+                         {"pieces", a.parts},
+                         {"box", {a.box.x, a.box.y, a.box.width, a.box.height}},
+                         {"serious", a.serious}});
+  e["anomalies"] = std::move(anomalies);
+  e["confidence"] = s.confidence;
+  e["affine_confidence"] = s.affine_confidence;
+  e["field"] = s.field_file.empty()
+                   ? ordered_json(nullptr)
+                   : ordered_json{{"file", s.field_file},
+                                  {"mean_px", s.field_stats.mean_px},
+                                  {"max_px", s.field_stats.max_px},
+                                  {"min_jacobian", s.field_stats.min_jacobian}};
+  e["threshold"] = {{"raw", s.raw_threshold}, {"smoothed", s.threshold}, {"matched_to_previous", s.threshold_matched}};
+  e["saturated_share"] = s.saturated_share;
+  e["porosity"] = s.porosity;
+  e["lumens"] = s.lumens;
+  // The first section has no previous one to be continuous with.
+  e["continuity"] = s.index == 0 ? ordered_json{{"registered", nullptr}, {"unregistered", nullptr}}
+                                 : ordered_json{{"registered", s.continuity_registered},
+                                                {"unregistered", s.continuity_unregistered}};
+  const pipeline::StageTimings& t = s.timings;
+  e["timings_ms"] = {{"read", s.read_ms},         {"normalise", t.normalise_ms}, {"inspect", t.inspect_ms}, {"threshold", t.threshold_ms},
+                     {"register", t.register_ms}, {"elastic", t.elastic_ms}, {"segment", t.segment_ms},     {"label", t.label_ms},
+                     {"append", t.append_ms},     {"pipeline", t.total_ms()},    {"write", s.write_ms}};
+  return e;
+}
+
+// The sections' figures the summary reduces: times, continuities,
+// thresholds and the verdicts' counts.
+struct SectionSeries {
+  explicit SectionSeries(const std::vector<SectionRecord>& sections) {
+    for (const SectionRecord& s : sections) {
+      const double total = s.timings.total_ms();
+      pipeline_ms.push_back(total);
+      section_ms.push_back(s.read_ms + total + s.write_ms);
+      thresholds.push_back(s.threshold);
+      if (s.index > 0) cont_reg.push_back(s.continuity_registered), cont_unreg.push_back(s.continuity_unregistered);
+      if (s.verdict == pipeline::Verdict::kOk) ++ok;
+      else if (s.verdict == pipeline::Verdict::kLowConfidence) ++low;
+      else ++failed;
+    }
+  }
   std::vector<double> pipeline_ms, section_ms, cont_reg, cont_unreg, thresholds;
   int ok = 0, low = 0, failed = 0;
-  for (const SectionRecord& s : sections) {
-    ordered_json e;
-    e["index"] = s.index;
-    e["file"] = s.file;
-    e["verdict"] = pipeline::verdict_name(s.verdict);
-    e["note"] = s.note;
-    ordered_json anomalies = ordered_json::array();
-    for (const pipeline::Anomaly& a : s.anomalies)
-      anomalies.push_back({{"kind", pipeline::anomaly_name(a.kind)},
-                           {"area_px", a.area_px},
-                           {"pieces", a.parts},
-                           {"box", {a.box.x, a.box.y, a.box.width, a.box.height}},
-                           {"serious", a.serious}});
-    e["anomalies"] = std::move(anomalies);
-    e["confidence"] = s.confidence;
-    e["affine_confidence"] = s.affine_confidence;
-    e["field"] = s.field_file.empty()
-                     ? ordered_json(nullptr)
-                     : ordered_json{{"file", s.field_file},
-                                    {"mean_px", s.field_stats.mean_px},
-                                    {"max_px", s.field_stats.max_px},
-                                    {"min_jacobian", s.field_stats.min_jacobian}};
-    e["threshold"] = {{"raw", s.raw_threshold}, {"smoothed", s.threshold}, {"matched_to_previous", s.threshold_matched}};
-    e["saturated_share"] = s.saturated_share;
-    e["porosity"] = s.porosity;
-    e["lumens"] = s.lumens;
-    // The first section has no previous one to be continuous with.
-    e["continuity"] = s.index == 0 ? ordered_json{{"registered", nullptr}, {"unregistered", nullptr}}
-                                   : ordered_json{{"registered", s.continuity_registered},
-                                                  {"unregistered", s.continuity_unregistered}};
-    const pipeline::StageTimings& t = s.timings;
-    e["timings_ms"] = {{"read", s.read_ms},         {"normalise", t.normalise_ms}, {"inspect", t.inspect_ms}, {"threshold", t.threshold_ms},
-                       {"register", t.register_ms}, {"elastic", t.elastic_ms}, {"segment", t.segment_ms},     {"label", t.label_ms},
-                       {"append", t.append_ms},     {"pipeline", t.total_ms()},    {"write", s.write_ms}};
-    list.push_back(std::move(e));
-    pipeline_ms.push_back(t.total_ms());
-    section_ms.push_back(s.read_ms + t.total_ms() + s.write_ms);
-    thresholds.push_back(s.threshold);
-    if (s.index > 0) cont_reg.push_back(s.continuity_registered), cont_unreg.push_back(s.continuity_unregistered);
-    if (s.verdict == pipeline::Verdict::kOk) ++ok;
-    else if (s.verdict == pipeline::Verdict::kLowConfidence) ++low;
-    else ++failed;
-  }
-  j["sections"] = std::move(list);
+};
 
-  ordered_json skipped = ordered_json::array();
-  for (const SkippedFile& f : *run.skipped) skipped.push_back({{"file", f.file}, {"reason", f.reason}});
-  j["skipped"] = std::move(skipped);
-
+ordered_json summary_json(const RunFacts& run) {
+  const SectionSeries series(*run.sections);
   ordered_json s;
-  s["sections"] = sections.size();
+  s["sections"] = run.sections->size();
   s["skipped_files"] = run.skipped->size();
-  s["verdicts"] = {{"ok", ok}, {"low_confidence", low}, {"failed", failed}};
-  s["pipeline_ms_per_section"] = {{"median", number_or_null(median(pipeline_ms))},
-                                  {"p95", number_or_null(percentile_nearest_rank(pipeline_ms, 95))}};
-  s["total_ms_per_section"] = {{"median", number_or_null(median(section_ms))},
-                               {"p95", number_or_null(percentile_nearest_rank(section_ms, 95))},
+  s["verdicts"] = {{"ok", series.ok}, {"low_confidence", series.low}, {"failed", series.failed}};
+  s["pipeline_ms_per_section"] = {{"median", number_or_null(median(series.pipeline_ms))},
+                                  {"p95", number_or_null(percentile_nearest_rank(series.pipeline_ms, 95))}};
+  s["total_ms_per_section"] = {{"median", number_or_null(median(series.section_ms))},
+                               {"p95", number_or_null(percentile_nearest_rank(series.section_ms, 95))},
                                {"includes", "read + pipeline + write of registered and mask PNGs"}};
-  s["continuity_mean"] = {{"registered", number_or_null(mean(cont_reg))},
-                          {"unregistered", number_or_null(mean(cont_unreg))},
-                          {"pairs", cont_reg.size()}};
-  s["threshold_mean"] = number_or_null(mean(thresholds));
+  s["continuity_mean"] = {{"registered", number_or_null(mean(series.cont_reg))},
+                          {"unregistered", number_or_null(mean(series.cont_unreg))},
+                          {"pairs", series.cont_reg.size()}};
+  s["threshold_mean"] = number_or_null(mean(series.thresholds));
   const VolumeFacts& v = run.volume;
   s["volume"] = {{"file", "volume.nrrd"},
                  {"sizes", {v.width, v.height, v.depth}},
@@ -214,7 +214,26 @@ ordered_json report_json(const RunFacts& run) {
                  {"file_bytes", v.file_bytes},
                  {"spacing_um", {v.spacing.x_um, v.spacing.y_um, v.spacing.z_um}}};
   s["wall_time_s"] = run.wall_time_s;
-  j["summary"] = std::move(s);
+  return s;
+}
+
+}  // namespace
+
+ordered_json report_json(const RunFacts& run) {
+  ordered_json j;
+  j["format"] = "wood3d-process-report";
+  j["version"] = 1;
+  j["input"] = run.input.string();
+  j["output"] = run.output.string();
+  j["config"] = config_json(*run.config);
+  j["config"]["deformation"]["pass"] = run.elastic_global ? "global" : "incremental";
+  ordered_json list = ordered_json::array();
+  for (const SectionRecord& s : *run.sections) list.push_back(section_report(s));
+  j["sections"] = std::move(list);
+  ordered_json skipped = ordered_json::array();
+  for (const SkippedFile& f : *run.skipped) skipped.push_back({{"file", f.file}, {"reason", f.reason}});
+  j["skipped"] = std::move(skipped);
+  j["summary"] = summary_json(run);
   return j;
 }
 

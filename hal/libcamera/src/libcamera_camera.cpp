@@ -100,6 +100,93 @@ struct LibcameraCamera::Impl {
     }
     return true;
   }
+
+  // When the frame's exposure began: libcamera's sensor timestamp, else the
+  // buffer's (the end of the frame) less the exposure, else now.
+  Nanos exposure_start(lc::Request* r) const {
+    const lc::FrameBuffer* buffer = r->buffers().begin()->second;
+    if (const auto t = r->metadata().get(lc::controls::SensorTimestamp)) return Nanos(*t);
+    if (buffer->metadata().timestamp != 0)
+      return Nanos(static_cast<std::int64_t>(buffer->metadata().timestamp)) - std::chrono::microseconds(want.exposure_us);
+    return clock->now();
+  }
+
+  // The first completed request whose exposure began at `asked` or later (or
+  // the first that failed); older ones go back to the camera, counted in
+  // *skipped. Null when none completes by `until`.
+  lc::Request* wait_fresh(Nanos asked, std::chrono::steady_clock::time_point until, std::uint64_t* skipped,
+                          Nanos* started) {
+    while (true) {
+      lc::Request* got = nullptr;
+      {
+        std::unique_lock<std::mutex> lock(mutex);
+        if (!done_cv.wait_until(lock, until, [&] { return !done.empty(); })) return nullptr;
+        got = done.front();
+        done.pop_front();
+      }
+      if (got->status() != lc::Request::RequestComplete) return got;
+      *started = exposure_start(got);
+      if (*started >= asked) return got;
+      ++*skipped;
+      requeue(got);
+    }
+  }
+
+  // The request's buffer as RGB8 through the software tone table.
+  void copy_rgb(const lc::Request* got, ImageU8& rgb) const {
+    const auto index = static_cast<std::size_t>(got->cookie());
+    const lc::FrameBuffer* buffer = got->buffers().begin()->second;
+    const auto* base = static_cast<const std::uint8_t*>(mappings[index].data);
+    const std::uint8_t* src = base + buffer->planes().front().offset;
+    rgb.reshape(width, height, 3);
+    const bool bgr_in_memory = format == lc::formats::RGB888;  // DRM order: B G R bytes
+    const bool xrgb = format == lc::formats::XRGB8888;         // B G R X bytes
+    for (int y = 0; y < height; ++y) {
+      const std::uint8_t* s = src + static_cast<std::size_t>(y) * stride;
+      std::uint8_t* d = rgb.row(y);
+      for (int x = 0; x < width; ++x, d += 3) {
+        const std::uint8_t* p = s + static_cast<std::size_t>(x) * (xrgb ? 4 : 3);
+        const std::uint8_t r = (bgr_in_memory || xrgb) ? p[2] : p[0], b = (bgr_in_memory || xrgb) ? p[0] : p[2];
+        d[0] = tone[r];
+        d[1] = tone[p[1]];
+        d[2] = tone[b];
+      }
+    }
+  }
+
+  // What the frame was taken with: the request's metadata over the settings
+  // asked for, the settings the camera lacks, those applied in software.
+  FrameMetadata frame_metadata(lc::Request* got, std::uint64_t skipped, Nanos started) const {
+    FrameMetadata out;
+    out.sequence = got->buffers().begin()->second->metadata().sequence;
+    out.stale_skipped = skipped;
+    const lc::ControlList& md = got->metadata();
+    CameraSettings applied = want;
+    if (const auto e = md.get(lc::controls::ExposureTime)) applied.exposure_us = *e;
+    if (const auto g = md.get(lc::controls::AnalogueGain)) applied.analogue_gain = std::round(*g * 1000.0) / 1000.0;
+    if (const auto c = md.get(lc::controls::ColourGains)) {
+      applied.colour_gains.red = std::round((*c)[0] * 1000.0) / 1000.0;
+      applied.colour_gains.blue = std::round((*c)[1] * 1000.0) / 1000.0;
+    }
+    out.timestamp = started;
+    out.applied = applied;
+    for (const Setting s : unsupported.to_vector()) out.not_applied_by_device.insert(s);
+    for (const Setting s : {Setting::kGamma, Setting::kBlackLevel, Setting::kWhiteLevel}) {
+      out.not_applied_by_device.insert(s);
+      out.applied_in_software.insert(s);
+    }
+    return out;
+  }
+
+  // A request whose frame has been read: queued again while running, else idle.
+  void give_back(lc::Request* r) {
+    if (running) {
+      requeue(r);
+      return;
+    }
+    r->reuse(lc::Request::ReuseBuffers);
+    idle.push_back(r);
+  }
 };
 
 LibcameraCamera::LibcameraCamera(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -236,75 +323,19 @@ Result<Frame> LibcameraCamera::do_capture(Nanos timeout) {
     for (lc::Request* r : idle) m.requeue(r);
   }
   std::uint64_t skipped = 0;
-  lc::Request* got = nullptr;
-  Nanos exposure_start{0};
-  while (true) {
-    {
-      std::unique_lock<std::mutex> lock(m.mutex);
-      if (!m.done_cv.wait_until(lock, until, [&] { return !m.done.empty(); }))
-        return timeout_error(name() + ": no frame within " + std::to_string(timeout.count() / 1000000) + " ms" +
-                             (skipped > 0 ? " (" + std::to_string(skipped) + " older ones passed over)" : std::string()));
-      got = m.done.front();
-      m.done.pop_front();
-    }
-    if (got->status() != lc::Request::RequestComplete) break;
-    const lc::FrameBuffer* buffer = got->buffers().begin()->second;
-    if (const auto t = got->metadata().get(lc::controls::SensorTimestamp)) exposure_start = Nanos(*t);
-    else if (buffer->metadata().timestamp != 0)  // the end of the frame
-      exposure_start = Nanos(static_cast<std::int64_t>(buffer->metadata().timestamp)) - std::chrono::microseconds(m.want.exposure_us);
-    else
-      exposure_start = m.clock->now();
-    if (exposure_start >= asked) break;
-    ++skipped;
-    m.requeue(got);
+  Nanos started{0};
+  lc::Request* got = m.wait_fresh(asked, until, &skipped, &started);
+  if (got == nullptr)
+    return timeout_error(name() + ": no frame within " + std::to_string(timeout.count() / 1000000) + " ms" +
+                         (skipped > 0 ? " (" + std::to_string(skipped) + " older ones passed over)" : std::string()));
+  if (got->status() != lc::Request::RequestComplete) {
+    m.give_back(got);
+    return Status(ErrorCode::kCorrupt, name() + ": request cancelled or failed");
   }
   Frame f;
-  Status st;
-  if (got->status() != lc::Request::RequestComplete) {
-    st = Status(ErrorCode::kCorrupt, name() + ": request cancelled or failed");
-  } else {
-    const auto index = static_cast<std::size_t>(got->cookie());
-    const lc::FrameBuffer* buffer = got->buffers().begin()->second;
-    const auto* base = static_cast<const std::uint8_t*>(m.mappings[index].data);
-    const std::uint8_t* src = base + buffer->planes().front().offset;
-    f.rgb.reshape(m.width, m.height, 3);
-    const bool bgr_in_memory = m.format == lc::formats::RGB888;  // DRM order: B G R bytes
-    const bool xrgb = m.format == lc::formats::XRGB8888;         // B G R X bytes
-    for (int y = 0; y < m.height; ++y) {
-      const std::uint8_t* s = src + static_cast<std::size_t>(y) * m.stride;
-      std::uint8_t* d = f.rgb.row(y);
-      for (int x = 0; x < m.width; ++x, d += 3) {
-        const std::uint8_t* p = s + static_cast<std::size_t>(x) * (xrgb ? 4 : 3);
-        const std::uint8_t r = (bgr_in_memory || xrgb) ? p[2] : p[0], b = (bgr_in_memory || xrgb) ? p[0] : p[2];
-        d[0] = m.tone[r];
-        d[1] = m.tone[p[1]];
-        d[2] = m.tone[b];
-      }
-    }
-    f.metadata.sequence = buffer->metadata().sequence;
-    f.metadata.stale_skipped = skipped;
-    const lc::ControlList& md = got->metadata();
-    CameraSettings applied = m.want;
-    if (const auto e = md.get(lc::controls::ExposureTime)) applied.exposure_us = *e;
-    if (const auto g = md.get(lc::controls::AnalogueGain)) applied.analogue_gain = std::round(*g * 1000.0) / 1000.0;
-    if (const auto c = md.get(lc::controls::ColourGains)) {
-      applied.colour_gains.red = std::round((*c)[0] * 1000.0) / 1000.0;
-      applied.colour_gains.blue = std::round((*c)[1] * 1000.0) / 1000.0;
-    }
-    f.metadata.timestamp = exposure_start;
-    f.metadata.applied = applied;
-    for (const Setting s : m.unsupported.to_vector()) f.metadata.not_applied_by_device.insert(s);
-    for (const Setting s : {Setting::kGamma, Setting::kBlackLevel, Setting::kWhiteLevel}) {
-      f.metadata.not_applied_by_device.insert(s);
-      f.metadata.applied_in_software.insert(s);
-    }
-  }
-  if (m.running) m.requeue(got);
-  else {
-    got->reuse(lc::Request::ReuseBuffers);
-    m.idle.push_back(got);
-  }
-  if (!st.is_ok()) return st;
+  m.copy_rgb(got, f.rgb);
+  f.metadata = m.frame_metadata(got, skipped, started);
+  m.give_back(got);
   return f;
 }
 

@@ -31,6 +31,56 @@ int xioctl(int fd, unsigned long request, void* arg) {
   return r;
 }
 
+// Sets one control and reads it back; false when the device has no such control.
+Result<bool> set_control(int fd, const std::string& path, std::uint32_t id, std::int32_t value, std::int32_t* read_back) {
+  v4l2_queryctrl q{};
+  q.id = id;
+  if (xioctl(fd, VIDIOC_QUERYCTRL, &q) != 0 || (q.flags & V4L2_CTRL_FLAG_DISABLED)) return false;
+  v4l2_control c{id, value};
+  if (xioctl(fd, VIDIOC_S_CTRL, &c) != 0) return errno_to(path + ": set control " + reinterpret_cast<const char*>(q.name), errno);
+  v4l2_control g{id, 0};
+  if (xioctl(fd, VIDIOC_G_CTRL, &g) != 0) return errno_to(path + ": read control " + reinterpret_cast<const char*>(q.name), errno);
+  *read_back = g.value;
+  return true;
+}
+
+// A control's range, or none when the device has no such control.
+std::optional<ControlRange> control_range(int fd, std::uint32_t id) {
+  v4l2_queryctrl q{};
+  q.id = id;
+  if (xioctl(fd, VIDIOC_QUERYCTRL, &q) != 0 || (q.flags & V4L2_CTRL_FLAG_DISABLED)) return std::nullopt;
+  return ControlRange{q.minimum, q.maximum, q.step, q.default_value};
+}
+
+// A setting that is one V4L2 control: how our value maps onto the control's
+// range, and how the value read back is stored in our units.
+struct MappedControl {
+  std::uint32_t id;
+  Setting setting;
+  Mapped (*map)(const CameraSettings&, const ControlRange&);
+  void (*store)(CameraSettings&, std::int32_t, const ControlRange&);
+};
+
+const MappedControl kMappedControls[] = {
+    {V4L2_CID_EXPOSURE_ABSOLUTE, Setting::kExposure,
+     [](const CameraSettings& c, const ControlRange& r) { return map_exposure_us(c.exposure_us, r); },
+     [](CameraSettings& c, std::int32_t v, const ControlRange&) { c.exposure_us = std::int64_t{v} * 100; }},
+    {V4L2_CID_GAIN, Setting::kAnalogueGain,
+     [](const CameraSettings& c, const ControlRange& r) { return map_factor(c.analogue_gain, r); },
+     [](CameraSettings& c, std::int32_t v, const ControlRange& r) { c.analogue_gain = r.default_value ? double(v) / r.default_value : v; }},
+    {V4L2_CID_GAMMA, Setting::kGamma,
+     [](const CameraSettings& c, const ControlRange& r) { return map_factor(c.gamma, r); },
+     [](CameraSettings& c, std::int32_t v, const ControlRange& r) { c.gamma = r.default_value ? double(v) / r.default_value : v; }},
+    {V4L2_CID_SATURATION, Setting::kSaturation,
+     [](const CameraSettings& c, const ControlRange& r) { return map_factor(c.saturation, r); },
+     [](CameraSettings& c, std::int32_t v, const ControlRange& r) { c.saturation = r.default_value ? double(v) / r.default_value : v; }},
+    {V4L2_CID_BRIGHTNESS, Setting::kBrightness,
+     [](const CameraSettings& c, const ControlRange& r) { return map_percent(c.brightness_percent, r); },
+     [](CameraSettings& c, std::int32_t v, const ControlRange& r) {
+       c.brightness_percent = r.maximum > r.minimum ? (v - r.minimum) * 100.0 / (r.maximum - r.minimum) : 0;
+     }},
+};
+
 }  // namespace
 
 Result<std::unique_ptr<V4l2Camera>> V4l2Camera::open(const std::string& path, Clock& clock) {
@@ -116,71 +166,28 @@ Status V4l2Camera::set_controls(const CameraSettings& s) {
   applied_ = s;
   not_applied_ = SettingSet{};
   on_step_ = SettingSet{};
-  // Sets one control and reads it back; false when the device has no such control.
-  auto control = [&](std::uint32_t id, std::int32_t value, std::int32_t* read_back) -> Result<bool> {
-    v4l2_queryctrl q{};
-    q.id = id;
-    if (xioctl(fd_, VIDIOC_QUERYCTRL, &q) != 0 || (q.flags & V4L2_CTRL_FLAG_DISABLED)) return false;
-    v4l2_control c{id, value};
-    if (xioctl(fd_, VIDIOC_S_CTRL, &c) != 0) return errno_to(path_ + ": set control " + reinterpret_cast<const char*>(q.name), errno);
-    v4l2_control g{id, 0};
-    if (xioctl(fd_, VIDIOC_G_CTRL, &g) != 0) return errno_to(path_ + ": read control " + reinterpret_cast<const char*>(q.name), errno);
-    *read_back = g.value;
-    return true;
-  };
-  auto range_of = [&](std::uint32_t id) -> std::optional<ControlRange> {
-    v4l2_queryctrl q{};
-    q.id = id;
-    if (xioctl(fd_, VIDIOC_QUERYCTRL, &q) != 0 || (q.flags & V4L2_CTRL_FLAG_DISABLED)) return std::nullopt;
-    return ControlRange{q.minimum, q.maximum, q.step, q.default_value};
-  };
   std::int32_t got = 0;
   // Auto exposure and auto white balance off first: they would move the rest.
-  Result<bool> ok = control(V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL, &got);
+  Result<bool> ok = set_control(fd_, path_, V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL, &got);
   if (!ok.is_ok()) return ok.status();
   if (!*ok || got != V4L2_EXPOSURE_MANUAL) not_applied_.insert(Setting::kAutoExposure);
-  ok = control(V4L2_CID_AUTO_WHITE_BALANCE, 0, &got);
+  ok = set_control(fd_, path_, V4L2_CID_AUTO_WHITE_BALANCE, 0, &got);
   if (!ok.is_ok()) return ok.status();
   if (!*ok || got != 0) not_applied_.insert(Setting::kAutoWhiteBalance);
   // Auto gain off, or GAIN reads back whatever the loop chose (vivid's moves
   // every second); a device that keeps it on cannot hold the gain.
-  ok = control(V4L2_CID_AUTOGAIN, 0, &got);
+  ok = set_control(fd_, path_, V4L2_CID_AUTOGAIN, 0, &got);
   if (!ok.is_ok()) return ok.status();
   const bool gain_held = !*ok || got == 0;
 
-  struct Item {
-    std::uint32_t id;
-    Setting setting;
-    Mapped (*map)(const CameraSettings&, const ControlRange&);
-    void (*store)(CameraSettings&, std::int32_t, const ControlRange&);
-  };
-  static const Item items[] = {
-      {V4L2_CID_EXPOSURE_ABSOLUTE, Setting::kExposure,
-       [](const CameraSettings& c, const ControlRange& r) { return map_exposure_us(c.exposure_us, r); },
-       [](CameraSettings& c, std::int32_t v, const ControlRange&) { c.exposure_us = std::int64_t{v} * 100; }},
-      {V4L2_CID_GAIN, Setting::kAnalogueGain,
-       [](const CameraSettings& c, const ControlRange& r) { return map_factor(c.analogue_gain, r); },
-       [](CameraSettings& c, std::int32_t v, const ControlRange& r) { c.analogue_gain = r.default_value ? double(v) / r.default_value : v; }},
-      {V4L2_CID_GAMMA, Setting::kGamma,
-       [](const CameraSettings& c, const ControlRange& r) { return map_factor(c.gamma, r); },
-       [](CameraSettings& c, std::int32_t v, const ControlRange& r) { c.gamma = r.default_value ? double(v) / r.default_value : v; }},
-      {V4L2_CID_SATURATION, Setting::kSaturation,
-       [](const CameraSettings& c, const ControlRange& r) { return map_factor(c.saturation, r); },
-       [](CameraSettings& c, std::int32_t v, const ControlRange& r) { c.saturation = r.default_value ? double(v) / r.default_value : v; }},
-      {V4L2_CID_BRIGHTNESS, Setting::kBrightness,
-       [](const CameraSettings& c, const ControlRange& r) { return map_percent(c.brightness_percent, r); },
-       [](CameraSettings& c, std::int32_t v, const ControlRange& r) {
-         c.brightness_percent = r.maximum > r.minimum ? (v - r.minimum) * 100.0 / (r.maximum - r.minimum) : 0;
-       }},
-  };
-  for (const Item& item : items) {
-    const std::optional<ControlRange> r = range_of(item.id);
+  for (const MappedControl& item : kMappedControls) {
+    const std::optional<ControlRange> r = control_range(fd_, item.id);
     if (!r) {
       not_applied_.insert(item.setting);
       continue;
     }
     const Mapped want = item.map(s, *r);
-    ok = control(item.id, want.value, &got);
+    ok = set_control(fd_, path_, item.id, want.value, &got);
     if (!ok.is_ok()) return ok.status();
     item.store(applied_, got, *r);  // what the device holds, in our units
     // Held exactly as set, inside the range: any difference is the step.

@@ -7,9 +7,13 @@
 #include <cmath>
 #include <csignal>
 #include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "wood3d/base/file_util.h"
 #include "wood3d/cli/input_listing.h"
@@ -18,6 +22,7 @@
 #include "wood3d/pipeline/image_io.h"
 #include "wood3d/sim/section_plan.h"
 #include "wood3d/pipeline/volume.h"
+#include "../support/temp_dir.h"
 
 namespace wood3d::cli {
 namespace {
@@ -27,11 +32,7 @@ using json = nlohmann::ordered_json;  // keeps the key order of the file
 
 constexpr int kSections = 6, kWidth = 320, kHeight = 256;
 
-fs::path scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("wood3d-proc-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  return p;
-}
+fs::path scratch(const std::string& name) { return test_support::scratch_path("proc", name); }
 
 // Entries of a directory whose name contains `part` (partial output left behind?).
 int entries_containing(const fs::path& dir, const std::string& part) {
@@ -741,28 +742,21 @@ TEST(ProcessArguments, TheCommandLineIsCheckedByTheCommand) {
   base.options.input = "/in";
   base.options.output = "/out";
   ASSERT_TRUE(process_options(base).is_ok());
-  ProcessArgs b = base;
-  b.th2 = 0.5;  // the binary filter's limit with Otsu
-  refused(b, "--th1, --th2 and --k");
-  b = base;
-  b.colour = "sepia";
-  refused(b, "--colour");
-  b = base;
-  b.motion = "wobbly";
-  refused(b, "--motion");
-  b = base;
-  b.elastic = "sometimes";
-  refused(b, "--elastic 'sometimes'");
-  b = base;
-  b.elastic = "global";
-  b.deformation = "none";
-  refused(b, "--elastic global needs the elastic stage");
-  b = base;
-  b.roi = "1,2,3";
-  refused(b, "--roi '1,2,3'");
-  b = base;
-  b.options.pipeline.bin = 99;
-  refused(b, "--bin = 99");
+  // Each case: what is changed from the good arguments, and the text the error must name.
+  const std::vector<std::pair<std::function<void(ProcessArgs&)>, std::string>> cases = {
+      {[](ProcessArgs& b) { b.th2 = 0.5; }, "--th1, --th2 and --k"},  // the binary filter's limit with Otsu
+      {[](ProcessArgs& b) { b.colour = "sepia"; }, "--colour"},
+      {[](ProcessArgs& b) { b.motion = "wobbly"; }, "--motion"},
+      {[](ProcessArgs& b) { b.elastic = "sometimes"; }, "--elastic 'sometimes'"},
+      {[](ProcessArgs& b) { b.elastic = "global", b.deformation = "none"; }, "--elastic global needs the elastic stage"},
+      {[](ProcessArgs& b) { b.roi = "1,2,3"; }, "--roi '1,2,3'"},
+      {[](ProcessArgs& b) { b.options.pipeline.bin = 99; }, "--bin = 99"},
+  };
+  for (const auto& [change, named] : cases) {
+    ProcessArgs b = base;
+    change(b);
+    refused(b, named);
+  }
 }
 
 TEST(SimulateArguments, TheCommandLineIsCheckedByTheCommand) {

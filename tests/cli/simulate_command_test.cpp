@@ -7,17 +7,14 @@
 #include <nlohmann/json.hpp>
 
 #include "wood3d/base/file_util.h"
+#include "../support/temp_dir.h"
 
 namespace wood3d::cli {
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("wood3d-sim-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  return p;
-}
+fs::path scratch(const std::string& name) { return test_support::scratch_path("sim", name); }
 
 SimulateOptions small(const fs::path& out, std::uint64_t seed = 3) {
   SimulateOptions o;

@@ -14,18 +14,14 @@
 #include <thread>
 #include <vector>
 
+#include "../support/temp_dir.h"
 
 namespace wood3d::daemon {
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("wood3d-worker-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
+fs::path fresh_dir(const std::string& name) { return test_support::fresh_dir("worker", name); }
 
 TEST(PipelineWorker, AfterAnErrorTheQueueDrainsAndTheBacklogReturnsToZero) {
   const fs::path dir = fresh_dir("drain");

@@ -14,18 +14,14 @@
 
 #include "wood3d/base/file_util.h"
 #include "wood3d/pipeline/volume.h"
+#include "../support/temp_dir.h"
 
 namespace wood3d::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("wood3d-nrrdr-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
+fs::path fresh_dir(const std::string& name) { return test_support::fresh_dir("nrrdr", name); }
 
 void write_text(const fs::path& p, const std::string& s) { ASSERT_TRUE(write_file_atomically(p, s).is_ok()); }
 

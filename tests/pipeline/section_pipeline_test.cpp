@@ -33,14 +33,27 @@ sim::RenderedSection render(const sim::Specimen& s, const sim::SectionConditions
   return r;
 }
 
-TEST(SectionPipeline, RegistersAndSegmentsAShortDisturbedStack) {
-  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
+// Rigid sections (the affine truth is exact; the distorted stack is a test of
+// its own) without defects (they have their own evaluation, bench/eval_pipeline).
+sim::Disturbances rigid_without_defects() {
   sim::Disturbances d;
-  d.distortion = false;  // rigid sections: the affine truth is exact (the distorted stack is the next test)
-  d.defects = false;  // defects have their own evaluation (bench/eval_pipeline)
-  sim::SectionPlanner planner(4, d, kW, kH);
+  d.distortion = false;
+  d.defects = false;
+  return d;
+}
+
+// The pipeline's configuration where no test reads the registered RGB.
+PipelineConfig masks_only() {
   PipelineConfig config;
   config.keep_registered_rgb = false;
+  return config;
+}
+
+TEST(SectionPipeline, RegistersAndSegmentsAShortDisturbedStack) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
+  sim::Disturbances d = rigid_without_defects();
+  sim::SectionPlanner planner(4, d, kW, kH);
+  PipelineConfig config = masks_only();
   SectionPipeline pipe(config);
   const Affine2 ref = planner.at(0).specimen_to_image(kW, kH);
   for (int k = 0; k < 6; ++k) {
@@ -95,8 +108,7 @@ TEST(SectionPipeline, RegistersADistortedStackIntoOneShapeNearTheBlocksOwn) {
   sim::Disturbances d;  // the sections compressed, wavy and wrinkled
   d.defects = false;
   sim::SectionPlanner planner(6, d, kW, kH);
-  PipelineConfig config;
-  config.keep_registered_rgb = false;
+  PipelineConfig config = masks_only();
   config.keep_lumen_labels = false;
   PipelineConfig affine_only = config;
   affine_only.elastic.mode = Deformation::kNone;
@@ -159,8 +171,7 @@ TEST(SectionPipeline, AFieldBeyondThePlausibleDistortionIsFlaggedWithItsReasonAn
   sim::Disturbances d;
   d.defects = false;
   sim::SectionPlanner planner(6, d, kW, kH);
-  PipelineConfig config;
-  config.keep_registered_rgb = false;
+  PipelineConfig config = masks_only();
   config.elastic.max_displacement_px = 0.5;  // these sections are distorted by several pixels
   SectionPipeline pipe(config);
   for (int k = 0; k < 3; ++k) {
@@ -191,8 +202,7 @@ double worst_affine_error(const MotionCase& m) {
   d.max_rotation_deg = m.max_rotation_deg;
   d.min_scale = m.min_scale, d.max_scale = m.max_scale;
   sim::SectionPlanner planner(8, d, kW, kH);
-  PipelineConfig config;
-  config.keep_registered_rgb = false;
+  PipelineConfig config = masks_only();
   config.motion = m.model;
   config.elastic.mode = Deformation::kNone;
   SectionPipeline pipe(config);
@@ -224,8 +234,7 @@ TEST(SectionPipeline, SauvolaSegmentsAStackAgainstTheTruth) {
   sim::Disturbances d;
   d.distortion = d.defects = false;
   sim::SectionPlanner planner(3, d, kW, kH);
-  PipelineConfig config;
-  config.keep_registered_rgb = false;
+  PipelineConfig config = masks_only();
   config.threshold.method = ThresholdMethod::kSauvola;
   SectionPipeline pipe(config);
   for (int k = 0; k < 3; ++k) {
@@ -249,17 +258,14 @@ TEST(SectionPipeline, SauvolaSegmentsAStackAgainstTheTruth) {
 // A camera that never moves (unmoved_px = 0) does not flag it.
 TEST(SectionPipeline, FlagsTheSameSlideImagedAgain) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
-  sim::Disturbances d;
-  d.distortion = false;  // rigid sections: the affine truth is exact (the distorted stack is the next test)
-  d.defects = false;
+  sim::Disturbances d = rigid_without_defects();
   sim::SectionPlanner planner(4, d, kW, kH);
   sim::SectionConditions again = planner.at(1);
   again.illumination_gain *= 1.05;
   const sim::RenderedSection shots[4] = {render(*spruce, planner.at(0), 1), render(*spruce, planner.at(1), 2),
                                          render(*spruce, again, 3), render(*spruce, planner.at(2), 4)};
   for (const double unmoved : {0.3, 0.0}) {
-    PipelineConfig config;
-    config.keep_registered_rgb = false;
+    PipelineConfig config = masks_only();
     config.unmoved_px = unmoved;
     SectionPipeline pipe(config);
     std::vector<Verdict> verdicts;
@@ -289,13 +295,10 @@ double wall_share(const cv::Mat& mask) {
 // truth. Motion off, so that the truth is in the reference frame as drawn.
 TEST(SectionPipeline, ASectionWithClippedLumensKeepsItsWallsThick) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
-  sim::Disturbances d;
-  d.distortion = false;  // rigid sections: the affine truth is exact (the distorted stack is the next test)
-  d.defects = false;
+  sim::Disturbances d = rigid_without_defects();
   d.motion = false;
   sim::SectionPlanner planner(4, d, kW, kH);
-  PipelineConfig config;
-  config.keep_registered_rgb = false;
+  PipelineConfig config = masks_only();
   config.unmoved_px = 0;  // nothing moves here
   SectionPipeline pipe(config);
   for (int k = 0; k < 4; ++k) {
@@ -331,12 +334,9 @@ TEST(SectionPipeline, ASectionWithClippedLumensKeepsItsWallsThick) {
 // section into one: flagged, while the sound sections around it are not.
 TEST(SectionPipeline, FlagsASmallTearThatJoinsLumens) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
-  sim::Disturbances d;
-  d.distortion = false;  // rigid sections: the affine truth is exact (the distorted stack is the next test)
-  d.defects = false;
+  sim::Disturbances d = rigid_without_defects();
   sim::SectionPlanner planner(4, d, kW, kH);
-  PipelineConfig config;
-  config.keep_registered_rgb = false;
+  PipelineConfig config = masks_only();
   SectionPipeline pipe(config);
   for (int k = 0; k < 4; ++k) {
     sim::SectionConditions c = planner.at(k);
@@ -359,12 +359,9 @@ TEST(SectionPipeline, FlagsASmallTearThatJoinsLumens) {
 // there. A tear at section 2's top edge when `torn`.
 std::vector<SectionResult> push_with_edge_tear(bool torn) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
-  sim::Disturbances d;
-  d.distortion = false;  // rigid sections: the affine truth is exact (the distorted stack is the next test)
-  d.defects = false;
+  sim::Disturbances d = rigid_without_defects();
   sim::SectionPlanner planner(4, d, kW, kH);
-  PipelineConfig config;
-  config.keep_registered_rgb = false;
+  PipelineConfig config = masks_only();
   SectionPipeline pipe(config);
   const double shift_y[4] = {0, 90, 60, 75};
   std::vector<SectionResult> out;

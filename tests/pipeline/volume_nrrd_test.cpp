@@ -6,18 +6,14 @@
 
 #include "wood3d/base/file_util.h"
 #include "wood3d/pipeline/volume.h"
+#include "../support/temp_dir.h"
 
 namespace wood3d::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("wood3d-nrrd-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
+fs::path fresh_dir(const std::string& name) { return test_support::fresh_dir("nrrd", name); }
 
 // A w x h mask whose wall pattern differs per slice: wall where (x + 2y + 3z) % 5 < 2.
 cv::Mat pattern(int w, int h, int z, std::uint8_t wall = 255) {

@@ -51,10 +51,8 @@ PipelineConfig masks_only() {
 
 TEST(SectionPipeline, RegistersAndSegmentsAShortDisturbedStack) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
-  sim::Disturbances d = rigid_without_defects();
-  sim::SectionPlanner planner(4, d, kW, kH);
-  PipelineConfig config = masks_only();
-  SectionPipeline pipe(config);
+  sim::SectionPlanner planner(4, rigid_without_defects(), kW, kH);
+  SectionPipeline pipe(masks_only());
   const Affine2 ref = planner.at(0).specimen_to_image(kW, kH);
   for (int k = 0; k < 6; ++k) {
     const sim::SectionConditions c = planner.at(k);
@@ -258,8 +256,7 @@ TEST(SectionPipeline, SauvolaSegmentsAStackAgainstTheTruth) {
 // A camera that never moves (unmoved_px = 0) does not flag it.
 TEST(SectionPipeline, FlagsTheSameSlideImagedAgain) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
-  sim::Disturbances d = rigid_without_defects();
-  sim::SectionPlanner planner(4, d, kW, kH);
+  sim::SectionPlanner planner(4, rigid_without_defects(), kW, kH);
   sim::SectionConditions again = planner.at(1);
   again.illumination_gain *= 1.05;
   const sim::RenderedSection shots[4] = {render(*spruce, planner.at(0), 1), render(*spruce, planner.at(1), 2),
@@ -334,10 +331,8 @@ TEST(SectionPipeline, ASectionWithClippedLumensKeepsItsWallsThick) {
 // section into one: flagged, while the sound sections around it are not.
 TEST(SectionPipeline, FlagsASmallTearThatJoinsLumens) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
-  sim::Disturbances d = rigid_without_defects();
-  sim::SectionPlanner planner(4, d, kW, kH);
-  PipelineConfig config = masks_only();
-  SectionPipeline pipe(config);
+  sim::SectionPlanner planner(4, rigid_without_defects(), kW, kH);
+  SectionPipeline pipe(masks_only());
   for (int k = 0; k < 4; ++k) {
     sim::SectionConditions c = planner.at(k);
     if (k == 2) c.defects.push_back(sim::Defect{sim::DefectKind::kTorn, 500, 600, 70, 0.4, 9});
@@ -359,10 +354,8 @@ TEST(SectionPipeline, FlagsASmallTearThatJoinsLumens) {
 // there. A tear at section 2's top edge when `torn`.
 std::vector<SectionResult> push_with_edge_tear(bool torn) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 4);
-  sim::Disturbances d = rigid_without_defects();
-  sim::SectionPlanner planner(4, d, kW, kH);
-  PipelineConfig config = masks_only();
-  SectionPipeline pipe(config);
+  sim::SectionPlanner planner(4, rigid_without_defects(), kW, kH);
+  SectionPipeline pipe(masks_only());
   const double shift_y[4] = {0, 90, 60, 75};
   std::vector<SectionResult> out;
   for (int k = 0; k < 4; ++k) {

@@ -15,6 +15,8 @@ add_library(wood3d_mesh
   src/octree_mesher.cpp
   src/hex_boundary.cpp
   src/smoothing.cpp
+  # -- one job of `wood3d mesh` and the console's ROI mesh
+  src/mesh_job.cpp
   # -- files and quality
   src/export.cpp
   src/inp_writer.cpp

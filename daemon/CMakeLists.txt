@@ -15,6 +15,7 @@ add_library(wood3d_daemon
   src/live_mesh.cpp
   src/config_check.cpp
   src/preview_hub.cpp
+  src/mesh_service.cpp
 )
 target_include_directories(wood3d_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wood3d_daemon

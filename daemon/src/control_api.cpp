@@ -54,9 +54,30 @@ void ControlState::publish_sections(std::string session, ordered_json sections) 
 }
 
 std::optional<ordered_json> ControlState::sections(const std::string& session) const {
+  ordered_json out;
+  std::function<ordered_json()> live;
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (session.empty() || session != sections_session_) return std::nullopt;
+    out = sections_;
+    live = live_feedback_;
+  }
+  if (!live) return out;
+  std::vector<int> have;
+  for (const ordered_json& s : out) have.push_back(s.value("index", -1));
+  const std::size_t published = out.size();
+  for (ordered_json& s : live())
+    if (std::find(have.begin(), have.end(), s.value("index", -1)) == have.end()) out.push_back(std::move(s));
+  if (out.size() != published)
+    std::stable_sort(out.begin(), out.end(), [](const ordered_json& a, const ordered_json& b) {
+      return a.value("index", -1) < b.value("index", -1);
+    });
+  return out;
+}
+
+void ControlState::set_live_feedback(std::function<ordered_json()> source) {
   const std::lock_guard<std::mutex> lock(mutex_);
-  if (session.empty() || session != sections_session_) return std::nullopt;
-  return sections_;
+  live_feedback_ = std::move(source);
 }
 
 void ControlState::set_sim_pedal(bool available) {
@@ -177,7 +198,12 @@ std::string header_value(const ApiRequest& req, const std::string& name) {
 }
 
 ControlApi::ControlApi(ControlState& state, fs::path data_dir, std::string token, fs::path console_root)
-    : state_(state), data_dir_(std::move(data_dir)), console_root_(std::move(console_root)), bearer_("Bearer " + token) {}
+    : state_(state),
+      data_dir_(std::move(data_dir)),
+      console_root_(std::move(console_root)),
+      bearer_("Bearer " + token),
+      // The masks are at the pipeline's default spacing (station_daemon.cpp sets no other).
+      meshes_(std::make_unique<MeshService>(data_dir_, pipeline::Spacing{})) {}
 
 ApiReply ControlApi::handle(const ApiRequest& req) const {
   // The page's own files hold no secret and need no token: everything
@@ -239,6 +265,8 @@ ApiReply ControlApi::route(const ApiRequest& req) const {
     const std::size_t slash = p.find('/', kSessions.size());
     if (slash != std::string::npos && slash > kSessions.size() && p.compare(slash, std::string::npos, "/sections") == 0)
       return only(get, [&] { return session_sections(p.substr(kSessions.size(), slash - kSessions.size())); });
+    if (slash != std::string::npos && slash > kSessions.size() && p.compare(slash, std::string::npos, "/mesh") == 0)
+      return only(get || post, [&] { return session_mesh(req, p.substr(kSessions.size(), slash - kSessions.size())); });
     if (slash != std::string::npos && slash > kSessions.size() && p.compare(slash, 7, "/files/") == 0 && p.size() > slash + 7)
       return only(get, [&] { return session_file(p.substr(kSessions.size())); });
   }
@@ -292,6 +320,13 @@ ApiReply ControlApi::session_sections(const std::string& id) const {
   if (!fs::is_directory(data_dir_ / "sessions" / id, ec)) return error(404, "session '" + id + "': no such session");
   return error(404, "session '" + id + "': per-section feedback is kept for the running session only; its files are under "
                     "/v1/sessions/" + id + "/files/");
+}
+
+// GET: the last ROI mesh of the session; POST: a new one (mesh_service.h).
+ApiReply ControlApi::session_mesh(const ApiRequest& req, const std::string& id) const {
+  if (!plain_relative(id) || fs::path(id).has_parent_path()) return error(400, "session id '" + id + "': not a plain name");
+  const MeshServiceReply r = req.method == "POST" ? meshes_->start(id, req.body) : meshes_->status(id);
+  return reply(r.status, r.body);
 }
 
 // The console's files: "/" is index.html, "/vendor/three.module.js" is

@@ -11,6 +11,7 @@
 // after construction and may be called from any number of threads.
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -20,6 +21,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "mesh_service.h"
 #include "preview_hub.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/status.h"
@@ -45,8 +47,14 @@ class ControlState {
   // The console's per-section feedback of the active session (an array,
   // see GET /v1/sessions/<id>/sections), published by the daemon's loop.
   void publish_sections(std::string session, nlohmann::ordered_json sections);
-  // The published array when `session` is the one published, else null.
+  // The published array when `session` is the one published, else null;
+  // with the live source's sections that came since it was published.
   std::optional<nlohmann::ordered_json> sections(const std::string& session) const;
+  // The pipeline's feedback as it grows (the worker's feedback(), any
+  // thread), so that a section shows as soon as it is processed and not at
+  // the loop's next turn, which may be a whole cycle later. Set by the
+  // daemon's loop while its worker lives; empty: none.
+  void set_live_feedback(std::function<nlohmann::ordered_json()> source);
 
   // The simulated pedal: whether this station has one (set by the daemon's
   // loop while a session runs on it), a press asked for by the console
@@ -72,6 +80,7 @@ class ControlState {
   std::optional<PendingCommand> pending_;                              // guarded by mutex_
   std::string sections_session_;                                       // guarded by mutex_
   nlohmann::ordered_json sections_ = nlohmann::ordered_json::array();  // guarded by mutex_
+  std::function<nlohmann::ordered_json()> live_feedback_;              // guarded by mutex_
   bool sim_pedal_ = false;                                             // guarded by mutex_
   bool simulated_camera_ = true;                                       // guarded by mutex_
   int presses_ = 0;                                                    // guarded by mutex_
@@ -111,11 +120,13 @@ class ControlApi {
   ApiReply latest_preview() const;
   ApiReply session_sections(const std::string& id) const;
   ApiReply console_file(const std::string& path) const;
+  ApiReply session_mesh(const ApiRequest& req, const std::string& id) const;
 
   ControlState& state_;
   std::filesystem::path data_dir_;
   std::filesystem::path console_root_;
   std::string bearer_;  // "Bearer <token>"
+  std::unique_ptr<MeshService> meshes_;  // the console's ROI meshes (its own thread and lock)
 };
 
 // {"error": message} with the status `code`.

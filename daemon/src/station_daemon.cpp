@@ -233,6 +233,12 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
         pc, store.dir() / "pipeline", LiveMeshConfig{config.live_mesh, config.live_mesh_bin, config.live_mesh_subdivide});
     for (const acquisition::StoredSection& s : store.sections()) worker->push(s);  // re-feed what is stored
   }
+  // The console reads the worker's feedback as it grows; cleared before the worker goes.
+  struct LiveFeedback {
+    ControlState* control;
+    ~LiveFeedback() { if (control != nullptr) control->set_live_feedback({}); }
+  } live{worker && control != nullptr ? control : nullptr};
+  if (live.control != nullptr) live.control->set_live_feedback([w = worker.get()] { return w->feedback(); });
   acquisition::Session session(pedal, *station.microtome, camera, *clock, station.step_complete, store, worker.get(),
                                config.session);
   FaultPlan faults(config.faults, station.faulty.get(), storage, config.session.cycle.capture_attempts);

@@ -7,15 +7,37 @@ import { Gallery } from './gallery.js';
 import { Plots } from './plots.js';
 import { Viewfinder } from './viewfinder.js';
 import { View3d } from './view3d.js';
+import { RoiMesh } from './roi_mesh.js';
 
 const $ = (id) => document.getElementById(id);
+// Once a second at rest; every 200 ms while a section is on its way (a
+// cycle runs, the pipeline has a backlog, or the gallery lags the count), so
+// that a badge shows within 0.2 s of its section being processed.
 const POLL_MS = 1000;
+const POLL_BUSY_MS = 200;
 let gallery;
 let plots;
 let viewfinder;
 let view3d = null;
+let roiMesh = null;
 let timer = null;
 let lastStatus = null;
+let feedbackCount = 0;  // sections (and cuts not imaged) the gallery was last given
+
+function busy(st) {
+  if (!st || !st.session) return false;
+  const cycle = !['idle', 'armed', 'finished', 'failed', 'paused'].includes(st.state);
+  return cycle || st.backlog > 0 || (st.sections || 0) + (st.missing || 0) > feedbackCount;
+}
+
+// The next poll, at the rate the state asks for; one chain per login.
+function schedule() {
+  clearTimeout(timer);
+  timer = setTimeout(async () => {
+    await poll();
+    if (timer !== null) schedule();
+  }, busy(lastStatus) ? POLL_BUSY_MS : POLL_MS);
+}
 
 function stateInWords(st) {
   const n = st.sections ?? 0;
@@ -36,7 +58,7 @@ function stateInWords(st) {
 }
 
 function showLogin(message) {
-  if (timer) clearInterval(timer);
+  clearTimeout(timer);
   timer = null;
   $('main').hidden = true;
   $('login').hidden = false;
@@ -50,8 +72,8 @@ async function login(tok) {
     $('login').hidden = true;
     $('main').hidden = false;
     render(st);
-    poll();
-    timer = setInterval(poll, POLL_MS);
+    await poll();
+    schedule();
   } catch (e) {
     forget();
     showLogin(e.status === 401 ? `Refused: ${e.message}` : e.message);
@@ -89,7 +111,8 @@ async function poll() {
       gallery.reset(st.session);
       const r = await getJson(`/v1/sessions/${encodeURIComponent(st.session)}/sections`);
       gallery.update(r.sections);
-      if (view3d) { view3d.reset(st.session); view3d.update(r.sections); }
+      feedbackCount = r.sections.length;
+      if (view3d) { view3d.reset(st.session); roiMesh.reset(st.session); view3d.update(r.sections); }
       plots.update(r.sections, st);
     }
   } catch (e) {
@@ -144,7 +167,7 @@ gallery = new Gallery($('gallery'), $('gallery-count'), alertFlagged);
 plots = new Plots($('plots'));
 viewfinder = new Viewfinder($('viewfinder'), $('histogram'), $('viewfinder-facts'));
 // Without WebGL the rest of the page works on.
-try { view3d = new View3d($('view3d')); } catch (e) { $('view3d').replaceWith(document.createTextNode(`no 3D view: ${e.message}`)); }
+try { view3d = new View3d($('view3d')); roiMesh = new RoiMesh(view3d); } catch (e) { $('view3d').replaceWith(document.createTextNode(`no 3D view: ${e.message}`)); }
 wire();
 tokenFromLink();
 if (token()) login(token()); else showLogin();
@@ -155,4 +178,5 @@ window.addEventListener('hashchange', () => {
   login(token());
 });
 window.wood3d = { status: () => lastStatus, viewfinder: () => ({ ...viewfinder.stats }),
-  view3d: () => (view3d ? { sections: view3d.done.size, points: view3d.points } : null) };
+  view3d: () => (view3d ? { ...view3d.stats(), mesh: roiMesh.stats() } : null),
+  orbitFps: (frames) => view3d.benchmark(frames) };

@@ -161,6 +161,126 @@ async function churnStream(url, token, page) {
   check((await page.evaluate(() => window.wood3d.viewfinder())).frames > 0, 'the page lost its stream');
 }
 
+// The 3D view's canvas, counted: lit (not background) and red (flagged) shares.
+async function view3dPixels(page) {
+  return page.evaluate(() => {
+    const src = document.getElementById('view3d');
+    const c = document.createElement('canvas');
+    c.width = src.width; c.height = src.height;
+    const g = c.getContext('2d');
+    g.drawImage(src, 0, 0);
+    const d = g.getImageData(0, 0, c.width, c.height).data;
+    let lit = 0, red = 0, wood = 0, teal = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      const [r, gr, b] = [d[i], d[i + 1], d[i + 2]];
+      if (Math.abs(r - 0x10) + Math.abs(gr - 0x14) + Math.abs(b - 0x18) > 40) ++lit;
+      if (r > 120 && r > 2 * gr && r > 2 * b) ++red;
+      if (r > 90 && r > gr && gr > b && r - b > 30) ++wood;
+      if (gr > 90 && gr > 1.3 * r && b > 0.5 * gr && gr >= b) ++teal;
+    }
+    const n = d.length / 4;
+    return { lit: lit / n, red: red / n, wood: wood / n, teal: teal / n };
+  });
+}
+
+// The wall surface of the imaged sections: triangles, and the canvas's
+// pixels (wood-coloured surface, red for the flagged sections' part and
+// planes); the frame rate orbiting in software rendering.
+async function checkView3d(page, sections) {
+  await waitFor(page, 'the 3D surface', (n) => { const v = window.wood3d.view3d(); return v && v.sections === n && v.triangles > 0; }, sections);
+  const v = await page.evaluate(() => window.wood3d.view3d());
+  const px = await view3dPixels(page);
+  const fps = await page.evaluate(() => window.wood3d.orbitFps(60));
+  console.log(`3D view: ${v.triangles} surface triangles of ${v.sections} sections (surface nets in ${v.surface_ms.toFixed(0)} ms), ` +
+    `${v.planes} section planes; canvas ${(100 * px.lit).toFixed(1)} % drawn, ${(100 * px.wood).toFixed(1)} % wood, ` +
+    `${(100 * px.red).toFixed(1)} % red; orbiting ${fps.toFixed(1)} frames/s (SwiftShader, 640 x 400)`);
+  check(v.triangles > 2000, `3D view: ${v.triangles} triangles`);
+  check(v.planes >= 2, `3D view: ${v.planes} section planes (the newest and the flagged ones)`);
+  check(px.lit > 0.05 && px.wood > 0.02 && px.red > 0.003, `3D view pixels: ${JSON.stringify(px)}`);
+  // The clipping plane moved along the stack hides what lies beyond it.
+  const clipAt = async (v) => {
+    await page.$eval('#clip', (e, x) => { e.value = x; e.dispatchEvent(new Event('input')); }, v);
+    return view3dPixels(page);
+  };
+  const half = await clipAt(50);
+  const none = await clipAt(0);
+  await clipAt(100);
+  console.log(`3D view clipped: ${(100 * px.lit).toFixed(1)} % of the canvas drawn at 100 %, ${(100 * half.lit).toFixed(1)} % at 50 %, ` +
+    `${(100 * none.lit).toFixed(1)} % at 0 %`);
+  check(half.lit < 0.95 * px.lit && none.lit < 0.3 * px.lit, `the clipping plane hid nothing: ${JSON.stringify([px, half, none])}`);
+  await (await page.$('#view3d')).screenshot({ path: path.join(outDir, 'view3d.png') });
+}
+
+// A box drawn with shift-drag, then set to a small ROI, meshed from the
+// page: the report read, every export downloadable, the mesh drawn.
+async function meshRoiFromPage(page, url, token) {
+  const box = await (await page.$('#view3d')).boundingBox();
+  await page.keyboard.down('Shift');
+  await page.mouse.move(box.x + box.width * 0.45, box.y + box.height * 0.45);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width * 0.55, box.y + box.height * 0.55, { steps: 4 });
+  await page.mouse.up();
+  await page.keyboard.up('Shift');
+  const drawn = await page.$eval('#roi-w', (e) => Number(e.value));
+  check(drawn > 0, 'shift-drag drew no box');
+  await page.evaluate(() => {
+    for (const [id, v] of [['roi-x', 576], ['roi-y', 448], ['roi-w', 128], ['roi-h', 128]]) {
+      const e = document.getElementById(id); e.value = v; e.dispatchEvent(new Event('change'));
+    }
+    document.getElementById('mesh-type').value = 'hex';
+    document.getElementById('mesh-bin').value = 4;
+  });
+  const t0 = Date.now();
+  await page.click('#mesh-button');
+  await waitFor(page, 'the ROI mesh', () => Number(document.getElementById('mesh-report').dataset.elements) > 0 &&
+    window.wood3d.view3d().mesh.faces > 0, undefined, 120000);
+  const report = await text(page, '#mesh-report');
+  const links = await page.$$eval('#mesh-links a', (as) => as.map((a) => [a.textContent, a.dataset.path]));
+  const sizes = [];
+  for (const [name, rel] of links) {
+    const res = await fetch(`${url}/v1/sessions/${(await page.evaluate(() => window.wood3d.status().session))}/files/${rel}`,
+      { headers: { Authorization: `Bearer ${token}` } });
+    const bytes = (await res.arrayBuffer()).byteLength;
+    check(res.status === 200 && bytes > 0, `${name} (${rel}): ${res.status}, ${bytes} bytes`);
+    sizes.push(`${name} ${bytes} B`);
+  }
+  const px = await view3dPixels(page);
+  console.log(`ROI mesh from the page in ${((Date.now() - t0) / 1000).toFixed(1)} s: ${report}; files ${sizes.join(', ')}; ` +
+    `${(100 * px.teal).toFixed(2)} % of the canvas the mesh's colour`);
+  check(links.map((l) => l[0]).join() === 'msh,vtu,inp,cdb,report', `download links: ${links.map((l) => l[0])}`);
+  check(px.teal > 0.001, `the mesh is not drawn: ${JSON.stringify(px)}`);
+  await (await page.$('.view3d')).screenshot({ path: path.join(outDir, 'view3d-mesh.png') });
+}
+
+// When each card appears in the page, from before the first press.
+async function watchBadges(page) {
+  await page.evaluate(() => {
+    window.badgeSeen = {};
+    new MutationObserver(() => {
+      for (const c of document.querySelectorAll('#gallery .card'))
+        if (!(c.dataset.index in window.badgeSeen)) window.badgeSeen[c.dataset.index] = Date.now();
+    }).observe(document.getElementById('gallery'), { childList: true, subtree: true });
+  });
+}
+
+// The time from a section stored (its PNG written) to its badge in the
+// page, split at its processing by the pipeline (processed_unix_ms).
+async function reportBadgeLatency(page, url, token, session) {
+  const seen = await page.evaluate(() => window.badgeSeen);
+  const r = await (await fetch(`${url}/v1/sessions/${session}/sections`, { headers: { Authorization: `Bearer ${token}` } })).json();
+  const rows = [];
+  for (const s of r.sections) {
+    if (s.verdict === 'cut_not_imaged' || !(String(s.index) in seen)) continue;
+    const stored = fs.statSync(path.join(data, 'sessions', session, s.image)).mtimeMs;
+    rows.push({ index: s.index, processing: s.processed_unix_ms - stored, poll: seen[s.index] - s.processed_unix_ms });
+  }
+  const f = (xs) => `${Math.min(...xs).toFixed(0)}–${Math.max(...xs).toFixed(0)} ms`;
+  console.log(`badge latency (${rows.length} sections): stored -> processed ${f(rows.map((x) => x.processing))}, ` +
+    `processed -> badge ${f(rows.map((x) => x.poll))}, stored -> badge ${f(rows.map((x) => x.processing + x.poll))}`);
+  check(rows.length >= 4, `badge times for ${rows.length} sections`);
+  check(rows.every((x) => x.poll < 1000), `a badge came more than 1 s after its section was processed: ${JSON.stringify(rows)}`);
+}
+
 async function run() {
   const { url, token } = await startDaemon();
   await checkStatic(url);
@@ -201,6 +321,7 @@ async function run() {
 
   // The pedal, pressed from the page: one press per cycle. After the first
   // (a slide under the objective) the viewfinder is checked.
+  await watchBadges(page);
   const t0 = Date.now();
   for (let i = 0; i < PRESSES; ++i) {
     if (i === 1) {
@@ -231,26 +352,9 @@ async function run() {
   check(await visible(page, '#alert') && /Section \d+: /.test(alert), `no alert: "${alert}"`);
   await page.screenshot({ path: path.join(outDir, 'gallery.png'), fullPage: true });
 
-  // The 3D view draws the specimen: its canvas's pixels, not its presence.
-  await waitFor(page, 'the 3D view', (n) => { const v = window.wood3d.view3d(); return v && v.sections === n; }, imaged.length);
-  const drawn = await page.evaluate(() => {
-    const src = document.getElementById('view3d');
-    const c = document.createElement('canvas');
-    c.width = src.width; c.height = src.height;
-    const g = c.getContext('2d');
-    g.drawImage(src, 0, 0);
-    const d = g.getImageData(0, 0, c.width, c.height).data;
-    let wood = 0, red = 0;
-    for (let i = 0; i < d.length; i += 4) {
-      if (Math.abs(d[i] - 0xd9) < 40 && Math.abs(d[i + 1] - 0xb4) < 40 && Math.abs(d[i + 2] - 0x8f) < 40) ++wood;
-      if (d[i] > 150 && d[i + 1] < 80 && d[i + 2] < 90) ++red;
-    }
-    return { wood: wood / (d.length / 4), red: red / (d.length / 4), ...window.wood3d.view3d() };
-  });
-  console.log(`3D view: ${drawn.points} wall points of ${drawn.sections} sections; ${(100 * drawn.wood).toFixed(1)} % of the canvas wood-coloured, ${(100 * drawn.red).toFixed(1)} % red (flagged)`);
-  check(drawn.points > 5000, `3D view: ${drawn.points} points`);
-  check(drawn.wood > 0.02 && drawn.red > 0.005, `3D view pixels: ${JSON.stringify(drawn)}`);
-  await (await page.$('#view3d')).screenshot({ path: path.join(outDir, 'view3d.png') });
+  await checkView3d(page, imaged.length);
+  await meshRoiFromPage(page, url, token);
+  await reportBadgeLatency(page, url, token, st.session);
 
   // A click opens the section at full resolution with its sidecar.
   await page.click(`#gallery .card[data-index="${ok[0].index}"]`);

@@ -34,7 +34,7 @@ function slice(z) {
     }
   return out;
 }
-window.run = (n, frames) => {
+window.run = async (n, frames) => {
   const canvas = document.createElement('canvas');
   canvas.width = 640;
   canvas.height = 400;
@@ -45,7 +45,7 @@ window.run = (n, frames) => {
   view.sections = [...Array(n).keys()].map((i) => ({ index: i, verdict: i % 10 === 9 ? 'low_confidence' : 'ok', mask: 'x' }));
   for (let i = 0; i < n; ++i) view.slices.set(i, slice(i));
   const empty = view.benchmark(frames);
-  view.rebuild();
+  await view.rebuild();
   view.distance = 220 + 2 * n;
   const fps = view.benchmark(frames);
   return { empty, fps, ...view.stats() };

@@ -64,6 +64,12 @@ export class View3d {
     this.clipShare = 1;
     this.onShiftDrag = null;
     this.focus = null;  // a point to orbit about instead of the stack's centre (the ROI mesh's box)
+    this.jobs = 0;      // rebuilds asked for; only the newest one's surface is shown
+    try {
+      this.worker = new Worker(new URL('./surface_worker.js', import.meta.url), { type: 'module' });
+    } catch {
+      this.worker = null;  // then on the main thread
+    }
     this.wire();
     this.draw();
   }
@@ -164,62 +170,82 @@ export class View3d {
     return out;
   }
 
-  // The surface of the whole stack again, and the section planes.
-  rebuild() {
+  // The surface of the whole stack again (surface nets in the worker), and
+  // the section planes. Resolves when the newest surface is shown.
+  async rebuild() {
     const t0 = performance.now();
+    const id = ++this.jobs;
     this.drawnSections = this.sections.length;
+    const n = this.depth(), w = BIN_W, h = this.binH;
+    if (!this.slices.size || !h) {
+      this.show(null, n);
+      return;
+    }
+    const { f, g } = reduction(w, h, n);
+    const cw = Math.ceil(w / f), ch = Math.ceil(h / f), cn = Math.ceil(n / g);
+    const vol = new Float32Array(cw * ch * cn);
+    const share = 1 / (f * f * g);
+    let last = null;
+    for (let z = Math.min(...this.slices.keys()); z < n; ++z) {
+      last = this.slices.get(z) || last;  // a gap (or a mask not yet read) repeats the slice before
+      if (!last) continue;
+      const base = Math.floor(z / g) * cw * ch;
+      for (let y = 0; y < h; ++y)
+        for (let x = 0; x < w; ++x) vol[base + Math.floor(y / f) * cw + Math.floor(x / f)] += last[y * w + x] * share;
+    }
+    const r = await this.nets(id, vol, cw, ch, cn);
+    if (id !== this.jobs) return;  // a newer rebuild is on its way
+    this.netsMs = r.ms;
+    this.reduction = [f, g];
+    const { positions } = r;
+    const red = new Set(this.sections.filter(flagged).map((s) => s.index));
+    const colors = new Float32Array(positions.length);
+    for (let i = 0; i < positions.length; i += 3) {
+      // Coarse voxel (x, y, z) to the scene: binned pixels centred, y up, z along the stack.
+      const z = positions[i + 2] * g + (g - 1) / 2;
+      const c = red.has(Math.round(z)) ? RED : WOOD;
+      positions[i] = positions[i] * f + (f - 1) / 2 - w / 2;
+      positions[i + 1] = h / 2 - (positions[i + 1] * f + (f - 1) / 2);
+      positions[i + 2] = z * Z_PER_SECTION;
+      colors.set([c.r, c.g, c.b], i);
+    }
+    const geometry = new THREE.BufferGeometry();
+    geometry.setAttribute('position', new THREE.BufferAttribute(positions, 3));
+    geometry.setAttribute('color', new THREE.BufferAttribute(colors, 3));
+    geometry.setIndex(new THREE.BufferAttribute(r.indices, 1));
+    geometry.computeVertexNormals();
+    this.show(geometry, n);
+    this.surfaceMs = performance.now() - t0;
+  }
+
+  nets(id, values, nx, ny, nz) {
+    if (!this.worker) {
+      const t0 = performance.now();
+      return Promise.resolve({ ...surfaceNets(values, nx, ny, nz), ms: performance.now() - t0 });
+    }
+    return new Promise((resolve) => {
+      const answer = (e) => {
+        if (e.data.id !== id) return;
+        this.worker.removeEventListener('message', answer);
+        resolve(e.data);
+      };
+      this.worker.addEventListener('message', answer);
+      this.worker.postMessage({ id, values, nx, ny, nz }, [values.buffer]);
+    });
+  }
+
+  // The new surface (or none) and the planes: the flagged sections' and the newest.
+  show(geometry, n) {
     if (this.surface) { this.scene.remove(this.surface); this.surface.geometry.dispose(); this.surface = null; }
     this.planes.clear();
-    const n = this.depth(), w = BIN_W, h = this.binH;
-    const first = Math.min(...this.slices.keys());
-    if (this.slices.size && h) {
-      const { f, g } = reduction(w, h, n);
-      const cw = Math.ceil(w / f), ch = Math.ceil(h / f), cn = Math.ceil(n / g);
-      const vol = new Float32Array(cw * ch * cn);
-      const share = 1 / (f * f * g);
-      let last = null;
-      for (let z = first; z < n; ++z) {
-        last = this.slices.get(z) || last;  // a gap (or a mask not yet read) repeats the slice before
-        if (!last) continue;
-        const base = Math.floor(z / g) * cw * ch;
-        for (let y = 0; y < h; ++y)
-          for (let x = 0; x < w; ++x) vol[base + Math.floor(y / f) * cw + Math.floor(x / f)] += last[y * w + x] * share;
-      }
-      const t1 = performance.now();
-      const { positions, indices } = surfaceNets(vol, cw, ch, cn);
-      this.netsMs = performance.now() - t1;
-      // Coarse voxel centres back to binned pixels and sections.
-      for (let i = 0; i < positions.length; i += 3) {
-        positions[i] = positions[i] * f + (f - 1) / 2;
-        positions[i + 1] = positions[i + 1] * f + (f - 1) / 2;
-        positions[i + 2] = positions[i + 2] * g + (g - 1) / 2;
-      }
-      this.reduction = [f, g];
-      const red = new Set(this.sections.filter(flagged).map((s) => s.index));
-      const colors = new Float32Array(positions.length);
-      for (let i = 0; i < positions.length; i += 3) {
-        // Voxel (x, y, z) to the scene: centred in x and y, y up, z along the stack.
-        const z = positions[i + 2];
-        const c = red.has(Math.round(z)) ? RED : WOOD;
-        positions[i] -= w / 2;
-        positions[i + 1] = h / 2 - positions[i + 1];
-        positions[i + 2] = z * Z_PER_SECTION;
-        colors.set([c.r, c.g, c.b], i);
-      }
-      const geometry = new THREE.BufferGeometry();
-      geometry.setAttribute('position', new THREE.BufferAttribute(positions, 3));
-      geometry.setAttribute('color', new THREE.BufferAttribute(colors, 3));
-      geometry.setIndex(new THREE.BufferAttribute(indices, 1));
-      geometry.computeVertexNormals();
+    this.triangles = 0;
+    if (geometry) {
       this.surface = new THREE.Mesh(geometry, this.material);
       this.scene.add(this.surface);
-      this.triangles = indices.length / 3;
+      this.triangles = geometry.index.count / 3;
       for (const s of this.sections) if (flagged(s)) this.addPlane(s.index, 0xff3040, 0.18);
       this.addPlane(n - 1, 0x60a0ff, 0.22);
-    } else {
-      this.triangles = 0;
     }
-    this.surfaceMs = performance.now() - t0;
     this.setClip(this.clipShare);
   }
 

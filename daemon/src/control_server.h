@@ -16,6 +16,8 @@
 //   GET  /v1/preview/latest.png          the newest mask of the active session
 //   GET  /v1/sessions/<id>/sections      the running session's per-section feedback (verdict, confidence, porosity, thumbnail)
 //   POST /v1/sim/press                   press the simulated pedal (409 when the pedal is real)
+//   POST /v1/sessions/<id>/mesh {"roi","sections","type","bin"}  mesh a box of the masks so far (mesh_service.h;
+//                                        409 while a job runs); GET: the last job's state, report and files
 //   GET  /, /<file>                      the operator's console (console/, no token: it holds none), docs/console.md
 // Errors are 4xx with {"error": "..."}; cpp-httplib's exceptions stop here.
 // The requests are answered by ControlApi (control_api.h); this is the HTTP around it.

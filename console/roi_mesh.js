@@ -108,6 +108,7 @@ export class RoiMesh {
     const [x, y, w, h, first, last] = this.roi();
     const body = { roi: [x, y, w, h], type: $('mesh-type').value, bin: Number($('mesh-bin').value) };
     if ($('roi-first').value !== '' || $('roi-last').value !== '') body.sections = [first, last];
+    this.times = { click: performance.now() };
     $('mesh-state').textContent = 'meshing…';
     $('mesh-state').classList.remove('error');
     try {
@@ -128,7 +129,10 @@ export class RoiMesh {
     const j = await getJson(`/v1/sessions/${encodeURIComponent(this.session)}/mesh`).catch((e) => ({ state: 'failed', error: e.message }));
     if (j.state === 'running') { setTimeout(() => this.follow(), 300); return; }
     if (j.state === 'failed') return this.fail(`mesh ${j.job || ''}: ${j.error}`);
-    if (j.state === 'done') await this.show(j);
+    if (j.state === 'done') {
+      this.times.done = performance.now();
+      await this.show(j);
+    }
   }
 
   async show(j) {
@@ -143,7 +147,9 @@ export class RoiMesh {
     links.push(this.link('report', j.report_file));
     $('mesh-links').replaceChildren(...links);
     const text = await (await fetch(await fileUrl(this.session, j.files.msh))).text();
+    this.times.fetched = performance.now();
     this.draw(mshBoundary(text), j.request);
+    this.times.drawn = performance.now();
   }
 
   // A download link: the file is fetched with the token when clicked.
@@ -197,5 +203,10 @@ export class RoiMesh {
     this.view.draw();
   }
 
-  stats() { return { job: this.job, faces: this.faces || 0 }; }
+  // The job's faces and, in ms from the click: the job seen done, its .msh fetched, the mesh drawn.
+  stats() {
+    const t = this.times || {};
+    const since = (k) => (t[k] === undefined ? null : t[k] - t.click);
+    return { job: this.job, faces: this.faces || 0, done_ms: since('done'), fetched_ms: since('fetched'), drawn_ms: since('drawn') };
+  }
 }

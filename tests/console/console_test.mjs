@@ -245,7 +245,9 @@ async function meshRoiFromPage(page, url, token) {
     sizes.push(`${name} ${bytes} B`);
   }
   const px = await view3dPixels(page);
-  console.log(`ROI mesh from the page in ${((Date.now() - t0) / 1000).toFixed(1)} s: ${report}; files ${sizes.join(', ')}; ` +
+  const m = (await page.evaluate(() => window.wood3d.view3d())).mesh;
+  console.log(`ROI mesh from the page in ${((Date.now() - t0) / 1000).toFixed(1)} s (job done ${(m.done_ms / 1000).toFixed(1)} s ` +
+    `after the click, .msh fetched ${(m.fetched_ms / 1000).toFixed(1)} s, drawn ${(m.drawn_ms / 1000).toFixed(1)} s): ${report}; files ${sizes.join(', ')}; ` +
     `${(100 * px.teal).toFixed(2)} % of the canvas the mesh's colour`);
   check(links.map((l) => l[0]).join() === 'msh,vtu,inp,cdb,report', `download links: ${links.map((l) => l[0])}`);
   check(px.teal > 0.001, `the mesh is not drawn: ${JSON.stringify(px)}`);

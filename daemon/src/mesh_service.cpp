@@ -27,6 +27,7 @@ namespace {
 // The export formats a job writes, in the order it writes them: the page
 // draws the first (Gmsh's ASCII .msh is the simplest to read in a browser).
 constexpr const char* kFormats[] = {"msh", "vtu", "inp", "cdb"};
+constexpr double kMaxMemoryGib = 1.0;
 
 struct Request {
   pipeline::Roi roi;
@@ -226,6 +227,9 @@ void MeshService::run(ordered_json job) {
       o.bin = r.bin;
       o.format = format;
       o.force = true;
+      // The acquisition and the pipeline share the machine: a job estimated
+      // above this is refused in words (a smaller box or a larger bin).
+      o.max_memory_gib = kMaxMemoryGib;
       mesh::MeshSummary s;
       WOOD3D_RETURN_IF_ERROR(mesh::run_mesh(o, &s).with_context(std::string("mesh.") + format));
       const std::string rel = job["folder"].get<std::string>() + "/mesh." + format;

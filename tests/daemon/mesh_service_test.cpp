@@ -111,5 +111,16 @@ TEST_F(MeshServiceTest, ABoxIsMeshedInEveryFormatAndServed) {
   EXPECT_TRUE(fs::exists(data_ / "sessions" / "S1" / "pipeline" / "meshes" / "001" / "volume.nrrd"));
 }
 
+// One job at a time: the whole masks at bin 2 (32 x 24 x 64 voxels, four
+// formats: about half a second) are still being meshed when the second request comes.
+TEST_F(MeshServiceTest, ASecondJobWhileOneRunsIsRefusedInWords) {
+  ASSERT_EQ(call("POST", "/v1/sessions/S1/mesh", R"({"roi": [0, 0, 64, 48], "bin": 2})").status, 202);
+  const ApiReply second = call("POST", "/v1/sessions/S1/mesh", R"({"roi": [0, 0, 16, 16]})");
+  EXPECT_EQ(second.status, 409) << second.body;
+  EXPECT_NE(error_of(second).find("a mesh is being made (session S1, job 001): one at a time"), std::string::npos) << second.body;
+  EXPECT_EQ(ordered_json::parse(call("GET", "/v1/sessions/S1/mesh").body)["state"], "running");
+  EXPECT_FALSE(fs::exists(data_ / "sessions" / "S1" / "pipeline" / "meshes" / "002"));
+}
+
 }  // namespace
 }  // namespace wood3d::daemon

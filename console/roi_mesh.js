@@ -8,7 +8,6 @@
 // report and a download link per export format.
 import * as THREE from './vendor/three.module.js';
 import { getJson, post, fileUrl } from './api.js';
-import { BIN_W, Z_PER_SECTION } from './view3d.js';
 
 const $ = (id) => document.getElementById(id);
 const FIELDS = ['roi-x', 'roi-y', 'roi-w', 'roi-h', 'roi-first', 'roi-last'];
@@ -95,10 +94,8 @@ export class RoiMesh {
     if (this.box) this.view.overlay.remove(this.box);
     this.box = null;
     if (!this.view.maskSize || !(w > 0 && h > 0)) return this.view.draw();
-    const s = BIN_W / this.view.maskSize[0];
-    const box = new THREE.Box3(
-      new THREE.Vector3(x * s - BIN_W / 2, this.view.binH / 2 - (y + h) * s, (first || 0) * Z_PER_SECTION),
-      new THREE.Vector3((x + w) * s - BIN_W / 2, this.view.binH / 2 - y * s, (last || this.view.depth() - 1) * Z_PER_SECTION));
+    const z0 = (first || 0) - 0.5, z1 = (last || this.view.depth() - 1) + 0.5;
+    const box = new THREE.Box3().setFromPoints([this.view.toScene(x, y, z0), this.view.toScene(x + w, y + h, z1)]);
     this.box = new THREE.Box3Helper(box, 0xffe040);
     this.view.overlay.add(this.box);
     this.view.draw();
@@ -171,7 +168,6 @@ export class RoiMesh {
   // The mesh's boundary in the scene: mm from the box's corner to scene units.
   draw({ nodes, faces }, req) {
     if (this.mesh) this.view.overlay.remove(this.mesh);
-    const s = BIN_W / this.view.maskSize[0];
     const px = 1000 / 0.47;  // mm to mask pixels (the pipeline's spacing, 0.47 µm)
     const sec = 1000 / 15;   // mm to sections (15 µm)
     const pos = [];
@@ -179,8 +175,7 @@ export class RoiMesh {
     for (const f of faces) {
       const p = f.map((id) => {
         const [x, y, z] = nodes.get(id);
-        return [(req.roi[0] + x * px) * s - BIN_W / 2, this.view.binH / 2 - (req.roi[1] + y * px) * s,
-          (req.sections[0] + z * sec - 0.5) * Z_PER_SECTION];
+        return this.view.toScene(req.roi[0] + x * px, req.roi[1] + y * px, req.sections[0] - 0.5 + z * sec).toArray();
       });
       for (let k = 1; k + 1 < p.length; ++k) pos.push(...p[0], ...p[k], ...p[k + 1]);
       for (let k = 0; k < p.length; ++k) edges.push(...p[k], ...p[(k + 1) % p.length]);

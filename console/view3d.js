@@ -128,7 +128,15 @@ export class View3d {
     const hit = new THREE.Vector3();
     if (!ray.ray.intersectPlane(top, hit)) return null;
     const s = this.maskSize[0] / BIN_W;
-    return [Math.round((hit.x + BIN_W / 2) * s), Math.round((this.binH / 2 - hit.y) * s)];
+    return [Math.round((hit.x + BIN_W / 2 + 0.5) * s), Math.round((this.binH / 2 - hit.y + 0.5) * s)];
+  }
+
+  // A point in mask pixels and sections (a continuous index: section i
+  // spans i - 0.5 to i + 0.5) in the scene, where binned pixel i's centre is
+  // at i (mask pixels 16i to 16i + 16) and the stack runs along z.
+  toScene(px, py, section) {
+    const s = BIN_W / this.maskSize[0];
+    return new THREE.Vector3(px * s - 0.5 - BIN_W / 2, this.binH / 2 - (py * s - 0.5), section * Z_PER_SECTION);
   }
 
   reset(session) {

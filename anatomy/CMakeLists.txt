@@ -1,5 +1,7 @@
 # anatomy: quantitative wood anatomy on label images (per-section 2D measures
-# on a wall mask: porosity, lumens, wall thickness, Mork's index, vessels).
+# on a wall mask: porosity, lumens, wall thickness, Mork's index, vessels)
+# and the 3D measures of a voxel volume (surface, thickness, Euler, anisotropy,
+# box-counting dimension).
 # Pure computation like pipeline/, but only base and OpenCV beneath it.
 add_library(wood3d_anatomy
   src/section_measures.cpp
@@ -7,6 +9,9 @@ add_library(wood3d_anatomy
   src/local_thickness.cpp
   src/ring_profile.cpp
   src/coverage.cpp
+  src/volume_measures.cpp
+  src/distance_transform_3d.cpp
+  src/box_counting.cpp
 )
 target_include_directories(wood3d_anatomy PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wood3d_anatomy
@@ -14,4 +19,5 @@ target_link_libraries(wood3d_anatomy
   PRIVATE opencv_imgproc wood3d_warnings)
 # Per-pixel scans and the disc painting are the section's cost (bench_anatomy).
 set_source_files_properties(src/lumen_scan.cpp src/local_thickness.cpp
+  src/volume_measures.cpp src/distance_transform_3d.cpp src/box_counting.cpp
   PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3;-fno-math-errno>")

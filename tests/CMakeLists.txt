@@ -239,5 +239,5 @@ add_subdirectory(vm)
 # Quantitative anatomy: per-section measures on drawn lattices with known
 # answers and on the simulator's spruce and walnut against their generators.
 wood3d_test(anatomy_tests
-  SOURCES anatomy/lattice_test.cpp anatomy/sim_sections_test.cpp
+  SOURCES anatomy/lattice_test.cpp anatomy/sim_sections_test.cpp anatomy/volume_test.cpp
   LIBS wood3d_anatomy wood3d_sim opencv_imgproc)

@@ -1,0 +1,115 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "wood3d/anatomy/box_counting.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+
+namespace wood3d::anatomy {
+namespace {
+
+// A level of the occupancy pyramid: 1 where the box holds a member.
+struct Grid {
+  int w = 1, h = 1, d = 1;
+  std::vector<std::uint8_t> cells;
+  std::size_t at(int x, int y, int z) const {
+    return (static_cast<std::size_t>(z) * static_cast<std::size_t>(h) + static_cast<std::size_t>(y)) *
+               static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
+  }
+};
+
+std::uint64_t count(const Grid& g) {
+  std::uint64_t n = 0;
+  for (std::uint8_t c : g.cells) n += c;
+  return n;
+}
+
+// The next level: each cell the OR of its (up to) 2 x 2 x 2 children.
+Grid halve(const Grid& g) {
+  Grid out;
+  out.w = (g.w + 1) / 2, out.h = (g.h + 1) / 2, out.d = (g.d + 1) / 2;
+  out.cells.assign(static_cast<std::size_t>(out.w) * static_cast<std::size_t>(out.h) * static_cast<std::size_t>(out.d), 0);
+  for (int z = 0; z < g.d; ++z)
+    for (int y = 0; y < g.h; ++y) {
+      const std::uint8_t* row = &g.cells[g.at(0, y, z)];
+      std::uint8_t* dst = &out.cells[out.at(0, y / 2, z / 2)];
+      for (int x = 0; x < g.w; ++x) dst[x / 2] |= row[x];
+    }
+  return out;
+}
+
+// Fits log N = -D log s + c over [fit_min, fit_max].
+void fit(BoxCounting& b, int smallest_extent, const BoxCountOptions& o) {
+  b.fit_min = std::max(1, o.fit_min);
+  int top = 1;
+  while (top * 2 < smallest_extent) top *= 2;
+  b.fit_max = o.fit_max > 0 ? o.fit_max : top;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < b.sizes.size(); ++i) {
+    if (b.sizes[i] < b.fit_min || b.sizes[i] > b.fit_max || b.counts[i] == 0) continue;
+    const double x = std::log(static_cast<double>(b.sizes[i])), y = std::log(static_cast<double>(b.counts[i]));
+    sx += x, sy += y, sxx += x * x, sxy += x * y, syy += y * y, ++n;
+  }
+  const double vx = n * sxx - sx * sx, vy = n * syy - sy * sy, cxy = n * sxy - sx * sy;
+  if (n < 2 || vx <= 0) {
+    b.dimension = b.r2 = std::numeric_limits<double>::quiet_NaN();
+    return;
+  }
+  b.dimension = -cxy / vx;
+  b.r2 = vy > 0 ? cxy * cxy / (vx * vy) : 1.0;
+}
+
+BoxCounting count_levels(Grid g, int smallest_extent, const BoxCountOptions& o) {
+  BoxCounting b;
+  for (int s = 1;; s *= 2) {
+    b.sizes.push_back(s);
+    b.counts.push_back(count(g));
+    if (g.w == 1 && g.h == 1 && g.d == 1) break;
+    g = halve(g);
+  }
+  fit(b, smallest_extent, o);
+  return b;
+}
+
+}  // namespace
+
+BoxCounting box_counting_2d(const cv::Mat& set, const BoxCountOptions& options) {
+  Grid g;
+  g.w = std::max(1, set.cols), g.h = std::max(1, set.rows), g.d = 1;
+  g.cells.assign(static_cast<std::size_t>(g.w) * static_cast<std::size_t>(g.h), 0);
+  for (int y = 0; y < set.rows; ++y) {
+    const std::uint8_t* row = set.ptr<std::uint8_t>(y);
+    for (int x = 0; x < set.cols; ++x) g.cells[g.at(x, y, 0)] = row[x] != 0;
+  }
+  return count_levels(std::move(g), std::min(set.cols, set.rows), options);
+}
+
+BoxCounting box_counting_3d(const std::uint8_t* voxels, int width, int height, int depth, std::uint8_t label,
+                            const BoxCountOptions& options) {
+  // Level 1 (boxes of 2) straight from the voxels, so that no full-size copy is made.
+  Grid g;
+  g.w = (width + 1) / 2, g.h = (height + 1) / 2, g.d = (depth + 1) / 2;
+  g.cells.assign(static_cast<std::size_t>(g.w) * static_cast<std::size_t>(g.h) * static_cast<std::size_t>(g.d), 0);
+  std::uint64_t members = 0;
+  for (int z = 0; z < depth; ++z)
+    for (int y = 0; y < height; ++y) {
+      const std::uint8_t* row = voxels + (static_cast<std::size_t>(z) * static_cast<std::size_t>(height) +
+                                          static_cast<std::size_t>(y)) * static_cast<std::size_t>(width);
+      std::uint8_t* dst = &g.cells[g.at(0, y / 2, z / 2)];
+      for (int x = 0; x < width; ++x) {
+        const std::uint8_t in = row[x] == label;
+        members += in;
+        dst[x / 2] |= in;
+      }
+    }
+  BoxCounting b = count_levels(std::move(g), std::min({width, height, depth}), options);
+  for (int& s : b.sizes) s *= 2;
+  b.sizes.insert(b.sizes.begin(), 1);
+  b.counts.insert(b.counts.begin(), members);
+  fit(b, std::min({width, height, depth}), options);
+  return b;
+}
+
+}  // namespace wood3d::anatomy

@@ -11,6 +11,7 @@ add_library(wood3d_cli
   src/analyze_command.cpp
   src/phantom_command.cpp
   src/anatomy_command.cpp
+  src/anatomy_stack.cpp
 )
 target_include_directories(wood3d_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wood3d_cli

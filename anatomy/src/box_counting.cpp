@@ -61,7 +61,8 @@ void fit(BoxCounting& b, int smallest_extent, const BoxCountOptions& o) {
   b.r2 = vy > 0 ? cxy * cxy / (vx * vy) : 1.0;
 }
 
-BoxCounting count_levels(Grid g, int smallest_extent, const BoxCountOptions& o) {
+// N(s) of the grid's boxes, s = 1, 2, 4, ... cells.
+BoxCounting count_levels(Grid g) {
   BoxCounting b;
   for (int s = 1;; s *= 2) {
     b.sizes.push_back(s);
@@ -69,6 +70,34 @@ BoxCounting count_levels(Grid g, int smallest_extent, const BoxCountOptions& o) 
     if (g.w == 1 && g.h == 1 && g.d == 1) break;
     g = halve(g);
   }
+  return b;
+}
+
+// Boxes of 1 and of 2 straight from the pixels/voxels (rows `stride` bytes
+// apart, slices `height` rows), then the pyramid: no full-size copy is made.
+template <typename In>
+BoxCounting count_set(const std::uint8_t* data, int width, int height, int depth, std::size_t stride, In in,
+                      int smallest_extent, const BoxCountOptions& o) {
+  Grid g;
+  g.w = (width + 1) / 2, g.h = (height + 1) / 2, g.d = (depth + 1) / 2;
+  g.cells.assign(static_cast<std::size_t>(g.w) * static_cast<std::size_t>(g.h) * static_cast<std::size_t>(g.d), 0);
+  std::uint64_t members = 0;
+  for (int z = 0; z < depth; ++z)
+    for (int y = 0; y < height; ++y) {
+      const std::uint8_t* row = data + (static_cast<std::size_t>(z) * static_cast<std::size_t>(height) + static_cast<std::size_t>(y)) * stride;
+      std::uint8_t* dst = &g.cells[g.at(0, y / 2, z / 2)];
+      std::uint32_t n = 0;
+      for (int x = 0; x < width; ++x) {
+        const std::uint8_t m = in(row[x]);
+        n += m;
+        dst[x / 2] |= m;
+      }
+      members += n;
+    }
+  BoxCounting b = count_levels(std::move(g));
+  for (int& s : b.sizes) s *= 2;
+  b.sizes.insert(b.sizes.begin(), 1);
+  b.counts.insert(b.counts.begin(), members);
   fit(b, smallest_extent, o);
   return b;
 }
@@ -76,40 +105,15 @@ BoxCounting count_levels(Grid g, int smallest_extent, const BoxCountOptions& o) 
 }  // namespace
 
 BoxCounting box_counting_2d(const cv::Mat& set, const BoxCountOptions& options) {
-  Grid g;
-  g.w = std::max(1, set.cols), g.h = std::max(1, set.rows), g.d = 1;
-  g.cells.assign(static_cast<std::size_t>(g.w) * static_cast<std::size_t>(g.h), 0);
-  for (int y = 0; y < set.rows; ++y) {
-    const std::uint8_t* row = set.ptr<std::uint8_t>(y);
-    for (int x = 0; x < set.cols; ++x) g.cells[g.at(x, y, 0)] = row[x] != 0;
-  }
-  return count_levels(std::move(g), std::min(set.cols, set.rows), options);
+  const cv::Mat m = set.empty() ? cv::Mat(1, 1, CV_8U, cv::Scalar(0)) : set;
+  return count_set(m.data, m.cols, m.rows, 1, m.step[0], [](std::uint8_t c) -> std::uint8_t { return c != 0; },
+                   std::min(m.cols, m.rows), options);
 }
 
 BoxCounting box_counting_3d(const std::uint8_t* voxels, int width, int height, int depth, std::uint8_t label,
                             const BoxCountOptions& options) {
-  // Level 1 (boxes of 2) straight from the voxels, so that no full-size copy is made.
-  Grid g;
-  g.w = (width + 1) / 2, g.h = (height + 1) / 2, g.d = (depth + 1) / 2;
-  g.cells.assign(static_cast<std::size_t>(g.w) * static_cast<std::size_t>(g.h) * static_cast<std::size_t>(g.d), 0);
-  std::uint64_t members = 0;
-  for (int z = 0; z < depth; ++z)
-    for (int y = 0; y < height; ++y) {
-      const std::uint8_t* row = voxels + (static_cast<std::size_t>(z) * static_cast<std::size_t>(height) +
-                                          static_cast<std::size_t>(y)) * static_cast<std::size_t>(width);
-      std::uint8_t* dst = &g.cells[g.at(0, y / 2, z / 2)];
-      for (int x = 0; x < width; ++x) {
-        const std::uint8_t in = row[x] == label;
-        members += in;
-        dst[x / 2] |= in;
-      }
-    }
-  BoxCounting b = count_levels(std::move(g), std::min({width, height, depth}), options);
-  for (int& s : b.sizes) s *= 2;
-  b.sizes.insert(b.sizes.begin(), 1);
-  b.counts.insert(b.counts.begin(), members);
-  fit(b, std::min({width, height, depth}), options);
-  return b;
+  return count_set(voxels, width, height, depth, static_cast<std::size_t>(width),
+                   [label](std::uint8_t c) -> std::uint8_t { return c == label; }, std::min({width, height, depth}), options);
 }
 
 }  // namespace wood3d::anatomy

@@ -10,6 +10,7 @@
 
 #include "lumen_scan.h"
 #include "ring_profile.h"
+#include "wood3d/anatomy/box_counting.h"
 #include "wood3d/anatomy/local_thickness.h"
 
 namespace wood3d::anatomy {
@@ -182,6 +183,11 @@ SectionMeasures measure(const cv::Mat& wall, const cv::Mat& coverage, const Meas
     s.local_thickness_um = thickness_distribution(lt, o.pixel_um);
   } else {
     s.local_thickness_um = distribution_of({});
+  }
+  s.box_dimension = s.box_dimension_r2 = kNaN;
+  if (o.box_counting) {
+    const BoxCounting b = box_counting_2d(wall);
+    s.box_dimension = b.dimension, s.box_dimension_r2 = b.r2;
   }
   if (s.vessels == 0) {
     const int extent = s.radial_axis == RadialAxis::kX ? wall.cols : wall.rows;

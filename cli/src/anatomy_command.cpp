@@ -14,10 +14,12 @@
 #include <optional>
 #include <vector>
 
+#include "anatomy_stack.h"
 #include "command_line.h"
 
 #include "wood3d/anatomy/coverage.h"
 #include "wood3d/anatomy/section_measures.h"
+#include "wood3d/anatomy/volume_measures.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/staged_directory.h"
 #include "wood3d/cli/process_command.h"
@@ -36,6 +38,7 @@ struct Stack {
   std::string kind;  // "process output" | "label volume"
   fs::path source;   // what errors name
   double pixel_um = 0;
+  double z_um = 0;   // section spacing; 0: unknown (the 3D measures refuse)
   int count = 0;
   std::function<std::string(int)> name;         // of section k, for errors and the CSV
   std::function<Result<cv::Mat>(int)> load;     // CV_8UC1, nonzero = wall
@@ -105,12 +108,24 @@ Result<int> count_masks(const fs::path& masks) {
   return static_cast<int>(numbers.size());
 }
 
+// report.json's config.pixel_spacing_um.z (0 when absent: run_anatomy names it).
+double section_spacing(const fs::path& report) {
+  Result<std::string> text = read_file(report, 64u << 20);
+  if (!text.is_ok()) return 0;
+  const ordered_json j = ordered_json::parse(*text, nullptr, false);
+  const ordered_json* z = nullptr;
+  if (!j.is_discarded() && j.contains("config") && j["config"].is_object() && j["config"].contains("pixel_spacing_um") &&
+      j["config"]["pixel_spacing_um"].is_object() && j["config"]["pixel_spacing_um"].contains("z"))
+    z = &j["config"]["pixel_spacing_um"]["z"];
+  return z != nullptr && z->is_number() ? z->get<double>() : 0;
+}
+
 Result<Stack> open_process_output(const fs::path& dir) {
   Result<int> n = count_masks(dir / "masks");
   if (!n.is_ok()) return n.status();
   Result<double> px = mask_pixel_size(dir / "report.json");
   if (!px.is_ok()) return px.status();
-  Stack s{"process output", dir, *px, *n, {}, {}};
+  Stack s{"process output", dir, *px, section_spacing(dir / "report.json"), *n, {}, {}};
   s.name = [](int k) { return mask_name(k); };
   s.load = [dir, name = s.name](int k) -> Result<cv::Mat> {
     const fs::path file = dir / "masks" / name(k);
@@ -128,7 +143,7 @@ Result<Stack> open_volume(const fs::path& file) {
   Result<double> px = square_pixel(v->spacing().x_um, v->spacing().y_um, file.string());
   if (!px.is_ok()) return px.status();
   auto volume = std::make_shared<pipeline::Volume>(std::move(*v));
-  Stack s{"label volume", file, *px, volume->depth(), {}, {}};
+  Stack s{"label volume", file, *px, volume->spacing().z_um, volume->depth(), {}, {}};
   s.name = [](int k) { return "z=" + std::to_string(k); };
   s.load = [volume](int k) -> Result<cv::Mat> {
     const cv::Mat slice(volume->height(), volume->width(), CV_8U, const_cast<std::uint8_t*>(volume->slice(k).data()));
@@ -190,6 +205,8 @@ std::vector<Column> columns(double um) {
       {"vessel_density_per_mm2", "1/mm2", [](const M& m) { return m.vessel_density_per_mm2; }},
       {"vessel_area_mean_um2", "um2", [](const M& m) { return m.vessel_area_um2; }},
       {"vessel_lumen_fraction", "1", [](const M& m) { return m.vessel_lumen_fraction; }},
+      {"box_dimension_2d", "1", [](const M& m) { return m.box_dimension; }},
+      {"box_dimension_2d_r2", "1", [](const M& m) { return m.box_dimension_r2; }},
   };
 }
 
@@ -210,8 +227,12 @@ Result<cv::Mat> crop(const cv::Mat& wall, const std::optional<pipeline::Roi>& ro
   return wall(cv::Rect(roi->x, roi->y, roi->width, roi->height));
 }
 
+// What the stack-level measures take of every section (the cropped wall and
+// its coverage; an all-zero coverage for a void section).
+using SectionSink = std::function<void(const cv::Mat& wall, const cv::Mat& coverage)>;
+
 Result<Row> measure_one(const Stack& stack, int k, const std::optional<pipeline::Roi>& roi,
-                        const anatomy::MeasureOptions& o, std::optional<cv::Size>& size) {
+                        const anatomy::MeasureOptions& o, std::optional<cv::Size>& size, const SectionSink& sink = {}) {
   Row row;
   row.name = stack.name(k);
   const std::string where = stack.source.string() + " " + row.name;
@@ -227,12 +248,16 @@ Result<Row> measure_one(const Stack& stack, int k, const std::optional<pipeline:
     Result<cv::Mat> wall = crop(*loaded, roi, where);
     if (!wall.is_ok()) return wall.status();
     row.wall_px = static_cast<std::uint64_t>(cv::countNonZero(*wall));
-    if (row.wall_px == 0) return row;  // void: nothing of a section here
+    if (row.wall_px == 0) {  // void: nothing of a section here
+      if (sink) sink(*wall, cv::Mat::zeros(wall->size(), CV_8U));
+      return row;
+    }
     const cv::Mat coverage = anatomy::section_coverage(*wall, o.pixel_um);
     Result<anatomy::SectionMeasures> m = anatomy::measure_section(*wall, coverage, o);
     if (!m.is_ok()) return m.status().with_context(where);
     row.measures = std::move(*m);
     row.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (sink) sink(*wall, coverage);
   } catch (const cv::Exception& e) {
     return internal_error(where + ": OpenCV: " + e.what());
   }
@@ -317,6 +342,56 @@ Result<int> decide_axis(const Stack& stack, const std::optional<pipeline::Roi>& 
   return invalid_argument(stack.source.string() + ": no wall in any section (an empty volume)");
 }
 
+// Every section measured, and fed to the volume and the lumen paths.
+struct Measured {
+  std::vector<Row> rows;
+  VolumeBuilder volume;
+  LumenPaths lumens;
+};
+
+Status measure_stack(const Stack& stack, const std::optional<pipeline::Roi>& roi, const anatomy::MeasureOptions& mo,
+                     Measured& out) {
+  std::optional<cv::Size> size;
+  bool any_lumen = false;  // inside a section (the void around it is no lumen)
+  for (int k = 0; k < stack.count; ++k) {
+    const SectionSink sink = [&](const cv::Mat& wall, const cv::Mat& coverage) {
+      out.volume.add(wall, coverage);
+      out.lumens.add(k, wall, coverage);
+    };
+    Result<Row> r = measure_one(stack, k, roi, mo, size, sink);
+    if (!r.is_ok()) return r.status();
+    any_lumen = any_lumen || (r->measures && r->measures->porosity > 0);
+    out.rows.push_back(std::move(*r));
+  }
+  if (!any_lumen) return invalid_argument(stack.source.string() + ": no lumen in any section (all wall)");
+  return Status::ok();
+}
+
+Status check_spacing_3d(const Stack& stack, int bin) {
+  if (!std::isfinite(stack.z_um) || stack.z_um <= 0)
+    return invalid_argument(stack.source.string() + ": no section spacing (" +
+                            (stack.kind == "process output" ? "report.json config.pixel_spacing_um.z" : "the volume's z spacing") +
+                            "): the 3D measures need it");
+  if (bin < 1 || bin > 64) return invalid_argument("--bin " + std::to_string(bin) + ": must be 1 to 64");
+  return Status::ok();
+}
+
+void fill_summary(const ordered_json& j, const Measured& m, const anatomy::VolumeMeasures& v, AnatomySummary* summary) {
+  if (summary == nullptr) return;
+  const ordered_json& means = j["mean_over_sections"];
+  summary->sections = static_cast<int>(m.rows.size());
+  summary->radial_axis = j["radial_axis"]["used"].get<std::string>();
+  summary->porosity_mean = means["porosity"]["mean"].is_number() ? means["porosity"]["mean"].get<double>() : kNaN;
+  summary->cell_density_mean_per_mm2 =
+      means["cell_density_per_mm2"]["mean"].is_number() ? means["cell_density_per_mm2"]["mean"].get<double>() : kNaN;
+  double ms = 0;
+  for (const Row& r : m.rows) ms += r.ms;
+  summary->ms_per_section = ms / static_cast<double>(m.rows.size());
+  summary->porosity_3d = v.porosity;
+  summary->box_dimension_3d = v.box_counting.dimension;
+  summary->lumens_tracked = j["lumens"]["tracked"].get<int>();
+}
+
 }  // namespace
 
 Status run_anatomy(const AnatomyOptions& options, AnatomySummary* summary) {
@@ -326,42 +401,30 @@ Status run_anatomy(const AnatomyOptions& options, AnatomySummary* summary) {
   mo.vessel_min_diameter_um = options.vessel_min_diameter_um;
   Result<Stack> stack = open_input(options.input);
   if (!stack.is_ok()) return stack.status().with_context("--input");
+  WOOD3D_RETURN_IF_ERROR(check_spacing_3d(*stack, options.bin));
   mo.pixel_um = stack->pixel_um;
   anatomy::SectionMeasures decided;
   Result<int> axis_section = decide_axis(*stack, roi, mo, &decided);
   if (!axis_section.is_ok()) return axis_section.status();
-  std::vector<Row> rows;
-  std::optional<cv::Size> size;
-  bool any_lumen = false;  // inside a section (the void around it is no lumen)
-  for (int k = 0; k < stack->count; ++k) {
-    Result<Row> r = measure_one(*stack, k, roi, mo, size);
-    if (!r.is_ok()) return r.status();
-    any_lumen = any_lumen || (r->measures && r->measures->porosity > 0);
-    rows.push_back(std::move(*r));
-  }
-  if (!any_lumen) return invalid_argument(stack->source.string() + ": no lumen in any section (all wall)");
+  Measured m{{}, VolumeBuilder(options.bin, stack->pixel_um, stack->z_um), LumenPaths(stack->pixel_um, stack->z_um)};
+  WOOD3D_RETURN_IF_ERROR(measure_stack(*stack, roi, mo, m));
+  Result<anatomy::VolumeMeasures> v = anatomy::measure_volume(m.volume.volume());
+  if (!v.is_ok()) return v.status().with_context(stack->source.string() + " (3D measures, binned " + std::to_string(options.bin) + ")");
 
   const std::vector<Column> cols = columns(mo.pixel_um);
+  ordered_json j = summary_json(options, *stack, m.rows, cols, decided, *axis_section);
+  j["volume"] = volume_json(*v, m.volume.volume(), options.bin);
+  j["lumens"] = m.lumens.summary(stack->count);
+  j["files"]["lumens.csv"] = "one row per lumen followed through the stack (docs/anatomy.md)";
   Result<StagedDirectory> staged = StagedDirectory::create(options.output, options.force);
   if (!staged.is_ok()) return staged.status().with_context("--output");
-  WOOD3D_RETURN_IF_ERROR(write_file_atomically(staged->path() / "sections.csv", csv_text(rows, cols)));
-  const ordered_json j = summary_json(options, *stack, rows, cols, decided, *axis_section);
+  WOOD3D_RETURN_IF_ERROR(write_file_atomically(staged->path() / "sections.csv", csv_text(m.rows, cols)));
+  WOOD3D_RETURN_IF_ERROR(write_file_atomically(staged->path() / "lumens.csv", m.lumens.csv(stack->count)));
   WOOD3D_RETURN_IF_ERROR(write_file_atomically(staged->path() / "anatomy.json", j.dump(2) + "\n"));
   WOOD3D_RETURN_IF_ERROR(staged->commit());
-  if (summary != nullptr) {
-    summary->sections = static_cast<int>(rows.size());
-    summary->radial_axis = anatomy::radial_axis_name(mo.radial_axis);
-    summary->porosity_mean = j["mean_over_sections"]["porosity"]["mean"].is_number()
-                                 ? j["mean_over_sections"]["porosity"]["mean"].get<double>() : kNaN;
-    summary->cell_density_mean_per_mm2 = j["mean_over_sections"]["cell_density_per_mm2"]["mean"].is_number()
-                                             ? j["mean_over_sections"]["cell_density_per_mm2"]["mean"].get<double>() : kNaN;
-    double ms = 0;
-    for (const Row& r : rows) ms += r.ms;
-    summary->ms_per_section = ms / static_cast<double>(rows.size());
-  }
+  fill_summary(j, m, *v, summary);
   return Status::ok();
 }
-
 
 Command add_anatomy(CLI::App& app) {
   auto o = std::make_shared<AnatomyOptions>();
@@ -372,13 +435,15 @@ Command add_anatomy(CLI::App& app) {
   c->add_option("--radial-axis", o->radial_axis, "x | y | auto (decided on the middle section)")->capture_default_str();
   c->add_option("--vessel-min-diameter", o->vessel_min_diameter_um, "Lumens of this equal-area diameter (um) and more are vessels")
       ->capture_default_str();
+  c->add_option("--bin", o->bin, "The 3D measures on bin x bin pixels per voxel")->capture_default_str();
   c->add_flag("--force", o->force, "Replace an existing output directory");
   return {c, [o] {
             AnatomySummary done;
             WOOD3D_RETURN_IF_ERROR(run_anatomy(*o, &done));
-            std::printf("measured %d sections (radial axis %s): porosity %.3f, %.0f cells/mm^2 (means), %.1f ms per section; wrote %s\n",
+            std::printf("measured %d sections (radial axis %s): porosity %.3f, %.0f cells/mm^2 (means), %.1f ms per section; "
+                        "3D: porosity %.3f, box-counting D %.3f, %d lumens tracked; wrote %s\n",
                         done.sections, done.radial_axis.c_str(), done.porosity_mean, done.cell_density_mean_per_mm2,
-                        done.ms_per_section, o->output.c_str());
+                        done.ms_per_section, done.porosity_3d, done.box_dimension_3d, done.lumens_tracked, o->output.c_str());
             return Status::ok();
           }};
 }

@@ -98,6 +98,31 @@ TEST(AnatomyCommand, ProcessOutputMeasuresTheLatticeIgnoringTheVoid) {
   EXPECT_DOUBLE_EQ(j["mean_over_sections"]["drad_um"]["mean"].get<double>(), lumen * kUm);
   EXPECT_EQ(j["mean_over_sections"]["dwt_rad_um"]["unit"], "um");
   EXPECT_DOUBLE_EQ(j["mean_over_sections"]["lumen_area_median_um2"]["mean"].get<double>(), lumen * lumen * kUm * kUm);
+  // The 3D measures, binned 2 x 2: walls of 7 px become 4 voxels (a 1 + 1
+  // block is wall), lumens 33 px 16 voxels of 1 um, in a 163-voxel lattice.
+  const json& v = j["volume"];
+  EXPECT_EQ(v["voxels"]["bin"], 2);
+  EXPECT_DOUBLE_EQ(v["porosity"].get<double>(), kCells * kCells * 16.0 * 16.0 / (163.0 * 163.0));
+  EXPECT_EQ(v["euler_characteristic"]["wall_26"], 1 - kCells * kCells);
+  EXPECT_EQ(v["euler_characteristic"]["lumen_6"], kCells * kCells);
+  EXPECT_NEAR(v["local_thickness_um"]["median"].get<double>(), 3.0, 1.0 / 16);  // 4 voxels (even): 3
+  // Lumens straight through the stack: intercepts unbounded along z, but the
+  // slanted lattice directions (1 voxel across, 15 um along z) cross walls.
+  EXPECT_GT(v["anisotropy"]["degree"].get<double>(), 0.95);
+  EXPECT_NEAR(v["anisotropy"]["main_direction"][2].get<double>(), 1.0, 1e-6);
+  // Three sections: boxes of 2 only fit under the smallest extent, no slope.
+  EXPECT_TRUE(v["box_counting"]["dimension"].is_null());
+  EXPECT_EQ(v["box_counting"]["fit_max"], 2);
+  // The lumens followed through the stack: the 64 cells, straight, the void left out.
+  const std::vector<std::string> lumens = lines(out / "lumens.csv");
+  ASSERT_EQ(lumens.size(), 1u + kCells * kCells);
+  EXPECT_EQ(lumens[0], "id,z_first,z_last,sections,starts_inside,ends_inside,cut,area_mean_um2,area_min_um2,area_max_um2,"
+                       "diameter_first_um,diameter_last_um,path_um,straight_um,tortuosity,taper_um_per_mm");
+  EXPECT_NE(lumens[1].find(",0,2,3,0,0,0,272.25,272.25,272.25,"), std::string::npos) << lumens[1];
+  EXPECT_NE(lumens[1].find(",30,30,1,0"), std::string::npos) << lumens[1];
+  EXPECT_EQ(j["lumens"]["tracked"], kCells * kCells);
+  EXPECT_EQ(j["lumens"]["through_the_stack"], kCells * kCells);
+  EXPECT_EQ(j["lumens"]["start_inside"], 0);
   // An existing output is kept unless forced.
   EXPECT_FALSE(run_anatomy(o).is_ok());
   o.force = true;
@@ -150,6 +175,9 @@ TEST(AnatomyCommand, BadProcessOutputsAreRefusedNamingTheProblem) {
   o.input = process_output("nospacing", {0}, R"({"config": {"bin": 1}})");
   expect_refused(o, "config.pixel_spacing_um.x");
   fs::remove_all(o.input);
+  o.input = process_output("noz", {0}, R"({"config": {"pixel_spacing_um": {"x": 0.5, "y": 0.5}}})");
+  expect_refused(o, "no section spacing (report.json config.pixel_spacing_um.z)");
+  fs::remove_all(o.input);
   o.input = process_output("roi", {0, 1}, kReport);
   o.roi = "700,700,200,200";
   expect_refused(o, "--roi 700,700,200,200: outside the 827x827 section");
@@ -176,6 +204,18 @@ TEST(AnatomyCommand, BadVolumesAreRefusedNamingTheProblem) {
   expect_refused(o, "no wall in any section");
   o.input = volume("wall.nrrd", 255, {kUm, kUm, 15});
   expect_refused(o, "no lumen in any section");
+  {  // one lumen of 3 x 3 px: wall in every 4 x 4 voxel it falls on
+    pipeline::Volume v(32, 24, {kUm, kUm, 15});
+    cv::Mat m(24, 32, CV_8U, cv::Scalar(255));
+    m(cv::Rect(3, 3, 3, 3)).setTo(0);
+    EXPECT_TRUE(v.append(m).is_ok());
+    EXPECT_TRUE(pipeline::write_nrrd(dir / "tiny.nrrd", v).is_ok());
+    o.input = dir / "tiny.nrrd", o.bin = 4;
+    expect_refused(o, "no lumen voxel (all wall)");
+    o.bin = 0;
+    expect_refused(o, "--bin 0: must be 1 to 64");
+    o.bin = 2;
+  }
   o.input = volume("oblong.nrrd", 255, {0.5, 0.6, 15});
   expect_refused(o, "pixel spacing x 0.5 um != y 0.6 um");
   ASSERT_TRUE(write_file_atomically(dir / "nospacing.nrrd",

@@ -42,6 +42,7 @@ struct MeasureOptions {
   // (1, 2, 4, 8 or 16; 2: a quarter of the wall pixels), or 0: not measured
   // (it costs ~90 % of a section's time; bench_anatomy).
   int thickness_stride = 2;
+  bool box_counting = true;  // the 2D box-counting dimension of the wall (box_counting.h)
 };
 
 // One complete lumen (not cut by the border). NaN where a measure has no
@@ -86,6 +87,8 @@ struct SectionMeasures {
   double vessel_density_per_mm2 = 0;  // (complete + cut / 2) vessels / covered area
   double vessel_area_um2 = 0;       // mean lumen area of complete vessels (NaN: none)
   double vessel_lumen_fraction = 0; // lumen area of complete vessels / covered area
+  double box_dimension = 0;         // of the wall pixels (boxes 2 .. largest power of 2 below the shorter side); NaN: not measured
+  double box_dimension_r2 = 0;
   std::vector<LumenMeasures> lumens;  // the complete ones
 };
 

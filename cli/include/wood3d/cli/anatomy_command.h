@@ -11,6 +11,9 @@
 // into
 //   OUT/anatomy.json   the summary over the sections, with units and options
 //   OUT/sections.csv   one row per section (columns in docs/anatomy.md)
+//   OUT/lumens.csv     one row per lumen followed through the stack
+// and the 3D measures (anatomy/volume_measures.h) of the stack binned
+// `bin` x `bin` in anatomy.json's "volume".
 // Everything is read and measured before OUT is created; it appears complete
 // or not at all, and an existing OUT is only replaced with `force`.
 
@@ -27,6 +30,7 @@ struct AnatomyOptions {
   std::string roi;               // "x,y,w,h" in section pixels; empty: the whole section
   std::string radial_axis = "auto";  // x | y | auto (decided once, on the middle section)
   double vessel_min_diameter_um = 45.0;
+  int bin = 2;                   // the 3D measures on bin x bin pixels per voxel
   bool force = false;
 };
 
@@ -36,6 +40,9 @@ struct AnatomySummary {
   double porosity_mean = 0;
   double cell_density_mean_per_mm2 = 0;
   double ms_per_section = 0;
+  double porosity_3d = 0;
+  double box_dimension_3d = 0;
+  int lumens_tracked = 0;
 };
 
 Status run_anatomy(const AnatomyOptions& options, AnatomySummary* summary = nullptr);

@@ -1,0 +1,207 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "anatomy_stack.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+
+namespace wood3d::cli {
+namespace {
+
+using nlohmann::ordered_json;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kPi = 3.141592653589793;
+
+std::string field(double v) {
+  if (!std::isfinite(v)) return "";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+ordered_json maybe(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); }
+
+double median(std::vector<double> v) {
+  if (v.empty()) return kNaN;
+  std::sort(v.begin(), v.end());
+  return v[(v.size() - 1) / 2];
+}
+
+}  // namespace
+
+VolumeBuilder::VolumeBuilder(int bin, double pixel_um, double z_um) : bin_(std::max(1, bin)) {
+  volume_.x_um = volume_.y_um = pixel_um * bin_;
+  volume_.z_um = z_um;
+}
+
+void VolumeBuilder::add(const cv::Mat& wall, const cv::Mat& coverage) {
+  const int w = (wall.cols + bin_ - 1) / bin_, h = (wall.rows + bin_ - 1) / bin_;
+  if (volume_.depth == 0) volume_.width = w, volume_.height = h;
+  // Counts per bin x bin block (edge blocks are partial: compared with their own pixel count).
+  cv::Mat wall_count(h, w, CV_32S, cv::Scalar(0)), void_count(h, w, CV_32S, cv::Scalar(0)), all(h, w, CV_32S, cv::Scalar(0));
+  for (int y = 0; y < wall.rows; ++y) {
+    const std::uint8_t* wr = wall.ptr<std::uint8_t>(y);
+    const std::uint8_t* cr = coverage.empty() ? nullptr : coverage.ptr<std::uint8_t>(y);
+    int* wc = wall_count.ptr<int>(y / bin_);
+    int* vc = void_count.ptr<int>(y / bin_);
+    int* ac = all.ptr<int>(y / bin_);
+    for (int x = 0; x < wall.cols; ++x) {
+      const bool in = cr == nullptr || cr[x] != 0;
+      wc[x / bin_] += in && wr[x] != 0;
+      vc[x / bin_] += !in;
+      ac[x / bin_] += 1;
+    }
+  }
+  const std::size_t base = volume_.voxels.size();
+  volume_.voxels.resize(base + static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const int n = all.at<int>(y, x), vo = void_count.at<int>(y, x), wa = wall_count.at<int>(y, x);
+      std::uint8_t label = anatomy::kLumenVoxel;
+      if (2 * vo >= n) label = anatomy::kVoidVoxel;
+      else if (2 * wa >= n - vo) label = anatomy::kWallVoxel;
+      volume_.voxels[base + static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] = label;
+    }
+  ++volume_.depth;
+}
+
+void LumenPaths::add(int section, const cv::Mat& wall, const cv::Mat& coverage) {
+  const cv::Mat mask = wall != 0;
+  const pipeline::LumenTracker::Outcome out = tracker_.track(mask, false, true);
+  struct Acc {
+    double n = 0, sx = 0, sy = 0;
+    bool is_void = false, cut = false;
+  };
+  std::vector<Acc> acc;
+  for (int y = 0; y < out.labels.rows; ++y) {
+    const int* row = out.labels.ptr<int>(y);
+    const std::uint8_t* cr = coverage.empty() ? nullptr : coverage.ptr<std::uint8_t>(y);
+    for (int x = 0; x < out.labels.cols; ++x) {
+      const int id = row[x];
+      if (id <= 0) continue;
+      if (static_cast<std::size_t>(id) >= acc.size()) acc.resize(static_cast<std::size_t>(id) + 1);
+      Acc& a = acc[static_cast<std::size_t>(id)];
+      a.n += 1, a.sx += x, a.sy += y;
+      a.is_void = a.is_void || (cr != nullptr && cr[x] == 0);
+      a.cut = a.cut || x == 0 || y == 0 || x + 1 == out.labels.cols || y + 1 == out.labels.rows;
+    }
+  }
+  const double min_px = 2.0 / (pixel_um_ * pixel_um_);  // as the section measures' noise limit (2 um^2)
+  for (std::size_t id = 1; id < acc.size(); ++id) {
+    const Acc& a = acc[id];
+    if (a.n < min_px || a.is_void) continue;
+    lumens_[static_cast<int>(id)].push_back({section, a.n, a.sx / a.n, a.sy / a.n, a.cut});
+  }
+}
+
+namespace {
+
+struct PathStats {
+  double area_mean = 0, area_min = 0, area_max = 0, d_first = 0, d_last = 0;
+  double path_um = 0, straight_um = 0, tortuosity = kNaN, taper = kNaN;
+  bool cut = false;
+};
+
+template <typename Seen>
+PathStats path_stats(const std::vector<Seen>& s, double px_um, double z_um) {
+  PathStats p;
+  const double a_um2 = px_um * px_um;
+  p.area_min = INFINITY, p.area_max = 0;
+  double sz = 0, sd = 0, szz = 0, szd = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const double area = s[i].area_px * a_um2, d = 2 * std::sqrt(area / kPi), z = s[i].z * z_um * 1e-3;  // mm
+    p.area_mean += area / static_cast<double>(s.size());
+    p.area_min = std::min(p.area_min, area), p.area_max = std::max(p.area_max, area);
+    sz += z, sd += d, szz += z * z, szd += z * d;
+    p.cut = p.cut || s[i].cut;
+    if (i > 0) {
+      const double dx = (s[i].cx - s[i - 1].cx) * px_um, dy = (s[i].cy - s[i - 1].cy) * px_um, dz = (s[i].z - s[i - 1].z) * z_um;
+      p.path_um += std::sqrt(dx * dx + dy * dy + dz * dz);
+    }
+  }
+  p.d_first = 2 * std::sqrt(s.front().area_px * a_um2 / kPi), p.d_last = 2 * std::sqrt(s.back().area_px * a_um2 / kPi);
+  const double dx = (s.back().cx - s.front().cx) * px_um, dy = (s.back().cy - s.front().cy) * px_um,
+               dz = (s.back().z - s.front().z) * z_um;
+  p.straight_um = std::sqrt(dx * dx + dy * dy + dz * dz);
+  const double n = static_cast<double>(s.size());
+  if (s.size() >= 2) {
+    p.tortuosity = p.path_um / p.straight_um;
+    p.taper = (n * szd - sz * sd) / (n * szz - sz * sz);  // um of diameter per mm along the stack
+  }
+  return p;
+}
+
+}  // namespace
+
+std::string LumenPaths::csv(int sections) const {
+  std::string out =
+      "id,z_first,z_last,sections,starts_inside,ends_inside,cut,area_mean_um2,area_min_um2,area_max_um2,"
+      "diameter_first_um,diameter_last_um,path_um,straight_um,tortuosity,taper_um_per_mm\n";
+  for (const auto& [id, seen] : lumens_) {
+    const PathStats p = path_stats(seen, pixel_um_, z_um_);
+    out += std::to_string(id) + "," + std::to_string(seen.front().z) + "," + std::to_string(seen.back().z) + "," +
+           std::to_string(seen.size()) + "," + (seen.front().z > 0 ? "1" : "0") + "," +
+           (seen.back().z + 1 < sections ? "1" : "0") + "," + (p.cut ? "1" : "0");
+    for (double v : {p.area_mean, p.area_min, p.area_max, p.d_first, p.d_last, p.path_um, p.straight_um, p.tortuosity, p.taper})
+      out += "," + field(v);
+    out += "\n";
+  }
+  return out;
+}
+
+ordered_json LumenPaths::summary(int sections) const {
+  int starts = 0, ends = 0, through = 0, cut = 0;
+  std::vector<double> tortuosity, taper, length;
+  for (const auto& [id, seen] : lumens_) {
+    const bool s = seen.front().z > 0, e = seen.back().z + 1 < sections;
+    starts += s, ends += e, through += !s && !e;
+    const PathStats p = path_stats(seen, pixel_um_, z_um_);
+    cut += p.cut;
+    if (p.cut) continue;
+    length.push_back(static_cast<double>(seen.size()));
+    if (std::isfinite(p.tortuosity)) tortuosity.push_back(p.tortuosity), taper.push_back(p.taper);
+  }
+  return {{"tracked", lumens_.size()},
+          {"start_inside", starts},
+          {"end_inside", ends},
+          {"through_the_stack", through},
+          {"cut_by_the_border", cut},
+          {"median_sections", maybe(median(length))},
+          {"median_tortuosity", maybe(median(tortuosity))},
+          {"median_taper_um_per_mm", maybe(median(taper))},
+          {"of", "lumens not cut by the border; tortuosity and taper of those seen in two sections or more"}};
+}
+
+ordered_json volume_json(const anatomy::VolumeMeasures& m, const anatomy::VoxelVolume& v, int bin) {
+  const anatomy::BoxCounting& b = m.box_counting;
+  ordered_json boxes = ordered_json::array();
+  for (std::size_t i = 0; i < b.sizes.size(); ++i) boxes.push_back({{"size", b.sizes[i]}, {"count", b.counts[i]}});
+  const anatomy::Anisotropy& a = m.anisotropy;
+  const anatomy::Distribution& t = m.thickness_um;
+  return {
+      {"voxels", {{"size", {v.width, v.height, v.depth}}, {"spacing_um", {v.x_um, v.y_um, v.z_um}}, {"bin", bin},
+                  {"binning", "bin x bin pixels per voxel: void if half or more outside the coverage, else wall if half or "
+                              "more of the covered pixels are wall, else lumen"}}},
+      {"wall_voxels", m.wall_voxels}, {"lumen_voxels", m.lumen_voxels}, {"void_voxels", m.void_voxels},
+      {"sample_mm3", m.sample_mm3},
+      {"porosity", m.porosity},
+      {"surface", {{"mm2", m.surface_mm2}, {"per_volume_per_mm", m.surface_per_volume_per_mm},
+                   {"per_wall_volume_per_mm", m.surface_per_wall_per_mm},
+                   {"method", "Cauchy-Crofton over the 13 lattice directions, Voronoi weights for the spacing"}}},
+      {"local_thickness_um", {{"mean", maybe(t.mean)}, {"sd", maybe(t.sd)}, {"median", maybe(t.median)}, {"p10", maybe(t.p10)},
+                              {"p90", maybe(t.p90)}, {"max", maybe(t.max)}, {"voxels", t.n},
+                              {"histogram", {{"bin_um", m.thickness_histogram.bin_um}, {"counts", m.thickness_histogram.counts}}}}},
+      {"euler_characteristic", {{"wall_26", m.euler.wall_26}, {"lumen_6", m.euler.lumen_6}}},
+      {"anisotropy", {{"degree", a.degree}, {"main_direction", a.main_direction},
+                      {"mil_um", {maybe(a.mil_um[0]), maybe(a.mil_um[1]), maybe(a.mil_um[2])}},
+                      {"method", "mean intercept length in 13 directions, ellipsoid fit; DA = 1 - MIL_min / MIL_max"}}},
+      {"box_counting", {{"dimension", maybe(b.dimension)}, {"r2", maybe(b.r2)}, {"fit_min", b.fit_min}, {"fit_max", b.fit_max},
+                        {"boxes", boxes}, {"of", "the wall voxels, cubic boxes in voxels"}}},
+      {"ms", {{"surface_anisotropy", m.ms_surface}, {"thickness", m.ms_thickness}, {"euler", m.ms_euler},
+              {"box_counting", m.ms_box_counting}}},
+  };
+}
+
+}  // namespace wood3d::cli

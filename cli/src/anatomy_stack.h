@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+
+// The stack-level parts of `wood3d anatomy` (anatomy_command.cpp): the binned
+// voxel volume its 3D measures run on, the lumens followed through the stack
+// (lumens.csv), and the 3D summary in anatomy.json.
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core/mat.hpp>
+
+#include "wood3d/anatomy/volume_measures.h"
+#include "wood3d/pipeline/lumens.h"
+
+namespace wood3d::cli {
+
+// Sections binned b x b into the slices of a voxel volume: a voxel is void
+// when at least half its pixels are outside the coverage, else wall when at
+// least half of its covered pixels are wall, else lumen.
+class VolumeBuilder {
+ public:
+  VolumeBuilder(int bin, double pixel_um, double z_um);
+  // `wall` CV_8UC1 nonzero = wall; `coverage` empty (all covered) or CV_8UC1.
+  void add(const cv::Mat& wall, const cv::Mat& coverage);
+  const anatomy::VoxelVolume& volume() const { return volume_; }
+  int bin() const { return bin_; }
+
+ private:
+  int bin_;
+  anatomy::VoxelVolume volume_;
+};
+
+// Lumens followed from section to section by their tracked id
+// (pipeline::LumenTracker), inside the coverage.
+class LumenPaths {
+ public:
+  explicit LumenPaths(double pixel_um, double z_um) : pixel_um_(pixel_um), z_um_(z_um) {}
+  void add(int section, const cv::Mat& wall, const cv::Mat& coverage);
+  std::string csv(int sections) const;
+  nlohmann::ordered_json summary(int sections) const;
+
+ private:
+  struct Seen {
+    int z;
+    double area_px, cx, cy;
+    bool cut;
+  };
+  pipeline::LumenTracker tracker_;
+  std::map<int, std::vector<Seen>> lumens_;
+  double pixel_um_, z_um_;
+};
+
+nlohmann::ordered_json volume_json(const anatomy::VolumeMeasures& m, const anatomy::VoxelVolume& v, int bin);
+
+}  // namespace wood3d::cli

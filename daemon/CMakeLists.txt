@@ -19,7 +19,7 @@ add_library(wood3d_daemon
 target_include_directories(wood3d_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wood3d_daemon
   PUBLIC wood3d_report wood3d_acquisition wood3d_sim wood3d_pipeline wood3d_mesh
-  PRIVATE PkgConfig::SYSTEMD PkgConfig::HTTPLIB opencv_core opencv_imgproc opencv_imgcodecs wood3d_warnings)
+  PRIVATE wood3d_anatomy PkgConfig::SYSTEMD PkgConfig::HTTPLIB opencv_core opencv_imgproc opencv_imgcodecs wood3d_warnings)
 # The operator's console (console/) that wood3dd serves unless [console]
 # web_root says otherwise: the source tree's by default; a package sets the
 # installed copy (share/wood3d/console).

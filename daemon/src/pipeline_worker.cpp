@@ -3,10 +3,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <new>
 
 #include <opencv2/imgproc.hpp>
 
+#include "wood3d/anatomy/coverage.h"
+#include "wood3d/anatomy/section_measures.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/log.h"
 #include "wood3d/pipeline/image_io.h"
@@ -67,6 +70,39 @@ Status write_thumbnail(const fs::path& path, const ImageU8& rgb) {
   cv::resize(full, out, out.size(), 0, 0, cv::INTER_AREA);
   return pipeline::write_png(path, thumb);
 }
+
+nlohmann::ordered_json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr); }
+
+}  // namespace
+
+nlohmann::ordered_json section_anatomy(const cv::Mat& mask, double pixel_um) {
+  if (mask.empty() || pixel_um <= 0 || cv::countNonZero(mask) == 0) return nullptr;
+  const auto t0 = std::chrono::steady_clock::now();
+  anatomy::MeasureOptions o;
+  o.pixel_um = pixel_um;
+  o.thickness_stride = 0;
+  Result<anatomy::SectionMeasures> m = anatomy::measure_section(mask, anatomy::section_coverage(mask, pixel_um), o);
+  if (!m.is_ok()) return nullptr;
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return {{"porosity", m->porosity},
+          {"lumens_complete", m->lumens_complete},
+          {"lumens_cut", m->lumens_cut},
+          {"cell_density_per_mm2", m->cell_density_per_mm2},
+          {"lumen_area_mean_um2", finite_or_null(m->lumen_area_um2.mean)},
+          {"lumen_area_median_um2", finite_or_null(m->lumen_area_um2.median)},
+          {"drad_um", finite_or_null(m->drad_um)},
+          {"dtan_um", finite_or_null(m->dtan_um)},
+          {"dwt_rad_um", finite_or_null(m->dwt_rad_um)},
+          {"dwt_tan_um", finite_or_null(m->dwt_tan_um)},
+          {"latewood_fraction", finite_or_null(m->latewood_fraction)},
+          {"vessels", m->vessels},
+          {"vessel_density_per_mm2", m->vessel_density_per_mm2},
+          {"box_dimension_2d", finite_or_null(m->box_dimension)},
+          {"radial_axis", anatomy::radial_axis_name(m->radial_axis)},
+          {"ms", ms}};
+}
+
+namespace {
 
 nlohmann::ordered_json feedback_of(const report::SectionRecord& rec, const std::string& stem) {
   nlohmann::ordered_json anomalies = nlohmann::ordered_json::array();
@@ -184,8 +220,11 @@ Status PipelineWorker::process(const acquisition::StoredSection& section) {
   WOOD3D_RETURN_IF_ERROR(write_thumbnail(out_dir_ / "thumbs" / (stem + ".png"), *rgb));
   records_.push_back(rec);
   nlohmann::ordered_json fb = feedback_of(rec, stem);
+  const pipeline::Volume* volume = pipeline_.volume();
+  fb["anatomy"] = section_anatomy(r->mask, volume != nullptr ? volume->spacing().x_um : 0);
 
   const std::lock_guard<std::mutex> lock(mutex_);
+  status_.anatomy = fb["anatomy"];
   feedback_.push_back(std::move(fb));
   ++status_.processed;
   status_.last_verdict = stem + " " + pipeline::verdict_name(r->verdict) + (r->note.empty() ? "" : ": " + r->note);

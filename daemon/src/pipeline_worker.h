@@ -42,7 +42,17 @@ struct PipelineStatus {
   std::size_t backlog = 0;
   std::string last_verdict;  // "0007 ok", "0008 low_confidence: ..."
   std::string error;         // the first error; the worker stops at it
+  nlohmann::ordered_json anatomy;  // the last section's section_anatomy(); null before the first
 };
+
+// The per-section anatomy measures the daemon adds to each section's record
+// (feedback()'s "anatomy") and to the status: anatomy::measure_section on the
+// section's mask (255 wall) without the local thickness (~90 % of its cost;
+// that belongs to `wood3d anatomy`), in ROXAS's terms (docs/anatomy.md):
+// porosity, lumens, cell density, lumen area, DRAD/DTAN, double walls,
+// latewood fraction, vessels, the 2D box-counting dimension and its time.
+// Null when the mask has no wall or cannot be measured.
+nlohmann::ordered_json section_anatomy(const cv::Mat& mask, double pixel_um);
 
 class PipelineWorker final : public acquisition::SectionSink {
  public:
@@ -59,9 +69,9 @@ class PipelineWorker final : public acquisition::SectionSink {
   std::size_t backlog() const override;
   PipelineStatus status() const;
   // One object per processed section, in order: index, verdict, note,
-  // confidence, porosity, threshold, anomalies and the files (section,
-  // sidecar, mask, thumbnail) relative to the session (the console's
-  // gallery; GET /v1/sessions/<id>/sections).
+  // confidence, porosity, threshold, anomalies, anatomy (section_anatomy())
+  // and the files (section, sidecar, mask, thumbnail) relative to the
+  // session (the console's gallery and plots; GET /v1/sessions/<id>/sections).
   nlohmann::ordered_json feedback() const;
 
   // Processes what is queued, stops the thread, writes transforms.json and

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 // The daemon's pipeline thread: after an error it drains its queue and says
 // so (the backlog returns to 0), any exception thrown on its thread is that
-// section's error, and finish() feeds the watchdog while a queue drains.
+// section's error, and finish() feeds the watchdog while a queue drains; the
+// per-section anatomy it adds to each record.
 #include "pipeline_worker.h"
 
 #include <gtest/gtest.h>
@@ -13,6 +14,8 @@
 #include <stdexcept>
 #include <thread>
 #include <vector>
+
+#include <opencv2/core.hpp>
 
 
 namespace wood3d::daemon {
@@ -100,6 +103,26 @@ TEST(PipelineWorker, FinishCallsTheHeartbeatWhileTheQueueDrains) {
   EXPECT_LE(beats, static_cast<int>(seconds) + 1);
   EXPECT_EQ(worker.status().backlog, 0u);
   fs::remove_all(dir);
+}
+
+// A lattice of 6 x 6 square lumens of 33 px in walls of 7 px (0.5 um pixels).
+TEST(PipelineWorker, SectionAnatomyMeasuresTheMask) {
+  const int cells = 6, pitch = 40, wall = 7, side = cells * pitch + wall;
+  cv::Mat mask(side, side, CV_8U, cv::Scalar(255));
+  for (int j = 0; j < cells; ++j)
+    for (int i = 0; i < cells; ++i) mask(cv::Rect(i * pitch + wall, j * pitch + wall, pitch - wall, pitch - wall)).setTo(0);
+  const nlohmann::ordered_json a = section_anatomy(mask, 0.5);
+  ASSERT_TRUE(a.is_object());
+  EXPECT_EQ(a["lumens_complete"], cells * cells);
+  EXPECT_DOUBLE_EQ(a["porosity"].get<double>(), cells * cells * 33.0 * 33.0 / (side * side));
+  EXPECT_DOUBLE_EQ(a["lumen_area_mean_um2"].get<double>(), 16.5 * 16.5);
+  EXPECT_DOUBLE_EQ(a["dwt_rad_um"].get<double>(), 3.5);
+  EXPECT_DOUBLE_EQ(a["cell_density_per_mm2"].get<double>(), cells * cells / (side * side * 0.25e-6));
+  EXPECT_GT(a["box_dimension_2d"].get<double>(), 1.5);
+  EXPECT_LT(a["box_dimension_2d"].get<double>(), 2.0);
+  // Nothing to measure: null, never an error that stops the pipeline.
+  EXPECT_TRUE(section_anatomy(cv::Mat(64, 64, CV_8U, cv::Scalar(0)), 0.5).is_null());
+  EXPECT_TRUE(section_anatomy(mask, 0).is_null());
 }
 
 }  // namespace

@@ -117,7 +117,7 @@ ordered_json status_json(const acquisition::SessionStatus& st, const PipelineWor
   if (worker != nullptr) {
     const PipelineStatus p = worker->status();
     j["backlog"] = p.backlog;
-    j["pipeline"] = {{"processed", p.processed}, {"last_verdict", p.last_verdict}, {"error", p.error}};
+    j["pipeline"] = {{"processed", p.processed}, {"last_verdict", p.last_verdict}, {"error", p.error}, {"anatomy", p.anatomy}};
   } else {
     j["backlog"] = 0;
   }

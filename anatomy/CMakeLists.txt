@@ -12,6 +12,7 @@ add_library(wood3d_anatomy
   src/volume_measures.cpp
   src/distance_transform_3d.cpp
   src/box_counting.cpp
+  src/voxel_volume.cpp
 )
 target_include_directories(wood3d_anatomy PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wood3d_anatomy

@@ -24,3 +24,7 @@ target_link_libraries(bench_mesh PRIVATE wood3d_mesh wood3d_sim wood3d_warnings)
 # beside the render reference in the same run (docs/anatomy.md).
 add_executable(bench_anatomy bench_anatomy.cpp)
 target_link_libraries(bench_anatomy PRIVATE wood3d_anatomy wood3d_sim opencv_imgproc benchmark::benchmark wood3d_warnings)
+# The 3D anatomy measures of a 200-section session (issue 17: <= 2 min, <= 2x
+# the volume's memory), one run under /usr/bin/time -v (docs/anatomy.md).
+add_executable(bench_anatomy_volume bench_anatomy_volume.cpp)
+target_link_libraries(bench_anatomy_volume PRIVATE wood3d_anatomy wood3d_sim opencv_core wood3d_warnings)

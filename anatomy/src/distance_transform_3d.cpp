@@ -58,12 +58,8 @@ std::size_t at(int x, int y, int z, int w, int h) {
              static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
 }
 
-}  // namespace
-
-std::vector<float> squared_distance_transform(const std::vector<std::uint8_t>& feature, int w, int h, int d,
-                                              const std::array<double, 3>& sp) {
-  std::vector<float> dist(feature.size());
-  for (std::size_t i = 0; i < feature.size(); ++i) dist[i] = feature[i] ? 0.0f : static_cast<float>(kFar);
+// In place: `dist` holds 0 at features, kFar elsewhere.
+void transform(std::vector<float>& dist, int w, int h, int d, const std::array<double, 3>& sp) {
   Envelope e;
   e.resize(std::max({w, h, d}));
   for (int z = 0; z < d; ++z)
@@ -77,6 +73,15 @@ std::vector<float> squared_distance_transform(const std::vector<std::uint8_t>& f
     for (int x = 0; x < w; ++x) e.run(&tile[static_cast<std::size_t>(x)], d, w, sp[2]);
     for (int z = 0; z < d; ++z) std::copy_n(&tile[static_cast<std::size_t>(z) * static_cast<std::size_t>(w)], w, &dist[at(0, y, z, w, h)]);
   }
+}
+
+}  // namespace
+
+std::vector<float> squared_distance_transform(const std::vector<std::uint8_t>& feature, int w, int h, int d,
+                                              const std::array<double, 3>& sp) {
+  std::vector<float> dist(feature.size());
+  for (std::size_t i = 0; i < feature.size(); ++i) dist[i] = feature[i] ? 0.0f : static_cast<float>(kFar);
+  transform(dist, w, h, d, sp);
   return dist;
 }
 
@@ -87,8 +92,11 @@ struct Ridge {
   float r;  // µm
 };
 
-// Wall voxels whose sphere no 26-neighbour's sphere contains: d(n) >= d(q) + |n - q|.
-std::vector<Ridge> ridge_of(const VoxelVolume& v, const std::vector<float>& d2) {
+// Calls f(ridge) for the wall voxels whose sphere no 26-neighbour's sphere
+// contains (d(n) >= d(q) + |n - q|), in raster order: no list is kept (on
+// anisotropic voxels most wall voxels are on the ridge).
+template <typename F>
+void for_each_ridge(const VoxelVolume& v, const std::vector<float>& d2, F&& f) {
   const int w = v.width, h = v.height, dz = v.depth;
   double len[27];
   std::ptrdiff_t off[27];
@@ -100,7 +108,6 @@ std::vector<Ridge> ridge_of(const VoxelVolume& v, const std::vector<float>& d2) 
         len[n] = std::sqrt(i * i * v.x_um * v.x_um + j * j * v.y_um * v.y_um + k * k * v.z_um * v.z_um);
         off[n++] = (static_cast<std::ptrdiff_t>(k) * h + j) * w + i;
       }
-  std::vector<Ridge> ridge;
   for (int z = 0; z < dz; ++z)
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
@@ -117,9 +124,8 @@ std::vector<Ridge> ridge_of(const VoxelVolume& v, const std::vector<float>& d2) 
           const float dn = d2[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(q) + off[c])];
           if (dn < kFar / 2 && std::sqrt(static_cast<double>(dn)) >= r + len[c] - 1e-9) top = false;
         }
-        if (top) ridge.push_back({x, y, z, static_cast<float>(r)});
+        if (top) f(Ridge{x, y, z, static_cast<float>(r)});
       }
-  return ridge;
 }
 
 
@@ -154,11 +160,11 @@ bool for_sphere(const VoxelVolume& v, const Ridge& q, F&& f) {
 }
 
 // Paints `diameter` into the wall voxels of a trusted sphere; marks those of
-// an untrusted one -1 (not measured), which no other sphere overwrites.
-void paint_sphere(const VoxelVolume& v, const Ridge& q, float diameter, std::vector<float>& t) {
+// an untrusted one kThicknessUnmeasured, which no other sphere overwrites.
+void paint_sphere(const VoxelVolume& v, const Ridge& q, std::uint16_t diameter, std::vector<std::uint16_t>& t) {
   const bool trusted = for_sphere(v, q, [&](std::size_t i) {
-    float& cell = t[i];
-    if (cell >= 0 && v.voxels[i] == kWallVoxel) cell = std::max(cell, diameter);
+    std::uint16_t& cell = t[i];
+    if (cell != kThicknessUnmeasured && v.voxels[i] == kWallVoxel) cell = std::max(cell, diameter);
   });
   if (trusted) return;
   // The untrusted sphere, clipped to the volume.
@@ -168,26 +174,25 @@ void paint_sphere(const VoxelVolume& v, const Ridge& q, float diameter, std::vec
     for (int j = std::max(0, q.y - ry); j <= std::min(v.height - 1, q.y + ry); ++j)
       for (int i = std::max(0, q.x - rx); i <= std::min(v.width - 1, q.x + rx); ++i) {
         const double ex = (i - q.x) * v.x_um, ey = (j - q.y) * v.y_um, ez = (k - q.z) * v.z_um;
-        if (ex * ex + ey * ey + ez * ez < r2) t[at(i, j, k, v.width, v.height)] = -1.0f;
+        if (ex * ex + ey * ey + ez * ez < r2) t[at(i, j, k, v.width, v.height)] = kThicknessUnmeasured;
       }
 }
 
 }  // namespace
 
-std::vector<float> local_thickness_3d(const VoxelVolume& v) {
+std::vector<std::uint16_t> local_thickness_3d(const VoxelVolume& v, double* unit_um) {
   const int w = v.width, h = v.height, d = v.depth;
-  std::vector<std::uint8_t> lumen(v.size());
-  for (std::size_t i = 0; i < v.size(); ++i) lumen[i] = v.voxels[i] == kLumenVoxel;
-  std::vector<Ridge> ridge;
-  {
-    const std::vector<float> d2 = squared_distance_transform(lumen, w, h, d, {v.x_um, v.y_um, v.z_um});
-    std::vector<std::uint8_t>().swap(lumen);
-    ridge = ridge_of(v, d2);
-  }
-  const double s = std::min({v.x_um, v.y_um, v.z_um});
-  std::vector<float> t(v.size(), 0.0f);
-  std::sort(ridge.begin(), ridge.end(), [](const Ridge& a, const Ridge& b) { return a.r > b.r; });
-  for (const Ridge& q : ridge) paint_sphere(v, q, static_cast<float>(2 * q.r - s), t);
+  const double s = std::min({v.x_um, v.y_um, v.z_um}), unit = s / kThicknessSteps;
+  if (unit_um != nullptr) *unit_um = unit;
+  // 4 + 2 bytes a voxel besides the volume: the distances and the map.
+  std::vector<float> d2(v.size());
+  for (std::size_t i = 0; i < v.size(); ++i) d2[i] = v.voxels[i] == kLumenVoxel ? 0.0f : static_cast<float>(kFar);
+  transform(d2, w, h, d, {v.x_um, v.y_um, v.z_um});
+  std::vector<std::uint16_t> t(v.size(), 0);
+  for_each_ridge(v, d2, [&](const Ridge& q) {
+    const double code = std::round((2 * q.r - s) / unit);
+    paint_sphere(v, q, static_cast<std::uint16_t>(std::clamp(code, 1.0, kThicknessUnmeasured - 1.0)), t);
+  });
   return t;
 }
 

@@ -171,21 +171,20 @@ EulerCharacteristic euler_characteristic(const VoxelVolume& v) {
 
 namespace {
 
-// Thickness distribution over measured wall voxels, from a histogram in 1/16 of
-// the smallest spacing (as the 2D one in 1/16 px).
+// Thickness distribution over measured wall voxels, from the map's codes (1/16
+// of the smallest spacing, as the 2D one in 1/16 px).
 void thickness_measures(const VoxelVolume& v, VolumeMeasures& m) {
-  const std::vector<float> t = local_thickness_3d(v);
-  const double bin = std::min({v.x_um, v.y_um, v.z_um}) / 16;
+  double bin = 0;
+  const std::vector<std::uint16_t> t = local_thickness_3d(v, &bin);
   Histogram& hist = m.thickness_histogram;
   hist.bin_um = bin;
   double sum = 0, sum2 = 0, top = 0;
   std::uint64_t n = 0;
   for (std::size_t i = 0; i < t.size(); ++i) {
-    if (v.voxels[i] != kWallVoxel || t[i] <= 0) continue;
-    const double x = t[i];
-    const std::size_t k = static_cast<std::size_t>(x / bin);
-    if (k >= hist.counts.size()) hist.counts.resize(k + 1, 0);
-    ++hist.counts[k];
+    if (v.voxels[i] != kWallVoxel || t[i] == 0 || t[i] == kThicknessUnmeasured) continue;
+    const double x = t[i] * bin;
+    if (t[i] >= hist.counts.size()) hist.counts.resize(t[i] + 1u, 0);
+    ++hist.counts[t[i]];
     sum += x, sum2 += x * x, top = std::max(top, x), ++n;
   }
   Distribution& d = m.thickness_um;
@@ -197,11 +196,11 @@ void thickness_measures(const VoxelVolume& v, VolumeMeasures& m) {
   d.mean = sum / static_cast<double>(n);
   d.sd = std::sqrt(std::max(0.0, sum2 / static_cast<double>(n) - d.mean * d.mean));
   d.max = top;
-  auto rank = [&](double p) {  // nearest rank, at the bin's centre
+  auto rank = [&](double p) {  // nearest rank (bin k holds the thickness k * bin)
     const std::uint64_t want = static_cast<std::uint64_t>(std::max(1.0, std::ceil(p * static_cast<double>(n))));
     std::uint64_t seen = 0;
     for (std::size_t k = 0; k < hist.counts.size(); ++k)
-      if ((seen += hist.counts[k]) >= want) return (static_cast<double>(k) + 0.5) * bin;
+      if ((seen += hist.counts[k]) >= want) return static_cast<double>(k) * bin;
     return top;
   };
   d.median = rank(0.5), d.p10 = rank(0.1), d.p90 = rank(0.9);

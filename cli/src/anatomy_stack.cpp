@@ -37,34 +37,8 @@ VolumeBuilder::VolumeBuilder(int bin, double pixel_um, double z_um) : bin_(std::
 }
 
 void VolumeBuilder::add(const cv::Mat& wall, const cv::Mat& coverage) {
-  const int w = (wall.cols + bin_ - 1) / bin_, h = (wall.rows + bin_ - 1) / bin_;
-  if (volume_.depth == 0) volume_.width = w, volume_.height = h;
-  // Counts per bin x bin block (edge blocks are partial: compared with their own pixel count).
-  cv::Mat wall_count(h, w, CV_32S, cv::Scalar(0)), void_count(h, w, CV_32S, cv::Scalar(0)), all(h, w, CV_32S, cv::Scalar(0));
-  for (int y = 0; y < wall.rows; ++y) {
-    const std::uint8_t* wr = wall.ptr<std::uint8_t>(y);
-    const std::uint8_t* cr = coverage.empty() ? nullptr : coverage.ptr<std::uint8_t>(y);
-    int* wc = wall_count.ptr<int>(y / bin_);
-    int* vc = void_count.ptr<int>(y / bin_);
-    int* ac = all.ptr<int>(y / bin_);
-    for (int x = 0; x < wall.cols; ++x) {
-      const bool in = cr == nullptr || cr[x] != 0;
-      wc[x / bin_] += in && wr[x] != 0;
-      vc[x / bin_] += !in;
-      ac[x / bin_] += 1;
-    }
-  }
-  const std::size_t base = volume_.voxels.size();
-  volume_.voxels.resize(base + static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const int n = all.at<int>(y, x), vo = void_count.at<int>(y, x), wa = wall_count.at<int>(y, x);
-      std::uint8_t label = anatomy::kLumenVoxel;
-      if (2 * vo >= n) label = anatomy::kVoidVoxel;
-      else if (2 * wa >= n - vo) label = anatomy::kWallVoxel;
-      volume_.voxels[base + static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] = label;
-    }
-  ++volume_.depth;
+  // Sizes are checked by the caller (every section the size of the first).
+  (void)anatomy::append_binned_section(volume_, wall, coverage, bin_);
 }
 
 void LumenPaths::add(int section, const cv::Mat& wall, const cv::Mat& coverage) {

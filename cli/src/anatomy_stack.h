@@ -18,9 +18,8 @@
 
 namespace wood3d::cli {
 
-// Sections binned b x b into the slices of a voxel volume: a voxel is void
-// when at least half its pixels are outside the coverage, else wall when at
-// least half of its covered pixels are wall, else lumen.
+// Sections binned b x b into the slices of a voxel volume
+// (anatomy::append_binned_section).
 class VolumeBuilder {
  public:
   VolumeBuilder(int bin, double pixel_um, double z_um);

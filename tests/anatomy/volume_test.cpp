@@ -149,8 +149,8 @@ TEST(VolumeMeasures, Honeycomb) {
   report("honeycomb: Euler characteristic of the wall (26)", 1 - n * n, static_cast<double>(m->euler.wall_26));
   report("honeycomb: Euler characteristic of the lumens (6)", n * n, static_cast<double>(m->euler.lumen_6));
   // Straight walls of t (odd) voxels: t; where walls cross, sqrt(2) (t + 1) - 1.
-  EXPECT_NEAR(m->thickness_um.median, t, 1.0 / 16);
-  EXPECT_NEAR(m->thickness_um.max, std::sqrt(2.0) * (t + 1) - 1, 1e-4);
+  EXPECT_NEAR(m->thickness_um.median, t, 1.0 / 32);
+  EXPECT_NEAR(m->thickness_um.max, std::sqrt(2.0) * (t + 1) - 1, 1.0 / 32);  // the map holds 1/16 voxel
   report("honeycomb: 3D local thickness median (voxels)", t, m->thickness_um.median);
   report("honeycomb: 3D local thickness max, crossings (voxels)", std::sqrt(2.0) * (t + 1) - 1, m->thickness_um.max);
   // Lumen walls: n^2 prisms of 4 (s - t) x depth faces.

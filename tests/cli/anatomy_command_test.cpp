@@ -105,7 +105,7 @@ TEST(AnatomyCommand, ProcessOutputMeasuresTheLatticeIgnoringTheVoid) {
   EXPECT_DOUBLE_EQ(v["porosity"].get<double>(), kCells * kCells * 16.0 * 16.0 / (163.0 * 163.0));
   EXPECT_EQ(v["euler_characteristic"]["wall_26"], 1 - kCells * kCells);
   EXPECT_EQ(v["euler_characteristic"]["lumen_6"], kCells * kCells);
-  EXPECT_NEAR(v["local_thickness_um"]["median"].get<double>(), 3.0, 1.0 / 16);  // 4 voxels (even): 3
+  EXPECT_NEAR(v["local_thickness_um"]["median"].get<double>(), 3.0, 1.0 / 32);  // 4 voxels (even): 3
   // Lumens straight through the stack: intercepts unbounded along z, but the
   // slanted lattice directions (1 voxel across, 15 um along z) cross walls.
   EXPECT_GT(v["anisotropy"]["degree"].get<double>(), 0.95);

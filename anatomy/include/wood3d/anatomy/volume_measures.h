@@ -20,6 +20,8 @@
 #include <cstdint>
 #include <vector>
 
+#include <opencv2/core/mat.hpp>
+
 #include "wood3d/anatomy/box_counting.h"
 #include "wood3d/anatomy/section_measures.h"
 #include "wood3d/base/status.h"
@@ -40,6 +42,15 @@ struct VoxelVolume {
   std::size_t size() const { return slice_size() * static_cast<std::size_t>(depth); }
 };
 
+// Appends a section binned `bin` x `bin` pixels per voxel as the next slice
+// (the first one sets the volume's width and height; the caller sets the
+// spacing): a voxel is void when at least half its pixels are outside the
+// coverage, else wall when at least half of its covered pixels are wall,
+// else lumen. `wall` CV_8UC1 nonzero = wall; `coverage` empty (all covered)
+// or CV_8UC1 of the same size. kInvalidArgument when the binned size differs
+// from the slices before.
+Status append_binned_section(VoxelVolume& v, const cv::Mat& wall, const cv::Mat& coverage, int bin);
+
 // kInvalidArgument naming the problem: no voxel, a size that does not match
 // the buffer, a spacing that is not positive, a label other than 0/1/2.
 Status check_volume(const VoxelVolume& v);
@@ -57,11 +68,15 @@ std::vector<float> squared_distance_transform(const std::vector<std::uint8_t>& f
 // even, as local_thickness.h in 2D). Void does not end a sphere; a sphere
 // that leaves the volume or holds a void voxel is not trusted (the wall
 // beyond is unknown) and no voxel it contains is measured. Returns, per
-// voxel, the thickness in µm; 0: not wall; -1: wall not measured.
-std::vector<float> local_thickness_3d(const VoxelVolume& v);
+// voxel, the thickness in units of 1/16 of the smallest spacing (`unit_um`),
+// rounded; 0: not wall; kThicknessUnmeasured: wall not measured. (2 bytes a
+// voxel: with the 4-byte distance map, 7 bytes a voxel at the peak.)
+inline constexpr std::uint16_t kThicknessUnmeasured = 0xFFFF;
+inline constexpr int kThicknessSteps = 16;  // per smallest spacing
+std::vector<std::uint16_t> local_thickness_3d(const VoxelVolume& v, double* unit_um);
 
 struct Histogram {
-  double bin_um = 0;                  // bin k holds [k bin_um, (k + 1) bin_um)
+  double bin_um = 0;                  // bin k holds the thickness k bin_um (rounded to it)
   std::vector<std::uint64_t> counts;
 };
 

@@ -18,6 +18,7 @@
 #include <opencv2/core.hpp>
 
 #include "wood3d/anatomy/coverage.h"
+#include "wood3d/anatomy/section_measures.h"
 #include "wood3d/anatomy/volume_measures.h"
 #include "wood3d/sim/section_plan.h"
 #include "wood3d/sim/section_renderer.h"
@@ -73,8 +74,17 @@ int main(int argc, char** argv) {
   for (int k = 0; k < sections; ++k) {
     renderer.render(planner.at(k), hal::CameraSettings{}, {}, &out);
     const cv::Mat wall(out.labels.height, out.labels.width, CV_8U, out.labels.pixels.data());
-    const Status s = anatomy::append_binned_section(v, wall, anatomy::section_coverage(wall, pixel_um), bin);
+    const cv::Mat coverage = anatomy::section_coverage(wall, pixel_um);
+    const Status s = anatomy::append_binned_section(v, wall, coverage, bin);
     if (!s.is_ok()) return std::fprintf(stderr, "%s\n", s.to_string().c_str()), 1;
+    if (k == 0) {  // the 2D measures of the first section, for comparison
+      anatomy::MeasureOptions o;
+      o.pixel_um = pixel_um;
+      const Result<anatomy::SectionMeasures> m2 = anatomy::measure_section(wall, coverage, o);
+      if (m2.is_ok())
+        std::printf("section 0 in 2D (full resolution): porosity %.4f, local thickness mean %.3f um median %.3f um, D %.4f\n",
+                    m2->porosity, m2->local_thickness_um.mean, m2->local_thickness_um.median, m2->box_dimension);
+    }
   }
   const long rss_before = status_kb("VmRSS");
   std::printf("volume %dx%dx%d (bin %d), %.1f MB at 1 byte/voxel; unbinned %.1f MB; RSS before the 3D measures %.1f MB\n",

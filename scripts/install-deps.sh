@@ -25,6 +25,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev libtomlplusplus-dev zlib1g-dev libbz2-dev libcpp-httplib-dev curl
   calculix-ccx             # the solver that checks every mesh (ccx)
   python3-meshio gmsh      # independent readers of the mesh exports, in the tests
+  python3-scipy            # distance_transform_edt: the 3D distance transform checked against it (tests/anatomy)
   teem-apps                # teem-unu, the NRRD format's reference tool: reads volume.nrrd back in the tests
   # scripts/package.sh: the Debian package (CPack DEB, dpkg-shlibdeps, lintian);
   # tests/vm/package: a Debian 12 root file system for the systemd guest

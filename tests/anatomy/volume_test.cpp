@@ -29,7 +29,7 @@ namespace {
 constexpr double kPi = 3.141592653589793;
 
 void report(const std::string& what, double known, double measured) {
-  std::printf("validation | %s | %.6g | %.6g | %+.4g\n", what.c_str(), known, measured, measured - known);
+  std::printf("validation | %s | %.6g | %.6g | %+.4g |\n", what.c_str(), known, measured, measured - known);
 }
 
 VoxelVolume filled(int w, int h, int d, std::uint8_t label, double um = 1.0) {
@@ -252,7 +252,7 @@ TEST(DistanceTransform3d, MatchesScipy) {
   double worst = 0;
   for (std::size_t i = 0; i < f.size(); ++i) worst = std::max(worst, std::fabs(std::sqrt(static_cast<double>(ours[i])) - std::sqrt(ref[i])));
   EXPECT_LT(worst, 1e-4);
-  report("distance transform vs SciPy distance_transform_edt, worst |d| difference (um)", 0.0, worst);
+  report("distance transform vs SciPy distance_transform_edt, worst difference of d (um)", 0.0, worst);
 }
 
 TEST(VolumeMeasures, BadInput) {

@@ -1,11 +1,14 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 // Live plots on canvas, redrawn at each poll: confidence, threshold and
-// porosity along the stack, and over time sections per minute, backlog and
+// porosity along the stack, the daemon's per-section anatomy (cell density,
+// mean lumen area; sections without it are skipped), and over time sections per minute, backlog and
 // free disk (with the sections it still holds at the mean section size).
 const SERIES = [
   { key: 'confidence', label: 'registration confidence', along: true, get: (s) => s.confidence },
   { key: 'threshold', label: 'threshold', along: true, get: (s) => s.threshold },
   { key: 'porosity', label: 'porosity', along: true, get: (s) => s.porosity },
+  { key: 'cells', label: 'cells per mm²', along: true, get: (s) => s.anatomy?.cell_density_per_mm2 },
+  { key: 'lumen_area', label: 'mean lumen area (µm²)', along: true, get: (s) => s.anatomy?.lumen_area_mean_um2 },
   { key: 'rate', label: 'sections per minute', along: false },
   { key: 'backlog', label: 'pipeline backlog', along: false },
   { key: 'disk', label: 'free disk (GB)', along: false },
@@ -36,7 +39,7 @@ export class Plots {
     if (this.history.length > 600) this.history.shift();
     const imaged = sections.filter((s) => s.verdict !== 'cut_not_imaged');
     for (const s of SERIES.filter((x) => x.along))
-      this.draw(s.key, imaged.map((x) => [x.index, s.get(x)]));
+      this.draw(s.key, imaged.map((x) => [x.index, s.get(x)]).filter((p) => Number.isFinite(p[1])));
     const h = this.history;
     const rate = h.map((p) => {
       const old = h.find((q) => q.t >= p.t - 60) || h[0];
@@ -66,6 +69,6 @@ export class Plots {
     g.beginPath();
     points.forEach(([x, y], i) => (i ? g.lineTo(X(x), Y(y)) : g.moveTo(X(x), Y(y))));
     g.stroke();
-    cap.textContent = `${label}: ${ys[ys.length - 1].toFixed(key === 'backlog' ? 0 : 2)}`;
+    cap.textContent = `${label}: ${ys[ys.length - 1].toFixed(key === 'backlog' || key === 'cells' ? 0 : 2)}`;
   }
 }

@@ -12,6 +12,7 @@ add_library(wood3d_cli
   src/phantom_command.cpp
   src/anatomy_command.cpp
   src/anatomy_stack.cpp
+  src/anatomy_plots.cpp
 )
 target_include_directories(wood3d_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wood3d_cli

@@ -14,6 +14,7 @@
 #include <optional>
 #include <vector>
 
+#include "anatomy_plots.h"
 #include "anatomy_stack.h"
 #include "command_line.h"
 
@@ -367,6 +368,22 @@ Status measure_stack(const Stack& stack, const std::optional<pipeline::Roi>& roi
   return Status::ok();
 }
 
+// sections.png (a few columns along the stack) and thickness_3d.png.
+Status write_plots(const fs::path& dir, const std::vector<Row>& rows, const std::vector<Column>& cols,
+                   const anatomy::VolumeMeasures& v) {
+  std::vector<PlotSeries> series;
+  for (const std::string name : {"porosity", "cell_density_per_mm2", "lumen_area_mean_um2", "local_thickness_mean_um",
+                                 "latewood_fraction", "box_dimension_2d"})
+    for (const Column& c : cols) {
+      if (name != c.name) continue;
+      PlotSeries s{name + " (" + c.unit + ") along the stack", {}};
+      for (const Row& r : rows) s.values.push_back(r.measures ? c.get(*r.measures) : kNaN);
+      series.push_back(std::move(s));
+    }
+  WOOD3D_RETURN_IF_ERROR(write_series_plot(dir / "sections.png", series));
+  return write_histogram_plot(dir / "thickness_3d.png", "3D local thickness: wall voxels per bin (um)", v.thickness_histogram);
+}
+
 Status check_spacing_3d(const Stack& stack, int bin) {
   if (!std::isfinite(stack.z_um) || stack.z_um <= 0)
     return invalid_argument(stack.source.string() + ": no section spacing (" +
@@ -416,10 +433,13 @@ Status run_anatomy(const AnatomyOptions& options, AnatomySummary* summary) {
   j["volume"] = volume_json(*v, m.volume.volume(), options.bin);
   j["lumens"] = m.lumens.summary(stack->count);
   j["files"]["lumens.csv"] = "one row per lumen followed through the stack (docs/anatomy.md)";
+  j["files"]["sections.png"] = "porosity, cell density, lumen area, local thickness, latewood fraction, 2D box dimension along the stack";
+  j["files"]["thickness_3d.png"] = "histogram of the 3D local thickness";
   Result<StagedDirectory> staged = StagedDirectory::create(options.output, options.force);
   if (!staged.is_ok()) return staged.status().with_context("--output");
   WOOD3D_RETURN_IF_ERROR(write_file_atomically(staged->path() / "sections.csv", csv_text(m.rows, cols)));
   WOOD3D_RETURN_IF_ERROR(write_file_atomically(staged->path() / "lumens.csv", m.lumens.csv(stack->count)));
+  WOOD3D_RETURN_IF_ERROR(write_plots(staged->path(), m.rows, cols, *v));
   WOOD3D_RETURN_IF_ERROR(write_file_atomically(staged->path() / "anatomy.json", j.dump(2) + "\n"));
   WOOD3D_RETURN_IF_ERROR(staged->commit());
   fill_summary(j, m, *v, summary);

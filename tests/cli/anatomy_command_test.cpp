@@ -123,6 +123,11 @@ TEST(AnatomyCommand, ProcessOutputMeasuresTheLatticeIgnoringTheVoid) {
   EXPECT_EQ(j["lumens"]["tracked"], kCells * kCells);
   EXPECT_EQ(j["lumens"]["through_the_stack"], kCells * kCells);
   EXPECT_EQ(j["lumens"]["start_inside"], 0);
+  for (const char* png : {"sections.png", "thickness_3d.png"}) {
+    const Result<ImageU8> img = pipeline::read_image(out / png, 3);
+    ASSERT_TRUE(img.is_ok()) << png;
+    EXPECT_EQ(img->width, 960) << png;
+  }
   // An existing output is kept unless forced.
   EXPECT_FALSE(run_anatomy(o).is_ok());
   o.force = true;

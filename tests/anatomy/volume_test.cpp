@@ -255,6 +255,51 @@ TEST(DistanceTransform3d, MatchesScipy) {
   report("distance transform vs SciPy distance_transform_edt, worst difference of d (um)", 0.0, worst);
 }
 
+// The Euler characteristics straight from their definitions: the closed
+// cubes of the wall (every vertex, edge, face a wall voxel touches) and the
+// dual complex of the lumen voxels (voxels, 6-adjacent pairs, 2 x 2 squares,
+// 2 x 2 x 2 cubes), against the plane-by-plane sums of euler_characteristic().
+TEST(VolumeMeasures, EulerCharacteristicMatchesItsDefinition) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    const int w = 12, h = 10, d = 8;
+    VoxelVolume v = filled(w, h, d, kLumenVoxel);
+    std::mt19937 rng(seed);
+    std::uniform_int_distribution<int> label(0, 9);
+    for (std::uint8_t& c : v.voxels) c = label(rng) < 5 ? kWallVoxel : label(rng) < 8 ? kLumenVoxel : kVoidVoxel;
+    auto is = [&](int x, int y, int z, std::uint8_t l) {
+      return x >= 0 && y >= 0 && z >= 0 && x < w && y < h && z < d && at(v, x, y, z) == l;
+    };
+    // Wall: lattice elements (doubled coordinates: odd along the axes an element spans).
+    long long chi26 = 0;
+    for (int Z = 0; Z <= 2 * d; ++Z)
+      for (int Y = 0; Y <= 2 * h; ++Y)
+        for (int X = 0; X <= 2 * w; ++X) {
+          const int dim = (X % 2) + (Y % 2) + (Z % 2);
+          bool touched = false;  // a wall voxel whose closed cube holds the element
+          for (int k = (Z - 1) / 2; k <= Z / 2; ++k)
+            for (int j = (Y - 1) / 2; j <= Y / 2; ++j)
+              for (int i = (X - 1) / 2; i <= X / 2; ++i) touched = touched || is(i, j, k, kWallVoxel);
+          if (touched) chi26 += dim % 2 == 0 ? 1 : -1;
+        }
+    long long chi6 = 0;
+    for (int z = 0; z < d; ++z)
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+          for (int m = 0; m < 8; ++m) {  // the cell spanned from (x, y, z) along the axes in m
+            const int ax = m & 1, ay = (m >> 1) & 1, az = (m >> 2) & 1;
+            bool all = true;
+            for (int k = 0; k <= az; ++k)
+              for (int j = 0; j <= ay; ++j)
+                for (int i = 0; i <= ax; ++i) all = all && is(x + i, y + j, z + k, kLumenVoxel);
+            if (all) chi6 += (ax + ay + az) % 2 == 0 ? 1 : -1;
+          }
+    const EulerCharacteristic e = euler_characteristic(v);
+    EXPECT_EQ(e.wall_26, chi26) << seed;
+    EXPECT_EQ(e.lumen_6, chi6) << seed;
+    std::printf("random 12x10x8 volume, seed %u: chi wall (26) %lld, lumen (6) %lld\n", seed, chi26, chi6);
+  }
+}
+
 TEST(VolumeMeasures, BadInput) {
   VoxelVolume v = filled(8, 8, 8, kWallVoxel);
   EXPECT_NE(measure_volume(v).status().to_string().find("no lumen voxel (all wall)"), std::string::npos);

@@ -3,6 +3,9 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+# OpenSSL (libssl-dev): the control server's TLS (cpp-httplib's SSLServer)
+# and the self-signed certificate, made in src/tls_identity.cpp alone.
+pkg_check_modules(OPENSSL REQUIRED IMPORTED_TARGET openssl)
 find_package(tomlplusplus QUIET)
 add_library(wood3d_daemon
   src/daemon_config.cpp
@@ -15,11 +18,12 @@ add_library(wood3d_daemon
   src/live_mesh.cpp
   src/config_check.cpp
   src/preview_hub.cpp
+  src/tls_identity.cpp
 )
 target_include_directories(wood3d_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wood3d_daemon
   PUBLIC wood3d_report wood3d_acquisition wood3d_sim wood3d_pipeline wood3d_mesh
-  PRIVATE PkgConfig::SYSTEMD PkgConfig::HTTPLIB opencv_core opencv_imgproc opencv_imgcodecs wood3d_warnings)
+  PRIVATE PkgConfig::SYSTEMD PkgConfig::HTTPLIB PkgConfig::OPENSSL opencv_core opencv_imgproc opencv_imgcodecs wood3d_warnings)
 # The operator's console (console/) that wood3dd serves unless [console]
 # web_root says otherwise: the source tree's by default; a package sets the
 # installed copy (share/wood3d/console).

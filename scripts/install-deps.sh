@@ -23,6 +23,7 @@ packages=(
   systemd                  # systemd-analyze verifies the unit file in the tests
   libgtest-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libtomlplusplus-dev zlib1g-dev libbz2-dev libcpp-httplib-dev curl
+  libssl-dev openssl       # the control server's TLS beyond loopback; openssl(1) checks its certificate in the tests
   calculix-ccx             # the solver that checks every mesh (ccx)
   python3-meshio gmsh      # independent readers of the mesh exports, in the tests
   teem-apps                # teem-unu, the NRRD format's reference tool: reads volume.nrrd back in the tests

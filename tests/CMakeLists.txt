@@ -202,6 +202,11 @@ add_test(NAME daemon.kill9_resume
 add_test(NAME daemon.control_api
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/control_api.sh ${run_wood3dd} ${run_wood3d}
           ${PROJECT_SOURCE_DIR}/config/sim.toml)
+# Beyond loopback: TLS only (skipped without a non-loopback address).
+add_test(NAME daemon.control_tls
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/control_tls.sh ${run_wood3dd} ${run_wood3d}
+          ${PROJECT_SOURCE_DIR}/config/sim.toml)
+set_tests_properties(daemon.control_tls PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 add_test(NAME daemon.check_config
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_config.sh ${run_wood3dd} ${PROJECT_SOURCE_DIR}/config)
 add_test(NAME daemon.systemd_notify

@@ -18,6 +18,8 @@ namespace wood3d::cli {
 Status run_ctl(const CtlOptions& o) {
   std::string url = o.url;
   std::filesystem::path token_file = o.token_file;
+  std::filesystem::path cacert = o.cacert;
+  std::string fingerprint;
   if (!o.data_dir.empty()) {
     Result<std::string> text = read_file(o.data_dir / "control.json");
     if (!text.is_ok()) return not_found(o.data_dir.string() + "/control.json: no daemon has run with this data directory (" +
@@ -28,6 +30,9 @@ Status run_ctl(const CtlOptions& o) {
       return Status(ErrorCode::kCorrupt, o.data_dir.string() + "/control.json: not the daemon's control file");
     if (url.empty()) url = j["url"].get<std::string>();
     if (token_file.empty()) token_file = j["token_file"].get<std::string>();
+    if (cacert.empty() && j.contains("tls_certificate") && j["tls_certificate"].is_string())
+      cacert = j["tls_certificate"].get<std::string>();
+    if (j.contains("tls_fingerprint") && j["tls_fingerprint"].is_string()) fingerprint = j["tls_fingerprint"].get<std::string>();
   }
   if (url.empty() || token_file.empty()) return invalid_argument("give --data-dir, or --url and --token-file");
   Result<std::string> token = read_file(token_file);
@@ -39,9 +44,13 @@ Status run_ctl(const CtlOptions& o) {
   // to itself (the page moves it to the tab's storage and clears it).
   if (o.command == "console-url") {
     std::printf("%s/#token=%s\n", url.c_str(), t.c_str());
+    if (!fingerprint.empty()) std::printf("TLS certificate SHA-256 fingerprint %s\n", fingerprint.c_str());
     return Status::ok();
   }
   httplib::Client client(url);
+  // An https daemon's certificate is checked (name and signature) against
+  // the one it made or was given, not against the system's authorities.
+  if (!cacert.empty()) client.set_ca_cert_path(cacert.string());
   client.set_connection_timeout(3);
   client.set_read_timeout(10);
   const httplib::Headers headers = {{"Authorization", "Bearer " + t}};
@@ -80,6 +89,7 @@ Command add_ctl(CLI::App& app) {
   c->add_option("--data-dir", o->data_dir, "the daemon's data directory (finds its URL and token there)");
   c->add_option("--url", o->url, "the daemon's control URL, e.g. http://127.0.0.1:8733");
   c->add_option("--token-file", o->token_file, "the daemon's token file");
+  c->add_option("--cacert", o->cacert, "with an https --url: the daemon's TLS certificate (DATA_DIR/tls/certificate.pem)");
   c->add_option("--species", o->species, "start: spruce | walnut | honeycomb (simulated camera), any name with a real one");
   c->add_option("--specimen", o->specimen, "start: the specimen's name or label");
   c->add_option("--notes", o->notes, "start: free text kept with the session");

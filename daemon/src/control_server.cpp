@@ -50,7 +50,7 @@ Result<std::string> load_or_create_token(const fs::path& path) {
 }
 
 struct ControlServer::Impl {
-  httplib::Server server;
+  std::unique_ptr<httplib::Server> server;  // an httplib::SSLServer with TLS
   PreviewHub* hub = nullptr;  // the state's: closed at stop() so that viewers end
 };
 
@@ -128,15 +128,19 @@ bool is_loopback(const std::string& host) {
   return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
 }
 
-std::string control_url(const std::string& host, int port) {
+std::string control_url(const std::string& host, int port, bool tls) {
   const bool v6 = host.find(':') != std::string::npos;
-  return "http://" + (v6 ? "[" + host + "]" : host) + ":" + std::to_string(port);
+  return (tls ? "https://" : "http://") + (v6 ? "[" + host + "]" : host) + ":" + std::to_string(port);
 }
 
-ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string token, fs::path console_root)
+ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string token, fs::path console_root,
+                             const TlsFiles& tls)
     : impl_(std::make_unique<Impl>()),
-      api_(std::make_unique<ControlApi>(state, std::move(data_dir), std::move(token), std::move(console_root))) {
-  httplib::Server& s = impl_->server;
+      api_(std::make_unique<ControlApi>(state, std::move(data_dir), std::move(token), std::move(console_root))),
+      tls_(!tls.empty()) {
+  if (tls_) impl_->server = std::make_unique<httplib::SSLServer>(tls.certificate.c_str(), tls.key.c_str());
+  else impl_->server = std::make_unique<httplib::Server>();
+  httplib::Server& s = *impl_->server;
   impl_->hub = &state.preview();
   set_limits(s);
   // Every method and path (newlines too, hence not ".*") goes to
@@ -183,11 +187,11 @@ ControlServer::ControlServer(ControlState& state, fs::path data_dir, std::string
 ControlServer::~ControlServer() { stop(); }
 
 Status ControlServer::start(const std::string& host, int port) {
-  httplib::Server& s = impl_->server;
-  if (!is_loopback(host))
-    log_warning("control", "the control API listens on " + host +
-                           ", beyond loopback: anyone who can reach this address and read the token can drive the station, "
-                           "and the traffic is not encrypted");
+  httplib::Server& s = *impl_->server;
+  if (!is_loopback(host) && !tls_)
+    return failed_precondition("control API: refused to listen on " + host +
+                               " (beyond loopback) over plain HTTP: the bearer token would cross the network in clear");
+  if (!s.is_valid()) return failed_precondition("control API: OpenSSL refused the TLS certificate or key");
   if (port == 0) {
     port_ = s.bind_to_any_port(host.c_str());
     if (port_ < 0) return Status(ErrorCode::kUnavailable, "control API: cannot bind " + host);
@@ -196,13 +200,13 @@ Status ControlServer::start(const std::string& host, int port) {
       return Status(ErrorCode::kUnavailable, "control API: cannot bind " + host + ":" + std::to_string(port) + " (in use?)");
     port_ = port;
   }
-  thread_ = std::thread([this] { impl_->server.listen_after_bind(); });
+  thread_ = std::thread([this] { impl_->server->listen_after_bind(); });
   return Status::ok();
 }
 
 void ControlServer::stop() {
   if (impl_ && impl_->hub != nullptr) impl_->hub->close();
-  if (impl_) impl_->server.stop();
+  if (impl_) impl_->server->stop();
   if (thread_.joinable()) thread_.join();
 }
 

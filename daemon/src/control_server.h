@@ -17,6 +17,7 @@
 //   GET  /v1/sessions/<id>/sections      the running session's per-section feedback (verdict, confidence, porosity, thumbnail)
 //   POST /v1/sim/press                   press the simulated pedal (409 when the pedal is real)
 //   GET  /, /<file>                      the operator's console (console/, no token: it holds none), docs/console.md
+// Beyond loopback only over TLS (tls_identity.h; docs/console.md).
 // Errors are 4xx with {"error": "..."}; cpp-httplib's exceptions stop here.
 // The requests are answered by ControlApi (control_api.h); this is the HTTP around it.
 #include <filesystem>
@@ -25,12 +26,13 @@
 #include <thread>
 
 #include "control_api.h"
+#include "tls_identity.h"
 #include "wood3d/base/status.h"
 
 namespace wood3d::daemon {
 
-// "http://HOST:PORT", with an IPv6 address in brackets ("http://[::1]:8080").
-std::string control_url(const std::string& host, int port);
+// "http://HOST:PORT" ("https://" with TLS), with an IPv6 address in brackets ("http://[::1]:8080").
+std::string control_url(const std::string& host, int port, bool tls = false);
 // 127.0.0.0/8, ::1 and localhost.
 bool is_loopback(const std::string& host);
 
@@ -45,8 +47,12 @@ Result<std::string> load_or_create_token(const std::filesystem::path& path);
 
 class ControlServer {
  public:
+  // With `tls` (PEM certificate and key, checked by prepare_tls_identity)
+  // the page and the API are served over TLS only; without, plain HTTP,
+  // which start() refuses beyond loopback: the bearer token would cross
+  // the network in clear.
   ControlServer(ControlState& state, std::filesystem::path data_dir, std::string token,
-                std::filesystem::path console_root = {});
+                std::filesystem::path console_root = {}, const TlsFiles& tls = {});
   ~ControlServer();
   ControlServer(const ControlServer&) = delete;
   ControlServer& operator=(const ControlServer&) = delete;
@@ -61,6 +67,7 @@ class ControlServer {
   std::unique_ptr<Impl> impl_;
   std::unique_ptr<ControlApi> api_;  // used by the server thread until stop()
   int port_ = 0;
+  bool tls_ = false;
   std::thread thread_;
 };
 

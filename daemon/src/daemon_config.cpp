@@ -130,6 +130,23 @@ constexpr int kMaxGpioLine = 65535;
 constexpr int kMaxPresses = 1000000;                      // a block of 15 mm at 15 µm is 1000
 constexpr std::int64_t kMaxScriptMs = 365LL * 86400000;  // a year of presses
 
+// [control] tls_certificate and tls_key: both or neither, each taken from
+// the config file's folder when relative (the files are read at start).
+void read_tls_files(TableReader& control, const std::filesystem::path& config_path, DaemonConfig* c) {
+  std::string certificate, key;
+  control.get("tls_certificate", &certificate);
+  control.get("tls_key", &key);
+  if (certificate.empty() != key.empty())
+    control.bad(certificate.empty() ? "tls_key" : "tls_certificate", "\"" + (certificate.empty() ? key : certificate) + "\"",
+                certificate.empty() ? "needs tls_certificate too" : "needs tls_key too");
+  const auto from_config = [&](const std::string& p) {
+    const std::filesystem::path f = p;
+    return p.empty() || f.is_absolute() ? f : config_path.parent_path() / f;
+  };
+  c->tls_certificate = from_config(certificate);
+  c->tls_key = from_config(key);
+}
+
 }  // namespace
 
 Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
@@ -267,6 +284,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   c.token_file = token_file;
   if (c.port < 0 || c.port > 65535) control.bad("port", std::to_string(c.port), "must be 0..65535");
   if (c.listen.empty()) control.bad("listen", "\"\"", "must be an address such as 127.0.0.1");
+  read_tls_files(control, path, &c);
   control.reject_unknown();
 
   TableReader console = top.sub("console");

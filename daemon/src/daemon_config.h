@@ -70,6 +70,11 @@ struct DaemonConfig {
   std::string listen = "127.0.0.1";
   int port = 8733;                   // 0: any free port (written to DATA_DIR/control.json)
   std::filesystem::path token_file;  // empty: DATA_DIR/token
+  // TLS (PEM files, both or neither; relative to the config's folder):
+  // unset, a self-signed pair made under DATA_DIR/tls/. TLS is used beyond
+  // loopback always (plain HTTP is refused there), on loopback when these are set.
+  std::filesystem::path tls_certificate;
+  std::filesystem::path tls_key;
 
   // [console]
   // The operator's page (console/: index.html, its modules, and three.js

@@ -81,7 +81,8 @@ void print_recovery(const acquisition::RecoveryReport& r, const fs::path& dir) {
 // browser sends to a server) is printed only to a terminal: under systemd
 // stdout is the journal, and the token stays out of logs there
 // (`wood3d ctl console-url` prints the link on demand).
-void print_console_link(const DaemonConfig& config, const std::string& url, const std::string& token) {
+void print_console_link(const DaemonConfig& config, const std::string& url, const std::string& token,
+                        const std::string& fingerprint) {
   std::error_code ec;
   if (config.console_root.empty() || !fs::is_regular_file(config.console_root / "index.html", ec)) {
     if (!config.console_root.empty())
@@ -90,7 +91,19 @@ void print_console_link(const DaemonConfig& config, const std::string& url, cons
   }
   if (::isatty(STDOUT_FILENO) != 0) std::printf("wood3dd: console on %s/#token=%s\n", url.c_str(), token.c_str());
   else std::printf("wood3dd: console on %s/ (the link with the token: wood3d ctl console-url)\n", url.c_str());
+  if (!fingerprint.empty()) std::printf("wood3dd: TLS certificate SHA-256 fingerprint %s\n", fingerprint.c_str());
   std::fflush(stdout);
+}
+
+// TLS for the control server: always beyond loopback, on loopback when the
+// config names a certificate. Without a named one, the self-made pair
+// (made at first start): its fingerprint is what a browser shows to compare.
+Result<std::optional<TlsIdentity>> control_tls(const DaemonConfig& config) {
+  if (is_loopback(config.listen) && config.tls_certificate.empty()) return std::optional<TlsIdentity>();
+  Result<TlsIdentity> id = prepare_tls_identity({config.tls_certificate, config.tls_key}, config.data_dir, config.listen);
+  if (!id.is_ok()) return id.status();
+  if (id->made) log_info("wood3dd", "made a self-signed TLS certificate: " + id->files.certificate.string());
+  return std::optional<TlsIdentity>(*id);
 }
 
 }  // namespace
@@ -380,14 +393,20 @@ Status run_daemon(const DaemonOptions& options) {
     const fs::path token_file = config.token_file.empty() ? config.data_dir / "token" : config.token_file;
     Result<std::string> token = load_or_create_token(token_file);
     if (!token.is_ok()) return token.status();
-    server = std::make_unique<ControlServer>(control, config.data_dir, *token, config.console_root);
+    Result<std::optional<TlsIdentity>> tls = control_tls(config);
+    if (!tls.is_ok()) return tls.status();
+    server = std::make_unique<ControlServer>(control, config.data_dir, *token, config.console_root,
+                                             *tls ? (*tls)->files : TlsFiles{});
     WOOD3D_RETURN_IF_ERROR(server->start(config.listen, config.port));
-    const std::string url = control_url(config.listen, server->port());
-    WOOD3D_RETURN_IF_ERROR(write_file_atomically(
-        config.data_dir / "control.json",
-        ordered_json{{"url", url}, {"token_file", fs::absolute(token_file).string()}, {"pid", ::getpid()}}.dump(2) + "\n"));
+    const std::string url = control_url(config.listen, server->port(), tls->has_value());
+    ordered_json where{{"url", url}, {"token_file", fs::absolute(token_file).string()}, {"pid", ::getpid()}};
+    if (*tls) {
+      where["tls_certificate"] = fs::absolute((*tls)->files.certificate).string();
+      where["tls_fingerprint"] = (*tls)->fingerprint;
+    }
+    WOOD3D_RETURN_IF_ERROR(write_file_atomically(config.data_dir / "control.json", where.dump(2) + "\n"));
     std::printf("wood3dd: control API on %s (token in %s)\n", url.c_str(), token_file.c_str());
-    print_console_link(config, url, *token);
+    print_console_link(config, url, *token, *tls ? (*tls)->fingerprint : std::string());
   }
 
   bool auto_open = true;  // at start: resume the open session, or open one if the config says so

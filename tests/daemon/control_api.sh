@@ -150,7 +150,7 @@ chmod 644 "$data/token"
 out=$("$wood3dd" --config "$work/c.toml" --data-dir "$data" 2>&1) && fail "a 0644 token file was used"
 grep -q "token file $data/token: mode 0644 lets group or others read it" <<<"$out" || fail "token mode message: $out"
 chmod 600 "$data/token"
-# IPv6: the URL has brackets and ctl reaches it; beyond loopback a warning is logged.
+# IPv6: the URL has brackets and ctl reaches it; beyond loopback over TLS (tests/daemon/control_tls.sh).
 sed -i 's/^listen = .*/listen = "::1"/' "$work/c.toml"
 rm -f "$data/control.json"
 "$wood3dd" --config "$work/c.toml" --data-dir "$data" >"$work/log" 2>&1 &
@@ -165,8 +165,7 @@ rm -f "$data/control.json"
 "$wood3dd" --config "$work/c.toml" --data-dir "$data" >"$work/log" 2>&1 &
 pid=$!
 for _ in $(seq 50); do [ -f "$data/control.json" ] && break; sleep 0.1; done
-grep -q '"url": "http://\[::\]:[0-9]*"' "$data/control.json" || fail "IPv6 any URL: $(cat "$data/control.json")"
-grep -q "beyond loopback" "$work/log" || fail "no warning when listening on ::: $(cat "$work/log")"
+grep -q '"url": "https://\[::\]:[0-9]*"' "$data/control.json" || fail "IPv6 any URL (TLS beyond loopback): $(cat "$data/control.json")"
 ctl status | grep -q '"state": "idle"' || fail "ctl to ::"
 kill -TERM "$pid"; wait "$pid"; pid=
 # A finish while paused on storage (section 2's PNG write fails three times,

@@ -15,6 +15,7 @@ struct CtlOptions {
   std::filesystem::path data_dir;
   std::string url;
   std::filesystem::path token_file;
+  std::filesystem::path cacert;  // an https URL's certificate (with --data-dir: control.json names it)
   std::string species, specimen, notes;  // for start
 };
 

@@ -37,7 +37,7 @@ export class Viewfinder {
     this.histogram = histogram;
     this.facts = facts;
     this.abort = null;
-    this.stats = { frames: 0, first_ms: 0, last_ms: 0, focus: 0, focus_max: 0, clipped: 0, seq: 0 };
+    this.stats = { frames: 0, first_ms: 0, last_ms: 0, focus: 0, focus_max: 0, clipped: 0, seq: 0, latencies: [] };
     this.slide = -1;
   }
 
@@ -81,18 +81,32 @@ export class Viewfinder {
         if (buf.length < bodyStart + length) break;
         const body = buf.slice(bodyStart, bodyStart + length);
         buf = buf.slice(bodyStart + length);
-        if (/image\/jpeg/i.test(head)) await this.show(body, Number((/X-Frame: (\d+)/i.exec(head) || [])[1] || 0));
+        const field = (name) => Number((new RegExp(`${name}: (\\d+)`, 'i').exec(head) || [])[1] || 0);
+        if (/image\/jpeg/i.test(head)) await this.show(body, field('X-Frame'), field('X-Frame-Time'));
       }
     }
   }
 
-  async show(jpeg, seq) {
+  // Frame-to-screen latency: from when the camera gave the frame (the
+  // daemon's X-Frame-Time, wall clock) to the animation frame that paints
+  // it; on one machine both clocks are the same. The last 512 are kept.
+  recordLatency(captured) {
+    if (!captured) return;
+    requestAnimationFrame(() => {
+      const l = this.stats.latencies;
+      l.push(performance.timeOrigin + performance.now() - captured);
+      if (l.length > 512) l.shift();
+    });
+  }
+
+  async show(jpeg, seq, captured) {
     const bitmap = await createImageBitmap(new Blob([jpeg], { type: 'image/jpeg' }));
     const c = this.canvas;
     if (c.width !== bitmap.width) { c.width = bitmap.width; c.height = bitmap.height; }
     const g = c.getContext('2d', { willReadFrequently: true });
     g.drawImage(bitmap, 0, 0);
     bitmap.close();
+    this.recordLatency(captured);
     const { data, width, height } = g.getImageData(0, 0, c.width, c.height);
     const grey = new Float32Array(width * height);
     const hist = [new Uint32Array(64), new Uint32Array(64), new Uint32Array(64)];

@@ -82,7 +82,8 @@ void stream_preview(PreviewHub& hub, std::shared_ptr<void> viewer, httplib::Resp
         }
         *seq = jpeg->seq;
         const std::string head = "--wood3dframe\r\nContent-Type: image/jpeg\r\nContent-Length: " +
-                                 std::to_string(jpeg->bytes->size()) + "\r\nX-Frame: " + std::to_string(jpeg->seq) + "\r\n\r\n";
+                                 std::to_string(jpeg->bytes->size()) + "\r\nX-Frame: " + std::to_string(jpeg->seq) +
+                                 "\r\nX-Frame-Time: " + std::to_string(jpeg->captured_unix_ms) + "\r\n\r\n";
         return sink.write(head.data(), head.size()) && sink.write(jpeg->bytes->data(), jpeg->bytes->size()) &&
                sink.write("\r\n", 2);
       });

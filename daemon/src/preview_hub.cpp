@@ -19,10 +19,11 @@ bool PreviewHub::wanted() const {
   return watchers_ > 0 && !closed_;
 }
 
-void PreviewHub::offer(ImageU8 rgb) {
+void PreviewHub::offer(ImageU8 rgb, std::int64_t captured_unix_ms) {
   const std::lock_guard<std::mutex> lock(mutex_);
   if (closed_) return;
   waiting_ = std::move(rgb);
+  waiting_time_ = captured_unix_ms;
   if (!encoder_.joinable()) encoder_ = std::thread([this] { encode_loop(); });
   changed_.notify_all();
 }
@@ -91,11 +92,13 @@ std::string encode(const ImageU8& rgb) {
 void PreviewHub::encode_loop() {
   while (true) {
     ImageU8 rgb;
+    std::int64_t captured = 0;
     {
       std::unique_lock<std::mutex> lock(mutex_);
       changed_.wait(lock, [&] { return closed_ || waiting_.has_value(); });
       if (closed_) return;
       rgb = std::move(*waiting_);
+      captured = waiting_time_;
       waiting_.reset();
     }
     if (rgb.channels != 3 || rgb.width <= 0 || rgb.height <= 0) continue;
@@ -108,7 +111,7 @@ void PreviewHub::encode_loop() {
       continue;
     }
     const std::lock_guard<std::mutex> lock(mutex_);
-    latest_ = {latest_.seq + 1, std::move(jpeg)};
+    latest_ = {latest_.seq + 1, std::move(jpeg), captured};
     changed_.notify_all();
   }
 }

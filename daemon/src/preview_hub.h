@@ -34,12 +34,15 @@ class PreviewHub {
 
   // The loop: whether anyone watches (no frames are grabbed otherwise), and
   // a frame to show.
+  // `captured_unix_ms`: when the camera gave the frame (wall clock, ms since
+  // 1970), sent as X-Frame-Time so that a viewer can measure frame-to-screen latency.
   bool wanted() const;
-  void offer(ImageU8 rgb);
+  void offer(ImageU8 rgb, std::int64_t captured_unix_ms = 0);
 
   struct Jpeg {
     std::uint64_t seq = 0;  // 1, 2, ... per encoded frame
     std::shared_ptr<const std::string> bytes;
+    std::int64_t captured_unix_ms = 0;
   };
   // A viewer: the first JPEG newer than `seq`, or nullopt after `timeout`
   // or once closed.
@@ -58,6 +61,7 @@ class PreviewHub {
   mutable std::mutex mutex_;
   mutable std::condition_variable changed_;
   std::optional<ImageU8> waiting_;  // guarded by mutex_
+  std::int64_t waiting_time_ = 0;   // guarded by mutex_: waiting_'s capture time
   Jpeg latest_;                     // guarded by mutex_
   int watchers_ = 0;                // guarded by mutex_
   bool closed_ = false;             // guarded by mutex_

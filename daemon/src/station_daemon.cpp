@@ -168,6 +168,7 @@ void inject_presses(ControlState& control, Station& station) {
 // A simulated camera with scripted faults is asked directly, so that a
 // preview never takes a fault meant for a section.
 constexpr std::chrono::milliseconds kPreviewEvery{200};
+constexpr std::chrono::milliseconds kPreviewPressPoll{2};
 void grab_preview(ControlState& control, Station& station, acquisition::Session& session,
                   std::chrono::steady_clock::time_point& last) {
   if (!control.preview().wanted() || session.status().state != acquisition::SessionState::kArmed) return;
@@ -177,8 +178,11 @@ void grab_preview(ControlState& control, Station& station, acquisition::Session&
   hal::Camera& camera = station.faulty ? static_cast<hal::Camera&>(station.sim->camera()) : *station.camera;
   Result<hal::Frame> frame = camera.capture(std::chrono::seconds(2));
   if (!frame.is_ok()) return;  // the next section's capture reports a failing camera
+  // Stamped when the camera gave it, on the wall clock a viewer on this
+  // machine shares (X-Frame-Time): frame-to-screen latency, not station time.
+  const auto given = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch());
   session.frame_taken_between_turns(frame->metadata.sequence);  // one counter, wrapped or not
-  control.preview().offer(std::move(frame->rgb));
+  control.preview().offer(std::move(frame->rgb), given.count());
 }
 
 // Finishes the session (its outputs written, the pipeline's status given):
@@ -302,9 +306,12 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
     }
     if (control != nullptr) {
       inject_presses(*control, station);
-      // With viewers a turn waits briefly, so that the frames come as fast
-      // as the exposure allows; a press's time is its edge's either way.
-      session.set_press_poll(control->preview().wanted() ? std::chrono::milliseconds(20) : config.session.press_poll);
+      // With viewers of an armed session a turn barely waits (2 ms), so that
+      // the frames come as fast as the camera gives them (exposure and
+      // readout); a press's time is its edge's either way, and a press is
+      // seen by the turn after the preview frame in flight.
+      const bool previewing = control->preview().wanted() && session.status().state == acquisition::SessionState::kArmed;
+      session.set_press_poll(previewing ? kPreviewPressPoll : config.session.press_poll);
     }
     faults.before_turn(store.next_index());
     const Status turn = session.run_turn();

@@ -109,8 +109,18 @@ function procStatus(pid) {
   return { threads: Number(/Threads:\s+(\d+)/.exec(t)[1]), rss_kb: Number(/VmRSS:\s+(\d+)/.exec(t)[1]) };
 }
 
+// Frame-to-screen latency (ms) of the frames the page painted: median, 95th
+// percentile and largest.
+function latencyFigures(latencies) {
+  const l = [...latencies].sort((a, b) => a - b);
+  const at = (q) => l[Math.min(l.length - 1, Math.floor(q * l.length))];
+  return { n: l.length, median: at(0.5), p95: at(0.95), max: l[l.length - 1] };
+}
+
 // Frames while armed: the rate the daemon gives between turns (a turn waits
-// 200 ms for a press, then a 248.64 ms exposure), all drawn by the page.
+// 2 ms for a press, then the camera's 248.64 ms exposure and 40 ms readout),
+// all drawn by the page, each with its latency (a figure, not a bound here:
+// --bench-viewfinder measures it).
 async function checkViewfinder(page) {
   await waitFor(page, 'a first viewfinder frame', () => window.wood3d.viewfinder().frames > 0, undefined, 15000);
   const a = await page.evaluate(() => window.wood3d.viewfinder());
@@ -124,6 +134,9 @@ async function checkViewfinder(page) {
   check(rate >= 1.2 && rate <= 5, `viewfinder rate ${rate.toFixed(2)} frames/s`);
   check(skipped === 0, `${skipped} frames encoded but not shown`);
   check(b.focus > 0 && b.focus_max >= b.focus && b.clipped >= 0 && b.clipped < 0.5, `viewfinder figures ${JSON.stringify(b)}`);
+  const lat = latencyFigures(b.latencies);
+  console.log(`viewfinder latency (frame given to painted): median ${lat.median.toFixed(0)} ms, max ${lat.max.toFixed(0)} ms of ${lat.n}`);
+  check(lat.n >= shown && lat.median > 0, `viewfinder latencies not recorded (X-Frame-Time): ${JSON.stringify(lat)}`);
   await page.screenshot({ path: path.join(outDir, 'viewfinder.png') });
 }
 
@@ -161,16 +174,44 @@ async function churnStream(url, token, page) {
   check((await page.evaluate(() => window.wood3d.viewfinder())).frames > 0, 'the page lost its stream');
 }
 
-async function run() {
-  const { url, token } = await startDaemon();
-  await checkStatic(url);
-  browser = await puppeteer.launch({
+async function newPage() {
+  browser ||= await puppeteer.launch({
     executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
     headless: true,
     args: ['--no-sandbox', '--use-gl=angle', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
   });
   const page = await browser.newPage();
   await page.setViewport({ width: 1280, height: 900 });
+  return page;
+}
+
+// By hand (a benchmark, not a test): node console_test.mjs ... OUT_DIR
+// --bench-viewfinder SECONDS. One press (a slide under the objective),
+// then the viewfinder watched for SECONDS: frames/s and frame-to-screen
+// latency, as JSON.
+async function benchViewfinder(seconds) {
+  const { url, token } = await startDaemon();
+  const page = await newPage();
+  await page.goto(`${url}/#token=${token}`);
+  await waitFor(page, 'the console after login', () => !document.getElementById('main').hidden);
+  await page.click('#start');
+  await waitFor(page, 'armed', () => /^Armed/.test(document.getElementById('state').textContent));
+  await page.click('#press');
+  await waitFor(page, 'section 0 accounted', () => { const s = window.wood3d.status(); return s && s.sections >= 1 && s.state === 'armed'; });
+  await waitFor(page, 'a viewfinder frame', () => window.wood3d.viewfinder().frames > 0, undefined, 15000);
+  const a = await page.evaluate(() => window.wood3d.viewfinder());
+  await sleep(seconds * 1000);
+  const b = await page.evaluate(() => window.wood3d.viewfinder());
+  const lat = latencyFigures(b.latencies.slice(a.latencies.length - b.latencies.length));
+  const figures = { frames: b.frames - a.frames, seconds: (b.last_ms - a.last_ms) / 1000, skipped: b.seq - a.seq - (b.frames - a.frames) };
+  figures.frames_per_s = figures.frames / figures.seconds;
+  console.log(JSON.stringify({ viewfinder: figures, latency_ms: lat, load: os.loadavg() }, (k, v) => (typeof v === 'number' ? Number(v.toFixed(2)) : v)));
+}
+
+async function run() {
+  const { url, token } = await startDaemon();
+  await checkStatic(url);
+  const page = await newPage();
 
   // Without a token: the login form and nothing else; a wrong one refused in words.
   await page.goto(`${url}/`);
@@ -261,8 +302,7 @@ async function run() {
   await page.keyboard.press('Escape');
 
   // A second tab (its own login from the link) sees the same state.
-  const tab2 = await browser.newPage();
-  await tab2.setViewport({ width: 1280, height: 900 });
+  const tab2 = await newPage();
   await tab2.goto(`${url}/#token=${token}`);
   await waitFor(tab2, 'the second tab\'s gallery', (n) => document.querySelectorAll('#gallery .card').length === n, PRESSES);
   check((await text(tab2, '#state')) === (await text(page, '#state')), 'the tabs disagree on the state');
@@ -285,8 +325,12 @@ async function run() {
 }
 
 try {
-  await run();
-  console.log('console: passed');
+  if (process.argv[7] === '--bench-viewfinder') {
+    await benchViewfinder(Number(process.argv[8] || 20));
+  } else {
+    await run();
+    console.log('console: passed');
+  }
 } catch (e) {
   if (!String(e.message).length) console.error(e);
   console.error(e.stack);

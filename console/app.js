@@ -7,6 +7,7 @@ import { Gallery } from './gallery.js';
 import { Plots } from './plots.js';
 import { Viewfinder } from './viewfinder.js';
 import { View3d } from './view3d.js';
+import { Sessions } from './sessions.js';
 
 const $ = (id) => document.getElementById(id);
 const POLL_MS = 1000;
@@ -14,6 +15,7 @@ let gallery;
 let plots;
 let viewfinder;
 let view3d = null;
+let sessions;
 let timer = null;
 let lastStatus = null;
 
@@ -85,6 +87,7 @@ async function poll() {
     // The viewfinder streams while a session is on: frames come between cycles.
     if (st.session && st.state !== 'finished') viewfinder.start(); else viewfinder.stop();
     viewfinder.newSlide((st.sections || 0) + (st.missing || 0));
+    sessions.refresh(st);
     if (st.session) {
       gallery.reset(st.session);
       const r = await getJson(`/v1/sessions/${encodeURIComponent(st.session)}/sections`);
@@ -143,6 +146,7 @@ function wire() {
 gallery = new Gallery($('gallery'), $('gallery-count'), alertFlagged);
 plots = new Plots($('plots'));
 viewfinder = new Viewfinder($('viewfinder'), $('histogram'), $('viewfinder-facts'));
+sessions = new Sessions($('sessions'), $('sessions-error'));
 // Without WebGL the rest of the page works on.
 try { view3d = new View3d($('view3d')); } catch (e) { $('view3d').replaceWith(document.createTextNode(`no 3D view: ${e.message}`)); }
 wire();
@@ -155,4 +159,5 @@ window.addEventListener('hashchange', () => {
   login(token());
 });
 window.wood3d = { status: () => lastStatus, viewfinder: () => ({ ...viewfinder.stats }),
+  registration: () => gallery.registration, sessions: () => sessions.count,
   view3d: () => (view3d ? { sections: view3d.done.size, points: view3d.points } : null) };

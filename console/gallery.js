@@ -2,6 +2,7 @@
 // The gallery of the session's sections: one card per section with its
 // thumbnail and badges (the verdict in words), and the detail view.
 import { fileUrl, fileJson } from './api.js';
+import { drawInSection, registrationOverlay } from './registration.js';
 
 // What a section record (GET /v1/sessions/<id>/sections) says, in words.
 export function badges(s) {
@@ -43,6 +44,7 @@ export class Gallery {
   }
 
   update(sections) {
+    this.sections = sections;
     for (const s of sections) {
       const key = `${s.index}:${s.verdict}`;
       const old = this.cards.get(s.index);
@@ -92,6 +94,18 @@ export class Gallery {
     return el;
   }
 
+  // The previous imaged section over this one, before and after registration.
+  async showRegistration(s) {
+    const prev = (this.sections || []).filter((p) => p.index < s.index && p.verdict !== 'cut_not_imaged').pop();
+    const $ = (id) => document.getElementById(id);
+    this.registration = null;
+    try {
+      this.registration = await registrationOverlay(this.session, s, prev, $('reg-before'), $('reg-after'), $('reg-facts'));
+    } catch (e) {
+      $('reg-facts').textContent = `registration overlay: ${e.message}`;
+    }
+  }
+
   // The section at full resolution, its wall mask over it, its sidecar.
   async open(s) {
     const dialog = document.getElementById('detail');
@@ -112,13 +126,16 @@ export class Gallery {
       if (mask && maskBox.checked) {
         g.globalAlpha = 0.35;
         g.globalCompositeOperation = 'multiply';
-        g.drawImage(mask, 0, 0, image.width, image.height);
+        // The mask is in the reference frame: brought into this section's pixels.
+        if (s.to_reference) drawInSection(g, mask, s.to_reference);
+        else g.drawImage(mask, 0, 0, image.width, image.height);
         g.globalAlpha = 1;
         g.globalCompositeOperation = 'source-over';
       }
     };
     maskBox.onchange = draw;
     draw();
+    this.showRegistration(s);
     fileJson(this.session, s.sidecar)
       .then((j) => { document.getElementById('detail-sidecar').textContent = JSON.stringify({ ...j, pipeline: s }, null, 2); })
       .catch((e) => { document.getElementById('detail-sidecar').textContent = e.message; });

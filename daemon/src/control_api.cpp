@@ -6,6 +6,7 @@
 #include <string_view>
 
 #include "wood3d/acquisition/session_store.h"
+#include "wood3d/base/file_util.h"
 
 namespace wood3d::daemon {
 
@@ -108,6 +109,32 @@ ApiReply reply(int code, const ordered_json& body) {
 
 ApiReply error(int code, const std::string& message) { return error_reply(code, message); }
 
+// A past session's page entry: its first manifest line's creation time,
+// species and specimen, and its outputs (the regular files at its top and in
+// pipeline/, with their sizes), for the console's list of sessions.
+void describe_session(const fs::path& dir, ordered_json& entry) {
+  if (Result<std::string> head = read_file(dir / "manifest.jsonl", 64 * 1024); head.is_ok()) {
+    const ordered_json first = ordered_json::parse(head->substr(0, head->find('\n')), nullptr, false);
+    if (first.is_object() && first.value("kind", "") == "session") {
+      entry["created"] = first.value("created", "");
+      const ordered_json info = first.value("info", ordered_json::object());
+      for (const char* key : {"species", "specimen"})
+        if (info.contains(key) && info[key].is_string()) entry[key] = info[key];
+    }
+  }
+  ordered_json files = ordered_json::array();
+  std::error_code ec;
+  for (const char* sub : {"", "pipeline"}) {
+    std::vector<fs::path> found;
+    for (const fs::directory_entry& e : fs::directory_iterator(dir / sub, ec))
+      if (e.is_regular_file(ec) && !e.is_symlink(ec)) found.push_back(e.path());
+    std::sort(found.begin(), found.end());
+    for (const fs::path& f : found)
+      files.push_back({{"path", (fs::path(sub) / f.filename()).string()}, {"bytes", fs::file_size(f, ec)}});
+  }
+  entry["files"] = std::move(files);
+}
+
 ordered_json list_sessions(const fs::path& data_dir) {
   ordered_json list = ordered_json::array();
   std::error_code ec;
@@ -118,7 +145,9 @@ ordered_json list_sessions(const fs::path& data_dir) {
   for (const fs::path& d : dirs) {
     const Result<acquisition::SessionSummary> s = acquisition::SessionStore::summarize(d);
     if (!s.is_ok() || !s->valid) continue;
-    list.push_back({{"id", d.filename().string()}, {"finished", s->finished}, {"sections", s->sections}, {"missing", s->missing}});
+    ordered_json entry = {{"id", d.filename().string()}, {"finished", s->finished}, {"sections", s->sections}, {"missing", s->missing}};
+    describe_session(d, entry);
+    list.push_back(std::move(entry));
   }
   return list;
 }

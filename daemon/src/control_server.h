@@ -7,13 +7,14 @@
 // a mailbox the daemon's loop takes between turns.
 //
 //   GET  /v1/status                      state, session, counts, backlog, free disk
-//   GET  /v1/sessions                    every session on disk, open or finished
+//   GET  /v1/sessions                    every session on disk, open or finished: figures, species, specimen, files
 //   POST /v1/sessions   {"species","specimen","notes"}   start one (409 while one is active)
 //   POST /v1/session/stop                stop acquiring; the session stays open
 //   POST /v1/session/finish              finish it (volume and outputs written)
 //   GET  /v1/sessions/<id>/files/<path>  a regular file inside a session (sections/0003.png, pipeline/volume.nrrd, ...),
 //                                        streamed; symbolic links, devices, FIFOs and directories are refused (403)
 //   GET  /v1/preview/latest.png          the newest mask of the active session
+//   GET  /v1/preview/stream.mjpg         the viewfinder (MJPEG; X-Frame, X-Frame-Time per part)
 //   GET  /v1/sessions/<id>/sections      the running session's per-section feedback (verdict, confidence, porosity, thumbnail)
 //   POST /v1/sim/press                   press the simulated pedal (409 when the pedal is real)
 //   GET  /, /<file>                      the operator's console (console/, no token: it holds none), docs/console.md

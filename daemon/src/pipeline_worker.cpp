@@ -10,6 +10,7 @@
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/log.h"
 #include "wood3d/pipeline/image_io.h"
+#include "wood3d/report/json_forms.h"
 
 namespace wood3d::daemon {
 
@@ -87,6 +88,9 @@ nlohmann::ordered_json feedback_of(const report::SectionRecord& rec, const std::
           {"sidecar", "sections/" + stem + ".json"},
           {"mask", "pipeline/masks/" + stem + ".png"},
           {"thumbnail", "pipeline/thumbs/" + stem + ".png"},
+          // The affine part of its registration (section pixels -> reference
+          // pixels), for the console's before/after overlay with the previous one.
+          {"to_reference", report::affine_json(rec.to_reference)},
           {"processed_unix_ms", std::chrono::duration_cast<std::chrono::milliseconds>(now).count()}};
 }
 

@@ -174,6 +174,33 @@ async function churnStream(url, token, page) {
   check((await page.evaluate(() => window.wood3d.viewfinder())).frames > 0, 'the page lost its stream');
 }
 
+// The section view's registration overlay: the previous imaged section's
+// walls over this one agree better after registration than before.
+async function checkRegistration(page, ok) {
+  const s = ok[ok.length - 1];
+  await page.click(`#gallery .card[data-index="${s.index}"]`);
+  await waitFor(page, 'the registration overlay', () => /agree/.test(document.getElementById('reg-facts').textContent));
+  const r = await page.evaluate(() => window.wood3d.registration());
+  console.log(`registration overlay, section ${s.index} over ${r.previous}: walls agree ${(100 * r.before).toFixed(1)} % before, ` +
+    `${(100 * r.after).toFixed(1)} % after`);
+  check(r.previous < s.index && r.after > r.before + 0.05, `registration overlay ${JSON.stringify(r)}`);
+  await (await page.$('#detail-registration')).screenshot({ path: path.join(outDir, 'registration.png') });
+  await page.keyboard.press('Escape');
+}
+
+// The page's list of sessions: the finished one with its figures and files.
+async function checkSessions(page, id, sections) {
+  await waitFor(page, 'the finished session in the list', (sid) => {
+    const row = document.querySelector(`#sessions tr[data-id="${sid}"]`);
+    return row && row.cells[1].textContent === 'finished';
+  }, id);
+  const row = await page.$eval(`#sessions tr[data-id="${id}"]`, (r) => [...r.cells].map((c) => c.textContent));
+  console.log(`sessions list: ${JSON.stringify(row)}`);
+  check(row[2] === 'spruce · console test block' && row[3] === String(sections) && row[4] === '1', `session row ${row}`);
+  check(/manifest\.jsonl/.test(row[5]) && /pipeline\/volume\.nrrd \(\d/.test(row[5]), `session files: ${row[5]}`);
+  await (await page.$('#sessions')).screenshot({ path: path.join(outDir, 'sessions.png') });
+}
+
 async function newPage() {
   browser ||= await puppeteer.launch({
     executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
@@ -300,6 +327,7 @@ async function run() {
   check(size.join('x') === '1280x1024', `full resolution: ${size}`);
   await page.screenshot({ path: path.join(outDir, 'section.png') });
   await page.keyboard.press('Escape');
+  await checkRegistration(page, ok);
 
   // A second tab (its own login from the link) sees the same state.
   const tab2 = await newPage();
@@ -319,6 +347,8 @@ async function run() {
   await waitFor(tab2, 'idle in the second tab', () => /^Idle/.test(document.getElementById('state').textContent));
   const sessions = execFileSync(wood3d, ['ctl', 'sessions', '--data-dir', data], { encoding: 'utf8' });
   check(/"finished": true/.test(sessions) && new RegExp(`"sections": ${PRESSES - 1}`).test(sessions), `sessions: ${sessions}`);
+  await page.bringToFront();
+  await checkSessions(page, st.session, PRESSES - 1);
   const link = execFileSync(wood3d, ['ctl', 'console-url', '--data-dir', data], { encoding: 'utf8' }).trim();
   check(link === `${url}/#token=${token}`, `console-url: ${link}`);
   console.log(`console: ${PRESSES} presses from the page in ${pressSeconds.toFixed(1)} s; whole test ${((Date.now() - started) / 1000).toFixed(1)} s`);

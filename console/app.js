@@ -92,6 +92,7 @@ async function poll() {
       gallery.reset(st.session);
       const r = await getJson(`/v1/sessions/${encodeURIComponent(st.session)}/sections`);
       gallery.update(r.sections);
+      viewfinder.setGhost(st.session, r.sections.filter((x) => x.verdict !== 'cut_not_imaged').pop()).catch(() => {});
       if (view3d) { view3d.reset(st.session); view3d.update(r.sections); }
       plots.update(r.sections, st);
     }
@@ -147,6 +148,7 @@ gallery = new Gallery($('gallery'), $('gallery-count'), alertFlagged);
 plots = new Plots($('plots'));
 viewfinder = new Viewfinder($('viewfinder'), $('histogram'), $('viewfinder-facts'));
 sessions = new Sessions($('sessions'), $('sessions-error'));
+viewfinder.ghostOn = () => $('ghost').checked;
 // Without WebGL the rest of the page works on.
 try { view3d = new View3d($('view3d')); } catch (e) { $('view3d').replaceWith(document.createTextNode(`no 3D view: ${e.message}`)); }
 wire();

@@ -4,7 +4,8 @@
 // a canvas, with a focus measure (variance of the Laplacian of the grey
 // image, and its maximum for this slide), a per-channel histogram and the
 // share of clipped pixels (a channel at the white point).
-import { token } from './api.js';
+import { token, fileUrl } from './api.js';
+import { drawInSection } from './registration.js';
 
 const BOUNDARY = '--wood3dframe';
 const enc = new TextEncoder();
@@ -39,6 +40,32 @@ export class Viewfinder {
     this.abort = null;
     this.stats = { frames: 0, first_ms: 0, last_ms: 0, focus: 0, focus_max: 0, clipped: 0, seq: 0, latencies: [] };
     this.slide = -1;
+  }
+
+  // The ghost: the last imaged section's wall mask (reference frame) in that
+  // section's own pixels, i.e. where its walls lay under the objective, at
+  // the viewfinder's scale, magenta and half transparent. The operator lays
+  // the next slide so that its walls fall on the ghost's.
+  async setGhost(session, last) {
+    const key = last ? `${session}/${last.index}` : null;
+    if (key === this.ghostKey) return;
+    this.ghostKey = key;
+    this.ghost = null;
+    if (!last || !last.to_reference) return;
+    const url = await fileUrl(session, last.mask);
+    const mask = await new Promise((ok, bad) => { const i = new Image(); i.onload = () => ok(i); i.onerror = bad; i.src = url; });
+    URL.revokeObjectURL(url);
+    const w = this.canvas.width, k = w / mask.width, h = Math.round(mask.height * k);
+    const c = new OffscreenCanvas(w, h);
+    const g = c.getContext('2d', { willReadFrequently: true });
+    drawInSection(g, mask, last.to_reference, k);
+    const d = g.getImageData(0, 0, w, h);
+    for (let i = 0; i < d.data.length; i += 4) {
+      const wall = d.data[i] > 127;
+      d.data[i] = 255; d.data[i + 1] = 0; d.data[i + 2] = 255; d.data[i + 3] = wall ? 110 : 0;
+    }
+    g.putImageData(d, 0, 0);
+    if (this.ghostKey === key) this.ghost = c;
   }
 
   // A new slide (the stored count changed): the focus maximum starts again.
@@ -118,6 +145,8 @@ export class Viewfinder {
       if (r >= 254 || gr >= 254 || b >= 254) ++clipped;
     }
     const s = this.stats;
+    // Drawn after the figures were taken from the frame alone.
+    if (this.ghost && this.ghostOn && this.ghostOn()) g.drawImage(this.ghost, 0, 0);
     s.focus = focusMeasure(grey, width, height);
     s.focus_max = Math.max(s.focus_max, s.focus);
     s.clipped = clipped / (width * height);

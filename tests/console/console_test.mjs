@@ -188,6 +188,28 @@ async function checkRegistration(page, ok) {
   await page.keyboard.press('Escape');
 }
 
+// The viewfinder's ghost: the last section's walls drawn over the live
+// frame when ticked (magenta: the canvas's mean of R + B - 2G rises).
+async function checkGhost(page) {
+  const magenta = async (on) => {
+    await page.$eval('#ghost', (e, v) => { e.checked = v; }, on);
+    const n = (await page.evaluate(() => window.wood3d.viewfinder())).frames;
+    await waitFor(page, `a viewfinder frame with the ghost ${on ? 'on' : 'off'}`, (k) => window.wood3d.viewfinder().frames > k + 1, n, 20000);
+    return page.$eval('#viewfinder', (c) => {
+      const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+      let m = 0;
+      for (let i = 0; i < d.length; i += 4) m += d[i] + d[i + 2] - 2 * d[i + 1];
+      return m / (d.length / 4);
+    });
+  };
+  const off = await magenta(false);
+  const on = await magenta(true);
+  console.log(`viewfinder ghost: mean R + B - 2G ${off.toFixed(1)} without, ${on.toFixed(1)} with`);
+  check(on > off + 10, `the ghost does not show: ${off.toFixed(1)} -> ${on.toFixed(1)}`);
+  await (await page.$('#viewfinder-box')).screenshot({ path: path.join(outDir, 'ghost.png') });
+  await page.$eval('#ghost', (e) => { e.checked = false; });
+}
+
 // The page's list of sessions: the finished one with its figures and files.
 async function checkSessions(page, id, sections) {
   await waitFor(page, 'the finished session in the list', (sid) => {
@@ -298,6 +320,7 @@ async function run() {
   const alert = await text(page, '#alert');
   check(await visible(page, '#alert') && /Section \d+: /.test(alert), `no alert: "${alert}"`);
   await page.screenshot({ path: path.join(outDir, 'gallery.png'), fullPage: true });
+  await checkGhost(page);
 
   // The 3D view draws the specimen: its canvas's pixels, not its presence.
   await waitFor(page, 'the 3D view', (n) => { const v = window.wood3d.view3d(); return v && v.sections === n; }, imaged.length);

@@ -106,6 +106,29 @@ Result<std::optional<TlsIdentity>> control_tls(const DaemonConfig& config) {
   return std::optional<TlsIdentity>(*id);
 }
 
+// The control server (TLS beyond loopback), its address, token file and
+// certificate in DATA_DIR/control.json, and the console's link printed.
+Result<std::unique_ptr<ControlServer>> start_control_server(const DaemonConfig& config, ControlState& control) {
+  const fs::path token_file = config.token_file.empty() ? config.data_dir / "token" : config.token_file;
+  Result<std::string> token = load_or_create_token(token_file);
+  if (!token.is_ok()) return token.status();
+  Result<std::optional<TlsIdentity>> tls = control_tls(config);
+  if (!tls.is_ok()) return tls.status();
+  auto server = std::make_unique<ControlServer>(control, config.data_dir, *token, config.console_root,
+                                                *tls ? (*tls)->files : TlsFiles{});
+  WOOD3D_RETURN_IF_ERROR(server->start(config.listen, config.port));
+  const std::string url = control_url(config.listen, server->port(), tls->has_value());
+  ordered_json where{{"url", url}, {"token_file", fs::absolute(token_file).string()}, {"pid", ::getpid()}};
+  if (*tls) {
+    where["tls_certificate"] = fs::absolute((*tls)->files.certificate).string();
+    where["tls_fingerprint"] = (*tls)->fingerprint;
+  }
+  WOOD3D_RETURN_IF_ERROR(write_file_atomically(config.data_dir / "control.json", where.dump(2) + "\n"));
+  std::printf("wood3dd: control API on %s (token in %s)\n", url.c_str(), token_file.c_str());
+  print_console_link(config, url, *token, *tls ? (*tls)->fingerprint : std::string());
+  return server;
+}
+
 }  // namespace
 
 namespace {
@@ -397,23 +420,9 @@ Status run_daemon(const DaemonOptions& options) {
   control.set_simulated_camera(config.camera_backend == "sim");
   std::unique_ptr<ControlServer> server;
   if (config.control) {
-    const fs::path token_file = config.token_file.empty() ? config.data_dir / "token" : config.token_file;
-    Result<std::string> token = load_or_create_token(token_file);
-    if (!token.is_ok()) return token.status();
-    Result<std::optional<TlsIdentity>> tls = control_tls(config);
-    if (!tls.is_ok()) return tls.status();
-    server = std::make_unique<ControlServer>(control, config.data_dir, *token, config.console_root,
-                                             *tls ? (*tls)->files : TlsFiles{});
-    WOOD3D_RETURN_IF_ERROR(server->start(config.listen, config.port));
-    const std::string url = control_url(config.listen, server->port(), tls->has_value());
-    ordered_json where{{"url", url}, {"token_file", fs::absolute(token_file).string()}, {"pid", ::getpid()}};
-    if (*tls) {
-      where["tls_certificate"] = fs::absolute((*tls)->files.certificate).string();
-      where["tls_fingerprint"] = (*tls)->fingerprint;
-    }
-    WOOD3D_RETURN_IF_ERROR(write_file_atomically(config.data_dir / "control.json", where.dump(2) + "\n"));
-    std::printf("wood3dd: control API on %s (token in %s)\n", url.c_str(), token_file.c_str());
-    print_console_link(config, url, *token, *tls ? (*tls)->fingerprint : std::string());
+    Result<std::unique_ptr<ControlServer>> started = start_control_server(config, control);
+    if (!started.is_ok()) return started.status();
+    server = std::move(*started);
   }
 
   bool auto_open = true;  // at start: resume the open session, or open one if the config says so

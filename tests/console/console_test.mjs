@@ -223,12 +223,19 @@ async function checkSessions(page, id, sections) {
   await (await page.$('#sessions')).screenshot({ path: path.join(outDir, 'sessions.png') });
 }
 
-async function newPage() {
-  browser ||= await puppeteer.launch({
+// WOOD3D_BROWSER=firefox: Debian's firefox-esr over WebDriver BiDi (docs/console.md); else chromium.
+function launch() {
+  if (process.env.WOOD3D_BROWSER === 'firefox')
+    return puppeteer.launch({ browser: 'firefox', executablePath: process.env.FIREFOX || '/usr/bin/firefox-esr', headless: true });
+  return puppeteer.launch({
     executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
     headless: true,
     args: ['--no-sandbox', '--use-gl=angle', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
   });
+}
+
+async function newPage() {
+  browser ||= await launch();
   const page = await browser.newPage();
   await page.setViewport({ width: 1280, height: 900 });
   return page;

@@ -11,10 +11,10 @@
 # Usage: control_tls.sh WOOD3DD WOOD3D CONFIG
 set -u
 wood3dd=$1 wood3d=$2 config=$3
-work=$(mktemp -d)
-pid=
-trap '[ -n "$pid" ] && kill -9 "$pid" 2>/dev/null; rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; [ -f "$work/log" ] && tail -20 "$work/log"; exit 1; }
+work=$(mktemp -d) pid=
+cleanup() { if [ -n "$pid" ]; then kill -9 "$pid" 2>/dev/null; fi; rm -rf "$work"; }
+trap cleanup EXIT
+fail() { echo "FAIL: $*"; if [ -f "$work/log" ]; then tail -20 "$work/log"; fi; exit 1; }
 ip=$(ip -4 -o addr show scope global 2>/dev/null | awk '{ split($4, a, "/"); print a[1]; exit }')
 [ -n "$ip" ] || { echo "SKIP: no non-loopback IPv4 address on this machine (ip -4 addr show scope global)"; exit 77; }
 command -v openssl >/dev/null || fail "openssl(1) not found: run scripts/install-deps.sh"

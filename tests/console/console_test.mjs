@@ -226,7 +226,8 @@ async function checkSessions(page, id, sections) {
 // WOOD3D_BROWSER=firefox: Debian's firefox-esr over WebDriver BiDi (docs/console.md); else chromium.
 function launch() {
   if (process.env.WOOD3D_BROWSER === 'firefox')
-    return puppeteer.launch({ browser: 'firefox', executablePath: process.env.FIREFOX || '/usr/bin/firefox-esr', headless: true });
+    return puppeteer.launch({ browser: 'firefox', executablePath: process.env.FIREFOX || '/usr/bin/firefox-esr', headless: true,
+      extraPrefsFirefox: { 'webgl.force-enabled': true } });
   return puppeteer.launch({
     executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
     headless: true,

@@ -148,6 +148,7 @@ wood3d_test(mesh_tests
 # The daemon's own parts (its private headers are on wood3d_daemon's path).
 wood3d_test(daemon_tests
   SOURCES daemon/pipeline_worker_test.cpp daemon/control_api_test.cpp daemon/shipped_configs_test.cpp
+          daemon/tls_identity_test.cpp
   LIBS wood3d_daemon)
 target_compile_definitions(daemon_tests PRIVATE WOOD3D_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
   WOOD3D_PACKAGED_DEFAULT_CONFIG="${PROJECT_BINARY_DIR}/config/wood3dd.toml")

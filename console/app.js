@@ -8,6 +8,7 @@ import { Plots } from './plots.js';
 import { Viewfinder } from './viewfinder.js';
 import { View3d } from './view3d.js';
 import { RoiMesh } from './roi_mesh.js';
+import { Sessions } from './sessions.js';
 
 const $ = (id) => document.getElementById(id);
 // Once a second at rest; every 200 ms while a section is on its way (a
@@ -20,6 +21,7 @@ let plots;
 let viewfinder;
 let view3d = null;
 let roiMesh = null;
+let sessions;
 let timer = null;
 let lastStatus = null;
 let feedbackCount = 0;  // sections (and cuts not imaged) the gallery was last given
@@ -107,11 +109,13 @@ async function poll() {
     // The viewfinder streams while a session is on: frames come between cycles.
     if (st.session && st.state !== 'finished') viewfinder.start(); else viewfinder.stop();
     viewfinder.newSlide((st.sections || 0) + (st.missing || 0));
+    sessions.refresh(st);
     if (st.session) {
       gallery.reset(st.session);
       const r = await getJson(`/v1/sessions/${encodeURIComponent(st.session)}/sections`);
       gallery.update(r.sections);
       feedbackCount = r.sections.length;
+      viewfinder.setGhost(st.session, r.sections.filter((x) => x.verdict !== 'cut_not_imaged').pop()).catch(() => {});
       if (view3d) { view3d.reset(st.session); roiMesh.reset(st.session); view3d.update(r.sections); }
       plots.update(r.sections, st);
     }
@@ -166,6 +170,8 @@ function wire() {
 gallery = new Gallery($('gallery'), $('gallery-count'), alertFlagged);
 plots = new Plots($('plots'));
 viewfinder = new Viewfinder($('viewfinder'), $('histogram'), $('viewfinder-facts'));
+sessions = new Sessions($('sessions'), $('sessions-error'));
+viewfinder.ghostOn = () => $('ghost').checked;
 // Without WebGL the rest of the page works on.
 try { view3d = new View3d($('view3d')); roiMesh = new RoiMesh(view3d); } catch (e) { $('view3d').replaceWith(document.createTextNode(`no 3D view: ${e.message}`)); }
 wire();
@@ -180,3 +186,5 @@ window.addEventListener('hashchange', () => {
 window.wood3d = { status: () => lastStatus, viewfinder: () => ({ ...viewfinder.stats }),
   view3d: () => (view3d ? { ...view3d.stats(), mesh: roiMesh.stats() } : null),
   orbitFps: (frames) => view3d.benchmark(frames) };
+  registration: () => gallery.registration, sessions: () => sessions.count,
+  view3d: () => (view3d ? { sections: view3d.done.size, points: view3d.points } : null) };

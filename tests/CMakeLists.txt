@@ -149,6 +149,7 @@ wood3d_test(mesh_tests
 wood3d_test(daemon_tests
   SOURCES daemon/pipeline_worker_test.cpp daemon/control_api_test.cpp daemon/shipped_configs_test.cpp
           daemon/mesh_service_test.cpp
+          daemon/tls_identity_test.cpp
   LIBS wood3d_daemon)
 target_compile_definitions(daemon_tests PRIVATE WOOD3D_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
   WOOD3D_PACKAGED_DEFAULT_CONFIG="${PROJECT_BINARY_DIR}/config/wood3dd.toml")
@@ -203,6 +204,11 @@ add_test(NAME daemon.kill9_resume
 add_test(NAME daemon.control_api
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/control_api.sh ${run_wood3dd} ${run_wood3d}
           ${PROJECT_SOURCE_DIR}/config/sim.toml)
+# Beyond loopback: TLS only (skipped without a non-loopback address).
+add_test(NAME daemon.control_tls
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/control_tls.sh ${run_wood3dd} ${run_wood3d}
+          ${PROJECT_SOURCE_DIR}/config/sim.toml)
+set_tests_properties(daemon.control_tls PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 add_test(NAME daemon.check_config
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_config.sh ${run_wood3dd} ${PROJECT_SOURCE_DIR}/config)
 add_test(NAME daemon.systemd_notify

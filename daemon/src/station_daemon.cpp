@@ -81,7 +81,8 @@ void print_recovery(const acquisition::RecoveryReport& r, const fs::path& dir) {
 // browser sends to a server) is printed only to a terminal: under systemd
 // stdout is the journal, and the token stays out of logs there
 // (`wood3d ctl console-url` prints the link on demand).
-void print_console_link(const DaemonConfig& config, const std::string& url, const std::string& token) {
+void print_console_link(const DaemonConfig& config, const std::string& url, const std::string& token,
+                        const std::string& fingerprint) {
   std::error_code ec;
   if (config.console_root.empty() || !fs::is_regular_file(config.console_root / "index.html", ec)) {
     if (!config.console_root.empty())
@@ -90,7 +91,42 @@ void print_console_link(const DaemonConfig& config, const std::string& url, cons
   }
   if (::isatty(STDOUT_FILENO) != 0) std::printf("wood3dd: console on %s/#token=%s\n", url.c_str(), token.c_str());
   else std::printf("wood3dd: console on %s/ (the link with the token: wood3d ctl console-url)\n", url.c_str());
+  if (!fingerprint.empty()) std::printf("wood3dd: TLS certificate SHA-256 fingerprint %s\n", fingerprint.c_str());
   std::fflush(stdout);
+}
+
+// TLS for the control server: always beyond loopback, on loopback when the
+// config names a certificate. Without a named one, the self-made pair
+// (made at first start): its fingerprint is what a browser shows to compare.
+Result<std::optional<TlsIdentity>> control_tls(const DaemonConfig& config) {
+  if (is_loopback(config.listen) && config.tls_certificate.empty()) return std::optional<TlsIdentity>();
+  Result<TlsIdentity> id = prepare_tls_identity({config.tls_certificate, config.tls_key}, config.data_dir, config.listen);
+  if (!id.is_ok()) return id.status();
+  if (id->made) log_info("wood3dd", "made a self-signed TLS certificate: " + id->files.certificate.string());
+  return std::optional<TlsIdentity>(*id);
+}
+
+// The control server (TLS beyond loopback), its address, token file and
+// certificate in DATA_DIR/control.json, and the console's link printed.
+Result<std::unique_ptr<ControlServer>> start_control_server(const DaemonConfig& config, ControlState& control) {
+  const fs::path token_file = config.token_file.empty() ? config.data_dir / "token" : config.token_file;
+  Result<std::string> token = load_or_create_token(token_file);
+  if (!token.is_ok()) return token.status();
+  Result<std::optional<TlsIdentity>> tls = control_tls(config);
+  if (!tls.is_ok()) return tls.status();
+  auto server = std::make_unique<ControlServer>(control, config.data_dir, *token, config.console_root,
+                                                *tls ? (*tls)->files : TlsFiles{});
+  WOOD3D_RETURN_IF_ERROR(server->start(config.listen, config.port));
+  const std::string url = control_url(config.listen, server->port(), tls->has_value());
+  ordered_json where{{"url", url}, {"token_file", fs::absolute(token_file).string()}, {"pid", ::getpid()}};
+  if (*tls) {
+    where["tls_certificate"] = fs::absolute((*tls)->files.certificate).string();
+    where["tls_fingerprint"] = (*tls)->fingerprint;
+  }
+  WOOD3D_RETURN_IF_ERROR(write_file_atomically(config.data_dir / "control.json", where.dump(2) + "\n"));
+  std::printf("wood3dd: control API on %s (token in %s)\n", url.c_str(), token_file.c_str());
+  print_console_link(config, url, *token, *tls ? (*tls)->fingerprint : std::string());
+  return server;
 }
 
 }  // namespace
@@ -155,6 +191,7 @@ void inject_presses(ControlState& control, Station& station) {
 // A simulated camera with scripted faults is asked directly, so that a
 // preview never takes a fault meant for a section.
 constexpr std::chrono::milliseconds kPreviewEvery{200};
+constexpr std::chrono::milliseconds kPreviewPressPoll{2};
 void grab_preview(ControlState& control, Station& station, acquisition::Session& session,
                   std::chrono::steady_clock::time_point& last) {
   if (!control.preview().wanted() || session.status().state != acquisition::SessionState::kArmed) return;
@@ -164,8 +201,11 @@ void grab_preview(ControlState& control, Station& station, acquisition::Session&
   hal::Camera& camera = station.faulty ? static_cast<hal::Camera&>(station.sim->camera()) : *station.camera;
   Result<hal::Frame> frame = camera.capture(std::chrono::seconds(2));
   if (!frame.is_ok()) return;  // the next section's capture reports a failing camera
+  // Stamped when the camera gave it, on the wall clock a viewer on this
+  // machine shares (X-Frame-Time): frame-to-screen latency, not station time.
+  const auto given = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch());
   session.frame_taken_between_turns(frame->metadata.sequence);  // one counter, wrapped or not
-  control.preview().offer(std::move(frame->rgb));
+  control.preview().offer(std::move(frame->rgb), given.count());
 }
 
 // Finishes the session (its outputs written, the pipeline's status given):
@@ -295,9 +335,12 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
     }
     if (control != nullptr) {
       inject_presses(*control, station);
-      // With viewers a turn waits briefly, so that the frames come as fast
-      // as the exposure allows; a press's time is its edge's either way.
-      session.set_press_poll(control->preview().wanted() ? std::chrono::milliseconds(20) : config.session.press_poll);
+      // With viewers of an armed session a turn barely waits (2 ms), so that
+      // the frames come as fast as the camera gives them (exposure and
+      // readout); a press's time is its edge's either way, and a press is
+      // seen by the turn after the preview frame in flight.
+      const bool previewing = control->preview().wanted() && session.status().state == acquisition::SessionState::kArmed;
+      session.set_press_poll(previewing ? kPreviewPressPoll : config.session.press_poll);
     }
     faults.before_turn(store.next_index());
     const Status turn = session.run_turn();
@@ -383,17 +426,9 @@ Status run_daemon(const DaemonOptions& options) {
   control.set_simulated_camera(config.camera_backend == "sim");
   std::unique_ptr<ControlServer> server;
   if (config.control) {
-    const fs::path token_file = config.token_file.empty() ? config.data_dir / "token" : config.token_file;
-    Result<std::string> token = load_or_create_token(token_file);
-    if (!token.is_ok()) return token.status();
-    server = std::make_unique<ControlServer>(control, config.data_dir, *token, config.console_root);
-    WOOD3D_RETURN_IF_ERROR(server->start(config.listen, config.port));
-    const std::string url = control_url(config.listen, server->port());
-    WOOD3D_RETURN_IF_ERROR(write_file_atomically(
-        config.data_dir / "control.json",
-        ordered_json{{"url", url}, {"token_file", fs::absolute(token_file).string()}, {"pid", ::getpid()}}.dump(2) + "\n"));
-    std::printf("wood3dd: control API on %s (token in %s)\n", url.c_str(), token_file.c_str());
-    print_console_link(config, url, *token);
+    Result<std::unique_ptr<ControlServer>> started = start_control_server(config, control);
+    if (!started.is_ok()) return started.status();
+    server = std::move(*started);
   }
 
   bool auto_open = true;  // at start: resume the open session, or open one if the config says so

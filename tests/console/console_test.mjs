@@ -109,8 +109,18 @@ function procStatus(pid) {
   return { threads: Number(/Threads:\s+(\d+)/.exec(t)[1]), rss_kb: Number(/VmRSS:\s+(\d+)/.exec(t)[1]) };
 }
 
+// Frame-to-screen latency (ms) of the frames the page painted: median, 95th
+// percentile and largest.
+function latencyFigures(latencies) {
+  const l = [...latencies].sort((a, b) => a - b);
+  const at = (q) => l[Math.min(l.length - 1, Math.floor(q * l.length))];
+  return { n: l.length, median: at(0.5), p95: at(0.95), max: l[l.length - 1] };
+}
+
 // Frames while armed: the rate the daemon gives between turns (a turn waits
-// 200 ms for a press, then a 248.64 ms exposure), all drawn by the page.
+// 2 ms for a press, then the camera's 248.64 ms exposure and 40 ms readout),
+// all drawn by the page, each with its latency (a figure, not a bound here:
+// --bench-viewfinder measures it).
 async function checkViewfinder(page) {
   await waitFor(page, 'a first viewfinder frame', () => window.wood3d.viewfinder().frames > 0, undefined, 15000);
   const a = await page.evaluate(() => window.wood3d.viewfinder());
@@ -124,6 +134,9 @@ async function checkViewfinder(page) {
   check(rate >= 1.2 && rate <= 5, `viewfinder rate ${rate.toFixed(2)} frames/s`);
   check(skipped === 0, `${skipped} frames encoded but not shown`);
   check(b.focus > 0 && b.focus_max >= b.focus && b.clipped >= 0 && b.clipped < 0.5, `viewfinder figures ${JSON.stringify(b)}`);
+  const lat = latencyFigures(b.latencies);
+  console.log(`viewfinder latency (frame given to painted): median ${lat.median.toFixed(0)} ms, max ${lat.max.toFixed(0)} ms of ${lat.n}`);
+  check(lat.n >= shown && lat.median > 0, `viewfinder latencies not recorded (X-Frame-Time): ${JSON.stringify(lat)}`);
   await page.screenshot({ path: path.join(outDir, 'viewfinder.png') });
 }
 
@@ -283,16 +296,101 @@ async function reportBadgeLatency(page, url, token, session) {
   check(rows.every((x) => x.poll < 1000), `a badge came more than 1 s after its section was processed: ${JSON.stringify(rows)}`);
 }
 
-async function run() {
-  const { url, token } = await startDaemon();
-  await checkStatic(url);
-  browser = await puppeteer.launch({
+// The section view's registration overlay: the previous imaged section's
+// walls over this one agree better after registration than before.
+async function checkRegistration(page, ok) {
+  const s = ok[ok.length - 1];
+  await page.click(`#gallery .card[data-index="${s.index}"]`);
+  await waitFor(page, 'the registration overlay', () => /agree/.test(document.getElementById('reg-facts').textContent));
+  const r = await page.evaluate(() => window.wood3d.registration());
+  console.log(`registration overlay, section ${s.index} over ${r.previous}: walls agree ${(100 * r.before).toFixed(1)} % before, ` +
+    `${(100 * r.after).toFixed(1)} % after`);
+  check(r.previous < s.index && r.after > r.before + 0.05, `registration overlay ${JSON.stringify(r)}`);
+  await (await page.$('#detail-registration')).screenshot({ path: path.join(outDir, 'registration.png') });
+  await page.keyboard.press('Escape');
+}
+
+// The viewfinder's ghost: the last section's walls drawn over the live
+// frame when ticked (magenta: the canvas's mean of R + B - 2G rises).
+async function checkGhost(page) {
+  const magenta = async (on) => {
+    await page.$eval('#ghost', (e, v) => { e.checked = v; }, on);
+    const n = (await page.evaluate(() => window.wood3d.viewfinder())).frames;
+    await waitFor(page, `a viewfinder frame with the ghost ${on ? 'on' : 'off'}`, (k) => window.wood3d.viewfinder().frames > k + 1, n, 20000);
+    return page.$eval('#viewfinder', (c) => {
+      const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+      let m = 0;
+      for (let i = 0; i < d.length; i += 4) m += d[i] + d[i + 2] - 2 * d[i + 1];
+      return m / (d.length / 4);
+    });
+  };
+  const off = await magenta(false);
+  const on = await magenta(true);
+  console.log(`viewfinder ghost: mean R + B - 2G ${off.toFixed(1)} without, ${on.toFixed(1)} with`);
+  check(on > off + 10, `the ghost does not show: ${off.toFixed(1)} -> ${on.toFixed(1)}`);
+  await (await page.$('#viewfinder-box')).screenshot({ path: path.join(outDir, 'ghost.png') });
+  await page.$eval('#ghost', (e) => { e.checked = false; });
+}
+
+// The page's list of sessions: the finished one with its figures and files.
+async function checkSessions(page, id, sections) {
+  await waitFor(page, 'the finished session in the list', (sid) => {
+    const row = document.querySelector(`#sessions tr[data-id="${sid}"]`);
+    return row && row.cells[1].textContent === 'finished';
+  }, id);
+  const row = await page.$eval(`#sessions tr[data-id="${id}"]`, (r) => [...r.cells].map((c) => c.textContent));
+  console.log(`sessions list: ${JSON.stringify(row)}`);
+  check(row[2] === 'spruce · console test block' && row[3] === String(sections) && row[4] === '1', `session row ${row}`);
+  check(/manifest\.jsonl/.test(row[5]) && /pipeline\/volume\.nrrd \(\d/.test(row[5]), `session files: ${row[5]}`);
+  await (await page.$('#sessions')).screenshot({ path: path.join(outDir, 'sessions.png') });
+}
+
+// WOOD3D_BROWSER=firefox: Debian's firefox-esr over WebDriver BiDi (docs/console.md); else chromium.
+function launch() {
+  if (process.env.WOOD3D_BROWSER === 'firefox')
+    return puppeteer.launch({ browser: 'firefox', executablePath: process.env.FIREFOX || '/usr/bin/firefox-esr', headless: true,
+      extraPrefsFirefox: { 'webgl.force-enabled': true } });
+  return puppeteer.launch({
     executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
     headless: true,
     args: ['--no-sandbox', '--use-gl=angle', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
   });
+}
+
+async function newPage() {
+  browser ||= await launch();
   const page = await browser.newPage();
   await page.setViewport({ width: 1280, height: 900 });
+  return page;
+}
+
+// By hand (a benchmark, not a test): node console_test.mjs ... OUT_DIR
+// --bench-viewfinder SECONDS. One press (a slide under the objective),
+// then the viewfinder watched for SECONDS: frames/s and frame-to-screen
+// latency, as JSON.
+async function benchViewfinder(seconds) {
+  const { url, token } = await startDaemon();
+  const page = await newPage();
+  await page.goto(`${url}/#token=${token}`);
+  await waitFor(page, 'the console after login', () => !document.getElementById('main').hidden);
+  await page.click('#start');
+  await waitFor(page, 'armed', () => /^Armed/.test(document.getElementById('state').textContent));
+  await page.click('#press');
+  await waitFor(page, 'section 0 accounted', () => { const s = window.wood3d.status(); return s && s.sections >= 1 && s.state === 'armed'; });
+  await waitFor(page, 'a viewfinder frame', () => window.wood3d.viewfinder().frames > 0, undefined, 15000);
+  const a = await page.evaluate(() => window.wood3d.viewfinder());
+  await sleep(seconds * 1000);
+  const b = await page.evaluate(() => window.wood3d.viewfinder());
+  const lat = latencyFigures(b.latencies.slice(a.latencies.length - b.latencies.length));
+  const figures = { frames: b.frames - a.frames, seconds: (b.last_ms - a.last_ms) / 1000, skipped: b.seq - a.seq - (b.frames - a.frames) };
+  figures.frames_per_s = figures.frames / figures.seconds;
+  console.log(JSON.stringify({ viewfinder: figures, latency_ms: lat, load: os.loadavg() }, (k, v) => (typeof v === 'number' ? Number(v.toFixed(2)) : v)));
+}
+
+async function run() {
+  const { url, token } = await startDaemon();
+  await checkStatic(url);
+  const page = await newPage();
 
   // Without a token: the login form and nothing else; a wrong one refused in words.
   await page.goto(`${url}/`);
@@ -353,6 +451,7 @@ async function run() {
   const alert = await text(page, '#alert');
   check(await visible(page, '#alert') && /Section \d+: /.test(alert), `no alert: "${alert}"`);
   await page.screenshot({ path: path.join(outDir, 'gallery.png'), fullPage: true });
+  await checkGhost(page);
 
   await checkView3d(page, imaged.length);
   await meshRoiFromPage(page, url, token);
@@ -365,10 +464,10 @@ async function run() {
   check(size.join('x') === '1280x1024', `full resolution: ${size}`);
   await page.screenshot({ path: path.join(outDir, 'section.png') });
   await page.keyboard.press('Escape');
+  await checkRegistration(page, ok);
 
   // A second tab (its own login from the link) sees the same state.
-  const tab2 = await browser.newPage();
-  await tab2.setViewport({ width: 1280, height: 900 });
+  const tab2 = await newPage();
   await tab2.goto(`${url}/#token=${token}`);
   await waitFor(tab2, 'the second tab\'s gallery', (n) => document.querySelectorAll('#gallery .card').length === n, PRESSES);
   check((await text(tab2, '#state')) === (await text(page, '#state')), 'the tabs disagree on the state');
@@ -385,14 +484,20 @@ async function run() {
   await waitFor(tab2, 'idle in the second tab', () => /^Idle/.test(document.getElementById('state').textContent));
   const sessions = execFileSync(wood3d, ['ctl', 'sessions', '--data-dir', data], { encoding: 'utf8' });
   check(/"finished": true/.test(sessions) && new RegExp(`"sections": ${PRESSES - 1}`).test(sessions), `sessions: ${sessions}`);
+  await page.bringToFront();
+  await checkSessions(page, st.session, PRESSES - 1);
   const link = execFileSync(wood3d, ['ctl', 'console-url', '--data-dir', data], { encoding: 'utf8' }).trim();
   check(link === `${url}/#token=${token}`, `console-url: ${link}`);
   console.log(`console: ${PRESSES} presses from the page in ${pressSeconds.toFixed(1)} s; whole test ${((Date.now() - started) / 1000).toFixed(1)} s`);
 }
 
 try {
-  await run();
-  console.log('console: passed');
+  if (process.argv[7] === '--bench-viewfinder') {
+    await benchViewfinder(Number(process.argv[8] || 20));
+  } else {
+    await run();
+    console.log('console: passed');
+  }
 } catch (e) {
   if (!String(e.message).length) console.error(e);
   console.error(e.stack);

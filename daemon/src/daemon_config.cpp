@@ -30,14 +30,16 @@ std::filesystem::path default_console_root() {
   return exe.parent_path().parent_path() / "share" / "wood3d" / "console";
 }
 
-// Reads one table, remembering which keys were read so that the rest can
-// be reported as unknown.
 // A number as the user would write it (2, not 2.000000).
 std::string shortest(double v) {
   std::ostringstream out;
   out << v;
   return out.str();
 }
+
+// Reads one table, remembering which keys were read so that the rest can
+// be reported as unknown. Every error names the file, the key and the value
+// (`sim.toml: camera.gamma = 'high': expected a number`); the first one stays.
 
 class TableReader {
  public:
@@ -97,6 +99,19 @@ class TableReader {
     if (error_->is_ok()) *error_ = invalid_argument(file_ + ": " + name(key) + " = " + value + ": " + why);
   }
 
+  // An integer read by the caller must lie in [least, most]; `note` follows
+  // the range in the message. True when it does.
+  bool between(const char* key, std::int64_t v, std::int64_t least, std::int64_t most, const char* note = "") {
+    if (v >= least && v <= most) return true;
+    bad(key, std::to_string(v), "must be between " + std::to_string(least) + " and " + std::to_string(most) + note);
+    return false;
+  }
+
+  // A check of several keys failed; its message starts with the key it names.
+  void invalid(const Status& why) {
+    if (error_->is_ok() && !why.is_ok()) *error_ = invalid_argument(file_ + ": " + name(why.message()));
+  }
+
   void reject_unknown() {
     if (table_ == nullptr || !error_->is_ok()) return;
     for (auto&& [k, v] : *table_) {
@@ -129,17 +144,19 @@ std::chrono::milliseconds msec(std::int64_t v) { return std::chrono::millisecond
 constexpr int kMaxGpioLine = 65535;
 constexpr int kMaxPresses = 1000000;                      // a block of 15 mm at 15 µm is 1000
 constexpr std::int64_t kMaxScriptMs = 365LL * 86400000;  // a year of presses
+constexpr std::int64_t kHourMs = 3600000;                // the longest wait or duration
+constexpr const char* kAnHour = " (an hour)";
 
-}  // namespace
+// A string value as the file writes it.
+std::string in_quotes(const std::string& v) { return "\"" + v + "\""; }
 
-Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
-  toml::table root;
-  const std::string file = path.filename().string();
+// The file parsed; a syntax error names the file, line and column.
+Result<toml::table> parse_toml(const std::filesystem::path& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec))
     return not_found("config " + path.string() + ": No such file (or not a regular file)");
   try {
-    root = toml::parse_file(path.string());
+    return toml::parse_file(path.string());
   } catch (const toml::parse_error& e) {
     std::ostringstream msg;
     msg << path.string() << ":" << e.source().begin.line << ":" << e.source().begin.column << ": " << e.description();
@@ -147,23 +164,24 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   } catch (const std::exception& e) {
     return invalid_argument(path.string() + ": " + e.what());
   }
+}
 
-  DaemonConfig c;
-  c.source = path;
-  Status error;
-  TableReader top(&root, "", file, &error);
+// One function per table, in the file's order. Each reads its keys, checks
+// their values and rejects the keys it does not know; the first error is the
+// one reported, so the order of reads and checks within a table is kept.
 
-  TableReader storage = top.sub("storage");
+void read_storage(TableReader storage, DaemonConfig& c) {
   std::string data_dir = c.data_dir.string(), png = "fast";
   storage.get("data_dir", &data_dir);
   storage.get("png", &png);
   c.data_dir = data_dir;
   if (png == "fast") c.png = PngCompression::kFast;
   else if (png == "stored") c.png = PngCompression::kStored;
-  else storage.bad("png", "\"" + png + "\"", "expected \"fast\" or \"stored\"");
+  else storage.bad("png", in_quotes(png), "expected \"fast\" or \"stored\"");
   storage.reject_unknown();
+}
 
-  TableReader camera = top.sub("camera");
+void read_camera(TableReader camera, DaemonConfig& c) {
   hal::CameraSettings& s = c.camera;
   camera.get("backend", &c.camera_backend);
   camera.get("device", &c.camera_device);
@@ -184,20 +202,15 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   camera.get("verify_attempts", &c.session.verify_attempts);
   c.session.cycle.capture_timeout = msec(capture_timeout_ms);
   if (c.camera_backend != "sim" && c.camera_backend != "v4l2" && c.camera_backend != "libcamera")
-    camera.bad("backend", "\"" + c.camera_backend + "\"", "expected \"sim\", \"v4l2\" or \"libcamera\"");
-  if (capture_timeout_ms <= 0 || capture_timeout_ms > 3600000)
-    camera.bad("capture_timeout_ms", std::to_string(capture_timeout_ms), "must be between 1 and 3600000 (an hour)");
-  if (c.session.verify_attempts < 1 || c.session.verify_attempts > 100)
-    camera.bad("verify_attempts", std::to_string(c.session.verify_attempts), "must be between 1 and 100");
-  if (c.session.cycle.capture_attempts < 1 || c.session.cycle.capture_attempts > 100)
-    camera.bad("capture_attempts", std::to_string(c.session.cycle.capture_attempts), "must be between 1 and 100");
+    camera.bad("backend", in_quotes(c.camera_backend), "expected \"sim\", \"v4l2\" or \"libcamera\"");
+  camera.between("capture_timeout_ms", capture_timeout_ms, 1, kHourMs, kAnHour);
+  camera.between("verify_attempts", c.session.verify_attempts, 1, 100);
+  camera.between("capture_attempts", c.session.cycle.capture_attempts, 1, 100);
   camera.reject_unknown();
-  if (error.is_ok()) {
-    const Status v = hal::validate(s);
-    if (!v.is_ok()) error = invalid_argument(file + ": camera." + v.message());
-  }
+  camera.invalid(hal::validate(s));  // the settings together (hal's ranges)
+}
 
-  TableReader gpio = top.sub("gpio");
+void read_gpio(TableReader gpio, DaemonConfig& c) {
   gpio.get("backend", &c.gpio_backend);
   gpio.get("chip", &c.gpio_chip);
   gpio.get("pedal_line", &c.pedal_line);
@@ -212,7 +225,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
       gpio.bad(key, std::to_string(v), "expected a line offset from " + std::to_string(least) + " to " + std::to_string(kMaxGpioLine) +
                                            (least < 0 ? " (-1: none)" : ""));
   if (c.pedal_bias != "as-is" && c.pedal_bias != "disabled" && c.pedal_bias != "pull-up" && c.pedal_bias != "pull-down")
-    gpio.bad("pedal_bias", "\"" + c.pedal_bias + "\"", "expected as-is, disabled, pull-up or pull-down");
+    gpio.bad("pedal_bias", in_quotes(c.pedal_bias), "expected as-is, disabled, pull-up or pull-down");
   std::int64_t confirm = 20, hold_off = 50, max_hold = 5000, pulse = 20, settle = 600;
   gpio.get("debounce_confirm_ms", &confirm);
   gpio.get("debounce_hold_off_ms", &hold_off);
@@ -221,7 +234,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   gpio.get("settle_ms", &settle);
   for (auto [key, v] : {std::pair{"debounce_confirm_ms", confirm}, {"debounce_hold_off_ms", hold_off}, {"max_hold_ms", max_hold},
                         {"step_pulse_ms", pulse}, {"settle_ms", settle}})
-    if (v <= 0 || v > 3600000) gpio.bad(key, std::to_string(v), "must be between 1 and 3600000 (an hour)");
+    gpio.between(key, v, 1, kHourMs, kAnHour);
   if (hold_off <= confirm) gpio.bad("debounce_hold_off_ms", std::to_string(hold_off), "must be longer than debounce_confirm_ms");
   c.pedal.confirm = msec(confirm);
   c.pedal.hold_off = msec(hold_off);
@@ -229,10 +242,11 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   c.session.cycle.step_pulse = msec(pulse);
   c.session.cycle.settle = msec(settle);
   if (c.gpio_backend != "sim" && c.gpio_backend != "libgpiod")
-    gpio.bad("backend", "\"" + c.gpio_backend + "\"", "expected \"sim\" or \"libgpiod\"");
+    gpio.bad("backend", in_quotes(c.gpio_backend), "expected \"sim\" or \"libgpiod\"");
   gpio.reject_unknown();
+}
 
-  TableReader pipeline = top.sub("pipeline");
+void read_pipeline(TableReader pipeline, DaemonConfig& c) {
   pipeline.get("enabled", &c.pipeline);
   pipeline.get("live_mesh", &c.live_mesh);
   pipeline.get("live_mesh_bin", &c.live_mesh_bin);
@@ -243,7 +257,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   std::string deformation = pipeline::deformation_name(c.elastic.mode);
   pipeline.get("deformation", &deformation);
   if (Result<pipeline::Deformation> d = pipeline::parse_deformation(deformation); d.is_ok()) c.elastic.mode = *d;
-  else pipeline.bad("deformation", "\"" + deformation + "\"", "expected \"none\" or \"elastic\"");
+  else pipeline.bad("deformation", in_quotes(deformation), "expected \"none\" or \"elastic\"");
   pipeline.get("grid_spacing_px", &c.elastic.grid_spacing_px);
   pipeline.get("regularisation", &c.elastic.regularisation);
   pipeline.get("window_sections", &c.elastic.window_sections);
@@ -257,8 +271,9 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   if (!(c.elastic.max_displacement_px > 0 && c.elastic.max_displacement_px <= 1000))
     pipeline.bad("max_distortion_px", shortest(c.elastic.max_displacement_px), "expected more than 0, up to 1000");
   pipeline.reject_unknown();
+}
 
-  TableReader control = top.sub("control");
+void read_control(TableReader control, DaemonConfig& c) {
   std::string token_file;
   control.get("enabled", &c.control);
   control.get("listen", &c.listen);
@@ -268,26 +283,19 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   if (c.port < 0 || c.port > 65535) control.bad("port", std::to_string(c.port), "must be 0..65535");
   if (c.listen.empty()) control.bad("listen", "\"\"", "must be an address such as 127.0.0.1");
   control.reject_unknown();
+}
 
-  TableReader console = top.sub("console");
+void read_console(TableReader console, DaemonConfig& c) {
   std::string web_root = default_console_root().string();
   console.get("web_root", &web_root);
   // A relative root is taken from the config file's folder, as the file names it.
   c.console_root = web_root;
-  if (!web_root.empty() && c.console_root.is_relative()) c.console_root = path.parent_path() / c.console_root;
+  if (!web_root.empty() && c.console_root.is_relative()) c.console_root = c.source.parent_path() / c.console_root;
   console.reject_unknown();
+}
 
-  TableReader simt = top.sub("sim");
-  std::string species = "spruce", clock = "virtual";
-  simt.get("species", &species);
-  simt.get("seed", &c.seed);
-  simt.get("clock", &clock);
-  if (Result<sim::Species> sp = sim::parse_species(species); sp.is_ok()) c.species = *sp;
-  else simt.bad("species", "\"" + species + "\"", "expected spruce, walnut or honeycomb");
-  if (clock == "virtual" || clock == "real") c.virtual_clock = clock == "virtual";
-  else simt.bad("clock", "\"" + clock + "\"", "expected \"virtual\" or \"real\"");
-  TableReader script = simt.sub("session");
-  SimSessionScript& sc = c.script;
+// [sim.session]: the simulated pedal's script.
+void read_sim_session(TableReader script, SimSessionScript& sc) {
   script.get("open_at_launch", &sc.open_at_launch);
   script.get("id", &sc.id);
   script.get("presses", &sc.presses);
@@ -296,30 +304,60 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
   script.get("bounce_max", &sc.bounce_max);
   script.get("bounce_window_ms", &sc.bounce_window_ms);
   script.get("exit_when_done", &sc.exit_when_done);
-  if (sc.presses < 0 || sc.presses > kMaxPresses)
-    script.bad("presses", std::to_string(sc.presses), "must be between 0 and " + std::to_string(kMaxPresses));
-  if (sc.interval_ms <= 0 || sc.interval_ms > 3600000)
-    script.bad("interval_ms", std::to_string(sc.interval_ms), "must be between 1 and 3600000 (an hour)");
+  script.between("presses", sc.presses, 0, kMaxPresses);
   // The press times are planned up front: the whole script must fit in a year.
-  else if (sc.presses > 0 && static_cast<std::int64_t>(sc.presses) * sc.interval_ms > kMaxScriptMs)
+  if (script.between("interval_ms", sc.interval_ms, 1, kHourMs, kAnHour) && sc.presses > 0 &&
+      static_cast<std::int64_t>(sc.presses) * sc.interval_ms > kMaxScriptMs)
     script.bad("presses", std::to_string(sc.presses),
                "times interval_ms = " + std::to_string(sc.interval_ms) + " is " +
                    std::to_string(static_cast<std::int64_t>(sc.presses) * sc.interval_ms / 86400000) +
                    " days of presses, more than the 365 allowed");
-  if (sc.bounce_window_ms < 0 || sc.bounce_window_ms > 1000)
-    script.bad("bounce_window_ms", std::to_string(sc.bounce_window_ms), "must be between 0 and 1000");
+  script.between("bounce_window_ms", sc.bounce_window_ms, 0, 1000);
   if (sc.bounce_max > 100) script.bad("bounce_max", std::to_string(sc.bounce_max), "must be at most 100");
   if (sc.bounce_min < 0 || sc.bounce_max < sc.bounce_min)
     script.bad("bounce_max", std::to_string(sc.bounce_max), "must be at least bounce_min, which must not be negative");
   script.reject_unknown();
-  TableReader faults = simt.sub("faults");
-  faults.get("camera_timeout_sections", &c.faults.camera_timeout_sections);
-  faults.get("frozen_sections", &c.faults.frozen_sections);
-  faults.get("dropped_sections", &c.faults.dropped_sections);
-  faults.get("storage_error_sections", &c.faults.storage_error_sections);
-  faults.reject_unknown();
-  simt.reject_unknown();
+}
 
+// [sim.faults]: the sections whose capture or write fails on purpose.
+void read_sim_faults(TableReader faults, SimFaults& f) {
+  faults.get("camera_timeout_sections", &f.camera_timeout_sections);
+  faults.get("frozen_sections", &f.frozen_sections);
+  faults.get("dropped_sections", &f.dropped_sections);
+  faults.get("storage_error_sections", &f.storage_error_sections);
+  faults.reject_unknown();
+}
+
+void read_sim(TableReader simt, DaemonConfig& c) {
+  std::string species = "spruce", clock = "virtual";
+  simt.get("species", &species);
+  simt.get("seed", &c.seed);
+  simt.get("clock", &clock);
+  if (Result<sim::Species> sp = sim::parse_species(species); sp.is_ok()) c.species = *sp;
+  else simt.bad("species", in_quotes(species), "expected spruce, walnut or honeycomb");
+  if (clock == "virtual" || clock == "real") c.virtual_clock = clock == "virtual";
+  else simt.bad("clock", in_quotes(clock), "expected \"virtual\" or \"real\"");
+  read_sim_session(simt.sub("session"), c.script);
+  read_sim_faults(simt.sub("faults"), c.faults);
+  simt.reject_unknown();
+}
+
+}  // namespace
+
+Result<DaemonConfig> load_daemon_config(const std::filesystem::path& path) {
+  Result<toml::table> root = parse_toml(path);
+  if (!root.is_ok()) return root.status();
+  DaemonConfig c;
+  c.source = path;
+  Status error;  // the first error any table reports
+  TableReader top(&*root, "", path.filename().string(), &error);
+  read_storage(top.sub("storage"), c);
+  read_camera(top.sub("camera"), c);
+  read_gpio(top.sub("gpio"), c);
+  read_pipeline(top.sub("pipeline"), c);
+  read_control(top.sub("control"), c);
+  read_console(top.sub("console"), c);
+  read_sim(top.sub("sim"), c);
   top.reject_unknown();
   if (!error.is_ok()) return error;
   return c;

@@ -203,23 +203,17 @@ Result<SessionEnd> finish_session(const DaemonConfig& config, acquisition::Sessi
   return end;
 }
 
-// Runs the station on one session until the script is done, a command or a
-// signal stops it, or an error ends it. `finish_now`: a finish that arrived
-// after the session had stopped; the session is resumed only to be finished.
-Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionStore& store, acquisition::FaultyStorage& storage,
-                               ControlState* control, bool finish_now, const InterruptGuard& signals) {
-  sim::Species species = config.species;
+// The species a resumed session was started with (its info), else the config's.
+sim::Species session_species(const DaemonConfig& config, const acquisition::SessionStore& store) {
   if (const ordered_json info = store.info(); info.contains("species") && info["species"].is_string())
-    if (Result<sim::Species> sp = sim::parse_species(info["species"].get<std::string>()); sp.is_ok()) species = *sp;
-  Result<std::unique_ptr<Station>> built = build_station(config, store.next_index(), species);
-  if (!built.is_ok()) return built.status();
-  Station& station = **built;
-  hal::Clock* clock = station.clock.get();
-  hal::Camera& camera = *station.camera;
-  WOOD3D_RETURN_IF_ERROR(camera.configure(config.camera).with_context("camera"));
-  WOOD3D_RETURN_IF_ERROR(camera.start().with_context("camera"));
-  acquisition::PressDetector pedal(*station.pedal, *clock, config.pedal);
+    if (Result<sim::Species> sp = sim::parse_species(info["species"].get<std::string>()); sp.is_ok()) return *sp;
+  return config.species;
+}
 
+// The pipeline thread for the session when the config enables it, fed again
+// with what the session has stored so far.
+std::unique_ptr<PipelineWorker> start_pipeline(const DaemonConfig& config, const acquisition::SessionStore& store) {
+  if (!config.pipeline) return nullptr;
   pipeline::PipelineConfig pc;
   pc.keep_registered_rgb = false;
   pc.keep_lumen_labels = false;  // the worker writes masks; lumens are reported by their contours
@@ -227,127 +221,253 @@ Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionS
   // station knows a cut that did not happen from the microtome instead.
   pc.unmoved_px = 0;
   pc.elastic = config.elastic;
-  std::unique_ptr<PipelineWorker> worker;
-  if (config.pipeline) {
-    worker = std::make_unique<PipelineWorker>(
-        pc, store.dir() / "pipeline", LiveMeshConfig{config.live_mesh, config.live_mesh_bin, config.live_mesh_subdivide});
-    for (const acquisition::StoredSection& s : store.sections()) worker->push(s);  // re-feed what is stored
-  }
-  acquisition::Session session(pedal, *station.microtome, camera, *clock, station.step_complete, store, worker.get(),
-                               config.session);
-  FaultPlan faults(config.faults, station.faulty.get(), storage, config.session.cycle.capture_attempts);
-  // While paused on storage: keep systemd's watchdog fed, show the pause,
-  // and let SIGTERM or an API stop end the wait.
-  std::optional<SessionEnd> stopped_while_paused;
-  session.set_heartbeat([&] {
-    notify_systemd("WATCHDOG=1\nSTATUS=paused: " + session.status().paused_reason);
-    if (control != nullptr) {
-      control->publish(status_json(session.status(), worker.get(), config.data_dir, storage), true);
-      if (std::optional<PendingCommand> c = control->take(); c && c->command != Command::kStart) {
-        stopped_while_paused = c->command == Command::kFinish ? SessionEnd::kFinishRequested : SessionEnd::kStopped;
-        session.request_stop();
-      }
-    }
-    if (signals.interrupted()) {
-      stopped_while_paused = SessionEnd::kSignal;
-      session.request_stop();
-    }
-  });
+  auto worker = std::make_unique<PipelineWorker>(
+      pc, store.dir() / "pipeline", LiveMeshConfig{config.live_mesh, config.live_mesh_bin, config.live_mesh_subdivide});
+  for (const acquisition::StoredSection& s : store.sections()) worker->push(s);  // re-feed what is stored
+  return worker;
+}
 
-  notify_systemd("READY=1\nSTATUS=armed: session " + store.id());
-  // The console's pedal button exists where the pedal is the simulated one.
-  if (control != nullptr) control->set_sim_pedal(station.sim != nullptr && station.pedal == &station.sim->pedal());
-  std::size_t published_feedback = static_cast<std::size_t>(-1);
-  std::chrono::steady_clock::time_point last_preview{};
-  // Only a scripted (simulated) pedal has an end.
-  const std::vector<hal::Nanos> presses = station.scripted ? station.sim->pedal().press_times() : std::vector<hal::Nanos>{};
-  const hal::Nanos script_end = station.scripted ? (presses.empty() ? clock->now() : presses.back()) + std::chrono::seconds(3)
-                                                 : hal::Nanos::max();
-  Status failure;
-  SessionEnd end = SessionEnd::kSignal;
-  int last_reported = -1;
-  while (true) {
-    if (finish_now) {
-      end = SessionEnd::kFinishRequested;
-      break;
+// One session's run on a station whose camera is started: the session and
+// its pipeline thread, the turns, and what the daemon does between them
+// (commands, the console's presses and previews, status for the console and
+// systemd, scripted faults).
+class SessionRun {
+ public:
+  SessionRun(const DaemonConfig& config, acquisition::SessionStore& store, acquisition::FaultyStorage& storage,
+             ControlState* control, const InterruptGuard& signals, std::unique_ptr<Station> station)
+      : config_(config), store_(store), storage_(storage), control_(control), signals_(signals), station_(std::move(station)),
+        pedal_(*station_->pedal, *station_->clock, config.pedal), worker_(start_pipeline(config, store)),
+        session_(pedal_, *station_->microtome, *station_->camera, *station_->clock, station_->step_complete, store, worker_.get(),
+                 config.session),
+        faults_(config.faults, station_->faulty.get(), storage, config.session.cycle.capture_attempts) {
+    session_.set_heartbeat([this] { while_paused(); });
+    notify_systemd("READY=1\nSTATUS=armed: session " + store.id());
+    // The console's pedal button exists where the pedal is the simulated one.
+    if (control_ != nullptr) control_->set_sim_pedal(station_->sim != nullptr && station_->pedal == &station_->sim->pedal());
+    // Only a scripted (simulated) pedal has an end.
+    if (station_->scripted) {
+      const std::vector<hal::Nanos> presses = station_->sim->pedal().press_times();
+      script_end_ = (presses.empty() ? station_->clock->now() : presses.back()) + std::chrono::seconds(3);
     }
-    if (signals.interrupted()) {
-      end = SessionEnd::kSignal;
-      break;
-    }
-    if (control != nullptr) {
-      if (std::optional<PendingCommand> c = control->take()) {
-        if (c->command == Command::kStop) {
-          end = SessionEnd::kStopped;
-          break;
-        }
-        if (c->command == Command::kFinish) {
-          end = SessionEnd::kFinishRequested;
-          break;
-        }
+  }
+
+  // Turns until the script is done or a signal or command ends the session;
+  // the error of a turn that failed.
+  Result<SessionEnd> turns() {
+    while (true) {
+      if (const std::optional<SessionEnd> end = requested_end()) return *end;
+      before_turn();
+      if (const Status turn = session_.run_turn(); !turn.is_ok()) {
+        if (stopped_while_paused_) return *stopped_while_paused_;  // the paused section is accounted at the next start
+        return turn;
+      }
+      after_turn();
+      if (station_->clock->now() >= script_end_) {
+        if (config_.script.exit_when_done) return SessionEnd::kScriptDone;
+        // Virtual time with nothing left to play: do not spin.
+        if (config_.virtual_clock) std::this_thread::sleep_for(std::chrono::milliseconds(50));
       }
     }
-    if (control != nullptr) {
-      inject_presses(*control, station);
+  }
+
+  // After the turns: the pipeline catches up, then the session is finished,
+  // or left open for the next start when it was stopped.
+  Result<SessionEnd> wind_down(const Result<SessionEnd>& end) {
+    const acquisition::SessionStatus st = session_.status();
+    if (control_ != nullptr) control_->set_sim_pedal(false);
+    Status pipeline_status;
+    if (worker_)
+      pipeline_status = worker_->finish(store_.id(), [&] {
+        notify_systemd("WATCHDOG=1\nSTATUS=stopping: the pipeline catches up (" + std::to_string(worker_->backlog()) + " queued)");
+      });
+    if (!end.is_ok()) {
+      log_error("wood3dd", "session " + store_.id() + " stopped: " + end.status().message());
+      return end.status();
+    }
+    if (*end == SessionEnd::kSignal || *end == SessionEnd::kStopped) {
+      std::printf("wood3dd: %s; session %s stays open (%d sections, %d missing) and resumes at the next start\n",
+                  *end == SessionEnd::kSignal ? "stopped by signal" : "stopped on request", store_.dir().c_str(), st.sections,
+                  st.missing);
+      std::fflush(stdout);
+      return *end;
+    }
+    return finish_session(config_, store_, st, pipeline_status, worker_ != nullptr, station_->microtome_steps(), *end);
+  }
+
+ private:
+  // A signal, or a stop or finish from the control API (a start is answered
+  // already: the session runs).
+  std::optional<SessionEnd> requested_end() {
+    if (signals_.interrupted()) return SessionEnd::kSignal;
+    if (control_ == nullptr) return std::nullopt;
+    const std::optional<PendingCommand> c = control_->take();
+    if (c && c->command == Command::kStop) return SessionEnd::kStopped;
+    if (c && c->command == Command::kFinish) return SessionEnd::kFinishRequested;
+    return std::nullopt;
+  }
+
+  void before_turn() {
+    if (control_ != nullptr) {
+      inject_presses(*control_, *station_);
       // With viewers a turn waits briefly, so that the frames come as fast
       // as the exposure allows; a press's time is its edge's either way.
-      session.set_press_poll(control->preview().wanted() ? std::chrono::milliseconds(20) : config.session.press_poll);
+      session_.set_press_poll(control_->preview().wanted() ? std::chrono::milliseconds(20) : config_.session.press_poll);
     }
-    faults.before_turn(store.next_index());
-    const Status turn = session.run_turn();
-    if (!turn.is_ok()) {
-      if (stopped_while_paused) {
-        end = *stopped_while_paused;  // the paused section is accounted at the next start
-        break;
-      }
-      failure = turn;
-      break;
-    }
-    const acquisition::SessionStatus st = session.status();
+    faults_.before_turn(store_.next_index());
+  }
+
+  // The status to systemd and the console, the gallery when the pipeline
+  // has done more, and a preview frame for the console's viewers.
+  void after_turn() {
+    const acquisition::SessionStatus st = session_.status();
     notify_systemd("WATCHDOG=1");
-    if (control != nullptr) {
-      control->publish(status_json(st, worker.get(), config.data_dir, storage), true);
-      const std::size_t done = (worker ? static_cast<std::size_t>(worker->status().processed) : 0) + store.missing().size();
-      if (done != published_feedback) {
-        published_feedback = done;
-        control->publish_sections(store.id(), sections_json(worker.get(), store));
+    if (control_ != nullptr) {
+      control_->publish(status_json(st, worker_.get(), config_.data_dir, storage_), true);
+      const std::size_t done = (worker_ ? static_cast<std::size_t>(worker_->status().processed) : 0) + store_.missing().size();
+      if (done != published_feedback_) {
+        published_feedback_ = done;
+        control_->publish_sections(store_.id(), sections_json(worker_.get(), store_));
       }
-      grab_preview(*control, station, session, last_preview);
+      grab_preview(*control_, *station_, session_, last_preview_);
     }
-    if (st.sections + st.missing != last_reported) {
-      last_reported = st.sections + st.missing;
+    if (st.sections + st.missing != last_reported_) {
+      last_reported_ = st.sections + st.missing;
       notify_systemd("STATUS=" + std::string(acquisition::session_state_name(st.state)) + ": " +
                      std::to_string(st.sections) + " sections, " + std::to_string(st.missing) + " missing");
     }
-    if (clock->now() >= script_end) {
-      if (config.script.exit_when_done) {
-        end = SessionEnd::kScriptDone;
-        break;
+  }
+
+  // While paused on storage: keep systemd's watchdog fed, show the pause,
+  // and let SIGTERM or an API stop end the wait.
+  void while_paused() {
+    notify_systemd("WATCHDOG=1\nSTATUS=paused: " + session_.status().paused_reason);
+    if (control_ != nullptr) {
+      control_->publish(status_json(session_.status(), worker_.get(), config_.data_dir, storage_), true);
+      if (std::optional<PendingCommand> c = control_->take(); c && c->command != Command::kStart) {
+        stopped_while_paused_ = c->command == Command::kFinish ? SessionEnd::kFinishRequested : SessionEnd::kStopped;
+        session_.request_stop();
       }
-      // Virtual time with nothing left to play: do not spin.
-      if (config.virtual_clock) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    if (signals_.interrupted()) {
+      stopped_while_paused_ = SessionEnd::kSignal;
+      session_.request_stop();
     }
   }
 
-  const acquisition::SessionStatus st = session.status();
-  if (control != nullptr) control->set_sim_pedal(false);
-  Status pipeline_status;
-  if (worker)
-    pipeline_status = worker->finish(store.id(), [&] {
-      notify_systemd("WATCHDOG=1\nSTATUS=stopping: the pipeline catches up (" + std::to_string(worker->backlog()) + " queued)");
-    });
-  if (!failure.is_ok()) {
-    log_error("wood3dd", "session " + store.id() + " stopped: " + failure.message());
-    return failure;
+  const DaemonConfig& config_;
+  acquisition::SessionStore& store_;
+  acquisition::FaultyStorage& storage_;
+  ControlState* control_;  // null: no control API
+  const InterruptGuard& signals_;
+  std::unique_ptr<Station> station_;
+  acquisition::PressDetector pedal_;
+  std::unique_ptr<PipelineWorker> worker_;  // null: no pipeline
+  acquisition::Session session_;
+  FaultPlan faults_;
+  std::optional<SessionEnd> stopped_while_paused_;
+  std::size_t published_feedback_ = static_cast<std::size_t>(-1);
+  std::chrono::steady_clock::time_point last_preview_{};
+  hal::Nanos script_end_ = hal::Nanos::max();
+  int last_reported_ = -1;
+};
+
+// Runs the station on one session until the script is done, a command or a
+// signal stops it, or an error ends it. `finish_now`: a finish that arrived
+// after the session had stopped; the session is resumed only to be finished.
+Result<SessionEnd> run_session(const DaemonConfig& config, acquisition::SessionStore& store, acquisition::FaultyStorage& storage,
+                               ControlState* control, bool finish_now, const InterruptGuard& signals) {
+  Result<std::unique_ptr<Station>> built = build_station(config, store.next_index(), session_species(config, store));
+  if (!built.is_ok()) return built.status();
+  hal::Camera& camera = *(*built)->camera;
+  WOOD3D_RETURN_IF_ERROR(camera.configure(config.camera).with_context("camera"));
+  WOOD3D_RETURN_IF_ERROR(camera.start().with_context("camera"));
+  SessionRun run(config, store, storage, control, signals, std::move(*built));
+  return run.wind_down(finish_now ? Result<SessionEnd>(SessionEnd::kFinishRequested) : run.turns());
+}
+
+// The control API when enabled (null otherwise), listening; its address and
+// token file go to DATA_DIR/control.json.
+Result<std::unique_ptr<ControlServer>> start_control(const DaemonConfig& config, ControlState& control) {
+  if (!config.control) return std::unique_ptr<ControlServer>{};
+  const fs::path token_file = config.token_file.empty() ? config.data_dir / "token" : config.token_file;
+  Result<std::string> token = load_or_create_token(token_file);
+  if (!token.is_ok()) return token.status();
+  auto server = std::make_unique<ControlServer>(control, config.data_dir, *token, config.console_root);
+  WOOD3D_RETURN_IF_ERROR(server->start(config.listen, config.port));
+  const std::string url = control_url(config.listen, server->port());
+  WOOD3D_RETURN_IF_ERROR(write_file_atomically(
+      config.data_dir / "control.json",
+      ordered_json{{"url", url}, {"token_file", fs::absolute(token_file).string()}, {"pid", ::getpid()}}.dump(2) + "\n"));
+  std::printf("wood3dd: control API on %s (token in %s)\n", url.c_str(), token_file.c_str());
+  print_console_link(config, url, *token);
+  return server;
+}
+
+// The command that starts a session, if one came. A stop that arrives once
+// the session has ended is done already; a finish is carried out on the
+// open session (it was answered 202).
+std::optional<PendingCommand> take_start(ControlState& control) {
+  std::optional<PendingCommand> start = control.take();
+  if (start && start->command == Command::kStop) start.reset();
+  return start;
+}
+
+// Idle: the state for the console once per idle spell (find_open reads
+// every manifest), and systemd's watchdog on every call.
+void publish_idle(const DaemonConfig& config, ControlState& control, bool& published) {
+  if (!published) {
+    ordered_json idle = {{"state", "idle"}, {"session", nullptr}};
+    if (Result<std::optional<fs::path>> o = acquisition::SessionStore::find_open(config.data_dir); o.is_ok() && o->has_value())
+      idle["open_session"] = (*o)->filename().string();
+    control.publish(idle, false);
+    published = true;
+    // Ready too when idle (a Type=notify service waits for it): the
+    // packaged default opens no session at launch.
+    notify_systemd("READY=1");
   }
-  if (end == SessionEnd::kSignal || end == SessionEnd::kStopped) {
-    std::printf("wood3dd: %s; session %s stays open (%d sections, %d missing) and resumes at the next start\n",
-                end == SessionEnd::kSignal ? "stopped by signal" : "stopped on request", store.dir().c_str(), st.sections,
-                st.missing);
-    std::fflush(stdout);
-    return end;
+  notify_systemd("WATCHDOG=1\nSTATUS=idle: no session");
+}
+
+using StoreResult = Result<std::unique_ptr<acquisition::SessionStore>>;
+
+// The open session, checked and repaired, with what its recovery did.
+StoreResult resume_session(Storage& storage, const fs::path& dir) {
+  StoreResult r = acquisition::SessionStore::resume(storage, dir);
+  if (r.is_ok()) print_recovery((*r)->recovery(), (*r)->dir());
+  return r;
+}
+
+// A new session, named by the config's script or the UTC time, its info the
+// station's and what the start command adds.
+StoreResult create_session(const DaemonConfig& config, Storage& storage, const std::optional<PendingCommand>& start) {
+  std::error_code ec;
+  std::string id = (!start && !config.script.id.empty()) ? config.script.id : utc_session_id();
+  // Two sessions started within a second: the second gets a suffix.
+  for (int n = 2; start && fs::exists(config.data_dir / "sessions" / id, ec); ++n) id = utc_session_id() + "-" + std::to_string(n);
+  ordered_json info = {{"species", sim::species_name(config.species)}, {"seed", config.seed},
+                       {"camera", config.camera_backend}, {"gpio", config.gpio_backend},
+                       {"config", config.source.string()}};
+  if (start)
+    for (auto it = start->info.begin(); it != start->info.end(); ++it) info[it.key()] = it.value();
+  StoreResult r = acquisition::SessionStore::create(storage, config.data_dir, id, info);
+  if (!r.is_ok()) return r;
+  std::printf("wood3dd: new session %s\n", (*r)->dir().c_str());
+  std::fflush(stdout);
+  return r;
+}
+
+// The session a start command (or, at launch, the config) asks for: the
+// open one resumed, else a new one; null when there is none to run.
+StoreResult session_to_run(const DaemonConfig& config, Storage& storage, const std::optional<PendingCommand>& start) {
+  Result<std::optional<fs::path>> open = acquisition::SessionStore::find_open(config.data_dir);
+  if (!open.is_ok()) return open.status();
+  if (open->has_value()) return resume_session(storage, **open);
+  if (start && start->command == Command::kFinish) {
+    log_info("wood3dd", "a finish arrived after the session had ended: nothing is open to finish");
+    return std::unique_ptr<acquisition::SessionStore>{};
   }
-  return finish_session(config, store, st, pipeline_status, worker != nullptr, station.microtome_steps(), end);
+  if (start || config.script.open_at_launch) return create_session(config, storage, start);
+  return std::unique_ptr<acquisition::SessionStore>{};  // wait for a start command
 }
 
 }  // namespace
@@ -371,93 +491,38 @@ Status run_daemon(const DaemonOptions& options) {
   acquisition::DiskStorage disk;
   acquisition::FaultyStorage storage(disk);
   const InterruptGuard signals;  // SIGTERM and SIGINT, for as long as the daemon runs
-
-  // The control API, when enabled; its address and token go to the data directory.
   ControlState control;
   control.set_simulated_camera(config.camera_backend == "sim");
-  std::unique_ptr<ControlServer> server;
-  if (config.control) {
-    const fs::path token_file = config.token_file.empty() ? config.data_dir / "token" : config.token_file;
-    Result<std::string> token = load_or_create_token(token_file);
-    if (!token.is_ok()) return token.status();
-    server = std::make_unique<ControlServer>(control, config.data_dir, *token, config.console_root);
-    WOOD3D_RETURN_IF_ERROR(server->start(config.listen, config.port));
-    const std::string url = control_url(config.listen, server->port());
-    WOOD3D_RETURN_IF_ERROR(write_file_atomically(
-        config.data_dir / "control.json",
-        ordered_json{{"url", url}, {"token_file", fs::absolute(token_file).string()}, {"pid", ::getpid()}}.dump(2) + "\n"));
-    std::printf("wood3dd: control API on %s (token in %s)\n", url.c_str(), token_file.c_str());
-    print_console_link(config, url, *token);
-  }
+  Result<std::unique_ptr<ControlServer>> server = start_control(config, control);
+  if (!server.is_ok()) return server.status();
 
   bool auto_open = true;  // at start: resume the open session, or open one if the config says so
   bool idle_published = false;
   while (!signals.interrupted()) {
-    std::unique_ptr<acquisition::SessionStore> store;
     std::optional<PendingCommand> start;
     if (!auto_open) {
-      start = control.take();
-      // A stop that arrives once the session has ended is done already; a
-      // finish is carried out on the open session (it was answered 202).
-      if (start && start->command == Command::kStop) start.reset();
+      start = take_start(control);
       if (!start) {
-        if (!idle_published) {  // once per idle spell: find_open reads every manifest
-          ordered_json idle = {{"state", "idle"}, {"session", nullptr}};
-          if (Result<std::optional<fs::path>> o = acquisition::SessionStore::find_open(config.data_dir); o.is_ok() && o->has_value())
-            idle["open_session"] = (*o)->filename().string();
-          control.publish(idle, false);
-          idle_published = true;
-          // Ready too when idle (a Type=notify service waits for it): the
-          // packaged default opens no session at launch.
-          notify_systemd("READY=1");
-        }
-        notify_systemd("WATCHDOG=1\nSTATUS=idle: no session");
+        publish_idle(config, control, idle_published);
         if (!config.control) break;  // nobody can start one
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
         continue;
       }
     }
-    Result<std::optional<fs::path>> open = acquisition::SessionStore::find_open(config.data_dir);
-    if (!open.is_ok()) return open.status();
-    const bool finish_now = start && start->command == Command::kFinish;
-    if (finish_now && !open->has_value()) {
-      log_info("wood3dd", "a finish arrived after the session had ended: nothing is open to finish");
-      idle_published = false;
-      continue;
-    }
-    if (open->has_value()) {
-      Result<std::unique_ptr<acquisition::SessionStore>> r = acquisition::SessionStore::resume(storage, **open);
-      if (!r.is_ok()) return r.status();
-      store = std::move(*r);
-      print_recovery(store->recovery(), store->dir());
-    } else if (start || config.script.open_at_launch) {
-      std::string id = (!start && !config.script.id.empty()) ? config.script.id : utc_session_id();
-      // Two sessions started within a second: the second gets a suffix.
-      for (int n = 2; start && fs::exists(config.data_dir / "sessions" / id, ec); ++n) id = utc_session_id() + "-" + std::to_string(n);
-      ordered_json info = {{"species", sim::species_name(config.species)}, {"seed", config.seed},
-                           {"camera", config.camera_backend}, {"gpio", config.gpio_backend},
-                           {"config", config.source.string()}};
-      if (start)
-        for (auto it = start->info.begin(); it != start->info.end(); ++it) info[it.key()] = it.value();
-      Result<std::unique_ptr<acquisition::SessionStore>> r = acquisition::SessionStore::create(storage, config.data_dir, id, info);
-      if (!r.is_ok()) return r.status();
-      store = std::move(*r);
-      std::printf("wood3dd: new session %s\n", store->dir().c_str());
-      std::fflush(stdout);
-    } else {
-      auto_open = false;  // wait for a start command
-      continue;
-    }
     auto_open = false;
+    StoreResult store = session_to_run(config, storage, start);
+    if (!store.is_ok()) return store.status();
     idle_published = false;
-    store->set_compression(config.png);
-    Result<SessionEnd> end = run_session(config, *store, storage, config.control ? &control : nullptr, finish_now, signals);
+    if (*store == nullptr) continue;
+    (*store)->set_compression(config.png);
+    const bool finish_now = start && start->command == Command::kFinish;
+    Result<SessionEnd> end = run_session(config, **store, storage, config.control ? &control : nullptr, finish_now, signals);
     if (!end.is_ok()) return end.status();
     if (*end == SessionEnd::kScriptDone && config.script.exit_when_done) break;
     if (*end == SessionEnd::kSignal) break;
   }
   notify_systemd("STOPPING=1");
-  if (server) server->stop();
+  if (*server) (*server)->stop();
   return Status::ok();
 }
 

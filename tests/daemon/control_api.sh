@@ -12,9 +12,14 @@ fail() { echo "FAIL: $*"; [ -f "$work/log" ] && tail -20 "$work/log"; exit 1; }
 cp "$config" "$work/c.toml"
 sed -i 's/^open_at_launch = .*/open_at_launch = false/; s/^exit_when_done = .*/exit_when_done = false/; s/^port = .*/port = 0/; s/^presses = .*/presses = 5/' "$work/c.toml"
 data="$work/data"
-"$wood3dd" --config "$work/c.toml" --data-dir "$data" >"$work/log" 2>&1 &
-pid=$!
-for _ in $(seq 50); do [ -f "$data/control.json" ] && break; sleep 0.1; done
+# wood3dd on c.toml in the background ($pid), once its control.json is there.
+start_daemon() {
+  rm -f "$data/control.json"
+  "$wood3dd" --config "$work/c.toml" --data-dir "$data" >"$work/log" 2>&1 &
+  pid=$!
+  for _ in $(seq 50); do [ -f "$data/control.json" ] && break; sleep 0.1; done
+}
+start_daemon
 [ -f "$data/control.json" ] || fail "no control.json"
 [ "$(stat -c %a "$data/token")" = 600 ] || fail "token file mode $(stat -c %a "$data/token")"
 ctl() { "$wood3d" ctl "$1" --data-dir "$data" "${@:2}"; }
@@ -152,19 +157,13 @@ grep -q "token file $data/token: mode 0644 lets group or others read it" <<<"$ou
 chmod 600 "$data/token"
 # IPv6: the URL has brackets and ctl reaches it; beyond loopback a warning is logged.
 sed -i 's/^listen = .*/listen = "::1"/' "$work/c.toml"
-rm -f "$data/control.json"
-"$wood3dd" --config "$work/c.toml" --data-dir "$data" >"$work/log" 2>&1 &
-pid=$!
-for _ in $(seq 50); do [ -f "$data/control.json" ] && break; sleep 0.1; done
+start_daemon
 grep -q '"url": "http://\[::1\]:[0-9]*"' "$data/control.json" || fail "IPv6 URL: $(cat "$data/control.json")"
 ctl status | grep -q '"state": "idle"' || fail "ctl over IPv6"
 grep -qi "warn" "$work/log" && fail "a warning for loopback: $(cat "$work/log")"
 kill -TERM "$pid"; wait "$pid"; pid=
 sed -i 's/^listen = .*/listen = "::"/' "$work/c.toml"
-rm -f "$data/control.json"
-"$wood3dd" --config "$work/c.toml" --data-dir "$data" >"$work/log" 2>&1 &
-pid=$!
-for _ in $(seq 50); do [ -f "$data/control.json" ] && break; sleep 0.1; done
+start_daemon
 grep -q '"url": "http://\[::\]:[0-9]*"' "$data/control.json" || fail "IPv6 any URL: $(cat "$data/control.json")"
 grep -q "beyond loopback" "$work/log" || fail "no warning when listening on ::: $(cat "$work/log")"
 ctl status | grep -q '"state": "idle"' || fail "ctl to ::"

@@ -64,6 +64,53 @@ Result<std::uint32_t> file_crc(const fs::path& path, std::uint64_t* bytes) {
   return crc_of(*data);
 }
 
+// A manifest's complete lines. A last line without its newline was torn by a
+// crash mid-append: `torn`, and `complete_bytes` the text before it.
+struct ManifestLines {
+  std::vector<std::string> lines;
+  std::size_t complete_bytes = 0;
+  bool torn = false;
+};
+
+ManifestLines split_lines(const std::string& text) {
+  ManifestLines out;
+  std::size_t& at = out.complete_bytes;
+  while (at < text.size()) {
+    const std::size_t nl = text.find('\n', at);
+    if (nl == std::string::npos) {
+      out.torn = true;
+      break;
+    }
+    out.lines.push_back(text.substr(at, nl - at));
+    at = nl + 1;
+  }
+  return out;
+}
+
+// The sizes and CRCs of a section's two files when both are complete and
+// belong together: the sidecar names its PNG's size and CRC, and a pair
+// from two different attempts is not a section.
+struct SectionFiles {
+  std::uint64_t png_bytes = 0;
+  std::uint32_t png_crc = 0, json_crc = 0;
+};
+
+std::optional<SectionFiles> paired_files(const fs::path& png, const fs::path& json) {
+  SectionFiles f;
+  std::uint64_t json_bytes = 0;
+  Result<std::uint32_t> pc = file_crc(png, &f.png_bytes);
+  Result<std::uint32_t> jc = file_crc(json, &json_bytes);
+  if (!pc.is_ok() || !jc.is_ok()) return std::nullopt;
+  Result<std::string> side = read_file(json);
+  const ordered_json sj = side.is_ok() ? ordered_json::parse(*side, nullptr, false) : ordered_json();
+  if (!(sj.is_object() && sj.contains("png") && sj["png"].is_object() && sj["png"].value("crc32", "") == hex32(*pc) &&
+        sj["png"].value("bytes", std::uint64_t{0}) == f.png_bytes))
+    return std::nullopt;
+  f.png_crc = *pc;
+  f.json_crc = *jc;
+  return f;
+}
+
 }  // namespace
 
 std::string SessionStore::section_stem(int index) {
@@ -103,12 +150,8 @@ Result<SessionSummary> SessionStore::summarize(const fs::path& session_dir) {
   Result<std::string> text = read_file(session_dir / kManifest);
   if (!text.is_ok()) return text.status();
   SessionSummary out;
-  std::size_t at = 0;
-  while (at < text->size()) {
-    const std::size_t nl = text->find('\n', at);
-    if (nl == std::string::npos) break;  // a torn last line counts for nothing
-    const std::optional<ordered_json> j = unseal(text->substr(at, nl - at));
-    at = nl + 1;
+  for (const std::string& line : split_lines(*text).lines) {  // a torn last line counts for nothing
+    const std::optional<ordered_json> j = unseal(line);
     if (!j) continue;
     const std::string kind = j->value("kind", "");
     if (kind == "session") out.valid = true;
@@ -138,137 +181,137 @@ Result<std::optional<fs::path>> SessionStore::find_open(const fs::path& data_dir
   return std::optional<fs::path>{open.back()};
 }
 
+// What the manifest's lines say of each cut index: its state ("cut",
+// "section" or "missing") and, for a section, its line.
+struct SessionStore::Replayed {
+  std::map<int, std::string> state;
+  std::map<int, ordered_json> section_lines;
+};
+
 Result<std::unique_ptr<SessionStore>> SessionStore::resume(Storage& storage, const fs::path& session_dir) {
   std::unique_ptr<SessionStore> s(new SessionStore(storage, session_dir));
-  RecoveryReport& report = s->recovery_;
   const fs::path manifest = session_dir / kManifest;
   Result<std::string> text = read_file(manifest);
   if (!text.is_ok()) return text.status().with_context("resume session");
-
-  // Lines; a last line without its newline was torn by a crash mid-append.
-  std::vector<std::string> lines;
-  std::size_t at = 0;
-  bool torn = false;
-  while (at < text->size()) {
-    const std::size_t nl = text->find('\n', at);
-    if (nl == std::string::npos) {
-      torn = true;
-      break;
-    }
-    lines.push_back(text->substr(at, nl - at));
-    at = nl + 1;
-  }
-  if (torn) {
+  const ManifestLines m = split_lines(*text);
+  if (m.torn) {
     // Rewrite the manifest without the torn tail, durably.
-    report.torn_line_dropped = true;
-    const std::string kept = text->substr(0, at);
-    WOOD3D_RETURN_IF_ERROR(write_file_atomically(manifest, kept));
+    s->recovery_.torn_line_dropped = true;
+    WOOD3D_RETURN_IF_ERROR(write_file_atomically(manifest, text->substr(0, m.complete_bytes)));
   }
+  const Replayed replayed = s->replay(m.lines);
+  if (s->id_.empty()) return Status(ErrorCode::kCorrupt, manifest.string() + ": no session line");
+  s->remove_temporaries();
+  for (const auto& [index, st] : replayed.state) {
+    if (st == "section") WOOD3D_RETURN_IF_ERROR(s->verify_section(index, replayed.section_lines.at(index)));
+    else if (st == "cut") WOOD3D_RETURN_IF_ERROR(s->settle_cut(index));
+  }
+  std::sort(s->missing_.begin(), s->missing_.end(), [](const MissingSection& a, const MissingSection& b) { return a.index < b.index; });
+  s->next_index_ = replayed.state.empty() ? 0 : replayed.state.rbegin()->first + 1;
+  return s;
+}
 
-  std::map<int, std::string> state;  // index -> "cut" | "section" | "missing"
-  std::map<int, ordered_json> section_lines;
+// The session's id, info and finished flag, the missing sections, and each
+// index's state; a line whose checksum fails is a problem, not a state.
+SessionStore::Replayed SessionStore::replay(const std::vector<std::string>& lines) {
+  Replayed out;
+  const fs::path manifest = dir_ / kManifest;
   int line_no = 0;
   for (const std::string& line : lines) {
     ++line_no;
     const std::optional<ordered_json> j = unseal(line);
     if (!j) {
-      report.problems.push_back(manifest.string() + " line " + std::to_string(line_no) + ": checksum or JSON invalid, ignored");
+      recovery_.problems.push_back(manifest.string() + " line " + std::to_string(line_no) + ": checksum or JSON invalid, ignored");
       continue;
     }
     const std::string kind = j->value("kind", "");
     if (kind == "session") {
-      s->id_ = j->value("id", "");
-      if (j->contains("info")) s->info_ = (*j)["info"];
+      id_ = j->value("id", "");
+      if (j->contains("info")) info_ = (*j)["info"];
     } else if (kind == "finished") {
-      s->finished_ = true;
+      finished_ = true;
     } else if (kind == "cut" || kind == "section" || kind == "missing") {
       const int index = j->value("index", -1);
       if (index < 0) {
-        report.problems.push_back(manifest.string() + " line " + std::to_string(line_no) + ": no index");
+        recovery_.problems.push_back(manifest.string() + " line " + std::to_string(line_no) + ": no index");
         continue;
       }
       // A later kind wins over "cut"; "section" and "missing" are final,
       // but for a section found damaged at a resume, listed missing after it.
-      std::string& st = state[index];
+      std::string& st = out.state[index];
       if (st.empty() || st == "cut" || (kind == "missing" && j->value("damaged", false))) st = kind;
-      if (kind == "section") section_lines[index] = *j;
-      if (kind == "missing") s->missing_.push_back({index, j->value("reason", "")});
+      if (kind == "section") out.section_lines[index] = *j;
+      if (kind == "missing") missing_.push_back({index, j->value("reason", "")});
     }
   }
-  if (s->id_.empty()) return Status(ErrorCode::kCorrupt, manifest.string() + ": no session line");
+  return out;
+}
 
-  // Temporaries of interrupted writes.
+// Temporaries of interrupted writes.
+void SessionStore::remove_temporaries() {
   std::error_code ec;
-  for (const fs::directory_entry& e : fs::directory_iterator(s->sections_dir(), ec)) {
+  for (const fs::directory_entry& e : fs::directory_iterator(sections_dir(), ec)) {
     const std::string name = e.path().filename().string();
     if (name.size() > 1 && name.front() == '.' && name.find(".tmp-") != std::string::npos) {
       fs::remove(e.path(), ec);
-      ++report.temporaries_removed;
+      ++recovery_.temporaries_removed;
     }
   }
+}
 
-  for (auto& [index, st] : state) {
-    const fs::path png = s->sections_dir() / (section_stem(index) + ".png");
-    const fs::path json = s->sections_dir() / (section_stem(index) + ".json");
-    if (st == "section") {
-      const ordered_json& j = section_lines[index];
-      std::uint64_t png_bytes = 0, json_bytes = 0;
-      Result<std::uint32_t> pc = file_crc(png, &png_bytes);
-      Result<std::uint32_t> jc = file_crc(json, &json_bytes);
-      std::string damage;
-      if (!pc.is_ok() || hex32(*pc) != j.value("png_crc32", "") || png_bytes != j.value("png_bytes", std::uint64_t{0}))
-        damage = png.string() + ": " + (pc.is_ok() ? "checksum does not match the manifest" : pc.status().message());
-      else if (!jc.is_ok() || hex32(*jc) != j.value("json_crc32", ""))
-        damage = json.string() + ": " + (jc.is_ok() ? "checksum does not match the manifest" : jc.status().message());
-      if (!damage.empty()) {
-        // Not a silent hole: listed missing, its files left for inspection.
-        report.problems.push_back(damage);
-        report.damaged.push_back(index);
-        const std::string reason = "damaged after it was stored: " + damage;
-        WOOD3D_RETURN_IF_ERROR(s->append({{"kind", "missing"}, {"index", index}, {"reason", reason}, {"damaged", true}}));
-        s->missing_.push_back({index, reason});
-        continue;
-      }
-      s->sections_.push_back({index, png, json, png_bytes, *pc});
-      ++report.sections;
-    } else if (st == "cut") {
-      // Both files under their final names means both were complete (the
-      // sidecar is written after the PNG): only the manifest line is missing.
-      if (fs::exists(png, ec) && fs::exists(json, ec)) {
-        std::uint64_t png_bytes = 0, json_bytes = 0;
-        Result<std::uint32_t> pc = file_crc(png, &png_bytes);
-        Result<std::uint32_t> jc = file_crc(json, &json_bytes);
-        // The sidecar names its PNG's size and CRC: a pair from two
-        // different attempts is not a section.
-        bool paired = false;
-        if (pc.is_ok() && jc.is_ok()) {
-          Result<std::string> side = read_file(json);
-          const ordered_json sj = side.is_ok() ? ordered_json::parse(*side, nullptr, false) : ordered_json();
-          paired = sj.is_object() && sj.contains("png") && sj["png"].is_object() &&
-                   sj["png"].value("crc32", "") == hex32(*pc) && sj["png"].value("bytes", std::uint64_t{0}) == png_bytes;
-        }
-        if (paired) {
-          WOOD3D_RETURN_IF_ERROR(s->append({{"kind", "section"}, {"index", index},
-                                            {"png", "sections/" + png.filename().string()}, {"png_bytes", png_bytes},
-                                            {"png_crc32", hex32(*pc)}, {"json", "sections/" + json.filename().string()},
-                                            {"json_crc32", hex32(*jc)}, {"recovered", true}}));
-          s->sections_.push_back({index, png, json, png_bytes, *pc});
-          report.recovered.push_back(index);
-          continue;
-        }
-      }
-      // A PNG without its sidecar is an interrupted write: not a section.
-      fs::remove(png, ec);
-      fs::remove(json, ec);
-      const std::string reason = "cut, not imaged: the daemon stopped during the cycle";
-      WOOD3D_RETURN_IF_ERROR(s->append({{"kind", "missing"}, {"index", index}, {"reason", reason}}));
-      s->missing_.push_back({index, reason});
-      report.cut_not_imaged.push_back(index);
+// A stored section whose files still match its manifest line; one that no
+// longer does is not a silent hole: listed missing, its files left for
+// inspection.
+Status SessionStore::verify_section(int index, const ordered_json& line) {
+  const fs::path png = sections_dir() / (section_stem(index) + ".png");
+  const fs::path json = sections_dir() / (section_stem(index) + ".json");
+  std::uint64_t png_bytes = 0, json_bytes = 0;
+  Result<std::uint32_t> pc = file_crc(png, &png_bytes);
+  Result<std::uint32_t> jc = file_crc(json, &json_bytes);
+  std::string damage;
+  if (!pc.is_ok() || hex32(*pc) != line.value("png_crc32", "") || png_bytes != line.value("png_bytes", std::uint64_t{0}))
+    damage = png.string() + ": " + (pc.is_ok() ? "checksum does not match the manifest" : pc.status().message());
+  else if (!jc.is_ok() || hex32(*jc) != line.value("json_crc32", ""))
+    damage = json.string() + ": " + (jc.is_ok() ? "checksum does not match the manifest" : jc.status().message());
+  if (!damage.empty()) {
+    recovery_.problems.push_back(damage);
+    recovery_.damaged.push_back(index);
+    const std::string reason = "damaged after it was stored: " + damage;
+    WOOD3D_RETURN_IF_ERROR(append({{"kind", "missing"}, {"index", index}, {"reason", reason}, {"damaged", true}}));
+    missing_.push_back({index, reason});
+    return Status::ok();
+  }
+  sections_.push_back({index, png, json, png_bytes, *pc});
+  ++recovery_.sections;
+  return Status::ok();
+}
+
+// A cut without its section line: a recovered section when both files are
+// complete under their final names (the sidecar is written after the PNG,
+// so only the manifest line is missing), else cut but not imaged.
+Status SessionStore::settle_cut(int index) {
+  const fs::path png = sections_dir() / (section_stem(index) + ".png");
+  const fs::path json = sections_dir() / (section_stem(index) + ".json");
+  std::error_code ec;
+  if (fs::exists(png, ec) && fs::exists(json, ec)) {
+    if (const std::optional<SectionFiles> f = paired_files(png, json)) {
+      WOOD3D_RETURN_IF_ERROR(append({{"kind", "section"}, {"index", index},
+                                     {"png", "sections/" + png.filename().string()}, {"png_bytes", f->png_bytes},
+                                     {"png_crc32", hex32(f->png_crc)}, {"json", "sections/" + json.filename().string()},
+                                     {"json_crc32", hex32(f->json_crc)}, {"recovered", true}}));
+      sections_.push_back({index, png, json, f->png_bytes, f->png_crc});
+      recovery_.recovered.push_back(index);
+      return Status::ok();
     }
   }
-  std::sort(s->missing_.begin(), s->missing_.end(), [](const MissingSection& a, const MissingSection& b) { return a.index < b.index; });
-  s->next_index_ = state.empty() ? 0 : state.rbegin()->first + 1;
-  return s;
+  // A PNG without its sidecar is an interrupted write: not a section.
+  fs::remove(png, ec);
+  fs::remove(json, ec);
+  const std::string reason = "cut, not imaged: the daemon stopped during the cycle";
+  WOOD3D_RETURN_IF_ERROR(append({{"kind", "missing"}, {"index", index}, {"reason", reason}}));
+  missing_.push_back({index, reason});
+  recovery_.cut_not_imaged.push_back(index);
+  return Status::ok();
 }
 
 Status SessionStore::record_cut(int index) {

@@ -107,6 +107,12 @@ class SessionStore {
  private:
   SessionStore(Storage& storage, std::filesystem::path dir);
   Status append(nlohmann::ordered_json line);
+  // resume()'s steps.
+  struct Replayed;
+  Replayed replay(const std::vector<std::string>& lines);
+  void remove_temporaries();
+  Status verify_section(int index, const nlohmann::ordered_json& line);
+  Status settle_cut(int index);
 
   Storage& storage_;
   std::filesystem::path dir_;

@@ -166,14 +166,23 @@ std::string Session::verify(const hal::Frame& frame, std::uint32_t crc) const {
 
 Status Session::handle_frame(int index, const CycleOutcome& cycle, hal::Frame frame, int attempts) {
   set_state(SessionState::kVerifying);
-  std::string rejected;
   std::vector<std::string> rejections;
+  Result<std::optional<hal::Frame>> accepted = accepted_frame(index, std::move(frame), attempts, rejections);
+  if (!accepted.is_ok()) return accepted.status();
+  if (!*accepted) return Status::ok();  // recorded missing
+  const hal::Frame& good = **accepted;
+  const ordered_json verdicts = frame_verdicts(index, good.metadata, rejections);
+  return store_section(index, good.rgb, sidecar_json(index, cycle, good, attempts, verdicts));
+}
+
+Result<std::optional<hal::Frame>> Session::accepted_frame(int index, hal::Frame frame, int& attempts,
+                                                          std::vector<std::string>& rejections) {
   for (int round = 0;; ++round) {
     const std::uint32_t crc = crc32_of(frame.rgb.pixels.data(), frame.rgb.pixels.size());
-    rejected = verify(frame, crc);
+    const std::string rejected = verify(frame, crc);
     if (rejected.empty()) {
       last_crc_ = crc;
-      break;
+      return std::optional<hal::Frame>(std::move(frame));
     }
     rejections.push_back(rejected);
     log_warning("session", "section " + std::to_string(index) + ": " + rejected + "; capturing again");
@@ -181,7 +190,7 @@ Status Session::handle_frame(int index, const CycleOutcome& cycle, hal::Frame fr
       const std::string reason = "cut, not imaged: " + rejected + " in " + std::to_string(round + 1) + " captures";
       WOOD3D_RETURN_IF_ERROR(record_missing(index, reason));
       note_verdict(SessionStore::section_stem(index) + " missing: " + rejected);
-      return Status::ok();
+      return std::optional<hal::Frame>();
     }
     set_state(SessionState::kCapturing);
     if (const Status restarted = camera_.restart(); !restarted.is_ok()) {
@@ -197,13 +206,14 @@ Status Session::handle_frame(int index, const CycleOutcome& cycle, hal::Frame fr
       const std::string reason = "cut, not imaged: " + again.status().message();
       WOOD3D_RETURN_IF_ERROR(record_missing(index, reason));
       note_verdict(SessionStore::section_stem(index) + " missing: " + again.status().message());
-      return Status::ok();
+      return std::optional<hal::Frame>();
     }
     frame = std::move(*again);
     set_state(SessionState::kVerifying);
   }
+}
 
-  const hal::FrameMetadata& m = frame.metadata;
+ordered_json Session::frame_verdicts(int index, const hal::FrameMetadata& m, const std::vector<std::string>& rejections) {
   ordered_json verdicts;
   verdicts["settings_as_requested"] = true;
   verdicts["rejected_frames"] = rejections;
@@ -217,7 +227,12 @@ Status Session::handle_frame(int index, const CycleOutcome& cycle, hal::Frame fr
     verdicts["sequence_gap"] = 0;
   }
   last_sequence_ = m.sequence;
+  return verdicts;
+}
 
+ordered_json Session::sidecar_json(int index, const CycleOutcome& cycle, const hal::Frame& frame, int attempts,
+                                   const ordered_json& verdicts) const {
+  const hal::FrameMetadata& m = frame.metadata;
   ordered_json sidecar;
   sidecar["index"] = index;
   sidecar["session"] = store_.id();
@@ -233,10 +248,13 @@ Status Session::handle_frame(int index, const CycleOutcome& cycle, hal::Frame fr
                          {"step_pulse", ms(cycle.step_at)},      {"step_done", ms(cycle.step_done_at)},
                          {"exposure_start", ms(m.timestamp)},    {"clock", "station clock, ms since its epoch"}};
   sidecar["verdicts"] = verdicts;
+  return sidecar;
+}
 
+Status Session::store_section(int index, const ImageU8& rgb, const ordered_json& sidecar) {
   set_state(SessionState::kPersisting);
   const auto persist_start = std::chrono::steady_clock::now();
-  WOOD3D_RETURN_IF_ERROR(persist(index, frame.rgb, sidecar));
+  WOOD3D_RETURN_IF_ERROR(persist(index, rgb, sidecar));
   {
     const std::lock_guard<std::mutex> lock(mutex_);
     status_.last_persist_ms =

@@ -96,13 +96,26 @@ class Session {
 
  private:
   Status turn_once();
+  // A cut section's frame: verified (captured again while rejected), its
+  // sidecar written, stored.
   Status handle_frame(int index, const CycleOutcome& cycle, hal::Frame frame, int attempts);
+  // The frame that passes verify(), capturing again (after a camera
+  // restart) up to verify_attempts; none when the section was recorded
+  // missing instead. `attempts` and `rejections` grow with each capture.
+  Result<std::optional<hal::Frame>> accepted_frame(int index, hal::Frame frame, int& attempts,
+                                                   std::vector<std::string>& rejections);
   // Why `frame` cannot be accepted, or empty.
   std::string verify(const hal::Frame& frame, std::uint32_t crc) const;
+  // The sidecar's verdicts: the rejected frames and the camera's sequence gap.
+  nlohmann::ordered_json frame_verdicts(int index, const hal::FrameMetadata& m, const std::vector<std::string>& rejections);
+  nlohmann::ordered_json sidecar_json(int index, const CycleOutcome& cycle, const hal::Frame& frame, int attempts,
+                                      const nlohmann::ordered_json& verdicts) const;
+  // persist(), then the status, the verdict and the pipeline's sink.
+  Status store_section(int index, const ImageU8& rgb, const nlohmann::ordered_json& sidecar);
   Status persist(int index, const ImageU8& rgb, const nlohmann::ordered_json& sidecar);
   Status record_missing(int index, const std::string& reason);
-  // Repeats `attempt` while it fails with kNoSpace or kIo (state Paused).
   void wait_counting_presses(hal::Nanos duration);
+  // Repeats `attempt` while it fails with kNoSpace or kIo (state Paused).
   Status retry_storage(const std::string& what, const std::function<Status()>& attempt);
   void set_state(SessionState s);
   void note_verdict(const std::string& v);

@@ -9,37 +9,52 @@ add_library(wood3d_hal
 target_include_directories(wood3d_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wood3d_hal PUBLIC wood3d_base PRIVATE wood3d_warnings)
 
+# The real backends this build has, for the code that picks one (the daemon,
+# the conformance tests): linked, and WOOD3D_HAVE_GPIOD, _V4L2 or _LIBCAMERA
+# defined for each.
+add_library(wood3d_hal_backends INTERFACE)
+
+# A real device backend in its subfolder NAME: a library wood3d_hal_NAME on
+# wood3d_hal, its sources in NAME/src, its headers in NAME/include.
+function(wood3d_hal_backend name)
+  cmake_parse_arguments(B "" "" "SOURCES;LIBS" ${ARGN})
+  list(TRANSFORM B_SOURCES PREPEND ${name}/src/)
+  add_library(wood3d_hal_${name} ${B_SOURCES})
+  target_include_directories(wood3d_hal_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/${name}/include)
+  target_link_libraries(wood3d_hal_${name} PUBLIC wood3d_hal PRIVATE ${B_LIBS} wood3d_warnings)
+  string(TOUPPER ${name} have)
+  target_link_libraries(wood3d_hal_backends INTERFACE wood3d_hal_${name})
+  target_compile_definitions(wood3d_hal_backends INTERFACE WOOD3D_HAVE_${have})
+endfunction()
+
+# A backend on the pkg-config module of PACKAGE: built when the module is
+# there, else a line says what to install.
+function(wood3d_hal_pkg_backend name)
+  cmake_parse_arguments(B "" "PACKAGE;MODULE;ROLE" "SOURCES" ${ARGN})
+  string(TOUPPER ${B_PACKAGE} prefix)
+  pkg_check_modules(${prefix} IMPORTED_TARGET ${B_MODULE})
+  if(${prefix}_FOUND)
+    wood3d_hal_backend(${name} SOURCES ${B_SOURCES} LIBS PkgConfig::${prefix})
+  else()
+    message(STATUS "${B_PACKAGE} not found: the ${B_ROLE} backend is not built (apt-get install ${B_PACKAGE}-dev)")
+  endif()
+endfunction()
+
 # libgpiod 1.6 (v1 API): the pedal, the microtome and its step-complete line on
 # a real GPIO chip. Built when the option is on and the package is there.
 if(WOOD3D_WITH_LIBGPIOD)
-  pkg_check_modules(LIBGPIOD IMPORTED_TARGET libgpiod>=1.5)
-  if(LIBGPIOD_FOUND)
-    add_library(wood3d_hal_gpiod gpiod/src/gpiod_lines.cpp)
-    target_include_directories(wood3d_hal_gpiod PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/gpiod/include)
-    target_link_libraries(wood3d_hal_gpiod PUBLIC wood3d_hal PRIVATE PkgConfig::LIBGPIOD wood3d_warnings)
-  else()
-    message(STATUS "libgpiod not found: the GPIO backend is not built (apt-get install libgpiod-dev)")
-  endif()
+  wood3d_hal_pkg_backend(gpiod PACKAGE libgpiod MODULE libgpiod>=1.5 ROLE GPIO SOURCES gpiod_lines.cpp)
 endif()
 
 # V4L2: raw ioctls, no library. The control mapping and pixel conversions
 # come first (testable without a device); the streaming device follows.
 if(WOOD3D_WITH_V4L2)
   find_package(JPEG REQUIRED)  # MJPEG frames (libjpeg62-turbo), in src/mjpeg_decoder.cpp only
-  add_library(wood3d_hal_v4l2 v4l2/src/v4l2_mapping.cpp v4l2/src/mjpeg_decoder.cpp v4l2/src/v4l2_camera.cpp)
-  target_include_directories(wood3d_hal_v4l2 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/v4l2/include)
-  target_link_libraries(wood3d_hal_v4l2 PUBLIC wood3d_hal PRIVATE JPEG::JPEG wood3d_warnings)
+  wood3d_hal_backend(v4l2 SOURCES v4l2_mapping.cpp mjpeg_decoder.cpp v4l2_camera.cpp LIBS JPEG::JPEG)
 endif()
 
 # libcamera 0.0.3: still capture at fixed controls, settings read back from
 # each request's metadata; gamma, black and white applied in software.
 if(WOOD3D_WITH_LIBCAMERA)
-  pkg_check_modules(LIBCAMERA IMPORTED_TARGET libcamera)
-  if(LIBCAMERA_FOUND)
-    add_library(wood3d_hal_libcamera libcamera/src/libcamera_camera.cpp)
-    target_include_directories(wood3d_hal_libcamera PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/libcamera/include)
-    target_link_libraries(wood3d_hal_libcamera PUBLIC wood3d_hal PRIVATE PkgConfig::LIBCAMERA wood3d_warnings)
-  else()
-    message(STATUS "libcamera not found: the libcamera backend is not built (apt-get install libcamera-dev)")
-  endif()
+  wood3d_hal_pkg_backend(libcamera PACKAGE libcamera MODULE libcamera ROLE libcamera SOURCES libcamera_camera.cpp)
 endif()

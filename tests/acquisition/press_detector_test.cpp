@@ -39,6 +39,16 @@ Outcome run(PressDetector& detector, hal::Clock& clock, Nanos until, Nanos timeo
   return out;
 }
 
+// A simulated pedal whose releases are lost: held down from its first press
+// until `faulty.drop_releases(false)`.
+struct HeldPedal {
+  HeldPedal(const sim::PedalScript& s, sim::VirtualClock& clock) : pedal(s, clock), faulty(pedal, clock) {
+    faulty.drop_releases(true);
+  }
+  sim::SimPedal pedal;
+  sim::FaultyEdgeInput faulty;
+};
+
 sim::PedalScript bouncy_script(std::uint64_t seed) {
   sim::PedalScript s = sim::PedalScript::regular(20, 1s, seed);
   s.interval_jitter = 200ms;
@@ -108,10 +118,8 @@ TEST(PressDetector, AGlitchShorterThanTheConfirmTimeIsNotAPress) {
 TEST(PressDetector, AHeldPedalIsReportedStuckNotAsMorePresses) {
   sim::VirtualClock clock;
   sim::PedalScript s = sim::PedalScript::regular(5, 2s, 8);  // presses at 0.5 .. 8.5 s
-  sim::SimPedal pedal(s, clock);
-  sim::FaultyEdgeInput faulty(pedal, clock);
-  faulty.drop_releases(true);
-  PressDetector detector(faulty, clock);
+  HeldPedal held(s, clock);
+  PressDetector detector(held.faulty, clock);
   const Outcome out = run(detector, clock, 20s);
   ASSERT_EQ(out.presses.size(), 1u);
   EXPECT_EQ(out.presses[0].timestamp, 500ms);
@@ -124,14 +132,12 @@ TEST(PressDetector, AfterAStuckPedalIsLetGoPressesCountAgain) {
   sim::VirtualClock clock;
   sim::PedalScript s;
   s.presses = {{500ms, 150ms}, {12s, 150ms}};
-  sim::SimPedal pedal(s, clock);
-  sim::FaultyEdgeInput faulty(pedal, clock);
-  faulty.drop_releases(true);
-  PressDetector detector(faulty, clock);
+  HeldPedal pedal(s, clock);
+  PressDetector detector(pedal.faulty, clock);
   const Outcome held = run(detector, clock, 8s);
   EXPECT_EQ(held.presses.size(), 1u);
   EXPECT_EQ(held.stuck_reports, 1);
-  faulty.drop_releases(false);
+  pedal.faulty.drop_releases(false);
   const Outcome after = run(detector, clock, 15s);
   EXPECT_FALSE(detector.stuck());
   ASSERT_EQ(after.presses.size(), 1u);

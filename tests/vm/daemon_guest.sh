@@ -54,26 +54,25 @@ echo $watcher > "$out/watcher.pid"
 /w3d/wood3dd --config "$out/wood3dd.toml" > "$out/wood3dd.log" 2>&1 &
 daemon=$!
 echo $daemon > "$out/wood3dd.pid"
+# Polls the daemon's status every 0.1 s until it matches the extended regex
+# $1, at most $2 polls, while the daemon lives; $i: the polls taken.
+wait_status() {
+  i=0
+  until /w3d/wood3d ctl status --data-dir "$out/data" 2>/dev/null | grep -Eq "$1"; do
+    i=$((i + 1))
+    [ $i -gt "$2" ] && break
+    kill -0 $daemon 2>/dev/null || break
+    sleep 0.1
+  done
+}
 # Armed when the control API answers with an open session.
-i=0
-until /w3d/wood3d ctl status --data-dir "$out/data" 2>/dev/null | grep -q '"armed"'; do
-  i=$((i + 1))
-  [ $i -gt 300 ] && break
-  kill -0 $daemon 2>/dev/null || break
-  sleep 0.1
-done
+wait_status '"armed"' 300
 echo "armed after $i polls"
 t0=$(cut -d' ' -f1 /proc/uptime)
 # INTERVAL_MS between presses, held 150 ms, 4 bounce toggles in 3 ms per transition.
 /w3d/gpio_sim_tool press "$pull" "$presses" "${INTERVAL_MS:-1000}" 150 4 3
 press_rc=$?
-i=0
-until /w3d/wood3d ctl status --data-dir "$out/data" 2>/dev/null | grep -Eq "\"sections\": ?$presses[^0-9]"; do
-  i=$((i + 1))
-  [ $i -gt 200 ] && break
-  kill -0 $daemon 2>/dev/null || break
-  sleep 0.1
-done
+wait_status "\"sections\": ?$presses[^0-9]" 200
 t1=$(cut -d' ' -f1 /proc/uptime)
 /w3d/wood3d ctl status --data-dir "$out/data" > "$out/status.json" 2>&1
 /w3d/wood3d ctl finish --data-dir "$out/data" > "$out/finish.json" 2>&1

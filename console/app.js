@@ -184,7 +184,6 @@ window.addEventListener('hashchange', () => {
   login(token());
 });
 window.wood3d = { status: () => lastStatus, viewfinder: () => ({ ...viewfinder.stats }),
+  registration: () => gallery.registration, sessions: () => sessions.count,
   view3d: () => (view3d ? { ...view3d.stats(), mesh: roiMesh.stats() } : null),
   orbitFps: (frames) => view3d.benchmark(frames) };
-  registration: () => gallery.registration, sessions: () => sessions.count,
-  view3d: () => (view3d ? { sections: view3d.done.size, points: view3d.points } : null) };

@@ -37,6 +37,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <deque>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -137,6 +138,147 @@ std::vector<double> beyond_shape(const std::vector<std::vector<Point2>>& residua
   return errors;
 }
 
+
+// The least-squares affine part of v over the points p: v ~ L(p), L's
+// coefficients per component (a x + b y + c) in lx, ly. False if singular.
+bool affine_part(const std::vector<Point2>& p, const std::vector<Point2>& v, double lx[3], double ly[3]) {
+  double s[3][3] = {}, bx[3] = {}, by[3] = {};
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    if (std::isnan(v[k].x)) continue;
+    const double f[3] = {p[k].x, p[k].y, 1.0};
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) s[i][j] += f[i] * f[j];
+      bx[i] += f[i] * v[k].x, by[i] += f[i] * v[k].y;
+    }
+  }
+  auto det3 = [](const double m[3][3]) {
+    return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+           m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+  };
+  const double d = det3(s);
+  if (!(std::fabs(d) > 0)) return false;
+  for (int c = 0; c < 3; ++c) {
+    double mx[3][3], my[3][3];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) mx[i][j] = j == c ? bx[i] : s[i][j], my[i][j] = j == c ? by[i] : s[i][j];
+    lx[c] = det3(mx) / d, ly[c] = det3(my) / d;
+  }
+  return true;
+}
+
+// The oracle: a section's true map relative to section 0 as imaged, held as
+// the elastic stage holds a perfect fit: a matrix and a field (here exact at
+// each grid point of the frame) whose least-squares affine part went into the
+// matrix (DisplacementField::absorb_affine). Reference pixel r shows the
+// section's pixel to_reference^-1 (r + field(r)) = true_source(first, c, r).
+struct TrueMap {
+  Affine2 to_reference;
+  std::vector<Point2> field;
+};
+
+TrueMap true_relative_map(const sim::SectionConditions& first, const sim::SectionConditions& c,
+                          const std::vector<Point2>& grid, int w, int h) {
+  const Affine2 truth = first.specimen_to_image(w, h) * c.specimen_to_image(w, h).inverse();
+  std::vector<Point2> v(grid.size());
+  for (std::size_t g = 0; g < grid.size(); ++g) {
+    const Point2 t = truth.apply(true_source(first, c, grid[g], w, h));
+    v[g] = {t.x - grid[g].x, t.y - grid[g].y};
+  }
+  double lx[3] = {}, ly[3] = {};
+  (void)affine_part(grid, v, lx, ly);
+  const Affine2 g_map{{{{1 + lx[0], lx[1], lx[2]}, {ly[0], 1 + ly[1], ly[2]}}}};
+  const Affine2 m_inv = Affine2{{{{g_map.m[0][0], g_map.m[0][1], 0}, {g_map.m[1][0], g_map.m[1][1], 0}}}}.inverse();
+  TrueMap out{g_map.inverse() * truth, {}};
+  out.field.resize(grid.size());
+  for (std::size_t g = 0; g < grid.size(); ++g) {
+    const Point2 rest{v[g].x - (lx[0] * grid[g].x + lx[1] * grid[g].y + lx[2]),
+                      v[g].y - (ly[0] * grid[g].x + ly[1] * grid[g].y + ly[2])};
+    out.field[g] = m_inv.apply(rest);
+  }
+  return out;
+}
+
+// The stack's shape the design would estimate from the true maps: per
+// section, the mean relative field of the last `shape` good sections before
+// it (section 0 counted as zero) and its own (StackShape::centred), or with
+// `global`, of all good sections (global_fields). Section 0 is given none in
+// the incremental pass.
+std::vector<std::vector<Point2>> oracle_shapes(const std::vector<TrueMap>& maps, const std::vector<bool>& good,
+                                               int shape, bool global) {
+  const std::size_t n = maps.size(), points = maps.empty() ? 0 : maps[0].field.size();
+  std::vector<std::vector<Point2>> out(n, std::vector<Point2>(points, Point2{0, 0}));
+  if (global) {
+    std::vector<Point2> sum(points, Point2{0, 0});
+    int count = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (!good[k]) continue;
+      ++count;
+      for (std::size_t g = 0; g < points; ++g) sum[g].x += maps[k].field[g].x, sum[g].y += maps[k].field[g].y;
+    }
+    for (std::size_t k = 0; k < n; ++k)
+      for (std::size_t g = 0; g < points; ++g) out[k][g] = {sum[g].x / count, sum[g].y / count};
+    return out;
+  }
+  std::deque<std::size_t> window;  // the good sections in the shape
+  for (std::size_t k = 0; k < n; ++k) {
+    if (k > 0)
+      for (std::size_t g = 0; g < points; ++g) {
+        double sx = maps[k].field[g].x, sy = maps[k].field[g].y;
+        for (std::size_t j : window) sx += maps[j].field[g].x, sy += maps[j].field[g].y;
+        const double m = static_cast<double>(window.size()) + 1.0;
+        out[k][g] = {sx / m, sy / m};
+      }
+    else out[k] = maps[k].field;  // given none: the shape is its own field (zero)
+    if (!good[k]) continue;
+    window.push_back(k);
+    if (static_cast<int>(window.size()) > shape) window.pop_front();
+  }
+  return out;
+}
+
+// The oracle's residual at each compared point (truths: NaN where not).
+std::vector<std::vector<Point2>> oracle_residuals(const std::vector<TrueMap>& maps,
+                                                  const std::vector<std::vector<Point2>>& shapes,
+                                                  const std::vector<std::vector<Point2>>& truths,
+                                                  const std::vector<Point2>& grid) {
+  std::vector<std::vector<Point2>> out(maps.size());
+  for (std::size_t k = 0; k < maps.size(); ++k) {
+    const Affine2 back = maps[k].to_reference.inverse();
+    out[k].assign(grid.size(), Point2{NAN, NAN});
+    for (std::size_t g = 0; g < grid.size(); ++g) {
+      const Point2 t = truths[k][g];
+      if (std::isnan(t.x)) continue;
+      const Point2 f{maps[k].field[g].x - shapes[k][g].x, maps[k].field[g].y - shapes[k][g].y};
+      const Point2 e = back.apply({grid[g].x + f.x, grid[g].y + f.y});
+      out[k][g] = {e.x - t.x, e.y - t.y};
+    }
+  }
+  return out;
+}
+
+std::vector<double> magnitudes(const std::vector<std::vector<Point2>>& residuals) {
+  std::vector<double> out;
+  for (const std::vector<Point2>& r : residuals)
+    for (const Point2& q : r)
+      if (!std::isnan(q.x)) out.push_back(std::hypot(q.x, q.y));
+  return out;
+}
+
+// Each section's residual less its own least-squares affine part: what of
+// the error no affine of the section holds.
+std::vector<double> beyond_affine(const std::vector<std::vector<Point2>>& residuals, const std::vector<Point2>& grid) {
+  std::vector<double> out;
+  for (const std::vector<Point2>& r : residuals) {
+    double lx[3], ly[3];
+    if (!affine_part(grid, r, lx, ly)) continue;
+    for (std::size_t g = 0; g < r.size(); ++g)
+      if (!std::isnan(r[g].x))
+        out.push_back(std::hypot(r[g].x - (lx[0] * grid[g].x + lx[1] * grid[g].y + lx[2]),
+                                 r[g].y - (ly[0] * grid[g].x + ly[1] * grid[g].y + ly[2])));
+  }
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -158,10 +300,12 @@ int main(int argc, char** argv) {
   config.keep_registered_rgb = false;
   config.keep_lumen_labels = false;  // as the daemon runs it
   const char* report_path = nullptr;
+  bool oracle_only = false;  // the oracle alone: no rendering, no pipeline, every section good
   for (int i = 4; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has_value = i + 1 < argc;
     if (a == "--no-distortion") disturbances.distortion = false;
+    else if (a == "--oracle-only") oracle_only = true;
     else if (a == "--max-compression" && has_value) disturbances.max_compression = std::atof(argv[++i]);
     else if (a == "--max-wave-px" && has_value) disturbances.max_wave_amplitude_px = std::atof(argv[++i]);
     else if (a == "--deformation" && has_value) config.elastic.mode = *pipeline::parse_deformation(argv[++i]);
@@ -214,8 +358,24 @@ int main(int argc, char** argv) {
   double last_error = 0;
   // The stack's porosity: wall pixels over compared pixels, summed over the sections.
   double stack_true_wall = 0, stack_found_wall = 0, stack_compared = 0;
+  std::vector<Point2> grid;  // the reference pixels compared, row-major
+  for (int gy = 0; gy < h / kGrid; ++gy)
+    for (int gx = 0; gx < w / kGrid; ++gx) grid.push_back({gx * kGrid + kGrid / 2.0, gy * kGrid + kGrid / 2.0});
+  std::vector<TrueMap> true_maps;
+  std::vector<double> fit_errors;  // the fitted map relative to section 0 against the true one
   for (int k = 0; k < sections; ++k) {
     const sim::SectionConditions c = planner.at(k);
+    true_maps.push_back(true_relative_map(first, c, grid, w, h));
+    if (oracle_only) {
+      std::vector<Point2> t(grid.size(), Point2{NAN, NAN});
+      for (std::size_t g = 0; g < grid.size(); ++g) {
+        const Point2 p = true_source(frame, c, grid[g], w, h);
+        if (p.x >= 2 && p.y >= 2 && p.x <= w - 3 && p.y <= h - 3) t[g] = p;
+      }
+      truths.push_back(std::move(t));
+      good.push_back(true);
+      continue;
+    }
     sim::RenderedSection shot;
     sim::RenderOptions options;
     options.noise_seed = static_cast<std::uint64_t>(k) + 1000;
@@ -259,6 +419,11 @@ int main(int argc, char** argv) {
           std::fprintf(stderr, "point %d %.0f %.0f err %.2f %s\n", k, ref.x, ref.y, d, pipeline::verdict_name(r->verdict));
         sum += d;
         ++used;
+        if (!r->relative_field.empty()) {
+          const Point2 u = r->relative_field.at(ref);
+          const Point2 f = back.apply({ref.x + u.x, ref.y + u.y});
+          fit_errors.push_back(std::hypot(f.x - tb.x, f.y - tb.y));
+        }
       }
     affines.push_back(r->to_reference);
     finals.push_back(r->field);
@@ -376,6 +541,31 @@ int main(int argc, char** argv) {
                    r->note.c_str());
   }
 
+  // The oracle: the true maps, the stack's shape estimated from them as the
+  // design does; what a perfect fit of every section would score.
+  const std::vector<std::vector<Point2>> oracle_incremental =
+      oracle_residuals(true_maps, oracle_shapes(true_maps, good, config.elastic.shape_sections, false), truths, grid);
+  const std::vector<std::vector<Point2>> oracle_global =
+      oracle_residuals(true_maps, oracle_shapes(true_maps, good, 0, true), truths, grid);
+  double oracle_drift = 0, oracle_global_drift = 0;
+  for (std::size_t k = kDriftWindow; k <= oracle_incremental.size(); ++k) {
+    oracle_drift = std::max(oracle_drift, window_drift(oracle_incremental, k, kDriftWindow));
+    oracle_global_drift = std::max(oracle_global_drift, window_drift(oracle_global, k, kDriftWindow));
+  }
+  double oracle_figures[4];
+  {
+    const std::vector<double> inc = magnitudes(oracle_incremental), glo = magnitudes(oracle_global);
+    oracle_figures[0] = quantile(inc, 0.5), oracle_figures[1] = quantile(inc, 0.99);
+    oracle_figures[2] = quantile(glo, 0.5), oracle_figures[3] = quantile(glo, 0.99);
+    const std::vector<double> inc_rest = beyond_affine(oracle_incremental, grid), glo_rest = beyond_affine(oracle_global, grid);
+    std::fprintf(stderr,
+                 "oracle: incremental points median %.3f p99 %.3f drift %.3f (beyond each section's affine: median %.3f p99 %.3f); "
+                 "global median %.3f p99 %.3f drift %.3f (beyond the affine %.3f, %.3f); fit relative to section 0: median %.3f p99 %.3f\n",
+                 quantile(inc, 0.5), quantile(inc, 0.99), oracle_drift, quantile(inc_rest, 0.5), quantile(inc_rest, 0.99),
+                 quantile(glo, 0.5), quantile(glo, 0.99), oracle_global_drift, quantile(glo_rest, 0.5),
+                 quantile(glo_rest, 0.99), quantile(fit_errors, 0.5), quantile(fit_errors, 0.99));
+    if (oracle_only) return 0;
+  }
   const std::vector<double> relative_errors = beyond_shape(residuals);
   // The offline pass (process --elastic global): the same maps with the
   // fields re-centred on the whole stack's mean shape.
@@ -444,6 +634,12 @@ int main(int argc, char** argv) {
   for (int i = 0; i < 8; ++i)
     len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), ", \"%s_median\": %.2f", names[i],
                          quantile(stage_ms[i], 0.5));
+  len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len),
+                       "},\n  \"oracle\": {\"points_median\": %.4f, \"points_p99\": %.4f, \"drift\": %.4f,"
+                       " \"global_points_median\": %.4f, \"global_points_p99\": %.4f, \"global_drift\": %.4f},\n"
+                       "  \"fit_relative_to_section0\": {\"median\": %.4f, \"p99\": %.4f", oracle_figures[0],
+                       oracle_figures[1], oracle_drift, oracle_figures[2], oracle_figures[3], oracle_global_drift,
+                       quantile(fit_errors, 0.5), quantile(fit_errors, 0.99));
   len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), "},\n  \"volume_bytes\": %zu\n}\n",
                        pipe.volume()->bytes());
   // A figure with nothing to measure (no good section) is null, as JSON has no NaN.

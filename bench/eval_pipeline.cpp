@@ -24,7 +24,7 @@
 //   section would score well there and badly on the drift.
 // Usage: eval_pipeline SPECIES SECTIONS SEED [REPORT.json] [--no-distortion]
 //        [--deformation none|elastic] [--spacing PX] [--regularisation W]
-//        [--window N] [--shape N] [--motion MODEL] [--max-compression C] [--max-wave-px PX]
+//        [--window N] [--shape N] [--min-field-gain G] [--motion MODEL] [--max-compression C] [--max-wave-px PX]
 // Environment, for looking into single sections (stderr): EVAL_VERBOSE,
 // EVAL_ANOMALIES, EVAL_CONTINUITY, EVAL_POROSITY (per-section porosity error
 // with the section's conditions), EVAL_LUMENS (tracked lumen ids and areas),
@@ -313,6 +313,7 @@ int main(int argc, char** argv) {
     else if (a == "--regularisation" && has_value) config.elastic.regularisation = std::atof(argv[++i]);
     else if (a == "--window" && has_value) config.elastic.window_sections = std::atoi(argv[++i]);
     else if (a == "--shape" && has_value) config.elastic.shape_sections = std::atoi(argv[++i]);
+    else if (a == "--min-field-gain" && has_value) config.elastic.min_field_gain = std::atof(argv[++i]);
     else if (a == "--motion" && has_value) config.motion = *pipeline::parse_motion_model(argv[++i]);
     else if (a.rfind("--", 0) != 0 && report_path == nullptr) report_path = argv[i];
     else {
@@ -536,8 +537,8 @@ int main(int argc, char** argv) {
                    pipeline::AnomalyDetector::describe(r->anomalies).c_str(), pipeline::verdict_name(r->verdict));
     }
     if (std::getenv("EVAL_VERBOSE") != nullptr || k % 10 == 0 || err > 2 )
-      std::fprintf(stderr, "section %3d  error %.3f px (against section 0 as imaged %.3f)  confidence %.3f (affine %.3f)  field %.1f/%.1f px  %.1f ms (register %.1f elastic %.1f)  %s %s\n", k, err, section0_err,
-                   r->confidence, r->affine_confidence, r->field_stats.mean_px, r->field_stats.max_px, r->timings.total_ms(), r->timings.register_ms, r->timings.elastic_ms, pipeline::verdict_name(r->verdict),
+      std::fprintf(stderr, "section %3d  error %.3f px (against section 0 as imaged %.3f)  confidence %.4f (affine %.3f, without the field %.4f, gain %.3f)  field %.1f/%.1f px  %.1f ms (register %.1f elastic %.1f)  %s %s\n", k, err, section0_err,
+                   r->confidence, r->affine_confidence, r->field_free_confidence, r->field_gain, r->field_stats.mean_px, r->field_stats.max_px, r->timings.total_ms(), r->timings.register_ms, r->timings.elastic_ms, pipeline::verdict_name(r->verdict),
                    r->note.c_str());
   }
 

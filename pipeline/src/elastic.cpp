@@ -104,6 +104,12 @@ std::vector<DisplacementField> global_fields(const std::vector<const Displacemen
   return out;
 }
 
+double field_gain(double with_field, double without_field) {
+  const double unexplained_with = std::max(1e-9, 1.0 - with_field * with_field);
+  const double unexplained_without = std::max(1e-9, 1.0 - without_field * without_field);
+  return std::log(unexplained_without / unexplained_with);
+}
+
 void WindowReference::add(const cv::Mat& registered, const cv::Mat& coverage) {
   if (sum_.empty()) {
     sum_ = cv::Mat::zeros(registered.size(), CV_16U);
@@ -467,7 +473,13 @@ ElasticResult ElasticTemplate::estimate(const cv::Mat& moving, const Affine2& to
   out.field = DisplacementField(size_.width, size_.height, params_.spacing_px);
   DisplacementField& f = out.field;
   for (std::size_t k = 0; k < cx.size(); ++k) f.cx()[k] = static_cast<float>(cx[k]), f.cy()[k] = static_cast<float>(cy[k]);
-  // Confidence: NCC of the reference and the warped section on the full level's samples.
+  out.confidence = confidence(to_reference, f, &out.samples);
+  return out;
+}
+
+// NCC of the reference and the warped section on the full level's samples.
+double ElasticTemplate::confidence(const Affine2& to_reference, const DisplacementField& f, int* samples) const {
+  const Affine2 back = to_reference.inverse();
   double st = 0, sm = 0, stt = 0, smm = 0, stm = 0;
   int used = 0;
   for (const Sample& p : levels_.back().samples) {
@@ -478,14 +490,12 @@ ElasticResult ElasticTemplate::estimate(const cv::Mat& moving, const Affine2& to
     st += p.value, sm += value, stt += p.value * p.value, smm += value * value, stm += p.value * value;
     ++used;
   }
-  out.samples = used;
-  if (used > 16) {
-    const double count = used;
-    const double cov = stm / count - st * sm / (count * count);
-    const double var = (stt / count - st * st / (count * count)) * (smm / count - sm * sm / (count * count));
-    out.confidence = var > 0 ? std::clamp(cov / std::sqrt(var), 0.0, 1.0) : 0.0;
-  }
-  return out;
+  if (samples != nullptr) *samples = used;
+  if (used <= 16) return 0.0;
+  const double count = used;
+  const double cov = stm / count - st * sm / (count * count);
+  const double var = (stt / count - st * st / (count * count)) * (smm / count - sm * sm / (count * count));
+  return var > 0 ? std::clamp(cov / std::sqrt(var), 0.0, 1.0) : 0.0;
 }
 
 }  // namespace wood3d::pipeline

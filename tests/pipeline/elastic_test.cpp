@@ -174,6 +174,33 @@ TEST(ElasticTemplate, RecoversAKnownWavyDistortionOfASectionToASmallFractionOfAP
   EXPECT_LT(compare(unbent.estimate(moving, Affine2::identity()).field, plain, distorted).median, 0.3);
 }
 
+// The model selection's two matches: the fitted map, and its affine part
+// alone, on the same samples; a distortion makes the field's gain large,
+// the same section undistorted leaves it small.
+TEST(ElasticTemplate, ItsMatchWithoutTheFieldIsTheAffinesAndTheGainSeparatesADistortion) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 5);
+  sim::SectionConditions plain;
+  plain.defocus_sigma_px = 0.8;
+  sim::SectionConditions distorted = plain;
+  distorted.distortion = wavy(6, 500, 0);
+  sim::SectionConditions next = plain;
+  next.z_um = 15;  // the next section, undistorted: the anatomy's change only
+  const cv::Mat reference = registration_of(*spruce, plain);
+  ElasticTemplate tmpl(reference, cv::Mat(reference.size(), CV_8U, cv::Scalar(255)), ElasticParams{});
+  const ElasticResult wavy_fit = tmpl.estimate(registration_of(*spruce, distorted), Affine2::identity());
+  EXPECT_DOUBLE_EQ(tmpl.confidence(Affine2::identity(), wavy_fit.field), wavy_fit.confidence);
+  const double wavy_without = tmpl.confidence(Affine2::identity(), DisplacementField());
+  EXPECT_LT(wavy_without, 0.6);
+  EXPECT_GT(field_gain(wavy_fit.confidence, wavy_without), 1.5);
+  const ElasticResult plain_fit = tmpl.estimate(registration_of(*spruce, next), Affine2::identity());
+  const double plain_without = tmpl.confidence(Affine2::identity(), DisplacementField());
+  EXPECT_GT(plain_without, 0.8);
+  EXPECT_LT(field_gain(plain_fit.confidence, plain_without), 0.5);
+  // ln((1 - 0.3^2) / (1 - 0.9^2)), and no gain for an equal match.
+  EXPECT_NEAR(field_gain(0.9, 0.3), std::log(0.91 / 0.19), 1e-12);
+  EXPECT_DOUBLE_EQ(field_gain(0.8, 0.8), 0.0);
+}
+
 TEST(ElasticTemplate, FollowsCompressionAcrossTheCutAndWavesOnTopOfTheAffine) {
   const auto walnut = sim::make_specimen(sim::Species::kWalnut, 2);
   sim::SectionConditions plain;

@@ -154,6 +154,46 @@ TEST(SectionPipeline, RegistersADistortedStackIntoOneShapeNearTheBlocksOwn) {
   EXPECT_LT(median(shape_size), 0.5 * median(first_size)) << "the stack keeps its mean shape, not section 0's";
 }
 
+// An undistorted stack: where the affine alone matches and the field
+// explains little more (the fits' noise, the anatomy's change along the
+// fibre), the section keeps the window's shape; without that model
+// selection the fields move the window and the stack drifts off the block.
+TEST(SectionPipeline, AnUndistortedStackKeepsZeroFieldsAndTheAffinesAccuracy) {
+  const auto spruce = sim::make_specimen(sim::Species::kSpruce, 6);
+  sim::Disturbances d;
+  d.defects = false;
+  d.distortion = false;
+  sim::SectionPlanner planner(6, d, kW, kH);
+  PipelineConfig config;
+  config.keep_registered_rgb = false;
+  config.keep_lumen_labels = false;
+  PipelineConfig always = config;
+  always.elastic.min_field_gain = 0;
+  SectionPipeline pipe(config), unselected(always);
+  const sim::SectionConditions frame = planner.at(0);
+  constexpr int kSections = 16;
+  std::vector<double> selected_errors, unselected_errors;
+  double largest_field = 0;
+  for (int k = 0; k < kSections; ++k) {
+    const sim::SectionConditions c = planner.at(k);
+    const sim::RenderedSection shot = render(*spruce, c, 60 + static_cast<std::uint64_t>(k));
+    Result<SectionResult> r = pipe.push(as_mat(shot.rgb), "s" + std::to_string(k));
+    Result<SectionResult> u = unselected.push(as_mat(shot.rgb), "s" + std::to_string(k));
+    ASSERT_TRUE(r.is_ok() && u.is_ok());
+    EXPECT_EQ(r->verdict, Verdict::kOk) << k << " " << r->note;
+    if (k == 0) continue;
+    EXPECT_LT(r->field_gain, 0.9) << "section " << k;
+    largest_field = std::max(largest_field, r->field_stats.max_px);
+    for (const Point2& q : whole_map_residuals(*r, frame, c))
+      if (!std::isnan(q.x)) selected_errors.push_back(std::hypot(q.x, q.y));
+    for (const Point2& q : whole_map_residuals(*u, frame, c))
+      if (!std::isnan(q.x)) unselected_errors.push_back(std::hypot(q.x, q.y));
+  }
+  EXPECT_LT(largest_field, 1e-3) << "no section was given a field";
+  EXPECT_LT(median(selected_errors), 0.15);
+  EXPECT_GT(median(unselected_errors), median(selected_errors) + 0.05);
+}
+
 TEST(SectionPipeline, AFieldBeyondThePlausibleDistortionIsFlaggedWithItsReasonAndLeftAffine) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 6);
   sim::Disturbances d;

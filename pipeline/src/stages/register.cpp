@@ -145,6 +145,18 @@ void SectionPipeline::register_elastic(const cv::Mat& reg, SectionResult& out) {
       if (second.plausible) fit = std::move(second);
     }
   }
+  // Where the affine alone matches as a sound section does and the field
+  // explains little more, the field is fit noise and the anatomy's change
+  // along the fibre, not a distortion: the section keeps the window's
+  // shape (a zero fit) and the affine stage's matrix (the field's affine
+  // part follows the same noise). Otherwise every such field would move the
+  // window, and the next fits would follow it.
+  const double gain = field_gain(fit.confidence, fit.field_free_confidence);
+  if (fit.plausible && fit.field_free_confidence >= config_.low_confidence && gain < e.min_field_gain) {
+    fit.field = DisplacementField(fit.field.width(), fit.field.height(), fit.field.spacing());
+    fit.affine = out.to_reference;
+    fit.confidence = tmpl.confidence(fit.affine, DisplacementField());
+  }
   // The field the section is given: its distortion less the stack's mean
   // one (StackShape); it must not fold either.
   DisplacementField relative, given;
@@ -168,6 +180,8 @@ void SectionPipeline::register_elastic(const cv::Mat& reg, SectionResult& out) {
   out.field = std::move(given);
   out.field_stats = given_stats;
   out.confidence = fit.confidence;
+  out.field_free_confidence = fit.field_free_confidence;
+  out.field_gain = gain;
 }
 
 // One elastic fit from an affine estimate. The matrix becomes the best
@@ -182,6 +196,7 @@ SectionPipeline::ElasticFit SectionPipeline::fit_field(const cv::Mat& reg, const
   fit.plausible = fit.stats.min_jacobian > 0 && fit.stats.max_px <= config_.elastic.max_displacement_px;
   fit.field = std::move(r.field);
   fit.confidence = r.confidence;
+  fit.field_free_confidence = state_->elastic->confidence(fit.affine, DisplacementField());
   return fit;
 }
 

@@ -102,6 +102,12 @@ class StackShape {
 std::vector<DisplacementField> global_fields(const std::vector<const DisplacementField*>& relatives,
                                              const std::vector<bool>& good);
 
+// How much better a field's match (NCC with_field) is than its affine
+// part's (without_field): ln((1 - without^2) / (1 - with^2)), the log ratio
+// of the variances the two maps leave unexplained (the model selection of
+// ElasticConfig::min_field_gain).
+double field_gain(double with_field, double without_field);
+
 struct ElasticResult {
   DisplacementField field;
   double confidence = 0;  // NCC of reference and warped section on the full-resolution samples
@@ -123,6 +129,9 @@ class ElasticTemplate {
   // The field for a section (its registration image, CV_8U as registration_image
   // gives it, or CV_32F) already mapped by `to_reference` (affine).
   ElasticResult estimate(const cv::Mat& moving, const Affine2& to_reference);
+  // The NCC of the reference and the section of the last estimate() under
+  // another map (an empty field: the affine alone), on the same samples.
+  double confidence(const Affine2& to_reference, const DisplacementField& field, int* samples = nullptr) const;
 
  private:
   struct Level;

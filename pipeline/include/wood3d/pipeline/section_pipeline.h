@@ -57,6 +57,13 @@ struct ElasticConfig {
   // A field beyond the affine larger than this (px) is not a plausible
   // distortion of a section: the section is flagged and left affine.
   double max_displacement_px = 30;
+  // Model selection: where the affine alone matches (NCC >= the low
+  // confidence limit), the field is kept only if it explains the section
+  // better than its affine part by this much, ln of the ratio of the
+  // unexplained variances (1 - NCC^2) without and with it (field_gain());
+  // otherwise the fit counts as zero (the section keeps the window's
+  // shape). 0: always kept.
+  double min_field_gain = 0.9;
 };
 
 struct ThresholdConfig {
@@ -121,6 +128,8 @@ struct SectionResult {
   FieldStats field_stats;            // its mean and largest displacement and least Jacobian
   DisplacementField relative_field;  // the fitted field relative to section 0's shape (StackShape); empty: none
   double affine_confidence = 0;      // 0..1, of the affine match alone
+  double field_free_confidence = 0;  // 0..1, of the elastic stage's affine without its field
+  double field_gain = 0;             // the model selection's statistic (field_gain()), kept field or not
   double confidence = 0;             // 0..1, of the whole map (after the elastic stage)
   Verdict verdict = Verdict::kOk;
   std::string note;                  // why it is not ok, when it is not
@@ -185,6 +194,7 @@ class SectionPipeline {
     DisplacementField field;
     FieldStats stats;
     double confidence = 0;
+    double field_free_confidence = 0;  // fit.affine with no field, on the same samples
     bool plausible = false;
   };
   ElasticFit fit_field(const cv::Mat& reg8, const Affine2& to_reference);

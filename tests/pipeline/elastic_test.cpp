@@ -150,12 +150,19 @@ sim::SectionDistortion wavy(double amplitude_px, double wavelength_px, double co
   return d;
 }
 
+// A slightly defocused section at the identity pose, and the same section waved by 6 px.
+struct WavyPair {
+  sim::SectionConditions plain, distorted;
+  WavyPair() {
+    plain.defocus_sigma_px = 0.8;
+    distorted = plain;
+    distorted.distortion = wavy(6, 500, 0);
+  }
+};
+
 TEST(ElasticTemplate, RecoversAKnownWavyDistortionOfASectionToASmallFractionOfAPixel) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 5);
-  sim::SectionConditions plain;
-  plain.defocus_sigma_px = 0.8;
-  sim::SectionConditions distorted = plain;
-  distorted.distortion = wavy(6, 500, 0);
+  const auto [plain, distorted] = WavyPair();
   const cv::Mat reference = registration_of(*spruce, plain), moving = registration_of(*spruce, distorted);
   cv::Mat ref_float;
   reference.convertTo(ref_float, CV_32F, 1.0 / 255.0);
@@ -179,10 +186,7 @@ TEST(ElasticTemplate, RecoversAKnownWavyDistortionOfASectionToASmallFractionOfAP
 // the same section undistorted leaves it small.
 TEST(ElasticTemplate, ItsMatchWithoutTheFieldIsTheAffinesAndTheGainSeparatesADistortion) {
   const auto spruce = sim::make_specimen(sim::Species::kSpruce, 5);
-  sim::SectionConditions plain;
-  plain.defocus_sigma_px = 0.8;
-  sim::SectionConditions distorted = plain;
-  distorted.distortion = wavy(6, 500, 0);
+  const auto [plain, distorted] = WavyPair();
   sim::SectionConditions next = plain;
   next.z_um = 15;  // the next section, undistorted: the anatomy's change only
   const cv::Mat reference = registration_of(*spruce, plain);

@@ -163,10 +163,10 @@ TEST(SectionPipeline, AnUndistortedStackKeepsZeroFieldsAndTheAffinesAccuracy) {
   sim::Disturbances d;
   d.defects = false;
   d.distortion = false;
-  sim::SectionPlanner planner(6, d, kW, kH);
   PipelineConfig config;
   config.keep_registered_rgb = false;
   config.keep_lumen_labels = false;
+  sim::SectionPlanner planner(6, d, kW, kH);
   PipelineConfig always = config;
   always.elastic.min_field_gain = 0;
   SectionPipeline pipe(config), unselected(always);

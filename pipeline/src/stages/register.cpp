@@ -151,11 +151,16 @@ void SectionPipeline::register_elastic(const cv::Mat& reg, SectionResult& out) {
   // shape (a zero fit) and the affine stage's matrix (the field's affine
   // part follows the same noise). Otherwise every such field would move the
   // window, and the next fits would follow it.
+  // "As a sound section does": undistorted sections match their affine
+  // alone with NCC 0.8-0.94 (0.7 with a bubble), distorted ones with
+  // 0.06-0.55 (spruce and walnut seeds 1 and 2).
+  constexpr double kAffineMatches = 0.7;
   const double gain = field_gain(fit.confidence, fit.field_free_confidence);
-  if (fit.plausible && fit.field_free_confidence >= config_.low_confidence && gain < e.min_field_gain) {
+  if (fit.plausible && fit.field_free_confidence >= kAffineMatches && gain < e.min_field_gain) {
     fit.field = DisplacementField(fit.field.width(), fit.field.height(), fit.field.spacing());
-    fit.affine = out.to_reference;
-    fit.confidence = tmpl.confidence(fit.affine, DisplacementField());
+    fit.confidence = fit.field_free_confidence;
+    if (const double stage = tmpl.confidence(out.to_reference, DisplacementField()); stage >= kAffineMatches)
+      fit.affine = out.to_reference, fit.confidence = stage;
   }
   // The field the section is given: its distortion less the stack's mean
   // one (StackShape); it must not fold either.

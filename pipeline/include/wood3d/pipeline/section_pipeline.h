@@ -57,8 +57,7 @@ struct ElasticConfig {
   // A field beyond the affine larger than this (px) is not a plausible
   // distortion of a section: the section is flagged and left affine.
   double max_displacement_px = 30;
-  // Model selection: where the affine alone matches (NCC >= the low
-  // confidence limit), the field is kept only if it explains the section
+  // Model selection: where the affine alone matches (NCC >= 0.7), the field is kept only if it explains the section
   // better than its affine part by this much, ln of the ratio of the
   // unexplained variances (1 - NCC^2) without and with it (field_gain());
   // otherwise the fit counts as zero (the section keeps the window's

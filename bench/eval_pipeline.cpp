@@ -22,7 +22,15 @@
 //   The same against section 0 as imaged (its distortion included) is
 //   reported as section0_*: a stack that kept section 0's distortion in every
 //   section would score well there and badly on the drift.
-// Usage: eval_pipeline SPECIES SECTIONS SEED [REPORT.json] [--no-distortion]
+//   The oracle: the same measure for each section's true map relative to
+//   section 0 (its affine part in the matrix), centred on the stack's shape
+//   estimated from the true maps as StackShape (last 256 good sections and
+//   the section itself) and global_fields (all good sections) do: what a
+//   perfect fit of every section scores under this design. "fit relative to
+//   section 0" is each section's relative_field map against the true one.
+//   --oracle-only: the oracle alone (no rendering, no pipeline, every
+//   section good, every grid point inside the frame), in seconds.
+// Usage: eval_pipeline SPECIES SECTIONS SEED [REPORT.json] [--no-distortion] [--oracle-only]
 //        [--deformation none|elastic] [--spacing PX] [--regularisation W]
 //        [--window N] [--shape N] [--min-field-gain G] [--motion MODEL] [--max-compression C] [--max-wave-px PX]
 // Environment, for looking into single sections (stderr): EVAL_VERBOSE,

@@ -145,6 +145,23 @@ void SectionPipeline::register_elastic(const cv::Mat& reg, SectionResult& out) {
       if (second.plausible) fit = std::move(second);
     }
   }
+  // Where the affine alone matches as a sound section does and the field
+  // explains little more, the field is fit noise and the anatomy's change
+  // along the fibre, not a distortion: the section keeps the window's
+  // shape (a zero fit) and the affine stage's matrix (the field's affine
+  // part follows the same noise). Otherwise every such field would move the
+  // window, and the next fits would follow it.
+  // "As a sound section does": undistorted sections match their affine
+  // alone with NCC 0.8-0.94 (0.7 with a bubble), distorted ones with
+  // 0.06-0.55 (spruce and walnut seeds 1 and 2).
+  constexpr double kAffineMatches = 0.7;
+  const double gain = field_gain(fit.confidence, fit.field_free_confidence);
+  if (fit.plausible && fit.field_free_confidence >= kAffineMatches && gain < e.min_field_gain) {
+    fit.field = DisplacementField(fit.field.width(), fit.field.height(), fit.field.spacing());
+    fit.confidence = fit.field_free_confidence;
+    if (const double stage = tmpl.confidence(out.to_reference, DisplacementField()); stage >= kAffineMatches)
+      fit.affine = out.to_reference, fit.confidence = stage;
+  }
   // The field the section is given: its distortion less the stack's mean
   // one (StackShape); it must not fold either.
   DisplacementField relative, given;
@@ -168,6 +185,8 @@ void SectionPipeline::register_elastic(const cv::Mat& reg, SectionResult& out) {
   out.field = std::move(given);
   out.field_stats = given_stats;
   out.confidence = fit.confidence;
+  out.field_free_confidence = fit.field_free_confidence;
+  out.field_gain = gain;
 }
 
 // One elastic fit from an affine estimate. The matrix becomes the best
@@ -182,6 +201,7 @@ SectionPipeline::ElasticFit SectionPipeline::fit_field(const cv::Mat& reg, const
   fit.plausible = fit.stats.min_jacobian > 0 && fit.stats.max_px <= config_.elastic.max_displacement_px;
   fit.field = std::move(r.field);
   fit.confidence = r.confidence;
+  fit.field_free_confidence = state_->elastic->confidence(fit.affine, DisplacementField());
   return fit;
 }
 

@@ -36,7 +36,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // The sections to measure, whatever they came from.
 struct Stack {
-  std::string kind;  // "process output" | "label volume"
+  std::string kind;  // "process output" | "daemon pipeline" | "label volume"
   fs::path source;   // what errors name
   double pixel_um = 0;
   double z_um = 0;   // section spacing; 0: unknown (the 3D measures refuse)
@@ -121,12 +121,9 @@ double section_spacing(const fs::path& report) {
   return z != nullptr && z->is_number() ? z->get<double>() : 0;
 }
 
-Result<Stack> open_process_output(const fs::path& dir) {
-  Result<int> n = count_masks(dir / "masks");
-  if (!n.is_ok()) return n.status();
-  Result<double> px = mask_pixel_size(dir / "report.json");
-  if (!px.is_ok()) return px.status();
-  Stack s{"process output", dir, *px, section_spacing(dir / "report.json"), *n, {}, {}};
+// The masks folder as a stack: NNNN.png read one at a time.
+Result<Stack> mask_stack(const std::string& kind, const fs::path& dir, double pixel_um, double z_um, int n) {
+  Stack s{kind, dir, pixel_um, z_um, n, {}, {}};
   s.name = [](int k) { return mask_name(k); };
   s.load = [dir, name = s.name](int k) -> Result<cv::Mat> {
     const fs::path file = dir / "masks" / name(k);
@@ -135,6 +132,30 @@ Result<Stack> open_process_output(const fs::path& dir) {
     return pipeline::as_mat(*img).clone();
   };
   return s;
+}
+
+// A daemon session's pipeline/ has no report.json: its volume.nrrd, built
+// from the same masks, gives the pixel size and the section spacing.
+Result<std::pair<double, double>> volume_spacing(const fs::path& volume) {
+  Result<pipeline::Volume> v = pipeline::read_nrrd(volume);
+  if (!v.is_ok()) return v.status().with_context("the pixel size of the session's masks");
+  Result<double> px = square_pixel(v->spacing().x_um, v->spacing().y_um, volume.string());
+  if (!px.is_ok()) return px.status();
+  return std::pair<double, double>(*px, v->spacing().z_um);
+}
+
+Result<Stack> open_process_output(const fs::path& dir) {
+  Result<int> n = count_masks(dir / "masks");
+  if (!n.is_ok()) return n.status();
+  std::error_code ec;
+  if (!fs::exists(dir / "report.json", ec) && fs::is_regular_file(dir / "volume.nrrd", ec)) {
+    Result<std::pair<double, double>> sp = volume_spacing(dir / "volume.nrrd");
+    if (!sp.is_ok()) return sp.status();
+    return mask_stack("daemon pipeline", dir, sp->first, sp->second, *n);
+  }
+  Result<double> px = mask_pixel_size(dir / "report.json");
+  if (!px.is_ok()) return px.status();
+  return mask_stack("process output", dir, *px, section_spacing(dir / "report.json"), *n);
 }
 
 Result<Stack> open_volume(const fs::path& file) {

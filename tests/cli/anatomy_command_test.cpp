@@ -168,6 +168,31 @@ void expect_refused(AnatomyOptions o, const std::string& names) {
     EXPECT_EQ(e.path().filename().string().find("refused-out"), std::string::npos) << e.path();
 }
 
+// A daemon session's pipeline/: masks and volume.nrrd, no report.json; the
+// volume gives the pixel size and the section spacing.
+TEST(AnatomyCommand, ADaemonSessionsPipelineFolderTakesItsSpacingFromTheVolume) {
+  const fs::path in = process_output("daemon", {0, 1, 2}, kReport), out = scratch("daemon-out");
+  fs::remove(in / "report.json");
+  const cv::Mat m = lattice(250);
+  pipeline::Volume v(m.cols, m.rows, {kUm, kUm, 15});
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE(v.append(m).is_ok());
+  ASSERT_TRUE(pipeline::write_nrrd(in / "volume.nrrd", v).is_ok());
+  AnatomyOptions o;
+  o.input = in, o.output = out;
+  const Status s = run_anatomy(o);
+  ASSERT_TRUE(s.is_ok()) << s.to_string();
+  const json j = json::parse(*read_file(out / "anatomy.json"));
+  EXPECT_EQ(j["input"]["kind"], "daemon pipeline");
+  EXPECT_DOUBLE_EQ(j["pixel_um"].get<double>(), kUm);
+  EXPECT_EQ(j["mean_over_sections"]["lumens_complete"]["mean"].get<double>(), kCells * kCells);
+  EXPECT_DOUBLE_EQ(j["volume"]["voxels"]["spacing_um"][2].get<double>(), 15.0);
+  EXPECT_EQ(lines(out / "lumens.csv").size(), 1u + kCells * kCells);
+  // Neither report.json nor a volume: the pixel size is missing, by name.
+  fs::remove(in / "volume.nrrd");
+  expect_refused(o, "report.json (needed for the pixel size)");
+  fs::remove_all(in), fs::remove_all(out);
+}
+
 TEST(AnatomyCommand, BadProcessOutputsAreRefusedNamingTheProblem) {
   AnatomyOptions o;
   o.input = process_output("holes", {0, 1, 3}, kReport);

@@ -23,8 +23,8 @@ std::string label(double v) {
 }
 
 // One panel: the frame, the title, the y range at the left and the x range below.
-cv::Rect panel(cv::Mat& img, cv::Point at, const std::string& title, double lo, double hi, double x_max) {
-  const cv::Rect plot(at.x + kMargin, at.y + 28, kPanelW - kMargin - 12, kPanelH - 28 - 24);
+cv::Rect panel(cv::Mat& img, cv::Point at, const std::string& title, double lo, double hi, double x_max, int width = kPanelW) {
+  const cv::Rect plot(at.x + kMargin, at.y + 28, width - kMargin - 12, kPanelH - 28 - 24);
   cv::rectangle(img, plot, kFrame, 1);
   cv::putText(img, title, {at.x + kMargin, at.y + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.45, kInk, 1, cv::LINE_AA);
   cv::putText(img, label(hi), {at.x + 2, plot.y + 10}, cv::FONT_HERSHEY_SIMPLEX, 0.35, kInk, 1, cv::LINE_AA);
@@ -72,18 +72,25 @@ Status write_series_plot(const std::filesystem::path& path, const std::vector<Pl
   return write(path, img);
 }
 
+// The histogram's fine bins (the thickness map's steps) grouped into about
+// kBars bars: the values a voxel grid allows are sparse at that resolution,
+// which would draw a comb.
 Status write_histogram_plot(const std::filesystem::path& path, const std::string& title, const anatomy::Histogram& h) {
-  cv::Mat img(kPanelH, 2 * kPanelW, CV_8UC3, cv::Scalar(255, 255, 255));
+  constexpr std::size_t kBars = 80;
+  const std::size_t group = std::max<std::size_t>(1, (h.counts.size() + kBars - 1) / kBars);
+  std::vector<std::uint64_t> bars((h.counts.size() + group - 1) / group, 0);
+  for (std::size_t k = 0; k < h.counts.size(); ++k) bars[k / group] += h.counts[k];
+  const double bar_um = h.bin_um * static_cast<double>(group);
   std::uint64_t top = 1;
-  for (std::uint64_t c : h.counts) top = std::max(top, c);
-  const double x_max = std::max(1.0, static_cast<double>(h.counts.size()) * h.bin_um);
-  cv::Mat wide = img(cv::Rect(0, 0, 2 * kPanelW, kPanelH));
-  const cv::Rect p = panel(wide, {0, 0}, title, 0, static_cast<double>(top), x_max);
-  for (std::size_t k = 0; k < h.counts.size(); ++k) {
-    const int x0 = static_cast<int>(p.x + static_cast<double>(k) * h.bin_um / x_max * p.width);
-    const int x1 = static_cast<int>(p.x + static_cast<double>(k + 1) * h.bin_um / x_max * p.width);
-    const int y = static_cast<int>(p.y + p.height * (1 - static_cast<double>(h.counts[k]) / static_cast<double>(top)));
-    cv::rectangle(img, {x0, y}, {std::max(x0, x1 - 1), p.y + p.height}, kLine, cv::FILLED);
+  for (std::uint64_t c : bars) top = std::max(top, c);
+  cv::Mat img(kPanelH, 2 * kPanelW, CV_8UC3, cv::Scalar(255, 255, 255));
+  const double x_max = std::max(1.0, static_cast<double>(bars.size()) * bar_um);
+  const cv::Rect p = panel(img, {0, 0}, title + ", bars of " + label(bar_um) + " um", 0, static_cast<double>(top), x_max, 2 * kPanelW);
+  for (std::size_t k = 0; k < bars.size(); ++k) {
+    const int x0 = static_cast<int>(p.x + static_cast<double>(k) * bar_um / x_max * p.width);
+    const int x1 = static_cast<int>(p.x + static_cast<double>(k + 1) * bar_um / x_max * p.width);
+    const int y = static_cast<int>(p.y + p.height * (1 - static_cast<double>(bars[k]) / static_cast<double>(top)));
+    cv::rectangle(img, {x0, y}, {std::max(x0, x1 - 2), p.y + p.height}, kLine, cv::FILLED);
   }
   return write(path, img);
 }

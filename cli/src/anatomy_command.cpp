@@ -25,6 +25,7 @@
 #include "wood3d/base/staged_directory.h"
 #include "wood3d/cli/process_command.h"
 #include "wood3d/pipeline/image_io.h"
+#include "wood3d/pipeline/nrrd_spacing.h"
 #include "wood3d/pipeline/volume.h"
 
 namespace wood3d::cli {
@@ -135,13 +136,14 @@ Result<Stack> mask_stack(const std::string& kind, const fs::path& dir, double pi
 }
 
 // A daemon session's pipeline/ has no report.json: its volume.nrrd, built
-// from the same masks, gives the pixel size and the section spacing.
+// from the same masks, gives the pixel size and the section spacing (from
+// the header; the masks are what is measured).
 Result<std::pair<double, double>> volume_spacing(const fs::path& volume) {
-  Result<pipeline::Volume> v = pipeline::read_nrrd(volume);
-  if (!v.is_ok()) return v.status().with_context("the pixel size of the session's masks");
-  Result<double> px = square_pixel(v->spacing().x_um, v->spacing().y_um, volume.string());
+  Result<pipeline::Spacing> sp = pipeline::read_nrrd_spacing(volume);
+  if (!sp.is_ok()) return sp.status().with_context("the pixel size of the session's masks");
+  Result<double> px = square_pixel(sp->x_um, sp->y_um, volume.string());
   if (!px.is_ok()) return px.status();
-  return std::pair<double, double>(*px, v->spacing().z_um);
+  return std::pair<double, double>(*px, sp->z_um);
 }
 
 Result<Stack> open_process_output(const fs::path& dir) {

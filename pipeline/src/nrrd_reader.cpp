@@ -31,6 +31,7 @@
 
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/text.h"
+#include "wood3d/pipeline/nrrd_spacing.h"
 #include "wood3d/pipeline/volume.h"
 
 namespace wood3d::pipeline {
@@ -487,6 +488,18 @@ Status decode_slices(Decoder& decoder, const Header& hd, const std::vector<long 
 }
 
 }  // namespace
+
+Result<Spacing> read_nrrd_spacing(const std::filesystem::path& path) {
+  const Complaint c{path.string()};
+  Result<OpenedFile> header_file = open_regular_file(path);
+  if (!header_file.is_ok()) return header_file.status();
+  Header hd;
+  WOOD3D_RETURN_IF_ERROR(parse_header(header_file->fd.get(), header_file->size, path, hd, c));
+  WOOD3D_RETURN_IF_ERROR(check_header(hd, c));
+  Result<std::array<double, 3>> spacing = spacing_of(hd, c);
+  if (!spacing.is_ok()) return spacing.status();
+  return Spacing{(*spacing)[0], (*spacing)[1], (*spacing)[2]};
+}
 
 Result<Volume> read_nrrd(const std::filesystem::path& path, const NrrdReadOptions& options, NrrdInfo* info) {
   const Complaint c{path.string()};

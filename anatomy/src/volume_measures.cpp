@@ -97,6 +97,57 @@ long long euler_2d(const std::vector<std::uint8_t>& img, int w, int h, bool eigh
   return (q1 - q3 + (eight ? -2 : 2) * qd) / 4;
 }
 
+// One plane of lattice cells (euler_contribution): for every (x, y) column
+// of voxels around the plane's cells along z (two voxels, or one when the
+// cells span z), whether any is wall and how many belong to the sample, on
+// a grid padded by one void column on every side.
+struct PlaneColumns {
+  int w, h;  // padded: (width + 2) x (height + 2)
+  std::vector<std::uint8_t> wall, sample;
+  std::uint8_t* row(std::vector<std::uint8_t>& v, int y) { return v.data() + static_cast<std::size_t>(y) * w; }
+};
+
+void fill_columns(const VoxelVolume& v, int z0, int z1, PlaneColumns& c) {
+  std::fill(c.wall.begin(), c.wall.end(), 0);
+  std::fill(c.sample.begin(), c.sample.end(), 0);
+  for (int z = std::max(z0, 0); z <= std::min(z1, v.depth - 1); ++z)
+    for (int y = 0; y < v.height; ++y) {
+      const std::uint8_t* in = v.voxels.data() + static_cast<std::size_t>(z) * v.slice_size() + static_cast<std::size_t>(y) * v.width;
+      std::uint8_t* wall = c.row(c.wall, y + 1) + 1;
+      std::uint8_t* sample = c.row(c.sample, y + 1) + 1;
+      for (int x = 0; x < v.width; ++x) wall[x] |= in[x] == kWallVoxel, sample[x] += in[x] != kVoidVoxel;
+    }
+}
+
+// 8 x the plane's share: for the cells spanning x (sx) and y (sy) or not,
+// each touched by the wall counted with sign (-1)^dim and weight 2^dim x the
+// sample voxels around it (dim including z when the plane's cells span it).
+long long plane_share(PlaneColumns& c, bool spans_z) {
+  long long sum = 0;
+  for (int sy = 0; sy <= 1; ++sy)
+    for (int sx = 0; sx <= 1; ++sx) {
+      const int dim = sx + sy + (spans_z ? 1 : 0);
+      const long long weight = (dim % 2 == 0 ? 1 : -1) * (1LL << dim);
+      // Cell (X, Y) of the padded grid: the columns X - 1 + sx .. X along x (one when it spans x).
+      for (int y = 1; y < c.h; ++y) {
+        const std::uint8_t *w0 = c.row(c.wall, y - 1 + sy), *w1 = c.row(c.wall, y);
+        const std::uint8_t *s0 = c.row(c.sample, y - 1 + sy), *s1 = c.row(c.sample, y);
+        const bool two_rows = sy == 0;
+        long long row_sum = 0;
+        for (int x = 1; x < c.w; ++x) {
+          const int xa = x - 1 + sx;
+          const bool wall = w1[x] | w1[xa] | (two_rows ? (w0[x] | w0[xa]) : 0);
+          if (!wall) continue;
+          int n = s1[x] + (sx == 0 ? s1[xa] : 0);
+          if (two_rows) n += s0[x] + (sx == 0 ? s0[xa] : 0);
+          row_sum += n;
+        }
+        sum += weight * row_sum;
+      }
+    }
+  return sum;
+}
+
 }  // namespace
 
 Status check_volume(const VoxelVolume& v) {
@@ -147,6 +198,21 @@ std::array<CroftonDirection, 13> crofton_directions(const std::array<double, 3>&
 // planes z' of chi_8 of (slice z'-1 OR slice z') minus sum over the slices of
 // chi_8 of the slice. The lumen (6) by the dual complex: sum over slices of
 // chi_4 minus sum over consecutive pairs of chi_4 of (slice z AND slice z+1).
+double euler_contribution(const VoxelVolume& v) {
+  PlaneColumns c{v.width + 2, v.height + 2, {}, {}};
+  c.wall.assign(static_cast<std::size_t>(c.w) * static_cast<std::size_t>(c.h), 0);
+  c.sample = c.wall;
+  long long eighths = 0;
+  for (int z = 0; z <= v.depth; ++z) {
+    fill_columns(v, z - 1, z, c);  // the lattice plane z: cells not spanning z, voxels z - 1 and z
+    eighths += plane_share(c, false);
+    if (z == v.depth) break;
+    fill_columns(v, z, z, c);  // cells spanning z through slice z
+    eighths += plane_share(c, true);
+  }
+  return static_cast<double>(eighths) / 8.0;
+}
+
 EulerCharacteristic euler_characteristic(const VoxelVolume& v) {
   EulerCharacteristic e;
   const int w = v.width, h = v.height;
@@ -244,6 +310,8 @@ Result<VolumeMeasures> measure_volume(const VoxelVolume& v, const VolumeOptions&
   m.ms_thickness = ms_since(t0);
   t0 = std::chrono::steady_clock::now();
   m.euler = euler_characteristic(v);
+  m.euler_contribution = euler_contribution(v);
+  m.connectivity_density_per_mm3 = (1 - m.euler_contribution) / m.sample_mm3;
   m.ms_euler = ms_since(t0);
   t0 = std::chrono::steady_clock::now();
   m.box_counting = box_counting_3d(v.voxels.data(), v.width, v.height, v.depth, kWallVoxel, o.box_counting);

@@ -211,7 +211,12 @@ ordered_json volume_json(const anatomy::VolumeMeasures& m, const anatomy::VoxelV
       {"local_thickness_um", {{"mean", maybe(t.mean)}, {"sd", maybe(t.sd)}, {"median", maybe(t.median)}, {"p10", maybe(t.p10)},
                               {"p90", maybe(t.p90)}, {"max", maybe(t.max)}, {"voxels", t.n},
                               {"histogram", {{"bin_um", m.thickness_histogram.bin_um}, {"counts", m.thickness_histogram.counts}}}}},
-      {"euler_characteristic", {{"wall_26", m.euler.wall_26}, {"lumen_6", m.euler.lumen_6}}},
+      {"euler_characteristic", {{"wall_26", m.euler.wall_26}, {"lumen_6", m.euler.lumen_6},
+                                {"wall_contribution", m.euler_contribution},
+                                {"connectivity", 1 - m.euler_contribution},
+                                {"connectivity_density_per_mm3", m.connectivity_density_per_mm3},
+                                {"contribution_method", "Odgaard-Gundersen: each cell of the wall's complex weighted by "
+                                                        "the fraction of its voxels in the sample (BoneJ's delta chi)"}}},
       {"anisotropy", {{"degree", a.degree}, {"main_direction", a.main_direction},
                       {"mil_um", {maybe(a.mil_um[0]), maybe(a.mil_um[1]), maybe(a.mil_um[2])}},
                       {"method", "mean intercept length in 13 directions, ellipsoid fit; DA = 1 - MIL_min / MIL_max"}}},

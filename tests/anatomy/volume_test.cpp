@@ -300,6 +300,86 @@ TEST(VolumeMeasures, EulerCharacteristicMatchesItsDefinition) {
   }
 }
 
+// The wall's contribution (Δχ) straight from its definition: every lattice
+// element a wall voxel's closed cube holds, weighted by the fraction of the
+// voxels around it in the sample, on random volumes with void.
+TEST(VolumeMeasures, EulerContributionMatchesItsDefinition) {
+  for (unsigned seed : {4u, 5u, 6u}) {
+    const int w = 11, h = 9, d = 7;
+    VoxelVolume v = filled(w, h, d, kLumenVoxel);
+    std::mt19937 rng(seed);
+    std::uniform_int_distribution<int> label(0, 9);
+    for (std::uint8_t& c : v.voxels) c = label(rng) < 5 ? kWallVoxel : label(rng) < 8 ? kLumenVoxel : kVoidVoxel;
+    auto is = [&](int x, int y, int z, std::uint8_t l) {
+      return x >= 0 && y >= 0 && z >= 0 && x < w && y < h && z < d && at(v, x, y, z) == l;
+    };
+    double delta = 0;
+    for (int Z = 0; Z <= 2 * d; ++Z)
+      for (int Y = 0; Y <= 2 * h; ++Y)
+        for (int X = 0; X <= 2 * w; ++X) {
+          const int dim = (X % 2) + (Y % 2) + (Z % 2);
+          bool touched = false;
+          int around = 0, in_sample = 0;
+          for (int k = (Z - 1) / 2 - (Z == 0); k <= Z / 2; ++k)
+            for (int j = (Y - 1) / 2 - (Y == 0); j <= Y / 2; ++j)
+              for (int i = (X - 1) / 2 - (X == 0); i <= X / 2; ++i) {
+                ++around;
+                touched = touched || is(i, j, k, kWallVoxel);
+                in_sample += is(i, j, k, kWallVoxel) || is(i, j, k, kLumenVoxel);
+              }
+          ASSERT_EQ(around, 1 << (3 - dim));
+          if (touched) delta += (dim % 2 == 0 ? 1.0 : -1.0) * in_sample / around;
+        }
+    EXPECT_DOUBLE_EQ(euler_contribution(v), delta) << seed;
+    std::printf("random 11x9x7 volume with void, seed %u: wall contribution %.4f (chi %lld)\n", seed, delta,
+                euler_characteristic(v).wall_26);
+  }
+}
+
+// Known contributions: wall around straight lumens through the stack adds
+// nothing (a prism's characteristic per length is 0); a cubic lattice of
+// rods adds V - E = 1 - 3 = -2 per cell, cut anywhere the lattice is
+// mirror-symmetric (the middle of a lumen), also beside void; a floating
+// body adds its own characteristic.
+TEST(VolumeMeasures, EulerContributionOfKnownStructures) {
+  const VoxelVolume comb = honeycomb(6, 20, 5, 40);
+  EXPECT_EQ(euler_characteristic(comb).wall_26, 1 - 36);
+  EXPECT_DOUBLE_EQ(euler_contribution(comb), 0.0);
+  report("honeycomb: wall contribution to the Euler characteristic (delta chi)", 0.0, euler_contribution(comb));
+
+  const int p = 10, t = 4, k = 4, o = 7;  // rods t wide every p; cut at u = 7, between the lumen's mirror pair 6 | 7
+  VoxelVolume rods = filled(k * p, k * p, k * p, kLumenVoxel);
+  auto band = [&](int u) { return (u + o) % p < t; };
+  for (int z = 0; z < k * p; ++z)
+    for (int y = 0; y < k * p; ++y)
+      for (int x = 0; x < k * p; ++x) {
+        const int n = band(x) + band(y) + band(z);
+        if (n >= 2) at(rods, x, y, z) = kWallVoxel;
+      }
+  EXPECT_DOUBLE_EQ(euler_contribution(rods), -2.0 * k * k * k);
+  report("cubic rod lattice 4x4x4 cells: wall contribution (delta chi)", -2.0 * k * k * k, euler_contribution(rods));
+  const long long floating = euler_characteristic(rods).wall_26;
+  EXPECT_NE(static_cast<double>(floating), -2.0 * k * k * k) << "the correction changes something here";
+  for (int z = 0; z < k * p; ++z)
+    for (int y = 0; y < k * p; ++y)
+      for (int x = 0; x < 2 * p; ++x) at(rods, x, y, z) = kVoidVoxel;
+  EXPECT_DOUBLE_EQ(euler_contribution(rods), -2.0 * (k - 2) * k * k);
+  report("the same, two cells of it void: wall contribution", -2.0 * (k - 2) * k * k, euler_contribution(rods));
+
+  VoxelVolume shell = filled(30, 30, 30, kLumenVoxel);
+  for (int z = 0; z < 30; ++z)
+    for (int y = 0; y < 30; ++y)
+      for (int x = 0; x < 30; ++x) {
+        const double r2 = (x - 14.5) * (x - 14.5) + (y - 14.5) * (y - 14.5) + (z - 14.5) * (z - 14.5);
+        if (r2 < 100 && r2 >= 36) at(shell, x, y, z) = kWallVoxel;
+      }
+  EXPECT_DOUBLE_EQ(euler_contribution(shell), 2.0);  // a floating shell around a cavity
+  Result<VolumeMeasures> m = measure_volume(shell);
+  ASSERT_TRUE(m.is_ok());
+  EXPECT_DOUBLE_EQ(m->euler_contribution, 2.0);
+  EXPECT_NEAR(m->connectivity_density_per_mm3, (1 - 2.0) / m->sample_mm3, 1e-9);
+}
+
 TEST(VolumeMeasures, BadInput) {
   VoxelVolume v = filled(8, 8, 8, kWallVoxel);
   EXPECT_NE(measure_volume(v).status().to_string().find("no lumen voxel (all wall)"), std::string::npos);

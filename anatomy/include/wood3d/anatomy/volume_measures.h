@@ -105,6 +105,19 @@ struct EulerCharacteristic {
 };
 EulerCharacteristic euler_characteristic(const VoxelVolume& v);
 
+// The wall's contribution to the Euler characteristic of the wood the
+// sample was cut from (Odgaard and Gundersen 1993; BoneJ's Δχ): every cell
+// of the wall's closed-cube complex (vertex, edge, face, cube) counted with
+// the fraction of the 8, 4, 2 or 1 voxels around it that belong to the
+// sample (wall or lumen, inside the volume). Space cut into samples shares
+// each cell among them by these fractions, so the contributions add up to
+// the whole's characteristic; on a box it is BoneJ's correction (a cell on
+// a face counts 1/2, on an edge 1/4, at a corner 1/8), and the same rule
+// holds along the void around a registered section. It assumes the wall
+// meets the sample's border as it goes on beyond it. Connectivity (BoneJ's
+// Conn) is 1 - Δχ.
+double euler_contribution(const VoxelVolume& v);
+
 struct VolumeOptions {
   bool thickness = true;  // the local thickness (the slowest measure)
   BoxCountOptions box_counting;
@@ -120,6 +133,8 @@ struct VolumeMeasures {
   Distribution thickness_um;          // over wall voxels (NaN when not measured)
   Histogram thickness_histogram;
   EulerCharacteristic euler;
+  double euler_contribution = 0;       // Δχ of the wall (euler_contribution())
+  double connectivity_density_per_mm3 = 0;  // (1 - Δχ) / sample volume (BoneJ's Conn.D)
   Anisotropy anisotropy;
   BoxCounting box_counting;           // of the wall
   double ms_surface = 0, ms_thickness = 0, ms_euler = 0, ms_box_counting = 0;

@@ -102,10 +102,11 @@ int main(int argc, char** argv) {
   std::printf("peak RSS (VmHWM) %.1f MB = %.2f x the binned volume, %.2f x the unbinned\n", static_cast<double>(status_kb("VmHWM")) / 1e3,
               static_cast<double>(status_kb("VmHWM")) * 1e3 / static_cast<double>(v.size()),
               static_cast<double>(status_kb("VmHWM")) * 1e3 / static_cast<double>(v.size() * bin * bin));
-  std::printf("porosity %.4f, surface/volume %.1f /mm, thickness mean %.3f um sd %.3f, Euler wall %lld lumen %lld, DA %.3f "
+  std::printf("porosity %.4f, surface/volume %.1f /mm, thickness mean %.3f um sd %.3f, Euler wall %lld lumen %lld, "
+              "wall contribution %.2f (Conn.D %.1f /mm3), DA %.3f "
               "(main %.2f %.2f %.2f), D %.4f (R2 %.5f, boxes %d-%d)\n",
               m->porosity, m->surface_per_volume_per_mm, m->thickness_um.mean, m->thickness_um.sd, m->euler.wall_26,
-              m->euler.lumen_6, m->anisotropy.degree, m->anisotropy.main_direction[0], m->anisotropy.main_direction[1],
+              m->euler.lumen_6, m->euler_contribution, m->connectivity_density_per_mm3, m->anisotropy.degree, m->anisotropy.main_direction[0], m->anisotropy.main_direction[1],
               m->anisotropy.main_direction[2], m->box_counting.dimension, m->box_counting.r2, m->box_counting.fit_min,
               m->box_counting.fit_max);
   return 0;

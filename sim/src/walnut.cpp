@@ -40,6 +40,14 @@ float ellipse_distance(float px, float py, float inv2x, float inv2y, float inv4x
   return k0 * (k0 - 1.0f) / k1;
 }
 
+// Where a vessel's centre lies at z (it drifts along the fibre).
+float drifted_x(const Vessel& v, double z) {
+  return static_cast<float>(v.cx + v.drift_amp * std::sin(v.drift_k * z + v.drift_phase_x));
+}
+float drifted_y(const Vessel& v, double z) {
+  return static_cast<float>(v.cy + v.drift_amp * std::sin(v.drift_k * z + v.drift_phase_y));
+}
+
 struct PlacedVessel {
   float cx, cy, wall;
   float inv2x, inv2y, inv4x, inv4y;
@@ -54,8 +62,7 @@ class WalnutSlice final : public SpecimenSlice {
     grid_.assign(static_cast<std::size_t>(cells_ * cells_), {});
     for (const Vessel& v : vessels) {
       PlacedVessel p;
-      p.cx = static_cast<float>(v.cx + v.drift_amp * std::sin(v.drift_k * z + v.drift_phase_x));
-      p.cy = static_cast<float>(v.cy + v.drift_amp * std::sin(v.drift_k * z + v.drift_phase_y));
+      p.cx = drifted_x(v, z), p.cy = drifted_y(v, z);
       p.inv2x = static_cast<float>(1.0 / (v.ax * v.ax));
       p.inv2y = static_cast<float>(1.0 / (v.ay * v.ay));
       p.inv4x = p.inv2x * p.inv2x;
@@ -171,6 +178,11 @@ class Walnut final : public Specimen {
   Species species() const override { return Species::kWalnut; }
   std::unique_ptr<SpecimenSlice> slice(double z) const override {
     return std::make_unique<WalnutSlice>(fibres_, vessels_, z);
+  }
+  std::vector<VesselLumen> vessel_lumens(double z) const override {
+    std::vector<VesselLumen> out;
+    for (const Vessel& v : vessels_) out.push_back({drifted_x(v, z), drifted_y(v, z), v.ax, v.ay});
+    return out;
   }
   std::string describe() const override {
     std::ostringstream s;

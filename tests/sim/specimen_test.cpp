@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "../support/render_helpers.h"
 #include "wood3d/sim/section_plan.h"
@@ -191,6 +192,33 @@ TEST(Walnut, HasLargeVesselsInAFibreMatrix) {
   EXPECT_LE(*std::max_element(vessel_d.begin(), vessel_d.end()), 205.0);
   EXPECT_GE(fibre_d.size(), 300u);
   EXPECT_LT(median(fibre_d), 14.0);
+}
+
+// The vessel lumens the generator reports are the lumens its slices draw:
+// lumen just inside each ellipse, wall 1 µm beyond it (vessel walls are 3-4
+// µm), at two depths (the vessels drift along z).
+TEST(Walnut, VesselLumensAreWhereItsSlicesDrawThem) {
+  const auto specimen = make_specimen(Species::kWalnut, 2);
+  EXPECT_TRUE(make_specimen(Species::kSpruce, 2)->vessel_lumens(0).empty());
+  for (double z : {0.0, 900.0}) {
+    const std::vector<VesselLumen> vessels = specimen->vessel_lumens(z);
+    const std::string described = specimen->describe();
+    EXPECT_EQ(vessels.size(), std::stoul(described.substr(described.find("vessels=") + 8))) << described;
+    const auto slice = specimen->slice(z);
+    int checked = 0;
+    for (const VesselLumen& v : vessels) {
+      if (std::fabs(v.cx_um) > 700 || std::fabs(v.cy_um) > 700) continue;
+      ++checked;
+      EXPECT_LT(slice->wall_distance(v.cx_um, v.cy_um), 0);
+      for (double sx : {-1.0, 1.0}) {
+        EXPECT_LT(slice->wall_distance(v.cx_um + sx * (v.ax_um - 0.2), v.cy_um), 0) << z << " " << v.cx_um;
+        EXPECT_GT(slice->wall_distance(v.cx_um + sx * (v.ax_um + 1), v.cy_um), 0) << z << " " << v.cx_um;
+        EXPECT_LT(slice->wall_distance(v.cx_um, v.cy_um + sx * (v.ay_um - 0.2)), 0) << z << " " << v.cx_um;
+        EXPECT_GT(slice->wall_distance(v.cx_um, v.cy_um + sx * (v.ay_um + 1)), 0) << z << " " << v.cx_um;
+      }
+    }
+    EXPECT_GT(checked, 40);
+  }
 }
 
 TEST(Specimen, SameSeedSameBlockDifferentSeedDifferentBlock) {

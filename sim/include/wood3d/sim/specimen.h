@@ -18,6 +18,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "wood3d/base/status.h"
 
@@ -47,6 +48,12 @@ class SpecimenSlice {
   virtual void wall_distance_points(const double* xs, const double* ys, int n, float* out) const;
 };
 
+// A vessel's lumen in one section: the points inside the ellipse with
+// semi-axes ax along x and ay along y around (cx, cy), in µm.
+struct VesselLumen {
+  double cx_um = 0, cy_um = 0, ax_um = 0, ay_um = 0;
+};
+
 class Specimen {
  public:
   virtual ~Specimen() = default;
@@ -54,6 +61,10 @@ class Specimen {
   virtual std::unique_ptr<SpecimenSlice> slice(double z_um) const = 0;
   // The solid (cell wall) area fraction when it is known exactly (honeycomb).
   virtual std::optional<double> exact_solid_fraction() const { return std::nullopt; }
+  // Every vessel lumen the generator placed, where it lies at z (the lumen
+  // slice(z) draws for it, up to float rounding), for comparing measured
+  // vessels with the placed ones; empty for species without vessels.
+  virtual std::vector<VesselLumen> vessel_lumens(double /*z_um*/) const { return {}; }
   // One line for manifests: the parameters that made this specimen.
   virtual std::string describe() const = 0;
 };

@@ -122,10 +122,27 @@ void label_columns(LumenLabels& l) {
     }
 }
 
-// Lumens touching the image border, or void beside them along a line.
-void mark_cut(LumenLabels& l, const Lines& lines, int length) {
+// The box around each lumen's pixels on the image border or beside the void.
+struct CutBoxes {
+  std::vector<int> left, top, right, bottom;
+  explicit CutBoxes(int count) {
+    const auto n = static_cast<std::size_t>(count);
+    left.assign(n, std::numeric_limits<int>::max()), top = left, right.assign(n, -1), bottom = right;
+  }
+  void add(int id, int x, int y) {
+    const auto i = static_cast<std::size_t>(id);
+    left[i] = std::min(left[i], x), right[i] = std::max(right[i], x);
+    top[i] = std::min(top[i], y), bottom[i] = std::max(bottom[i], y);
+  }
+};
+
+// Lumens touching the image border, or void beside them along a line; their
+// pixels there go into `boxes` (lines along x are rows, else columns).
+void mark_cut(LumenLabels& l, const Lines& lines, int length, bool rows, CutBoxes& boxes) {
   for (std::size_t k = 0; k + 1 < lines.first.size(); ++k) {
     const bool edge_line = k == 0 || k + 2 == lines.first.size();
+    const int line = static_cast<int>(k);
+    auto add = [&](int id, int along) { rows ? boxes.add(id, along, line) : boxes.add(id, line, along); };
     for (int i = lines.first[k]; i < lines.first[k + 1]; ++i) {
       const Run& r = lines.runs[static_cast<std::size_t>(i)];
       if (r.id <= 0) continue;
@@ -133,6 +150,8 @@ void mark_cut(LumenLabels& l, const Lines& lines, int length) {
                                lines.runs[static_cast<std::size_t>(i) - 1].end == r.begin;
       const bool void_after = i + 1 < lines.first[k + 1] && lines.runs[static_cast<std::size_t>(i) + 1].id < 0 &&
                               lines.runs[static_cast<std::size_t>(i) + 1].begin == r.end;
+      if (edge_line || r.begin == 0 || void_before) add(r.id, r.begin);
+      if (edge_line || r.end == length || void_after) add(r.id, r.end - 1);
       if (edge_line || r.begin == 0 || r.end == length || void_before || void_after) l.cut[static_cast<std::size_t>(r.id)] = 1;
     }
   }
@@ -249,8 +268,12 @@ LumenLabels label_lumens(const cv::Mat& wall, const cv::Mat& coverage, int min_a
   label_columns(l);
   erase_runs(l.columns, [](const Run& r) { return r.id == 0; });
   l.cut.assign(static_cast<std::size_t>(l.count), 0);
-  mark_cut(l, l.rows, l.width);
-  mark_cut(l, l.columns, l.height);
+  CutBoxes boxes(l.count);
+  mark_cut(l, l.rows, l.width, true, boxes);
+  mark_cut(l, l.columns, l.height, false, boxes);
+  l.cut_length.assign(static_cast<std::size_t>(l.count), 0);
+  for (std::size_t i = 1; i < l.cut_length.size(); ++i)
+    if (l.cut[i]) l.cut_length[i] = std::hypot(boxes.right[i] - boxes.left[i], boxes.bottom[i] - boxes.top[i]) + 1;
   l.covered_px = partial ? static_cast<std::uint64_t>(cv::countNonZero(coverage)) : static_cast<std::uint64_t>(wall.total());
   for (int a : l.area) l.lumen_px += static_cast<std::uint64_t>(a);
   return l;

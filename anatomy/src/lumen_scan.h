@@ -35,6 +35,10 @@ struct LumenLabels {
   std::vector<int> area, left, top, right, bottom;  // px; bounding box inclusive
   std::vector<double> cx, cy;                        // centroids, px
   std::vector<std::uint8_t> cut;  // 1: touches the image border or the coverage edge
+  // px: how long a cut lumen's cut is, the distance between the farthest-apart
+  // of its pixels on the image border or beside the void (+ 1, so that a cut
+  // along n pixels of a border is n long); 0 when not cut.
+  std::vector<double> cut_length;
   std::uint64_t covered_px = 0, lumen_px = 0;
 };
 

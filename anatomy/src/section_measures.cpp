@@ -114,15 +114,30 @@ double finite_mean(const std::vector<LumenMeasures>& ls, double LumenMeasures::*
   return n > 0 ? sum / n : kNaN;
 }
 
+// A cut lumen is a vessel when what is visible of it is a vessel's area, or
+// when its cut is a vessel's width long (a convex lumen is at least as wide
+// as any chord) and it is a rounded lumen's piece, not a long narrow cell cut
+// lengthwise (a ray cell along the border): a piece of a circle or an
+// ellipse cut by a line fills at most 0.84 of its bounding box (cut at 1.5
+// radii; 2/3 for a sliver), a ray cell's lumen cut along its length 0.98-0.99
+// (walnut; docs/anatomy.md).
+bool cut_vessel(const LumenLabels& l, std::size_t i, const MeasureOptions& o) {
+  constexpr double kRoundedFill = 0.9;
+  const double min_px = o.vessel_min_diameter_um / o.pixel_um;
+  const double area = l.area[i];
+  if (area >= kPi / 4 * min_px * min_px) return true;
+  const double box = static_cast<double>(l.right[i] - l.left[i] + 1) * (l.bottom[i] - l.top[i] + 1);
+  return l.cut_length[i] >= min_px && area < kRoundedFill * box;
+}
+
 // Counts, densities, the area distribution and the fibre means.
 void summarise_lumens(const LumenLabels& l, const MeasureOptions& o, SectionMeasures& s) {
-  const double vessel_area_px = kPi / 4 * std::pow(o.vessel_min_diameter_um / o.pixel_um, 2);
   int cut = 0, cut_vessels = 0, late = 0, with_mork = 0;
   for (int i = 1; i < l.count; ++i) {
-    const int area = l.area[static_cast<std::size_t>(i)];
-    if (area == 0 || !l.cut[static_cast<std::size_t>(i)]) continue;
+    const auto k = static_cast<std::size_t>(i);
+    if (l.area[k] == 0 || !l.cut[k]) continue;
     ++cut;
-    if (area >= vessel_area_px) ++cut_vessels;
+    if (cut_vessel(l, k, o)) ++cut_vessels;
   }
   std::vector<double> areas;
   double vessel_sum = 0;

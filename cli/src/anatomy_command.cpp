@@ -492,7 +492,8 @@ Command add_anatomy(CLI::App& app) {
   c->add_option("--output", o->output, "Directory for anatomy.json and sections.csv (created)")->required();
   c->add_option("--roi", o->roi, "x,y,w,h in section pixels (default: the whole section)");
   c->add_option("--radial-axis", o->radial_axis, "x | y | auto (decided on the middle section)")->capture_default_str();
-  c->add_option("--vessel-min-diameter", o->vessel_min_diameter_um, "Lumens of this equal-area diameter (um) and more are vessels")
+  c->add_option("--vessel-min-diameter", o->vessel_min_diameter_um,
+                "Lumens of this equal-area diameter (um) and more are vessels (cut ones also with a cut this long)")
       ->capture_default_str();
   c->add_option("--bin", o->bin, "The 3D measures on bin x bin pixels per voxel")->capture_default_str();
   c->add_flag("--force", o->force, "Replace an existing output directory");

@@ -193,6 +193,30 @@ TEST(AnatomyLattice, VesselsOfKnownSizeAmongFibres) {
   EXPECT_TRUE(r->boundaries.empty());  // a hardwood: no earlywood/latewood boundaries
 }
 
+// Cut vessels of which less than a vessel's area is visible count by their
+// cut, a vessel's width long; a long narrow cell cut lengthwise along the
+// border (a ray cell) does not, although its cut is as long.
+TEST(AnatomyLattice, CutVesselsKnownByTheirCut) {
+  constexpr int s = 20, t = 6, n = 40, vessel_wall = 6;
+  cv::Mat wall = draw(uniform(n, s, t), uniform(n, s, t));
+  const int w = wall.cols, h = wall.rows;
+  // 12 px of a disc of r 100 px (100 µm) beyond the top border: a cut of 95 px
+  // (47.5 µm), 192 µm² visible (an equal-area circle of 15.6 µm); 40 px of one
+  // of r 60 px beyond the left border: 56.6 µm cut, 825 µm² (32.4 µm).
+  const struct { cv::Point centre; int r; } discs[] = {{{300, 12 - 100}, 100}, {{40 - 60, 400}, 60}};
+  for (const auto& d : discs) cv::circle(wall, d.centre, d.r + vessel_wall, cv::Scalar(255), cv::FILLED);
+  for (const auto& d : discs) cv::circle(wall, d.centre, d.r, cv::Scalar(0), cv::FILLED);
+  // A lumen 100 x 6 px (50 x 3 µm) along the bottom border.
+  wall(cv::Rect(490, h - 16, 120, 16)).setTo(255);
+  wall(cv::Rect(500, h - 6, 100, 6)).setTo(0);
+  Result<SectionMeasures> r = measure_section(wall, {}, options());
+  ASSERT_TRUE(r.is_ok()) << r.status().to_string();
+  EXPECT_EQ(r->vessels, 0);
+  EXPECT_EQ(r->lumens_cut, 3);
+  const double covered_mm2 = static_cast<double>(w) * h * kUm * kUm * 1e-6;
+  EXPECT_DOUBLE_EQ(r->vessel_density_per_mm2 * covered_mm2, 2 * 0.5);
+}
+
 // A small wall around four lumens of different shapes and sizes.
 cv::Mat irregular_wall() {
   cv::Mat wall(90, 110, CV_8U, cv::Scalar(255));

@@ -3,8 +3,8 @@
 // generators put there (sim/src/spruce.cpp, walnut.cpp, lattice_builder.cpp):
 // spruce tracheids of 36 µm radially with 2.5 µm walls in earlywood, 13 µm
 // with 4.8 µm walls in latewood, in files 34 µm wide; walnut fibres 15 µm
-// radially in files 16 µm wide with 3.5 µm walls; walnut vessels of
-// equal-area diameter 50 + 150 u^1.6 µm at the density the generator reports.
+// radially in files 16 µm wide with 3.5 µm walls; walnut vessels against the
+// ellipses the generator placed in the same windows (Specimen::vessel_lumens).
 
 #include <gtest/gtest.h>
 
@@ -156,12 +156,52 @@ TEST(AnatomySim, SpruceEarlywoodLatewoodBoundariesWhereTheGeneratorPutThem) {
   }
 }
 
+// The vessels the generator placed in a truth grid's first slice, counted as
+// the measure counts them (minus sampling): 1 for a vessel whose lumen lies
+// wholly inside the window, 1/2 for one the window cuts (a lumen pixel in the
+// border rows or columns), from its own ellipses at the pixel centres.
+struct PlacedVessels {
+  double count = 0;           // complete + cut / 2
+  int complete = 0;
+  double complete_area_um2 = 0;  // summed over the complete ones: pi ax ay
+};
+
+PlacedVessels placed_vessels(const sim::Specimen& specimen, const sim::TruthGrid& g) {
+  PlacedVessels p;
+  for (const sim::VesselLumen& v : specimen.vessel_lumens(g.origin_z_um + 0.5 * g.voxel_z_um)) {
+    auto pixel = [](double c, double o, double step) { return (c - o) / step - 0.5; };  // pixel-centre coordinate
+    const double cx = pixel(v.cx_um, g.origin_x_um, g.voxel_x_um), cy = pixel(v.cy_um, g.origin_y_um, g.voxel_y_um);
+    const double rx = v.ax_um / g.voxel_x_um, ry = v.ay_um / g.voxel_y_um;
+    int inside = 0;
+    bool on_border = false;
+    const int x0 = std::max(0, static_cast<int>(cx - rx)), x1 = std::min(g.nx - 1, static_cast<int>(cx + rx) + 1);
+    const int y0 = std::max(0, static_cast<int>(cy - ry)), y1 = std::min(g.ny - 1, static_cast<int>(cy + ry) + 1);
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) {
+        if (std::pow((x - cx) / rx, 2) + std::pow((y - cy) / ry, 2) >= 1) continue;
+        ++inside;
+        on_border = on_border || x == 0 || y == 0 || x == g.nx - 1 || y == g.ny - 1;
+      }
+    if (inside == 0) continue;
+    if (on_border) {
+      p.count += 0.5;
+    } else {
+      p.count += 1, ++p.complete;
+      p.complete_area_um2 += 3.141592653589793 * v.ax_um * v.ay_um;
+    }
+  }
+  return p;
+}
+
 // Walnut's exact labels over 1.5 mm square (the simulator's truth grid, at
-// the camera's pixel size): fibres, and vessels against the generator.
+// the camera's pixel size): fibres, and vessels against those the generator
+// placed in the same windows.
 TEST(AnatomySim, WalnutFibresAndVesselsMeasureAsGenerated) {
   constexpr int kSide = 3200;
   std::vector<double> fibre_pitch_r, fibre_pitch_t, fibre_dwt_r, fibre_dwt_t;
-  double vessels = 0, covered = 0, expected_vessels = 0;
+  double vessels = 0, vessel_area_sum = 0;
+  int complete_vessels = 0;
+  PlacedVessels placed;
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     const auto walnut = sim::make_specimen(sim::Species::kWalnut, seed);
     const sim::TruthGrid grid = sim::centred_grid(kSide, kSide, 1, sim::kPixelSizeUm, sim::kPixelSizeUm, 15);
@@ -185,10 +225,13 @@ TEST(AnatomySim, WalnutFibresAndVesselsMeasureAsGenerated) {
       fibre_pitch_t.push_back(l.dtan_um + l.dwt_tan_um);
       fibre_dwt_r.push_back(l.dwt_rad_um), fibre_dwt_t.push_back(l.dwt_tan_um);
     }
+    const PlacedVessels p = placed_vessels(*walnut, grid);
+    std::printf("walnut seed %d: vessels %.1f measured, %.1f placed; complete %d measured, %d placed\n",
+                static_cast<int>(seed), r->vessel_density_per_mm2 * r->covered_mm2, p.count, r->vessels, p.complete);
     vessels += r->vessel_density_per_mm2 * r->covered_mm2;
-    covered += r->covered_mm2;
-    // The generator's own density over the square it fills (2 x 860 µm a side).
-    expected_vessels += described(walnut->describe(), "vessels") / (1.72 * 1.72) * r->covered_mm2;
+    complete_vessels += r->vessels;
+    vessel_area_sum += r->vessels * r->vessel_area_um2;
+    placed.count += p.count, placed.complete += p.complete, placed.complete_area_um2 += p.complete_area_um2;
   }
   ASSERT_GT(fibre_pitch_r.size(), 3000u);
   expect_within(median_of(fibre_pitch_r), 15.0, 0.05, "walnut fibre radial cell size");
@@ -198,11 +241,46 @@ TEST(AnatomySim, WalnutFibresAndVesselsMeasureAsGenerated) {
   // lengthwise through a neighbour's wall, longer than the lumen itself).
   expect_within(median_of(fibre_pitch_t), 16.0, 0.05, "walnut fibre tangential cell size");
   expect_within(median_of(fibre_dwt_t), 2 * 3.5, 0.05, "walnut fibre tangential double wall");
-  // Vessel counts are a sample of ~190: within 3 standard errors of a Poisson
-  // count. (Cut vessels whose visible part is smaller than a vessel count as
-  // fibres: the count is low by a few % on top of the sampling.)
-  expect_within(vessels, expected_vessels, 3 / std::sqrt(expected_vessels), "walnut vessels (complete + cut / 2)");
-  (void)covered;
+  // Every vessel wholly inside a window is found whole and no fibre is taken
+  // for one. Cut vessels with less than a vessel's area visible and a cut
+  // shorter than a vessel's width count as fibres: 7 of the 45 cut.
+  std::printf("validation | walnut complete vessels (3 windows) | %d | %d | %+d |\n", placed.complete, complete_vessels,
+              complete_vessels - placed.complete);
+  EXPECT_EQ(complete_vessels, placed.complete);
+  expect_within(vessels, placed.count, 0.05, "walnut vessels (complete + cut / 2, 3 windows)");
+  // The rendered lumens' pixel areas against the ellipses' areas: a count of
+  // pixel centres misses an ellipse's area by 5 px on average, either way (at
+  // most 26 px, 0.12 %, of these 156); a fibre among the vessels would move
+  // the mean by 0.6 %, a vessel left out by more.
+  ASSERT_GT(complete_vessels, 0);
+  std::printf("walnut mean vessel area %.3f um2 measured, %.3f placed\n", vessel_area_sum / complete_vessels,
+              placed.complete_area_um2 / placed.complete);
+  expect_within(vessel_area_sum / complete_vessels, placed.complete_area_um2 / placed.complete, 0.001,
+                "walnut mean vessel area (complete vessels, 3 windows)");
+}
+
+// Spruce has no vessels, whole or cut, over the same windows: its earlywood
+// tracheids' lumens are narrower than a vessel (along a cut, too).
+TEST(AnatomySim, SpruceHasNoVessels) {
+  constexpr int kSide = 3200;
+  double vessels = 0;
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const auto spruce = sim::make_specimen(sim::Species::kSpruce, seed);
+    EXPECT_TRUE(spruce->vessel_lumens(7.5).empty());
+    const sim::TruthGrid grid = sim::centred_grid(kSide, kSide, 1, sim::kPixelSizeUm, sim::kPixelSizeUm, 15);
+    std::vector<std::uint8_t> labels = sim::sample_labels(*spruce, grid);
+    const cv::Mat wall = cv::Mat(kSide, kSide, CV_8U, labels.data()) * 255;
+    MeasureOptions o;
+    o.pixel_um = sim::kPixelSizeUm;
+    o.thickness_stride = 0;
+    Result<SectionMeasures> r = measure_section(wall, {}, o);
+    ASSERT_TRUE(r.is_ok()) << r.status().to_string();
+    ASSERT_GT(r->lumens_cut, 100) << "seed " << seed;
+    EXPECT_EQ(r->vessels, 0) << "seed " << seed;
+    EXPECT_EQ(r->vessel_density_per_mm2, 0) << "seed " << seed;
+    vessels += r->vessel_density_per_mm2 * r->covered_mm2;
+  }
+  std::printf("validation | spruce vessels (complete + cut / 2, 3 windows) | 0 | %g | %+g |\n", vessels, vessels);
 }
 
 }  // namespace

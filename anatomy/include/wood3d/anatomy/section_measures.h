@@ -8,7 +8,7 @@
 // neighbouring lumens radially and tangentially (2 x CWTRAD, 2 x CWTTAN),
 // local wall thickness (the largest inscribed disc, as BoneJ's Thickness),
 // Mork's index per cell and the earlywood/latewood boundaries, and vessels
-// told from fibres by lumen size.
+// told from fibres by lumen size (cut ones also by the length of their cut).
 //
 // Lumens that touch the image border or the edge of the coverage mask are
 // cut: they count (as half a cell) in the densities and in porosity, but are
@@ -36,7 +36,10 @@ struct MeasureOptions {
   // x when neither axis stands out (ratio below 1.2).
   RadialAxis radial_axis = RadialAxis::kAuto;
   double min_lumen_area_um2 = 2.0;        // smaller lumen components are noise, counted as wall
-  double vessel_min_diameter_um = 45.0;   // equivalent-circle lumen diameter from which a lumen is a vessel
+  // Equivalent-circle lumen diameter from which a lumen is a vessel; a cut
+  // lumen is one also when its cut is this long and it is a rounded lumen's
+  // piece (fills < 0.9 of its bounding box), not a long narrow cell.
+  double vessel_min_diameter_um = 45.0;
   double profile_bin_um = 10.0;           // radial bins of the earlywood/latewood profile
   // The local thickness distribution from every n-th pixel of every n-th row
   // (1, 2, 4, 8 or 16; 2: a quarter of the wall pixels), or 0: not measured

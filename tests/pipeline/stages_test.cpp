@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <optional>
 #include <random>
@@ -98,6 +99,44 @@ TEST(TearTest, ComparesTheSectionsAsCapturedThroughTheirMaps) {
   const LumenMerge m = lumen_merge_as_captured(quarter_wall(cur_full), quarter_wall(prev), cur_to_ref, Affine2::identity());
   EXPECT_EQ(m.lumens, 2);
   EXPECT_EQ(m.lost_wall_px, 24 * 40);
+}
+
+// A field that moves every reference pixel by (dx, dy): reference pixel r
+// shows the section's pixel r + (dx, dy) (the B-spline's weights sum to 1).
+DisplacementField uniform_field(cv::Size size, float dx, float dy) {
+  DisplacementField f(size.width, size.height, 32);
+  std::fill(f.cx().begin(), f.cx().end(), dx);
+  std::fill(f.cy().begin(), f.cy().end(), dy);
+  return f;
+}
+
+TEST(TearTest, ComparesTheSectionsThroughTheirWholeMapsWithFields) {
+  const cv::Mat prev_truth = lattice({384, 256});
+  cv::Mat torn = prev_truth.clone();
+  torn(cv::Rect(180, 76, 24, 40)).setTo(0);
+  // Both sections distorted: the previous one's tissue 8 px right and 4 down
+  // of where its affine (the identity) puts it, this one's 16 px left and 8
+  // up; with A = identity, r shows pixel r + v(r), so prev(p) = truth(p - (8, 4)).
+  cv::Mat prev(prev_truth.size(), CV_8U, cv::Scalar(255)), cur(torn.size(), CV_8U, cv::Scalar(255)), sound(torn.size(), CV_8U, cv::Scalar(255));
+  prev_truth(cv::Rect(0, 0, 376, 252)).copyTo(prev(cv::Rect(8, 4, 376, 252)));
+  torn(cv::Rect(16, 8, 368, 248)).copyTo(cur(cv::Rect(0, 0, 368, 248)));
+  prev_truth(cv::Rect(16, 8, 368, 248)).copyTo(sound(cv::Rect(0, 0, 368, 248)));
+  const DisplacementField prev_field = uniform_field(prev.size(), 8, 4), cur_field = uniform_field(cur.size(), -16, -8);
+  const Affine2 id = Affine2::identity();
+  const LumenMerge m = lumen_merge_as_captured(quarter_wall(cur), quarter_wall(prev), id, id, &cur_field, &prev_field);
+  EXPECT_EQ(m.lumens, 2);
+  EXPECT_EQ(m.lost_wall_px, 24 * 40);
+  const LumenMerge ok = lumen_merge_as_captured(quarter_wall(sound), quarter_wall(prev), id, id, &cur_field, &prev_field);
+  EXPECT_EQ(ok.lumens, 0);
+  // The affines alone see the lattices 24 x 12 px apart: the torn wall is
+  // not where the previous section's was, and what merges is not the tear.
+  const LumenMerge affine_only = lumen_merge_as_captured(quarter_wall(cur), quarter_wall(prev), id, id);
+  EXPECT_NE(affine_only.lost_wall_px, 24 * 40);
+  // Empty fields are the affine path.
+  const DisplacementField none;
+  const LumenMerge empty = lumen_merge_as_captured(quarter_wall(cur), quarter_wall(prev), id, id, &none, &none);
+  EXPECT_EQ(empty.lumens, affine_only.lumens);
+  EXPECT_EQ(empty.lost_wall_px, affine_only.lost_wall_px);
 }
 
 TEST(TearTest, TheLargestDisagreementIsCountedInFullResolutionPixels) {

@@ -31,6 +31,7 @@ void SectionPipeline::keep_as_template(const cv::Mat& coverage, const cv::Mat& o
   if (s.pushed == 0 || out.verdict == Verdict::kOk) {
     s.previous = s.candidate;
     s.previous_to_ref = out.to_reference;
+    s.previous_field = out.field;
     s.previous_ref_mask = out.mask;
     coverage.copyTo(s.previous_coverage);  // resample.coverage is written again by the next section
     s.previous_good_wall = own_wall;

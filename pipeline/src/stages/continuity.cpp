@@ -48,7 +48,8 @@ void SectionPipeline::compare_with_previous(const cv::Mat& coverage, const cv::M
   if (largest > stages::kDisagreementPx) {
     out.verdict = Verdict::kLowConfidence;
     out.note = "a region of " + std::to_string(largest) + " px disagrees with the previous section (tear, fold or bubble?)";
-  } else if (const LumenMerge merge = lumen_merge_as_captured(own_wall, s.previous_good_wall, out.to_reference, s.previous_to_ref);
+  } else if (const LumenMerge merge = lumen_merge_as_captured(own_wall, s.previous_good_wall, out.to_reference, s.previous_to_ref,
+                                                               &out.field, &s.previous_field);
              merge.lumens >= stages::kTearLumens && merge.lost_wall_px >= stages::kTearLostWallPx) {
     out.verdict = Verdict::kLowConfidence;
     out.note = std::to_string(merge.lumens) + " lumens of the previous section run into one, " +

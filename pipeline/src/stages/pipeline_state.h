@@ -39,6 +39,7 @@ struct SectionPipeline::State {
   std::shared_ptr<RegistrationTemplate> previous, keyframe;
   std::shared_ptr<RegistrationTemplate> candidate;  // this section's, until it is judged
   Affine2 previous_to_ref, keyframe_to_ref;
+  DisplacementField previous_field;  // the last good section's field as given (the tear test's whole map)
   int keyframe_index = 0;
   WindowReference window;      // the last good sections as registered: the elastic stage's reference
   cv::Mat window_mean, window_valid;  // its mean, kept between sections (as the buffers below)

@@ -22,6 +22,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "wood3d/base/affine2.h"
+#include "wood3d/pipeline/deformation.h"
 
 namespace wood3d::pipeline {
 
@@ -118,8 +119,13 @@ LumenMerge largest_lumen_merge(const cv::Mat& cur_wall, const cv::Mat& prev_wall
 // images show is compared. A tear at the image edge often lies mostly
 // outside the reference frame (the first section's field of view), where
 // the registered masks do not reach.
+// With the sections' fields (null or empty: the affine alone), the previous
+// wall is brought through both whole maps: a distorted section's walls lie
+// up to the two fields' difference (tens of pixels) from where the affines
+// put them, enough to run two lumens together that are apart.
 LumenMerge lumen_merge_as_captured(const cv::Mat& cur_wall, const cv::Mat& prev_wall, const Affine2& cur_to_ref,
-                                   const Affine2& prev_to_ref);
+                                   const Affine2& prev_to_ref, const DisplacementField* cur_field = nullptr,
+                                   const DisplacementField* prev_field = nullptr);
 
 // The largest region (full-resolution pixels, counted at 1/4 resolution
 // after an opening) where two registered masks (255 = wall) disagree within

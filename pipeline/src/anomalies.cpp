@@ -252,19 +252,24 @@ namespace {
 // pixel c is reference pixel r with A_cur^-1 (r + v_cur(r)) = c (r found by
 // two fixed-point steps r = A_cur c - v_cur(r): the fields are smooth, their
 // gradients well below 1), which the previous section shows at
-// A_prev^-1 (r + v_prev(r)). Evaluated every kStep blocks and interpolated
-// (the fields' control points are 24 px or more apart).
+// A_prev^-1 (r + v_prev(r)). Evaluated on a grid of one point per kStep x
+// kStep blocks, at the centres cv::resize interpolates between, so that
+// resizing gives every block (a field's control points are 24 px or more
+// apart; a wave of 100 px is off by ~1 px between grid points 16 px apart).
 void merge_maps(cv::Size size, const Affine2& cur_to_ref, const Affine2& prev_to_ref, const DisplacementField& cur_field,
                 const DisplacementField& prev_field, cv::Mat& map_x, cv::Mat& map_y) {
   constexpr int kStep = 4;
-  const cv::Size coarse(size.width / kStep + 2, size.height / kStep + 2);
-  cv::Mat cx(coarse, CV_32F), cy(coarse, CV_32F);
+  const cv::Size coarse((size.width + kStep - 1) / kStep, (size.height + kStep - 1) / kStep);
+  const double sx = static_cast<double>(size.width) / coarse.width, sy = static_cast<double>(size.height) / coarse.height;
+  thread_local cv::Mat cx, cy;  // kept, as the maps (the caller's): fresh buffers cost their page faults
+  cx.create(coarse, CV_32F);
+  cy.create(coarse, CV_32F);
   const Affine2 prev_back = prev_to_ref.inverse();
   constexpr double c = 0.5 * (kTearScale - 1);
   for (int j = 0; j < coarse.height; ++j)
     for (int i = 0; i < coarse.width; ++i) {
-      const Point2 here{kTearScale * (i * kStep) + c, kTearScale * (j * kStep) + c};
-      const Point2 r0 = cur_to_ref.apply(here);
+      const Point2 block{(i + 0.5) * sx - 0.5, (j + 0.5) * sy - 0.5};
+      const Point2 r0 = cur_to_ref.apply({kTearScale * block.x + c, kTearScale * block.y + c});
       Point2 r = r0;
       for (int k = 0; k < 2; ++k) {
         const Point2 v = cur_field.at(r);
@@ -275,25 +280,8 @@ void merge_maps(cv::Size size, const Affine2& cur_to_ref, const Affine2& prev_to
       cx.at<float>(j, i) = static_cast<float>((there.x - c) / kTearScale);
       cy.at<float>(j, i) = static_cast<float>((there.y - c) / kTearScale);
     }
-  // Block (x, y) is coarse point (x / kStep, y / kStep): INTER_LINEAR resize
-  // aligns pixel centres, so interpolate explicitly.
-  map_x.create(size, CV_32F);
-  map_y.create(size, CV_32F);
-  for (int y = 0; y < size.height; ++y) {
-    const int j = y / kStep;
-    const float fy = static_cast<float>(y % kStep) / kStep;
-    for (int x = 0; x < size.width; ++x) {
-      const int i = x / kStep;
-      const float fx = static_cast<float>(x % kStep) / kStep;
-      auto lerp = [&](const cv::Mat& m) {
-        const float top = m.at<float>(j, i) * (1 - fx) + m.at<float>(j, i + 1) * fx;
-        const float bottom = m.at<float>(j + 1, i) * (1 - fx) + m.at<float>(j + 1, i + 1) * fx;
-        return top * (1 - fy) + bottom * fy;
-      };
-      map_x.at<float>(y, x) = lerp(cx);
-      map_y.at<float>(y, x) = lerp(cy);
-    }
-  }
+  cv::resize(cx, map_x, size, 0, 0, cv::INTER_LINEAR);
+  cv::resize(cy, map_y, size, 0, 0, cv::INTER_LINEAR);
 }
 
 }  // namespace
@@ -302,19 +290,22 @@ LumenMerge lumen_merge_as_captured(const cv::Mat& cur_wall, const cv::Mat& prev_
                                    const Affine2& prev_to_ref, const DisplacementField* cur_field,
                                    const DisplacementField* prev_field) {
   cv::Mat prev_here, inside;
-  const cv::Mat all(prev_wall.size(), CV_8U, cv::Scalar(255));
   const bool fields = (cur_field != nullptr && !cur_field->empty()) || (prev_field != nullptr && !prev_field->empty());
   if (fields) {
     const DisplacementField none;
-    cv::Mat map_x, map_y;
+    thread_local cv::Mat map_x, map_y, inside_y;
     merge_maps(cur_wall.size(), cur_to_ref, prev_to_ref, cur_field != nullptr ? *cur_field : none,
                prev_field != nullptr ? *prev_field : none, map_x, map_y);
     cv::remap(prev_wall, prev_here, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(255));
-    cv::remap(all, inside, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+    // Inside where all four pixels interpolated from are (as the affine path's warp of `all`).
+    cv::inRange(map_x, 0.0, prev_wall.cols - 1.0, inside);
+    cv::inRange(map_y, 0.0, prev_wall.rows - 1.0, inside_y);
+    cv::bitwise_and(inside, inside_y, inside);
   } else {
     const cv::Matx23d prev_to_cur = to_quarter(cur_to_ref.inverse() * prev_to_ref);
     cv::warpAffine(prev_wall, prev_here, prev_to_cur, cur_wall.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(255));
     // Where the previous image reaches, with a block's margin for the resampling.
+    const cv::Mat all(prev_wall.size(), CV_8U, cv::Scalar(255));
     cv::warpAffine(all, inside, prev_to_cur, cur_wall.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
   }
   inside = inside == 255;

@@ -11,6 +11,7 @@ add_library(wood3d_cli
   src/analyze_command.cpp
   src/phantom_command.cpp
   src/anatomy_command.cpp
+  src/anatomy_input.cpp
   src/anatomy_stack.cpp
   src/anatomy_plots.cpp
 )

@@ -14,6 +14,7 @@
 #include <optional>
 #include <vector>
 
+#include "anatomy_input.h"
 #include "anatomy_plots.h"
 #include "anatomy_stack.h"
 #include "command_line.h"
@@ -24,9 +25,6 @@
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/staged_directory.h"
 #include "wood3d/cli/process_command.h"
-#include "wood3d/pipeline/image_io.h"
-#include "wood3d/pipeline/nrrd_spacing.h"
-#include "wood3d/pipeline/volume.h"
 
 namespace wood3d::cli {
 namespace {
@@ -36,155 +34,10 @@ using nlohmann::ordered_json;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr std::size_t kLumenProfiles = 12;  // drawn in lumens.png
 
-// The sections to measure, whatever they came from.
-struct Stack {
-  std::string kind;  // "process output" | "daemon pipeline" | "label volume"
-  fs::path source;   // what errors name
-  double pixel_um = 0;
-  double z_um = 0;   // section spacing; 0: unknown (the 3D measures refuse)
-  int count = 0;
-  std::function<std::string(int)> name;         // of section k, for errors and the CSV
-  std::function<Result<cv::Mat>(int)> load;     // CV_8UC1, nonzero = wall
-};
-
 std::string number(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.6g", v);
   return buf;
-}
-
-// masks/NNNN.png, as `wood3d process` names them.
-std::string mask_name(long k) {
-  char name[32];
-  std::snprintf(name, sizeof name, "%04ld.png", k);
-  return name;
-}
-
-Result<double> square_pixel(double x, double y, const std::string& where) {
-  for (double v : {x, y})
-    if (!std::isfinite(v) || v <= 0) return invalid_argument(where + ": pixel spacing " + number(v) + " um is not a positive number");
-  if (std::fabs(x - y) > 1e-6 * std::max(x, y))
-    return invalid_argument(where + ": pixel spacing x " + number(x) + " um != y " + number(y) +
-                            " um; the measures need square pixels");
-  return x;
-}
-
-// report.json's config.pixel_spacing_um {x, y}: the masks' pixel size (they
-// are not binned).
-Result<double> mask_pixel_size(const fs::path& report) {
-  Result<std::string> text = read_file(report, 64u << 20);
-  if (!text.is_ok()) return text.status().with_context(report.string() + " (needed for the pixel size)");
-  const ordered_json j = ordered_json::parse(*text, nullptr, false);
-  if (j.is_discarded()) return Status(ErrorCode::kCorrupt, report.string() + ": not JSON");
-  const ordered_json* sp = nullptr;
-  if (j.contains("config") && j["config"].is_object() && j["config"].contains("pixel_spacing_um"))
-    sp = &j["config"]["pixel_spacing_um"];
-  for (const char* axis : {"x", "y"})
-    if (sp == nullptr || !sp->is_object() || !sp->contains(axis) || !(*sp)[axis].is_number())
-      return Status(ErrorCode::kCorrupt, report.string() + ": key config.pixel_spacing_um." + axis +
-                                             " is missing or not a number: no pixel size");
-  return square_pixel((*sp)["x"].get<double>(), (*sp)["y"].get<double>(), report.string());
-}
-
-// masks/ must hold NNNN.png numbered 0 .. n-1 without holes.
-Result<int> count_masks(const fs::path& masks) {
-  std::error_code ec;
-  if (!fs::is_directory(masks, ec)) return not_found(masks.string() + ": no masks folder (is the input a `wood3d process` output?)");
-  std::vector<int> numbers;
-  for (const fs::directory_entry& e : fs::directory_iterator(masks, ec)) {
-    const std::string stem = e.path().stem().string();
-    const bool digits = !stem.empty() && stem.size() <= 6 &&
-                        std::all_of(stem.begin(), stem.end(), [](char c) { return c >= '0' && c <= '9'; });
-    if (e.path().extension() != ".png" || !digits)
-      return invalid_argument(e.path().string() + ": not a mask; masks/ holds NNNN.png only");
-    numbers.push_back(std::stoi(stem));
-  }
-  if (ec) return errno_status("list", masks, ec.value());
-  if (numbers.empty()) return not_found(masks.string() + ": no mask in it");
-  std::sort(numbers.begin(), numbers.end());
-  for (std::size_t i = 0; i < numbers.size(); ++i)
-    if (numbers[i] != static_cast<int>(i)) {
-      return invalid_argument((masks / mask_name(static_cast<long>(i))).string() + " is missing: the masks are numbered 0000 to " +
-                              std::to_string(numbers.back()) + " with holes (" + std::to_string(numbers.size()) +
-                              " files)");
-    }
-  return static_cast<int>(numbers.size());
-}
-
-// report.json's config.pixel_spacing_um.z (0 when absent: run_anatomy names it).
-double section_spacing(const fs::path& report) {
-  Result<std::string> text = read_file(report, 64u << 20);
-  if (!text.is_ok()) return 0;
-  const ordered_json j = ordered_json::parse(*text, nullptr, false);
-  const ordered_json* z = nullptr;
-  if (!j.is_discarded() && j.contains("config") && j["config"].is_object() && j["config"].contains("pixel_spacing_um") &&
-      j["config"]["pixel_spacing_um"].is_object() && j["config"]["pixel_spacing_um"].contains("z"))
-    z = &j["config"]["pixel_spacing_um"]["z"];
-  return z != nullptr && z->is_number() ? z->get<double>() : 0;
-}
-
-// The masks folder as a stack: NNNN.png read one at a time.
-Result<Stack> mask_stack(const std::string& kind, const fs::path& dir, double pixel_um, double z_um, int n) {
-  Stack s{kind, dir, pixel_um, z_um, n, {}, {}};
-  s.name = [](int k) { return mask_name(k); };
-  s.load = [dir, name = s.name](int k) -> Result<cv::Mat> {
-    const fs::path file = dir / "masks" / name(k);
-    Result<ImageU8> img = pipeline::read_image(file, 1);
-    if (!img.is_ok()) return img.status();
-    return pipeline::as_mat(*img).clone();
-  };
-  return s;
-}
-
-// A daemon session's pipeline/ has no report.json: its volume.nrrd, built
-// from the same masks, gives the pixel size and the section spacing (from
-// the header; the masks are what is measured).
-Result<std::pair<double, double>> volume_spacing(const fs::path& volume) {
-  Result<pipeline::Spacing> sp = pipeline::read_nrrd_spacing(volume);
-  if (!sp.is_ok()) return sp.status().with_context("the pixel size of the session's masks");
-  Result<double> px = square_pixel(sp->x_um, sp->y_um, volume.string());
-  if (!px.is_ok()) return px.status();
-  return std::pair<double, double>(*px, sp->z_um);
-}
-
-Result<Stack> open_process_output(const fs::path& dir) {
-  Result<int> n = count_masks(dir / "masks");
-  if (!n.is_ok()) return n.status();
-  std::error_code ec;
-  if (!fs::exists(dir / "report.json", ec) && fs::is_regular_file(dir / "volume.nrrd", ec)) {
-    Result<std::pair<double, double>> sp = volume_spacing(dir / "volume.nrrd");
-    if (!sp.is_ok()) return sp.status();
-    return mask_stack("daemon pipeline", dir, sp->first, sp->second, *n);
-  }
-  Result<double> px = mask_pixel_size(dir / "report.json");
-  if (!px.is_ok()) return px.status();
-  return mask_stack("process output", dir, *px, section_spacing(dir / "report.json"), *n);
-}
-
-Result<Stack> open_volume(const fs::path& file) {
-  Result<pipeline::Volume> v = pipeline::read_nrrd(file);
-  if (!v.is_ok()) return v.status();
-  if (v->depth() == 0) return invalid_argument(file.string() + ": the volume has no slice");
-  Result<double> px = square_pixel(v->spacing().x_um, v->spacing().y_um, file.string());
-  if (!px.is_ok()) return px.status();
-  auto volume = std::make_shared<pipeline::Volume>(std::move(*v));
-  Stack s{"label volume", file, *px, volume->spacing().z_um, volume->depth(), {}, {}};
-  s.name = [](int k) { return "z=" + std::to_string(k); };
-  s.load = [volume](int k) -> Result<cv::Mat> {
-    const cv::Mat slice(volume->height(), volume->width(), CV_8U, const_cast<std::uint8_t*>(volume->slice(k).data()));
-    return cv::Mat(slice != 0);
-  };
-  return s;
-}
-
-Result<Stack> open_input(const fs::path& input) {
-  std::error_code ec;
-  if (fs::is_directory(input, ec)) return open_process_output(input);
-  if (!fs::exists(input, ec)) return not_found(input.string() + ": no such file or directory");
-  const std::string ext = input.extension().string();
-  if (ext != ".nrrd" && ext != ".nhdr")
-    return invalid_argument(input.string() + ": expected a `wood3d process` output directory or a .nrrd/.nhdr label volume");
-  return open_volume(input);
 }
 
 // One column of sections.csv (and its mean in anatomy.json).
@@ -256,6 +109,19 @@ Result<cv::Mat> crop(const cv::Mat& wall, const std::optional<pipeline::Roi>& ro
 // its coverage; an all-zero coverage for a void section).
 using SectionSink = std::function<void(const cv::Mat& wall, const cv::Mat& coverage)>;
 
+// Where the section is within the (cropped) wall: its coverage/NNNN.png
+// (empty where it covers everything, as section_coverage says), else guessed.
+Result<cv::Mat> section_coverage(const Stack& stack, int k, const cv::Mat& wall, const std::optional<pipeline::Roi>& roi,
+                                 const std::string& where, double pixel_um) {
+  if (!stack.load_coverage) return anatomy::section_coverage(wall, pixel_um);
+  Result<cv::Mat> loaded = stack.load_coverage(k);
+  if (!loaded.is_ok()) return loaded.status();
+  Result<cv::Mat> coverage = crop(*loaded, roi, where + " (its coverage)");
+  if (!coverage.is_ok()) return coverage.status();
+  if (cv::countNonZero(*coverage) == static_cast<int>(coverage->total())) return cv::Mat();
+  return *coverage;
+}
+
 Result<Row> measure_one(const Stack& stack, int k, const std::optional<pipeline::Roi>& roi,
                         const anatomy::MeasureOptions& o, std::optional<cv::Size>& size, const SectionSink& sink = {}) {
   Row row;
@@ -277,12 +143,13 @@ Result<Row> measure_one(const Stack& stack, int k, const std::optional<pipeline:
       if (sink) sink(*wall, cv::Mat::zeros(wall->size(), CV_8U));
       return row;
     }
-    const cv::Mat coverage = anatomy::section_coverage(*wall, o.pixel_um);
-    Result<anatomy::SectionMeasures> m = anatomy::measure_section(*wall, coverage, o);
+    Result<cv::Mat> coverage = section_coverage(stack, k, *wall, roi, where, o.pixel_um);
+    if (!coverage.is_ok()) return coverage.status();
+    Result<anatomy::SectionMeasures> m = anatomy::measure_section(*wall, *coverage, o);
     if (!m.is_ok()) return m.status().with_context(where);
     row.measures = std::move(*m);
     row.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    if (sink) sink(*wall, coverage);
+    if (sink) sink(*wall, *coverage);
   } catch (const cv::Exception& e) {
     return internal_error(where + ": OpenCV: " + e.what());
   }
@@ -308,7 +175,7 @@ ordered_json summary_json(const AnatomyOptions& o, const Stack& stack, const std
                           const std::vector<Column>& cols, const anatomy::SectionMeasures& axis_from, int axis_section) {
   ordered_json j;
   j["format"] = "wood3d-anatomy", j["version"] = 1;
-  j["input"] = {{"path", o.input.string()}, {"kind", stack.kind}, {"sections", stack.count}};
+  j["input"] = {{"path", o.input.string()}, {"kind", stack.kind}, {"sections", stack.count}, {"coverage", stack.coverage}};
   j["pixel_um"] = stack.pixel_um;
   j["roi"] = o.roi.empty() ? ordered_json(nullptr) : ordered_json(o.roi);
   j["radial_axis"] = {{"requested", o.radial_axis},
@@ -316,7 +183,7 @@ ordered_json summary_json(const AnatomyOptions& o, const Stack& stack, const std
                       {"decided_on_section", o.radial_axis == "auto" ? ordered_json(axis_section) : ordered_json(nullptr)},
                       {"evidence", o.radial_axis == "auto" ? ordered_json(axis_from.axis_evidence) : ordered_json(nullptr)}};
   j["options"] = {{"vessel_min_diameter_um", o.vessel_min_diameter_um},
-                  {"min_void_um2", anatomy::kDefaultMinVoidUm2},
+                  {"min_void_um2", stack.load_coverage ? ordered_json(nullptr) : ordered_json(anatomy::kDefaultMinVoidUm2)},
                   {"cut_lumens", "lumens touching the image, ROI or coverage border count as half a cell in the "
                                  "densities and in porosity, and are left out of every per-lumen measure"}};
   int measured = 0;

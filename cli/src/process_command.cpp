@@ -343,7 +343,7 @@ Result<StagedDirectory> open_output(const ProcessOptions& o) {
   Result<StagedDirectory> staged = StagedDirectory::create(o.output, o.force);
   if (!staged.is_ok()) return staged.status().with_context("--output");
   const fs::path dir = staged->path();
-  for (const char* sub : {"registered", "masks", "fields", "preview"}) {
+  for (const char* sub : {"registered", "masks", "coverage", "fields", "preview"}) {
     std::error_code ec;
     if (!fs::create_directory(dir / sub, ec)) return errno_status("create directory", dir / sub, ec.value());
   }
@@ -381,11 +381,14 @@ struct ProcessRun {
   HeldSection held;
 };
 
-// registered/NNNN.png, masks/NNNN.png and fields/NNNN.nrrd (when there is a
-// field); returns the field's file, relative to the output ("" if none).
+// registered/NNNN.png, masks/NNNN.png, coverage/NNNN.png (255 where the
+// section's image reaches in its mask, 0 the void around it) and
+// fields/NNNN.nrrd (when there is a field); returns the field's file,
+// relative to the output ("" if none).
 Result<std::string> write_section_files(const fs::path& dir, const pipeline::SectionResult& r) {
   const std::string name = index_name(r.index) + ".png";
   WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "registered" / name, image_from_mat(r.registered_rgb)));
+  WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "coverage" / name, image_from_mat(r.coverage)));
   WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "masks" / name, image_from_mat(r.mask)));
   const std::string field_file = r.field.empty() ? std::string() : "fields/" + index_name(r.index) + ".nrrd";
   if (!field_file.empty()) WOOD3D_RETURN_IF_ERROR(pipeline::write_field((dir / field_file).string(), r.field));

@@ -345,6 +345,86 @@ TEST(AnatomyCommand, ADaemonSessionsPipelineFolderTakesItsSpacingFromTheVolume) 
   fs::remove_all(in), fs::remove_all(out);
 }
 
+// A section that fills the frame but for a notch of void at its top-left
+// corner, 83 x 83 px (0.0017 mm^2: far under the 0.1 mm^2 the guess needs):
+// the 2 x 2 cells there and the wall up to the middle of the walls beyond.
+constexpr int kNotch = 2 * kPitch + kWall / 2;
+cv::Mat notched_lattice() {
+  cv::Mat m = lattice(0);
+  m(cv::Rect(0, 0, kNotch, kNotch)).setTo(0);
+  return m;
+}
+cv::Mat notch_coverage() {
+  cv::Mat c = lattice(0);
+  c.setTo(255);
+  c(cv::Rect(0, 0, kNotch, kNotch)).setTo(0);
+  return c;
+}
+
+// coverage/NNNN.png for sections 0 .. n-1.
+void write_coverage(const fs::path& dir, const std::vector<cv::Mat>& coverage) {
+  fs::create_directories(dir / "coverage");
+  for (std::size_t k = 0; k < coverage.size(); ++k) {
+    char file[32];
+    std::snprintf(file, sizeof file, "%04zu.png", k);
+    EXPECT_TRUE(pipeline::write_png(dir / "coverage" / file, image_of(coverage[k])).is_ok());
+  }
+}
+
+// Within the pipeline's coverage the notch is void: 60 complete lumens, none
+// cut, in the frame less the notch. Without it the notch is guessed to be a
+// lumen cut by the image border (the old answer, still that of older outputs).
+TEST(AnatomyCommand, ThePipelinesCoverageKeepsASmallVoidAtTheBorderOutOfTheLumens) {
+  const fs::path in = process_output("cov", {0, 1, 2}, kReport, std::vector<cv::Mat>(3, notched_lattice()));
+  const fs::path out = scratch("cov-out");
+  write_coverage(in, std::vector<cv::Mat>(3, notch_coverage()));
+  AnatomyOptions o;
+  o.input = in, o.output = out;
+  const Status s = run_anatomy(o);
+  ASSERT_TRUE(s.is_ok()) << s.to_string();
+  const double side = kCells * kPitch + kWall, lumen = kPitch - kWall, cells = kCells * kCells - 4;
+  const double covered = side * side - kNotch * kNotch;  // px
+  json j = json::parse(*read_file(out / "anatomy.json"));
+  EXPECT_EQ(j["input"]["coverage"], "pipeline");
+  EXPECT_TRUE(j["options"]["min_void_um2"].is_null());
+  const json* m = &j["mean_over_sections"];
+  EXPECT_EQ((*m)["lumens_complete"]["mean"].get<double>(), cells);
+  EXPECT_EQ((*m)["lumens_cut"]["mean"].get<double>(), 0);
+  EXPECT_NEAR((*m)["covered_mm2"]["mean"].get<double>(), covered * kUm * kUm * 1e-6, 1e-9);
+  EXPECT_NEAR((*m)["porosity"]["mean"].get<double>(), cells * lumen * lumen / covered, 1e-12);
+  EXPECT_NEAR((*m)["cell_density_per_mm2"]["mean"].get<double>(), cells / (covered * kUm * kUm * 1e-6), 1e-6);
+  EXPECT_EQ(j["lumens"]["tracked"], cells) << "the void is no lumen along the stack either";
+
+  fs::remove_all(in / "coverage");
+  o.force = true;
+  ASSERT_TRUE(run_anatomy(o).is_ok());
+  j = json::parse(*read_file(out / "anatomy.json"));
+  EXPECT_EQ(j["input"]["coverage"], "guessed from the masks");
+  EXPECT_DOUBLE_EQ(j["options"]["min_void_um2"].get<double>(), 0.1e6);
+  m = &j["mean_over_sections"];
+  EXPECT_EQ((*m)["lumens_complete"]["mean"].get<double>(), cells);
+  EXPECT_EQ((*m)["lumens_cut"]["mean"].get<double>(), 1) << "the notch";
+  EXPECT_NEAR((*m)["covered_mm2"]["mean"].get<double>(), side * side * kUm * kUm * 1e-6, 1e-9);
+  EXPECT_NEAR((*m)["porosity"]["mean"].get<double>(), (cells * lumen * lumen + kNotch * kNotch) / (side * side), 1e-12);
+  EXPECT_NEAR((*m)["cell_density_per_mm2"]["mean"].get<double>(), (cells + 0.5) / (side * side * kUm * kUm * 1e-6), 1e-6);
+  fs::remove_all(in), fs::remove_all(out);
+}
+
+// With a coverage folder, every mask needs its coverage, of its size.
+TEST(AnatomyCommand, AMissingOrMismatchedCoverageIsRefusedNamingTheFile) {
+  AnatomyOptions o;
+  o.input = process_output("cov-bad", {0, 1, 2}, kReport, std::vector<cv::Mat>(3, notched_lattice()));
+  write_coverage(o.input, std::vector<cv::Mat>(3, notch_coverage()));
+  fs::remove(o.input / "coverage" / "0001.png");
+  expect_refused(o, (o.input / "coverage" / "0001.png").string() +
+                        " is missing: with a coverage folder every mask needs its coverage (" +
+                        (o.input / "masks" / "0001.png").string() + ")");
+  write_coverage(o.input, {notch_coverage(), notch_coverage(), cv::Mat(100, 90, CV_8U, cv::Scalar(255))});
+  expect_refused(o, (o.input / "coverage" / "0002.png").string() + ": 90x100, its mask " +
+                        (o.input / "masks" / "0002.png").string() + " is 327x327");
+  fs::remove_all(o.input);
+}
+
 TEST(AnatomyCommand, BadProcessOutputsAreRefusedNamingTheProblem) {
   AnatomyOptions o;
   o.input = process_output("holes", {0, 1, 3}, kReport);

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "wood3d/base/file_util.h"
+#include "wood3d/cli/anatomy_command.h"
 #include "wood3d/cli/input_listing.h"
 #include "wood3d/cli/simulate_command.h"
 #include "wood3d/pipeline/deformation.h"
@@ -526,6 +527,68 @@ TEST_F(Process, TheVolumeMatchesTheMasksWithBinningAndRoi) {
   EXPECT_NE(header.find("# bin: 2\n"), std::string::npos);
   EXPECT_NE(header.find("# motion model: affine\n"), std::string::npos);
   EXPECT_NE(header.find("# sections: 6\n"), std::string::npos);
+}
+
+// Beside each mask, where the section's image reaches in it: the mask is
+// 0 (lumen or void) wherever it does not. `wood3d anatomy` measures within
+// it; without it, the void a moved section leaves at the border (these
+// frames are 0.018 mm^2 in all: every void is under 0.1 mm^2) is guessed to
+// be lumen and the porosity is higher.
+TEST_F(Process, EachMaskHasItsCoverageAndAnatomyMeasuresWithinIt) {
+  ProcessOptions o = options(*session_, "out-coverage");
+  ASSERT_TRUE(run_process(o).is_ok());
+  int uncovered_total = 0, sections_with_void = 0;
+  for (int z = 0; z < kSections; ++z) {
+    const std::string name = "000" + std::to_string(z) + ".png";
+    Result<ImageU8> mask = pipeline::read_image(o.output / "masks" / name, 1);
+    Result<ImageU8> coverage = pipeline::read_image(o.output / "coverage" / name, 1);
+    ASSERT_TRUE(mask.is_ok() && coverage.is_ok()) << name;
+    ASSERT_EQ(coverage->width, kWidth);
+    ASSERT_EQ(coverage->height, kHeight);
+    // The warp blends the frame's first uncovered pixel with the section's
+    // edge: wall there, one pixel off the coverage at most.
+    cv::Mat near;
+    cv::dilate(pipeline::as_mat(*coverage), near, cv::Mat::ones(3, 3, CV_8U));
+    int uncovered = 0, wall_outside = 0, other = 0;
+    for (int y = 0; y < kHeight; ++y)
+      for (int x = 0; x < kWidth; ++x) {
+        const std::uint8_t c = coverage->at(x, y);
+        uncovered += c == 0;
+        other += c != 0 && c != 255;
+        wall_outside += near.at<std::uint8_t>(y, x) == 0 && mask->at(x, y) != 0;
+      }
+    EXPECT_EQ(other, 0) << name << ": 255 covered, 0 not";
+    EXPECT_EQ(wall_outside, 0) << name;
+    if (z == 0) {
+      EXPECT_EQ(uncovered, 0) << "section 0 is the reference frame";
+    }
+    uncovered_total += uncovered;
+    sections_with_void += uncovered > 0;
+  }
+  EXPECT_GE(sections_with_void, kSections - 2) << "the simulated sections move: most leave some of the frame uncovered";
+
+  AnatomyOptions a;
+  a.input = o.output;
+  a.output = scratch("out-coverage-anatomy");
+  cleanup_.push_back(a.output);
+  AnatomySummary pipeline_coverage, guessed;
+  ASSERT_TRUE(run_anatomy(a, &pipeline_coverage).is_ok());
+  EXPECT_EQ(load(a.output / "anatomy.json")["input"]["coverage"], "pipeline");
+  fs::remove_all(o.output / "coverage");
+  a.force = true;
+  ASSERT_TRUE(run_anatomy(a, &guessed).is_ok());
+  EXPECT_EQ(load(a.output / "anatomy.json")["input"]["coverage"], "guessed from the masks");
+  // The pipeline's own porosity is the lumen share of the same coverage
+  // (report.json); anatomy's differs by its 2 um^2 noise floor and the wall
+  // on the coverage's edge.
+  double reported = 0;
+  const json report = load(o.output / "report.json");
+  for (const json& sec : report["sections"]) reported += sec["porosity"].get<double>() / kSections;
+  std::printf("porosity (mean over %d sections): %.5f within the pipeline's coverage, %.5f guessed from the masks, "
+              "%.5f the pipeline's own; %d px uncovered in all\n",
+              kSections, pipeline_coverage.porosity_mean, guessed.porosity_mean, reported, uncovered_total);
+  EXPECT_NEAR(pipeline_coverage.porosity_mean, reported, 0.001);
+  EXPECT_GT(guessed.porosity_mean, reported + 0.1) << "the void counted as lumen";
 }
 
 TEST_F(Process, PreviewsShowTheRegistrationImproving) {

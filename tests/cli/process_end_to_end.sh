@@ -13,7 +13,7 @@ fail() { echo "FAIL: $*"; exit 1; }
 "$wood3d" process --input "$work/s" --output "$work/p" >"$work/stdout" 2>"$work/stderr" || fail "process: $(cat "$work/stderr")"
 grep -q "processed 8 sections" "$work/stdout" || fail "summary line: $(cat "$work/stdout")"
 [ -s "$work/stderr" ] && fail "stderr is not a terminal, yet process wrote to it: $(cat "$work/stderr")"
-for d in registered masks; do
+for d in registered masks coverage; do
   n=$(ls "$work/p/$d" | wc -l)
   [ "$n" = 8 ] || fail "expected 8 files in $d, found $n"
 done

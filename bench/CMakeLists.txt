@@ -3,7 +3,7 @@
 find_package(benchmark REQUIRED)
 
 add_executable(bench_render bench_render.cpp)
-target_link_libraries(bench_render PRIVATE wood3d_sim wood3d_pipeline benchmark::benchmark wood3d_warnings)
+target_link_libraries(bench_render PRIVATE wood3d_sim wood3d_pipeline opencv_imgproc benchmark::benchmark wood3d_warnings)
 
 # Not a benchmark of speed alone: the pipeline's accuracy against ground truth
 # on a simulated stack, with its per-section timings (see docs/pipeline.md).

@@ -1,11 +1,14 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 // How long the simulated camera takes to render one 1280x1024 section, with
 // every disturbance on, on one core (target: <= 30 ms), and what writing it
-// as a PNG costs on top.
+// as a PNG costs on top; and a section's coverage as a PNG.
 
 #include <benchmark/benchmark.h>
 
 #include <string>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
 
 #include "wood3d/base/png.h"
 #include "wood3d/pipeline/image_io.h"
@@ -53,6 +56,23 @@ void BM_EncodePng(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_EncodePng)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+// A section's coverage (255 inside a turned rectangle, 0 around it), as the
+// pipeline writes it beside each mask: Huffman-only (kFast) against kRuns.
+void BM_EncodeCoveragePng(benchmark::State& state) {
+  ImageU8 img(1280, 1024, 1, 0);
+  cv::Mat m(1024, 1280, CV_8U, img.pixels.data());
+  cv::fillConvexPoly(m, std::vector<cv::Point>{{23, 9}, {1279, 31}, {1262, 1023}, {0, 1004}}, cv::Scalar(255));
+  const PngCompression mode = state.range(0) == 0 ? PngCompression::kFast : PngCompression::kRuns;
+  std::size_t bytes = 0;
+  for (auto _ : state) {
+    auto png = encode_png_fast(img, mode);
+    bytes = png->size();
+    benchmark::DoNotOptimize(png);
+  }
+  state.counters["bytes"] = static_cast<double>(bytes);
+}
+BENCHMARK(BM_EncodeCoveragePng)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 
 }  // namespace
 

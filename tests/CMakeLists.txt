@@ -43,7 +43,7 @@ wood3d_test(base_hal_tests
     base/text_test.cpp
     hal/camera_settings_test.cpp
     hal/output_line_test.cpp
-  LIBS wood3d_hal opencv_imgcodecs)
+  LIBS wood3d_hal opencv_imgcodecs opencv_imgproc)
 
 # One conformance suite per hal interface, run against every backend: the
 # simulated ones here; real devices when named in the environment (the QEMU

@@ -65,7 +65,7 @@ Result<std::vector<std::uint8_t>> encode_png_fast(const ImageU8& image, PngCompr
   const int bpp = image.channels;
 
   // Filtered scanlines: a filter byte, then the row. Sub predicts each byte
-  // from the same channel of the pixel to its left.
+  // from the same channel of the pixel to its left; kRuns uses Up below.
   std::vector<std::uint8_t> raw((row + 1) * static_cast<std::size_t>(image.height));
   for (int y = 0; y < image.height; ++y) {
     const std::uint8_t* src = image.row(y);
@@ -75,6 +75,14 @@ Result<std::vector<std::uint8_t>> encode_png_fast(const ImageU8& image, PngCompr
       std::memcpy(dst + 1, src, row);
       continue;
     }
+    if (compression == PngCompression::kRuns && y > 0) {
+      // Up: a few uniform regions make most rows their predecessor, all
+      // zeros once filtered (the first row has none above: Sub).
+      const std::uint8_t* above = image.row(y - 1);
+      dst[0] = 2;
+      for (std::size_t x = 0; x < row; ++x) dst[1 + x] = static_cast<std::uint8_t>(src[x] - above[x]);
+      continue;
+    }
     dst[0] = 1;
     std::memcpy(dst + 1, src, static_cast<std::size_t>(bpp));
     for (std::size_t x = static_cast<std::size_t>(bpp); x < row; ++x)
@@ -82,7 +90,9 @@ Result<std::vector<std::uint8_t>> encode_png_fast(const ImageU8& image, PngCompr
   }
 
   Deflater deflater(compression == PngCompression::kStored ? 0 : 1,
-                    compression == PngCompression::kStored ? Z_DEFAULT_STRATEGY : Z_HUFFMAN_ONLY);
+                    compression == PngCompression::kFast   ? Z_HUFFMAN_ONLY
+                    : compression == PngCompression::kRuns ? Z_RLE
+                                                           : Z_DEFAULT_STRATEGY);
   if (!deflater.ok()) return internal_error("PNG encoder: zlib would not initialise");
   z_stream& z = deflater.stream();
   std::vector<std::uint8_t> idat(deflateBound(&z, static_cast<uLong>(raw.size())));

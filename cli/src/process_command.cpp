@@ -388,7 +388,7 @@ struct ProcessRun {
 Result<std::string> write_section_files(const fs::path& dir, const pipeline::SectionResult& r) {
   const std::string name = index_name(r.index) + ".png";
   WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "registered" / name, image_from_mat(r.registered_rgb)));
-  WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "coverage" / name, image_from_mat(r.coverage)));
+  WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "coverage" / name, image_from_mat(r.coverage), PngCompression::kRuns));
   WOOD3D_RETURN_IF_ERROR(pipeline::write_png(dir / "masks" / name, image_from_mat(r.mask)));
   const std::string field_file = r.field.empty() ? std::string() : "fields/" + index_name(r.index) + ".nrrd";
   if (!field_file.empty()) WOOD3D_RETURN_IF_ERROR(pipeline::write_field((dir / field_file).string(), r.field));

@@ -30,8 +30,8 @@ cv::Mat as_mat(const ImageU8& image) {
   return cv::Mat(image.height, image.width, mat_type(image.channels), const_cast<std::uint8_t*>(image.pixels.data()));
 }
 
-Status write_png(const std::filesystem::path& path, const ImageU8& image) {
-  Result<std::vector<std::uint8_t>> bytes = encode_png_fast(image, PngCompression::kFast);
+Status write_png(const std::filesystem::path& path, const ImageU8& image, PngCompression compression) {
+  Result<std::vector<std::uint8_t>> bytes = encode_png_fast(image, compression);
   if (!bytes.is_ok()) return bytes.status().with_context(path.string());
   return write_file_atomically(path, *bytes);
 }

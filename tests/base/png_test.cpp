@@ -6,9 +6,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <string>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "../support/test_images.h"
 
@@ -22,8 +25,8 @@ cv::Mat decode(const std::vector<std::uint8_t>& bytes) {
                       cv::IMREAD_UNCHANGED);
 }
 
-TEST(PngEncoder, LibpngDecodesExactlyWhatWasEncodedInBothModes) {
-  for (const PngCompression mode : {PngCompression::kFast, PngCompression::kStored}) {
+TEST(PngEncoder, LibpngDecodesExactlyWhatWasEncodedInEveryMode) {
+  for (const PngCompression mode : {PngCompression::kFast, PngCompression::kStored, PngCompression::kRuns}) {
     for (const int channels : {1, 3}) {
       const ImageU8 img = noisy_image(317, 211, channels, 3);
       Result<std::vector<std::uint8_t>> png = encode_png_fast(img, mode);
@@ -47,6 +50,25 @@ TEST(PngEncoder, LibpngDecodesExactlyWhatWasEncodedInBothModes) {
       }
     }
   }
+}
+
+// A section's coverage at the station's size: 255 inside a slightly turned
+// and shifted rectangle, 0 around it. Huffman coding alone stops at one bit
+// a byte; kRuns finds the runs, and libpng reads it back exactly.
+TEST(PngEncoder, RunsTakeACoverageToAFewKilobytes) {
+  ImageU8 img(1280, 1024, 1, 0);
+  cv::Mat m(1024, 1280, CV_8U, img.pixels.data());
+  const std::vector<cv::Point> corners = {{23, 9}, {1279, 31}, {1262, 1023}, {0, 1004}};
+  cv::fillConvexPoly(m, corners, cv::Scalar(255));
+  Result<std::vector<std::uint8_t>> fast = encode_png_fast(img, PngCompression::kFast);
+  Result<std::vector<std::uint8_t>> runs = encode_png_fast(img, PngCompression::kRuns);
+  ASSERT_TRUE(fast.is_ok() && runs.is_ok());
+  EXPECT_GT(fast->size(), 1280u * 1024 / 8) << "Huffman-only: at least one bit a pixel";
+  EXPECT_LT(runs->size(), 8u * 1024);
+  const cv::Mat back = decode(*runs);
+  ASSERT_EQ(back.size(), m.size());
+  EXPECT_EQ(cv::countNonZero(back != m), 0);
+  std::printf("coverage 1280x1024: %zu bytes fast, %zu bytes runs\n", fast->size(), runs->size());
 }
 
 TEST(PngEncoder, RefusesAnEmptyImageNamingIt) {

@@ -558,6 +558,8 @@ TEST_F(Process, EachMaskHasItsCoverageAndAnatomyMeasuresWithinIt) {
         wall_outside += near.at<std::uint8_t>(y, x) == 0 && mask->at(x, y) != 0;
       }
     EXPECT_EQ(other, 0) << name << ": 255 covered, 0 not";
+    // Runs (PngCompression::kRuns): a quarter of Huffman coding's floor, one bit a pixel, at most.
+    EXPECT_LT(fs::file_size(o.output / "coverage" / name), kWidth * kHeight / 8 / 4) << name;
     EXPECT_EQ(wall_outside, 0) << name;
     if (z == 0) {
       EXPECT_EQ(uncovered, 0) << "section 0 is the reference frame";

@@ -11,6 +11,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "wood3d/base/image.h"
+#include "wood3d/base/png.h"
 #include "wood3d/base/status.h"
 
 namespace wood3d::pipeline {
@@ -20,8 +21,9 @@ cv::Mat as_mat(ImageU8& image);
 cv::Mat as_mat(const ImageU8& image);  // do not write through it
 
 // Writes a PNG durably (temporary name, fsync, rename), by base's encoder
-// (wood3d/base/png.h: deterministic, a third of OpenCV's time).
-Status write_png(const std::filesystem::path& path, const ImageU8& image);
+// (wood3d/base/png.h: deterministic, a third of OpenCV's time; kRuns for
+// images of a few uniform regions).
+Status write_png(const std::filesystem::path& path, const ImageU8& image, PngCompression compression = PngCompression::kFast);
 
 // The default most pixels an image may declare: 100 Mpx, five times the
 // largest camera sensor wood3d drives.

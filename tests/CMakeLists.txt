@@ -188,7 +188,7 @@ add_test(NAME cli.process_end_to_end
 # and twenty SIGKILLs across one session.
 add_test(NAME daemon.session_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/daemon_session.sh ${run_wood3dd}
-          ${PROJECT_SOURCE_DIR}/config/sim.toml ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_session.py)
+          ${PROJECT_SOURCE_DIR}/config/sim.toml ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_session.py ${run_wood3d})
 add_test(NAME daemon.kill9_resume
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/kill9.sh ${run_wood3dd}
           ${PROJECT_SOURCE_DIR}/config/sim.toml ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_session.py 20)

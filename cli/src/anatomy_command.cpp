@@ -111,8 +111,8 @@ using SectionSink = std::function<void(const cv::Mat& wall, const cv::Mat& cover
 
 // Where the section is within the (cropped) wall: its coverage/NNNN.png
 // (empty where it covers everything, as section_coverage says), else guessed.
-Result<cv::Mat> section_coverage(const Stack& stack, int k, const cv::Mat& wall, const std::optional<pipeline::Roi>& roi,
-                                 const std::string& where, double pixel_um) {
+Result<cv::Mat> coverage_of(const Stack& stack, int k, const cv::Mat& wall, const std::optional<pipeline::Roi>& roi,
+                            const std::string& where, double pixel_um) {
   if (!stack.load_coverage) return anatomy::section_coverage(wall, pixel_um);
   Result<cv::Mat> loaded = stack.load_coverage(k);
   if (!loaded.is_ok()) return loaded.status();
@@ -143,7 +143,7 @@ Result<Row> measure_one(const Stack& stack, int k, const std::optional<pipeline:
       if (sink) sink(*wall, cv::Mat::zeros(wall->size(), CV_8U));
       return row;
     }
-    Result<cv::Mat> coverage = section_coverage(stack, k, *wall, roi, where, o.pixel_um);
+    Result<cv::Mat> coverage = coverage_of(stack, k, *wall, roi, where, o.pixel_um);
     if (!coverage.is_ok()) return coverage.status();
     Result<anatomy::SectionMeasures> m = anatomy::measure_section(*wall, *coverage, o);
     if (!m.is_ok()) return m.status().with_context(where);

@@ -14,6 +14,7 @@
 #include "wood3d/base/log.h"
 #include "wood3d/pipeline/image_io.h"
 #include "wood3d/report/json_forms.h"
+#include "wood3d/report/previews.h"
 
 namespace wood3d::daemon {
 
@@ -128,6 +129,7 @@ nlohmann::ordered_json feedback_of(const report::SectionRecord& rec, const std::
           {"image", "sections/" + stem + ".png"},
           {"sidecar", "sections/" + stem + ".json"},
           {"mask", "pipeline/masks/" + stem + ".png"},
+          {"coverage", "pipeline/coverage/" + stem + ".png"},
           {"thumbnail", "pipeline/thumbs/" + stem + ".png"},
           // The affine part of its registration (section pixels -> reference
           // pixels), for the console's before/after overlay with the previous one.
@@ -205,12 +207,16 @@ Status PipelineWorker::process(const acquisition::StoredSection& section) {
   last_mask_ = r->mask;
   const std::string stem = acquisition::SessionStore::section_stem(section.index);
   std::error_code ec;
-  fs::create_directories(out_dir_ / "masks", ec);
-  if (ec) return io_error("create " + (out_dir_ / "masks").string() + ": " + ec.message());
-  ImageU8 mask;
-  mask.reset(r->mask.cols, r->mask.rows, 1, 0);
-  for (int y = 0; y < r->mask.rows; ++y) std::copy_n(r->mask.ptr<std::uint8_t>(y), r->mask.cols, mask.row(y));
-  WOOD3D_RETURN_IF_ERROR(pipeline::write_png(out_dir_ / "masks" / (stem + ".png"), mask));
+  for (const char* sub : {"coverage", "masks"}) {
+    fs::create_directories(out_dir_ / sub, ec);
+    if (ec) return io_error("create " + (out_dir_ / sub).string() + ": " + ec.message());
+  }
+  // The coverage first: a mask on disk always has its coverage beside it (a
+  // crash between the two leaves a coverage alone, written again with its
+  // mask when the resumed session re-feeds the section).
+  WOOD3D_RETURN_IF_ERROR(pipeline::write_png(out_dir_ / "coverage" / (stem + ".png"), report::image_from_mat(r->coverage),
+                                             PngCompression::kRuns));
+  WOOD3D_RETURN_IF_ERROR(pipeline::write_png(out_dir_ / "masks" / (stem + ".png"), report::image_from_mat(r->mask)));
   if (mesh_) {
     const pipeline::Volume* v = pipeline_.volume();
     const pipeline::Spacing spacing = v != nullptr ? v->spacing() : pipeline::Spacing{};

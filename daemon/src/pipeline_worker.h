@@ -5,7 +5,8 @@
 // it back from disk (so a backlog costs disk, never memory or sections),
 // runs pipeline::SectionPipeline on it and writes, under OUT (the session's
 // pipeline/ folder):
-//   masks/NNNN.png     as each section is processed
+//   masks/NNNN.png     as each section is processed, each after its
+//   coverage/NNNN.png  (255 where the section's image reaches in the mask)
 //   thumbs/NNNN.png    the section at 320 px wide, for the console's gallery
 //   transforms.json    and volume.nrrd at finish()
 // A section the store recorded as cut but not imaged (its index skipped)

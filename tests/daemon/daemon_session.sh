@@ -3,9 +3,11 @@
 # microtome steps and 60 stored sections with the fixed settings and the
 # pipeline's outputs; injected camera timeouts, a frozen frame, a dropped
 # frame and a failing disk behave as specified; bad configs are refused
-# with the key named. Usage: daemon_session.sh WOOD3DD CONFIG CHECKER
+# with the key named; `wood3d anatomy` measures the session's pipeline/
+# within the coverage written beside each mask.
+# Usage: daemon_session.sh WOOD3DD CONFIG CHECKER WOOD3D
 set -u
-wood3dd=$1 config=$2 check=$3
+wood3dd=$1 config=$2 check=$3 wood3d=$4
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
@@ -37,6 +39,16 @@ t = json.load(open(os.path.join(s, "pipeline/transforms.json")))
 assert len(t["sections"]) == 60, len(t["sections"])
 assert sum(1 for x in t["sections"] if x["verdict"] == "failed") == 0
 assert len(os.listdir(os.path.join(s, "pipeline/masks"))) == 60
+# Beside each mask its coverage: an 8-bit grey PNG of the mask's size, a few KB.
+assert sorted(os.listdir(os.path.join(s, "pipeline/coverage"))) == sorted(os.listdir(os.path.join(s, "pipeline/masks")))
+def ihdr(path):
+    b = open(path, "rb").read(26)
+    assert b[:8] == b"\x89PNG\r\n\x1a\n" and b[12:16] == b"IHDR", path
+    return int.from_bytes(b[16:20], "big"), int.from_bytes(b[20:24], "big"), b[24], b[25]
+for f in os.listdir(os.path.join(s, "pipeline/masks")):
+    c = os.path.join(s, "pipeline/coverage", f)
+    assert ihdr(c) == ihdr(os.path.join(s, "pipeline/masks", f)) == (1280, 1024, 8, 0), (f, ihdr(c))
+    assert os.path.getsize(c) < 16384, (c, os.path.getsize(c))
 head = open(os.path.join(s, "pipeline/volume.nrrd"), "rb").read(400).decode("latin-1")
 assert "sizes: 1280 1024 60" in head, head
 # The live hex mesh (config: bin 16, subdivided to cubes) spans the 60 sections: 0.9 mm of stack.
@@ -51,6 +63,25 @@ for line in open(os.path.join(s, "pipeline/mesh.inp")):
         elements += 1
 assert abs(zmax - 0.9) < 1e-9, zmax
 assert elements > 10000, elements
+PY
+
+# The session measured within the pipeline's coverage, and (a copy without
+# coverage/) with the void guessed from the masks: the strips a moved section
+# leaves uncovered at the border are far under 0.1 mm², guessed to be lumen.
+"$wood3d" anatomy --input "$s/pipeline" --output "$work/anat" >"$work/anat.log" 2>&1 || fail "anatomy: $(cat "$work/anat.log")"
+mkdir "$work/guess" && cp -r "$s/pipeline/masks" "$s/pipeline/volume.nrrd" "$work/guess/"
+"$wood3d" anatomy --input "$work/guess" --output "$work/anat-guess" >"$work/anat.log" 2>&1 || fail "anatomy, guessed: $(cat "$work/anat.log")"
+python3 - "$work/anat/anatomy.json" "$work/anat-guess/anatomy.json" <<'PY' || fail "anatomy within the coverage"
+import json, sys
+a = json.load(open(sys.argv[1])); g = json.load(open(sys.argv[2]))
+assert a["input"]["kind"] == "daemon pipeline" and a["input"]["coverage"] == "pipeline", a["input"]
+assert g["input"]["coverage"] == "guessed from the masks", g["input"]
+assert a["sections_measured"] == g["sections_measured"] == 60, (a["sections_measured"], g["sections_measured"])
+pa, pg = (j["mean_over_sections"]["porosity"]["mean"] for j in (a, g))
+ca, cg = (j["mean_over_sections"]["covered_mm2"]["mean"] for j in (a, g))
+print("anatomy of 60 station sections: porosity %.4f within the coverage (%.4f mm² covered), %.4f guessed (%.4f mm²)"
+      % (pa, ca, pg, cg))
+assert ca < cg and pa < pg, (pa, pg, ca, cg)
 PY
 
 # --- faults ---------------------------------------------------------------

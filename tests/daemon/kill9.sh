@@ -2,8 +2,9 @@
 # wood3dd killed with SIGKILL at random moments across one session, and
 # restarted each time: no stored section is ever lost or corrupted, the
 # numbering stays continuous, and every section cut is in the end either
-# stored or recorded missing with a reason. Then SIGTERM: the current cycle
-# finishes and the session stays open to resume.
+# stored or recorded missing with a reason; every mask in pipeline/ has its
+# coverage beside it. Then SIGTERM: the current cycle finishes and the
+# session stays open to resume.
 # Usage: kill9.sh WOOD3DD CONFIG CHECKER [KILLS]
 set -u
 wood3dd=$1 config=$2 check=$3 kills=${4:-20}
@@ -34,6 +35,14 @@ import json, sys
 before = set(json.loads(sys.argv[1])); now = set(json.load(open(sys.argv[2]))["sections"])
 lost = before - now
 assert not lost, "lost sections %s" % sorted(lost)
+PY
+  python3 - "$s/pipeline" <<'PY' || fail "after kill $i: a mask without its coverage"
+import os, sys
+def names(d):
+    d = os.path.join(sys.argv[1], d)
+    return {f for f in os.listdir(d) if not f.startswith(".")} if os.path.isdir(d) else set()
+alone = names("masks") - names("coverage")
+assert not alone, "masks without coverage: %s" % sorted(alone)
 PY
   stored_before=$(python3 -c 'import json,sys; print(json.dumps(json.load(open(sys.argv[1]))["sections"]))' "$work/now.json")
 done
@@ -66,6 +75,13 @@ assert sorted(list(now) + missing) == list(range(presses)), (sorted(now), missin
 assert all("cut, not imaged" in m["reason"] for m in r["missing"]), r["missing"]
 print("kill9: %d kills; %d sections stored, %d cut but not imaged (the daemon died mid-cycle), all accounted for"
       % (int(sys.argv[4]), len(now), len(missing)))
+PY
+python3 - "$s/pipeline" "$work/final.json" <<'PY' || fail "final: masks and coverage"
+import json, os, sys
+p = sys.argv[1]; stored = len(json.load(open(sys.argv[2]))["sections"])
+def names(d): return sorted(f for f in os.listdir(os.path.join(p, d)) if not f.startswith("."))
+assert names("masks") == names("coverage") and len(names("masks")) == stored, (len(names("masks")), len(names("coverage")), stored)
+print("kill9: %d masks, each with its coverage" % stored)
 PY
 grep -c "resumed" "$work/log" | xargs -I{} echo "kill9: {} resumes reported recovery"
 echo "kill9: all checks passed ($killed kills)"

@@ -181,7 +181,7 @@ Result<SessionEnd> finish_session(const DaemonConfig& config, acquisition::Sessi
   for (const acquisition::MissingSection& m : store.missing())
     std::printf("wood3dd:   section %04d missing: %s\n", m.index, m.reason.c_str());
   if (pipeline)
-    std::printf("wood3dd: pipeline outputs in %s (masks/, fields/, transforms.json, volume.nrrd%s)\n", (store.dir() / "pipeline").c_str(),
+    std::printf("wood3dd: pipeline outputs in %s (masks/, coverage/, fields/, transforms.json, volume.nrrd%s)\n", (store.dir() / "pipeline").c_str(),
                 config.live_mesh ? ", mesh.inp" : "");
   std::fflush(stdout);
   return end;

@@ -394,9 +394,18 @@ TEST(AnatomyCommand, ThePipelinesCoverageKeepsASmallVoidAtTheBorderOutOfTheLumen
   EXPECT_NEAR((*m)["porosity"]["mean"].get<double>(), cells * lumen * lumen / covered, 1e-12);
   EXPECT_NEAR((*m)["cell_density_per_mm2"]["mean"].get<double>(), cells / (covered * kUm * kUm * 1e-6), 1e-6);
   EXPECT_EQ(j["lumens"]["tracked"], cells) << "the void is no lumen along the stack either";
+  // A ROI of 4 x 4 cells around the notch: the coverage is cropped with the mask.
+  const int roi = 4 * kPitch + kWall;
+  o.roi = "0,0," + std::to_string(roi) + "," + std::to_string(roi);
+  o.force = true;
+  ASSERT_TRUE(run_anatomy(o).is_ok());
+  j = json::parse(*read_file(out / "anatomy.json"));
+  EXPECT_EQ(j["mean_over_sections"]["lumens_complete"]["mean"].get<double>(), 16 - 4);
+  EXPECT_NEAR(j["mean_over_sections"]["porosity"]["mean"].get<double>(),
+              12 * lumen * lumen / (roi * roi - kNotch * kNotch), 1e-12);
+  o.roi.clear();
 
   fs::remove_all(in / "coverage");
-  o.force = true;
   ASSERT_TRUE(run_anatomy(o).is_ok());
   j = json::parse(*read_file(out / "anatomy.json"));
   EXPECT_EQ(j["input"]["coverage"], "guessed from the masks");

@@ -43,7 +43,7 @@ wood3d_test(base_hal_tests
     base/text_test.cpp
     hal/camera_settings_test.cpp
     hal/output_line_test.cpp
-  LIBS wood3d_hal opencv_imgcodecs)
+  LIBS wood3d_hal opencv_imgcodecs opencv_imgproc)
 
 # One conformance suite per hal interface, run against every backend: the
 # simulated ones here; real devices when named in the environment (the QEMU
@@ -188,7 +188,7 @@ add_test(NAME cli.process_end_to_end
 # and twenty SIGKILLs across one session.
 add_test(NAME daemon.session_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/daemon_session.sh ${run_wood3dd}
-          ${PROJECT_SOURCE_DIR}/config/sim.toml ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_session.py)
+          ${PROJECT_SOURCE_DIR}/config/sim.toml ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_session.py ${run_wood3d})
 add_test(NAME daemon.kill9_resume
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon/kill9.sh ${run_wood3dd}
           ${PROJECT_SOURCE_DIR}/config/sim.toml ${CMAKE_CURRENT_SOURCE_DIR}/daemon/check_session.py 20)

@@ -90,7 +90,8 @@ std::vector<Column> columns(double um) {
 
 struct Row {
   std::string name;
-  std::optional<anatomy::SectionMeasures> measures;  // none: no wall in the section (void)
+  bool imaged = true;  // false: cut, not imaged (no measures)
+  std::optional<anatomy::SectionMeasures> measures;  // none: no wall in the section (void), or not imaged
   std::uint64_t wall_px = 0;
   double ms = 0;
 };
@@ -166,7 +167,7 @@ std::string csv_text(const std::vector<Row>& rows, const std::vector<Column>& co
       const double v = rows[k].measures ? c.get(*rows[k].measures) : kNaN;
       out += "," + (std::isfinite(v) ? number(v) : std::string());
     }
-    out += "," + number(rows[k].ms) + "\n";
+    out += "," + (rows[k].imaged ? number(rows[k].ms) : std::string()) + "\n";
   }
   return out;
 }
@@ -175,7 +176,8 @@ ordered_json summary_json(const AnatomyOptions& o, const Stack& stack, const std
                           const std::vector<Column>& cols, const anatomy::SectionMeasures& axis_from, int axis_section) {
   ordered_json j;
   j["format"] = "wood3d-anatomy", j["version"] = 1;
-  j["input"] = {{"path", o.input.string()}, {"kind", stack.kind}, {"sections", stack.count}, {"coverage", stack.coverage}};
+  j["input"] = {{"path", o.input.string()}, {"kind", stack.kind}, {"sections", stack.count}, {"coverage", stack.coverage},
+                {"not_imaged", stack.not_imaged}};
   j["pixel_um"] = stack.pixel_um;
   j["roi"] = o.roi.empty() ? ordered_json(nullptr) : ordered_json(o.roi);
   j["radial_axis"] = {{"requested", o.radial_axis},
@@ -186,10 +188,11 @@ ordered_json summary_json(const AnatomyOptions& o, const Stack& stack, const std
                   {"min_void_um2", stack.load_coverage ? ordered_json(nullptr) : ordered_json(anatomy::kDefaultMinVoidUm2)},
                   {"cut_lumens", "lumens touching the image, ROI or coverage border count as half a cell in the "
                                  "densities and in porosity, and are left out of every per-lumen measure"}};
-  int measured = 0;
-  for (const Row& r : rows) measured += r.measures ? 1 : 0;
+  int measured = 0, not_imaged = 0;
+  for (const Row& r : rows) measured += r.measures ? 1 : 0, not_imaged += r.imaged ? 0 : 1;
   j["sections_measured"] = measured;
-  j["sections_void"] = static_cast<int>(rows.size()) - measured;
+  j["sections_void"] = static_cast<int>(rows.size()) - measured - not_imaged;
+  j["sections_not_imaged"] = not_imaged;
   ordered_json means = ordered_json::object();
   for (const Column& c : cols) {
     double sum = 0;
@@ -224,6 +227,7 @@ Result<int> decide_axis(const Stack& stack, const std::optional<pipeline::Roi>& 
                         anatomy::SectionMeasures* decided) {
   std::optional<cv::Size> size;
   for (int k = stack.count / 2, tried = 0; tried < stack.count; ++tried, k = (k + 1) % stack.count) {
+    if (!stack.is_imaged(k)) continue;
     Result<Row> r = measure_one(stack, k, roi, o, size);
     if (!r.is_ok()) return r.status();
     if (!r->measures) continue;
@@ -241,15 +245,27 @@ struct Measured {
   LumenPaths lumens;
 };
 
+// A section cut but not imaged gets a row without measures, and the volume
+// and the lumen paths the section before it again (as the daemon's volume
+// repeats its slice), so that the sections after it keep their depth.
 Status measure_stack(const Stack& stack, const std::optional<pipeline::Roi>& roi, const anatomy::MeasureOptions& mo,
                      Measured& out) {
   std::optional<cv::Size> size;
   bool any_lumen = false;  // inside a section (the void around it is no lumen)
+  cv::Mat last_wall, last_coverage;  // what the section before gave the sink
   for (int k = 0; k < stack.count; ++k) {
     const SectionSink sink = [&](const cv::Mat& wall, const cv::Mat& coverage) {
       out.volume.add(wall, coverage);
       out.lumens.add(k, wall, coverage);
+      last_wall = wall, last_coverage = coverage;
     };
+    if (!stack.is_imaged(k)) {  // never section 0 (Stack::imaged)
+      Row gap;
+      gap.name = stack.name(k), gap.imaged = false;
+      sink(last_wall, last_coverage);
+      out.rows.push_back(std::move(gap));
+      continue;
+    }
     Result<Row> r = measure_one(stack, k, roi, mo, size, sink);
     if (!r.is_ok()) return r.status();
     any_lumen = any_lumen || (r->measures && r->measures->porosity > 0);
@@ -294,8 +310,10 @@ void fill_summary(const ordered_json& j, const Measured& m, const anatomy::Volum
   summary->cell_density_mean_per_mm2 =
       means["cell_density_per_mm2"]["mean"].is_number() ? means["cell_density_per_mm2"]["mean"].get<double>() : kNaN;
   double ms = 0;
-  for (const Row& r : m.rows) ms += r.ms;
-  summary->ms_per_section = ms / static_cast<double>(m.rows.size());
+  int imaged = 0;
+  for (const Row& r : m.rows) ms += r.ms, imaged += r.imaged ? 1 : 0;
+  summary->sections_not_imaged = static_cast<int>(m.rows.size()) - imaged;
+  summary->ms_per_section = ms / static_cast<double>(imaged);
   summary->porosity_3d = v.porosity;
   summary->box_dimension_3d = v.box_counting.dimension;
   summary->lumens_tracked = j["lumens"]["tracked"].get<int>();
@@ -344,9 +362,11 @@ Status run_anatomy(const AnatomyOptions& options, AnatomySummary* summary) {
 namespace {
 
 void print_anatomy_summary(const AnatomyOptions& o, const AnatomySummary& done) {
-  std::printf("measured %d sections (radial axis %s): porosity %.3f, %.0f cells/mm^2 (means), %.1f ms per section; "
+  const std::string gaps =
+      done.sections_not_imaged > 0 ? " (" + std::to_string(done.sections_not_imaged) + " cut, not imaged: the slice before repeated)" : "";
+  std::printf("measured %d sections%s (radial axis %s): porosity %.3f, %.0f cells/mm^2 (means), %.1f ms per section; "
               "3D: porosity %.3f, box-counting D %.3f, %d lumens tracked; wrote %s\n",
-              done.sections, done.radial_axis.c_str(), done.porosity_mean, done.cell_density_mean_per_mm2,
+              done.sections, gaps.c_str(), done.radial_axis.c_str(), done.porosity_mean, done.cell_density_mean_per_mm2,
               done.ms_per_section, done.porosity_3d, done.box_dimension_3d, done.lumens_tracked, o.output.c_str());
 }
 
@@ -355,7 +375,7 @@ void print_anatomy_summary(const AnatomyOptions& o, const AnatomySummary& done) 
 Command add_anatomy(CLI::App& app) {
   auto o = std::make_shared<AnatomyOptions>();
   CLI::App* c = app.add_subcommand("anatomy", "Wood anatomy per section: porosity, cells, walls, Mork, vessels");
-  c->add_option("--input", o->input, "A `wood3d process` output directory or a label NRRD")->required();
+  c->add_option("--input", o->input, "A `wood3d process` output, a daemon session's pipeline/ or a label NRRD")->required();
   c->add_option("--output", o->output, "Directory for anatomy.json and sections.csv (created)")->required();
   c->add_option("--roi", o->roi, "x,y,w,h in section pixels (default: the whole section)");
   c->add_option("--radial-axis", o->radial_axis, "x | y | auto (decided on the middle section)")->capture_default_str();

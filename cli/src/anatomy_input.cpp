@@ -5,11 +5,13 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <string_view>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <vector>
 
 #include "wood3d/base/file_util.h"
+#include "wood3d/base/text.h"
 #include "wood3d/pipeline/image_io.h"
 #include "wood3d/pipeline/nrrd_spacing.h"
 #include "wood3d/pipeline/volume.h"
@@ -59,8 +61,8 @@ Result<double> mask_pixel_size(const fs::path& report) {
   return square_pixel((*sp)["x"].get<double>(), (*sp)["y"].get<double>(), report.string());
 }
 
-// masks/ must hold NNNN.png numbered 0 .. n-1 without holes.
-Result<int> count_masks(const fs::path& masks) {
+// The numbers NNNN of masks/NNNN.png, ascending (at least one).
+Result<std::vector<int>> list_masks(const fs::path& masks) {
   std::error_code ec;
   if (!fs::is_directory(masks, ec)) return not_found(masks.string() + ": no masks folder (is the input a `wood3d process` output?)");
   std::vector<int> numbers;
@@ -75,13 +77,47 @@ Result<int> count_masks(const fs::path& masks) {
   if (ec) return errno_status("list", masks, ec.value());
   if (numbers.empty()) return not_found(masks.string() + ": no mask in it");
   std::sort(numbers.begin(), numbers.end());
-  for (std::size_t i = 0; i < numbers.size(); ++i)
-    if (numbers[i] != static_cast<int>(i)) {
-      return invalid_argument((masks / mask_name(static_cast<long>(i))).string() + " is missing: the masks are numbered 0000 to " +
-                              std::to_string(numbers.back()) + " with holes (" + std::to_string(numbers.size()) +
-                              " files)");
+  return numbers;
+}
+
+std::string stem_of(int k) { return mask_name(k).substr(0, mask_name(k).size() - 4); }
+
+// Where the masks sit in the stack: section k is NNNN = first + k, not
+// imaged where imaged[k] is false.
+struct Numbering {
+  int first = 0, count = 0;
+  std::vector<bool> imaged;
+};
+
+// The masks numbered 0000 .. last with no hole but the `declared` ones
+// (the daemon's cuts not imaged; `source` declares them), each of which
+// must be a hole below the last mask. The stack starts at the first mask.
+Result<Numbering> check_numbering(const fs::path& masks, const std::vector<int>& numbers, const std::vector<int>& declared,
+                                  const std::string& source) {
+  const int last = numbers.back();
+  for (int d : declared)
+    if (d > last || std::binary_search(numbers.begin(), numbers.end(), d))
+      return invalid_argument(source + ": cut_not_imaged names " + stem_of(d) + ", but " +
+                              (d > last ? "the last mask is " + mask_name(last) + " (a cut not imaged is declared only before an image)"
+                                        : (masks / mask_name(d)).string() + " is there"));
+  std::vector<bool> present(static_cast<std::size_t>(last) + 1, false);
+  for (int n : numbers) present[static_cast<std::size_t>(n)] = true;
+  for (int i = 0; i <= last; ++i)
+    if (!present[static_cast<std::size_t>(i)] && std::find(declared.begin(), declared.end(), i) == declared.end()) {
+      std::string also;
+      if (!declared.empty()) {
+        also = "; " + source + " declares only";
+        for (int d : declared) also += " " + stem_of(d);
+        also += " not imaged";
+      }
+      return invalid_argument((masks / mask_name(i)).string() + " is missing: the masks are numbered 0000 to " +
+                              stem_of(last) + " with holes (" + std::to_string(numbers.size()) + " files)" + also);
     }
-  return static_cast<int>(numbers.size());
+  Numbering n;
+  n.first = numbers.front(), n.count = last - n.first + 1;
+  if (static_cast<int>(numbers.size()) < n.count)
+    for (int i = n.first; i <= last; ++i) n.imaged.push_back(present[static_cast<std::size_t>(i)]);
+  return n;
 }
 
 // report.json's config.pixel_spacing_um.z (0 when absent: run_anatomy names it).
@@ -112,14 +148,15 @@ Result<pipeline::ImageSize> png_size(const fs::path& file) {
 
 std::string size_text(const pipeline::ImageSize& s) { return std::to_string(s.width) + "x" + std::to_string(s.height); }
 
-// With a coverage folder, coverage/NNNN.png beside each of the n masks, of
-// its mask's size (from the headers: before anything is measured). A file
-// beyond the masks is left alone: the daemon writes a section's coverage
-// before its mask, so a crash between the two leaves one, which the resumed
-// session writes again with its mask.
-Status check_coverage(const fs::path& dir, int n) {
-  for (int k = 0; k < n; ++k) {
-    const fs::path mask = dir / "masks" / mask_name(k), coverage = dir / "coverage" / mask_name(k);
+// With a coverage folder, coverage/NNNN.png beside each mask, of its mask's
+// size (from the headers: before anything is measured). A file beyond the
+// masks is left alone: the daemon writes a section's coverage before its
+// mask, so a crash between the two leaves one, which the resumed session
+// writes again with its mask.
+Status check_coverage(const fs::path& dir, const Numbering& n) {
+  for (int k = 0; k < n.count; ++k) {
+    if (!n.imaged.empty() && !n.imaged[static_cast<std::size_t>(k)]) continue;
+    const fs::path mask = dir / "masks" / mask_name(n.first + k), coverage = dir / "coverage" / mask_name(n.first + k);
     std::error_code ec;
     if (!fs::is_regular_file(coverage, ec))
       return invalid_argument(coverage.string() + " is missing: with a coverage folder every mask needs its coverage (" +
@@ -137,38 +174,72 @@ Status check_coverage(const fs::path& dir, int n) {
 
 // The masks folder as a stack: NNNN.png read one at a time, with its
 // coverage/NNNN.png when the folder is there.
-Result<Stack> mask_stack(const std::string& kind, const fs::path& dir, double pixel_um, double z_um, int n) {
-  Stack s{kind, dir, pixel_um, z_um, n, kCoverageGuessed, {}, {}, {}};
-  s.name = [](int k) { return mask_name(k); };
-  s.load = [dir](int k) { return read_section_png(dir / "masks" / mask_name(k)); };
+Result<Stack> mask_stack(const std::string& kind, const fs::path& dir, double pixel_um, double z_um, const Numbering& n) {
+  Stack s{kind, dir, pixel_um, z_um, n.count, kCoverageGuessed, {}, {}, {}, n.imaged, {}};
+  const int first = n.first;
+  s.name = [first, imaged = n.imaged](int k) {
+    const bool gap = !imaged.empty() && !imaged[static_cast<std::size_t>(k)];
+    return gap ? stem_of(first + k) + " (cut, not imaged)" : mask_name(first + k);
+  };
+  s.load = [dir, first](int k) { return read_section_png(dir / "masks" / mask_name(first + k)); };
   std::error_code ec;
   if (!fs::is_directory(dir / "coverage", ec)) return s;
   WOOD3D_RETURN_IF_ERROR(check_coverage(dir, n));
   s.coverage = kCoverageFromPipeline;
-  s.load_coverage = [dir](int k) { return read_section_png(dir / "coverage" / mask_name(k)); };
+  s.load_coverage = [dir, first](int k) { return read_section_png(dir / "coverage" / mask_name(first + k)); };
   return s;
 }
 
+// The sections volume.nrrd's header comment `cut_not_imaged` names:
+// "0003 0007 (each repeats the slice before it; none before the first
+// image)", the numbers before the parenthesis; none without the comment.
+Result<std::vector<int>> declared_not_imaged(const fs::path& volume, const pipeline::NrrdHeader& h) {
+  std::vector<int> out;
+  const std::string* text = h.comment("cut_not_imaged");
+  if (text == nullptr) return out;
+  for (std::string_view field : split(std::string_view(*text).substr(0, text->find('(')), ' ')) {
+    if (field.empty()) continue;
+    const bool digits = field.size() <= 6 && std::all_of(field.begin(), field.end(), [](char c) { return c >= '0' && c <= '9'; });
+    if (!digits)
+      return Status(ErrorCode::kCorrupt, volume.string() + ": comment cut_not_imaged '" + *text +
+                                             "': expected section numbers (0003 0007 ...)");
+    out.push_back(std::stoi(std::string(field)));
+  }
+  return out;
+}
+
 // A daemon session's pipeline/ has no report.json: its volume.nrrd, built
-// from the same masks, gives the pixel size and the section spacing (from
-// the header; the masks are what is measured).
-Result<std::pair<double, double>> volume_spacing(const fs::path& volume) {
-  Result<pipeline::Spacing> sp = pipeline::read_nrrd_spacing(volume);
-  if (!sp.is_ok()) return sp.status().with_context("the pixel size of the session's masks");
-  Result<double> px = square_pixel(sp->x_um, sp->y_um, volume.string());
+// from the same masks, gives the pixel size, the section spacing and the
+// cuts not imaged (from the header; the masks are what is measured). Its
+// depth must be the stack's: one slice from the first mask to the last.
+Result<Stack> open_daemon_pipeline(const fs::path& dir, const std::vector<int>& numbers) {
+  const fs::path volume = dir / "volume.nrrd";
+  Result<pipeline::NrrdHeader> h = pipeline::read_nrrd_header(volume);
+  if (!h.is_ok()) return h.status().with_context("the pixel size of the session's masks");
+  Result<double> px = square_pixel(h->spacing.x_um, h->spacing.y_um, volume.string());
   if (!px.is_ok()) return px.status();
-  return std::pair<double, double>(*px, sp->z_um);
+  Result<std::vector<int>> declared = declared_not_imaged(volume, *h);
+  if (!declared.is_ok()) return declared.status();
+  Result<Numbering> n = check_numbering(dir / "masks", numbers, *declared, volume.string());
+  if (!n.is_ok()) return n.status();
+  if (h->depth != n->count)
+    return invalid_argument(volume.string() + ": " + std::to_string(h->depth) + " slices, but the masks " +
+                            mask_name(n->first) + " to " + mask_name(numbers.back()) + " make a stack of " +
+                            std::to_string(n->count) + " (is it this session's volume?)");
+  Result<Stack> s = mask_stack("daemon pipeline", dir, *px, h->spacing.z_um, *n);
+  if (!s.is_ok()) return s.status();
+  for (int d : *declared) s->not_imaged.push_back(stem_of(d));
+  return s;
 }
 
 Result<Stack> open_process_output(const fs::path& dir) {
-  Result<int> n = count_masks(dir / "masks");
-  if (!n.is_ok()) return n.status();
+  Result<std::vector<int>> numbers = list_masks(dir / "masks");
+  if (!numbers.is_ok()) return numbers.status();
   std::error_code ec;
-  if (!fs::exists(dir / "report.json", ec) && fs::is_regular_file(dir / "volume.nrrd", ec)) {
-    Result<std::pair<double, double>> sp = volume_spacing(dir / "volume.nrrd");
-    if (!sp.is_ok()) return sp.status();
-    return mask_stack("daemon pipeline", dir, sp->first, sp->second, *n);
-  }
+  if (!fs::exists(dir / "report.json", ec) && fs::is_regular_file(dir / "volume.nrrd", ec))
+    return open_daemon_pipeline(dir, *numbers);
+  Result<Numbering> n = check_numbering(dir / "masks", *numbers, {}, "");
+  if (!n.is_ok()) return n.status();
   Result<double> px = mask_pixel_size(dir / "report.json");
   if (!px.is_ok()) return px.status();
   return mask_stack("process output", dir, *px, section_spacing(dir / "report.json"), *n);
@@ -181,7 +252,7 @@ Result<Stack> open_volume(const fs::path& file) {
   Result<double> px = square_pixel(v->spacing().x_um, v->spacing().y_um, file.string());
   if (!px.is_ok()) return px.status();
   auto volume = std::make_shared<pipeline::Volume>(std::move(*v));
-  Stack s{"label volume", file, *px, volume->spacing().z_um, volume->depth(), kCoverageGuessed, {}, {}, {}};
+  Stack s{"label volume", file, *px, volume->spacing().z_um, volume->depth(), kCoverageGuessed, {}, {}, {}, {}, {}};
   s.name = [](int k) { return "z=" + std::to_string(k); };
   s.load = [volume](int k) -> Result<cv::Mat> {
     const cv::Mat slice(volume->height(), volume->width(), CV_8U, const_cast<std::uint8_t*>(volume->slice(k).data()));

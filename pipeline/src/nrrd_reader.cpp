@@ -152,6 +152,7 @@ struct Header {
   long long line_skip = 0, byte_skip = 0;
   std::optional<fs::path> data_file;  // detached data
   std::uint64_t data_offset = 0;      // where the data (or its line skip) starts in the data file
+  std::vector<std::pair<std::string, std::string>> comments;  // `# key: value`
 };
 
 // The error of a file: "FILE: field 'x': want, got 'v'".
@@ -269,7 +270,14 @@ Status parse_header(int fd, std::uint64_t file_size, const fs::path& path, Heade
       ended = true;
       break;
     }
-    if (line.front() == '#' || line.find(":=") != std::string_view::npos) continue;  // comments, key/value pairs
+    if (line.front() == '#') {  // a comment; `# key: value` is kept (write_nrrd's provenance)
+      const std::string_view body = line.substr(1);
+      const std::size_t colon = body.find(": ");
+      if (colon != std::string_view::npos)
+        hd.comments.emplace_back(std::string(trim(body.substr(0, colon))), std::string(trim(body.substr(colon + 2))));
+      continue;
+    }
+    if (line.find(":=") != std::string_view::npos) continue;  // key/value pairs
     const std::size_t colon = line.find(": ");
     if (colon == std::string_view::npos)
       return c.corrupt("header line '" + std::string(line) + "' is neither a field ('name: value') nor a comment");
@@ -489,7 +497,13 @@ Status decode_slices(Decoder& decoder, const Header& hd, const std::vector<long 
 
 }  // namespace
 
-Result<Spacing> read_nrrd_spacing(const std::filesystem::path& path) {
+const std::string* NrrdHeader::comment(const std::string& key) const {
+  for (const auto& [k, v] : provenance.fields)
+    if (k == key) return &v;
+  return nullptr;
+}
+
+Result<NrrdHeader> read_nrrd_header(const std::filesystem::path& path) {
   const Complaint c{path.string()};
   Result<OpenedFile> header_file = open_regular_file(path);
   if (!header_file.is_ok()) return header_file.status();
@@ -498,7 +512,17 @@ Result<Spacing> read_nrrd_spacing(const std::filesystem::path& path) {
   WOOD3D_RETURN_IF_ERROR(check_header(hd, c));
   Result<std::array<double, 3>> spacing = spacing_of(hd, c);
   if (!spacing.is_ok()) return spacing.status();
-  return Spacing{(*spacing)[0], (*spacing)[1], (*spacing)[2]};
+  NrrdHeader out;
+  out.spacing = Spacing{(*spacing)[0], (*spacing)[1], (*spacing)[2]};
+  out.width = hd.sizes[0], out.height = hd.sizes[1], out.depth = hd.sizes[2];
+  out.provenance.fields = std::move(hd.comments);
+  return out;
+}
+
+Result<Spacing> read_nrrd_spacing(const std::filesystem::path& path) {
+  Result<NrrdHeader> h = read_nrrd_header(path);
+  if (!h.is_ok()) return h.status();
+  return h->spacing;
 }
 
 Result<Volume> read_nrrd(const std::filesystem::path& path, const NrrdReadOptions& options, NrrdInfo* info) {

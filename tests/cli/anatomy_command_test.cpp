@@ -345,6 +345,121 @@ TEST(AnatomyCommand, ADaemonSessionsPipelineFolderTakesItsSpacingFromTheVolume) 
   fs::remove_all(in), fs::remove_all(out);
 }
 
+// A daemon session's pipeline/ with cuts not imaged: masks/NNNN.png (the
+// lattice, or `masks[k]`, as mask indices[k]) with their coverage (the
+// lattice's frame), and a volume.nrrd `depth` slices deep whose header names
+// `declared` in cut_not_imaged, as wood3dd writes it.
+fs::path pipeline_folder(const std::string& name, const std::vector<int>& indices, const std::string& declared, int depth,
+                         const std::vector<cv::Mat>& masks = {}) {
+  const fs::path dir = process_output(name, indices, kReport, masks);
+  fs::remove(dir / "report.json");
+  fs::create_directories(dir / "coverage");
+  cv::Mat cover = cv::Mat::zeros(lattice(250).size(), CV_8U);
+  cover(cv::Rect(250, 250, kCells * kPitch + kWall, kCells * kPitch + kWall)).setTo(255);
+  for (int i : indices) {
+    char file[32];
+    std::snprintf(file, sizeof file, "%04d.png", i);
+    EXPECT_TRUE(pipeline::write_png(dir / "coverage" / file, image_of(cover)).is_ok());
+  }
+  pipeline::Volume v(cover.cols, cover.rows, {kUm, kUm, 15});
+  for (int k = 0; k < depth; ++k) EXPECT_TRUE(v.append(cover).is_ok());  // the header is what is read
+  pipeline::NrrdProvenance p;
+  p.fields = {{"software", "wood3dd"}, {"session", name}};
+  if (!declared.empty()) p.fields.emplace_back("cut_not_imaged", declared + " (each repeats the slice before it; none before the first image)");
+  EXPECT_TRUE(pipeline::write_nrrd(dir / "volume.nrrd", v, p).is_ok());
+  return dir;
+}
+
+// Section 3 cut but not imaged, section 2 with its first lumen plugged by
+// wall: section 3 is a row without measures, and the 3D volume (6 slices,
+// binned 2: 163 x 163 voxels of sample each, 10185 of them wall, a lumen
+// 16 x 16) and the lumen paths repeat section 2 for it.
+TEST(AnatomyCommand, ADaemonPipelinesCutsNotImagedAreRowsWithoutMeasuresAndRepeatTheSliceBefore) {
+  std::vector<cv::Mat> masks(5, lattice(250));
+  masks[2] = masks[2].clone();
+  masks[2](cv::Rect(250 + kWall, 250 + kWall, kPitch - kWall, kPitch - kWall)).setTo(255);
+  const fs::path in = pipeline_folder("gap", {0, 1, 2, 4, 5}, "0003", 6, masks), out = scratch("gap-out");
+  AnatomyOptions o;
+  o.input = in, o.output = out;
+  AnatomySummary done;
+  const Status s = run_anatomy(o, &done);
+  ASSERT_TRUE(s.is_ok()) << s.to_string();
+  EXPECT_EQ(done.sections, 6);
+  EXPECT_EQ(done.sections_not_imaged, 1);
+  const std::vector<std::string> csv = lines(out / "sections.csv");
+  ASSERT_EQ(csv.size(), 7u);
+  EXPECT_EQ(csv[3].rfind("2,0002.png,", 0), 0u) << csv[3];
+  EXPECT_EQ(csv[4], "3,0003 (cut, not imaged)" + std::string(29, ',') + ",") << "29 measures and ms, all empty";
+  EXPECT_EQ(csv[5].rfind("4,0004.png,", 0), 0u) << csv[5];
+  const json j = json::parse(*read_file(out / "anatomy.json"));
+  EXPECT_EQ(j["input"]["kind"], "daemon pipeline");
+  EXPECT_EQ(j["input"]["sections"], 6);
+  EXPECT_EQ(j["input"]["not_imaged"], json::array({"0003"}));
+  EXPECT_EQ(j["sections_measured"], 5);
+  EXPECT_EQ(j["sections_void"], 0);
+  EXPECT_EQ(j["sections_not_imaged"], 1);
+  EXPECT_EQ(j["mean_over_sections"]["lumens_complete"]["sections"], 5);
+  EXPECT_DOUBLE_EQ(j["mean_over_sections"]["lumens_complete"]["mean"].get<double>(), (4 * 64 + 63) / 5.0);
+  const json& v = j["volume"];
+  EXPECT_EQ(v["voxels"]["size"][2], 6);
+  EXPECT_DOUBLE_EQ(v["voxels"]["spacing_um"][2].get<double>(), 15.0);
+  EXPECT_EQ(v["wall_voxels"], 6 * 10185 + 2 * 256) << "the plugged lumen in section 2 and its repeat";
+  EXPECT_EQ(v["lumen_voxels"], 6 * 64 * 256 - 2 * 256);
+  // 63 lumens followed through all 6 sections (the repeat a sighting).
+  const std::vector<std::string> lumens = lines(out / "lumens.csv");
+  const auto through = std::count_if(lumens.begin(), lumens.end(),
+                                     [](const std::string& l) { return l.find(",0,5,6,0,0,0,272.25,") != std::string::npos; });
+  EXPECT_EQ(through, 63);
+  fs::remove_all(in), fs::remove_all(out);
+}
+
+// Cuts before the first image are declared too ("none before the first
+// image"): the stack starts at the first mask, 0002.
+TEST(AnatomyCommand, ADaemonPipelineStartsAtItsFirstMaskAfterCutsNotImaged) {
+  const fs::path in = pipeline_folder("late", {2, 3, 4}, "0000 0001", 3), out = scratch("late-out");
+  AnatomyOptions o;
+  o.input = in, o.output = out;
+  const Status s = run_anatomy(o);
+  ASSERT_TRUE(s.is_ok()) << s.to_string();
+  const std::vector<std::string> csv = lines(out / "sections.csv");
+  ASSERT_EQ(csv.size(), 4u);
+  EXPECT_EQ(csv[1].rfind("0,0002.png,", 0), 0u) << csv[1];
+  EXPECT_EQ(csv[3].rfind("2,0004.png,", 0), 0u) << csv[3];
+  const json j = json::parse(*read_file(out / "anatomy.json"));
+  EXPECT_EQ(j["input"]["not_imaged"], json::array({"0000", "0001"}));
+  EXPECT_EQ(j["sections_measured"], 3);
+  EXPECT_EQ(j["sections_not_imaged"], 0);
+  EXPECT_EQ(j["volume"]["voxels"]["size"][2], 3);
+  EXPECT_EQ(j["lumens"]["through_the_stack"], kCells * kCells);
+  fs::remove_all(in), fs::remove_all(out);
+}
+
+// Only the holes volume.nrrd declares are accepted, and the volume must be
+// as deep as the stack they make.
+TEST(AnatomyCommand, AHoleThePipelineDoesNotDeclareIsRefused) {
+  AnatomyOptions o;
+  o.input = pipeline_folder("gap-bad", {0, 1, 2, 4, 6}, "0003", 7);
+  expect_refused(o, (o.input / "masks" / "0005.png").string() +
+                        " is missing: the masks are numbered 0000 to 0006 with holes (5 files); " +
+                        (o.input / "volume.nrrd").string() + " declares only 0003 not imaged");
+  fs::remove_all(o.input);
+  o.input = pipeline_folder("gap-none", {2, 3, 4}, "", 3);
+  expect_refused(o, (o.input / "masks" / "0000.png").string() + " is missing: the masks are numbered 0000 to 0004 with holes (3 files)");
+  fs::remove_all(o.input);
+  o.input = pipeline_folder("gap-there", {0, 1, 2, 4}, "0002 0003", 5);
+  expect_refused(o, "volume.nrrd: cut_not_imaged names 0002, but " + (o.input / "masks" / "0002.png").string() + " is there");
+  fs::remove_all(o.input);
+  o.input = pipeline_folder("gap-after", {0, 1, 2}, "0005", 3);
+  expect_refused(o, "cut_not_imaged names 0005, but the last mask is 0002.png");
+  fs::remove_all(o.input);
+  o.input = pipeline_folder("gap-depth", {0, 1, 2, 4}, "0003", 4);
+  expect_refused(o, "volume.nrrd: 4 slices, but the masks 0000.png to 0004.png make a stack of 5");
+  fs::remove_all(o.input);
+  o.input = pipeline_folder("gap-text", {0, 1, 2, 4}, "0003 three", 5);
+  expect_refused(o, "volume.nrrd: comment cut_not_imaged '0003 three (each repeats");
+  fs::remove_all(o.input);
+}
+
 // A section that fills the frame but for a notch of void at its top-left
 // corner, 83 x 83 px (0.0017 mm^2: far under the 0.1 mm^2 the guess needs):
 // the 2 x 2 cells there and the wall up to the middle of the walls beyond.
@@ -437,7 +552,7 @@ TEST(AnatomyCommand, AMissingOrMismatchedCoverageIsRefusedNamingTheFile) {
 TEST(AnatomyCommand, BadProcessOutputsAreRefusedNamingTheProblem) {
   AnatomyOptions o;
   o.input = process_output("holes", {0, 1, 3}, kReport);
-  expect_refused(o, "0002.png is missing");
+  expect_refused(o, "0002.png is missing: the masks are numbered 0000 to 0003 with holes (3 files)");
   fs::remove_all(o.input);
   o.input = process_output("nomasks", {}, kReport);
   fs::remove_all(o.input / "masks");

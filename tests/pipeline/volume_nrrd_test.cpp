@@ -5,6 +5,7 @@
 #include <string>
 
 #include "wood3d/base/file_util.h"
+#include "wood3d/pipeline/nrrd_spacing.h"
 #include "wood3d/pipeline/volume.h"
 #include "../support/temp_dir.h"
 
@@ -120,6 +121,29 @@ TEST(Nrrd, HeaderHasTheFieldsOtherToolsReadAndProvenanceAsComments) {
   EXPECT_EQ(header.find("spacings:"), std::string::npos) << "spacings and space directions are exclusive";
   EXPECT_EQ(static_cast<unsigned char>(text[header.size()]), v.at(0, 0, 0));
   EXPECT_EQ(static_cast<unsigned char>(text.back()), v.at(4, 3, 2));
+  fs::remove_all(dir);
+}
+
+// The header alone gives back the sizes, the spacing and the provenance
+// write_nrrd wrote (the daemon's `cut_not_imaged` is read so by `wood3d anatomy`).
+TEST(Nrrd, TheHeaderAloneGivesTheSizesSpacingAndProvenance) {
+  const fs::path dir = fresh_dir("header-only");
+  NrrdProvenance p;
+  p.fields = {{"session", "S1"}, {"cut_not_imaged", "0000 0003 (each repeats the slice before it)"}};
+  ASSERT_TRUE(write_nrrd(dir / "v.nrrd", small_volume(5, 4, 3, Spacing{0.94, 0.47, 15.0}), p).is_ok());
+  const Result<NrrdHeader> h = read_nrrd_header(dir / "v.nrrd");
+  ASSERT_TRUE(h.is_ok()) << h.status().to_string();
+  EXPECT_EQ(h->width, 5);
+  EXPECT_EQ(h->height, 4);
+  EXPECT_EQ(h->depth, 3);
+  EXPECT_DOUBLE_EQ(h->spacing.y_um, 0.47);
+  EXPECT_DOUBLE_EQ(h->spacing.z_um, 15.0);
+  ASSERT_NE(h->comment("cut_not_imaged"), nullptr);
+  EXPECT_EQ(*h->comment("cut_not_imaged"), "0000 0003 (each repeats the slice before it)");
+  EXPECT_EQ(*h->comment("session"), "S1");
+  EXPECT_EQ(h->comment("cut not imaged"), nullptr);
+  ASSERT_EQ(h->provenance.fields.size(), 3u) << "write_nrrd's own first comment, then the two";
+  EXPECT_EQ(h->provenance.fields[0].first, "wood3d label volume");
   fs::remove_all(dir);
 }
 

@@ -5,7 +5,9 @@
 // (anatomy/section_measures.h) on every section of
 //   - a `wood3d process` output directory: its masks/NNNN.png (255 wall, in
 //     the reference frame, full resolution) with the pixel size from its
-//     report.json (config.pixel_spacing_um), or
+//     report.json (config.pixel_spacing_um), or a daemon session's
+//     pipeline/ (the pixel size, the section spacing and the cuts not
+//     imaged from its volume.nrrd's header), or
 //   - a label NRRD (volume.nrrd or any other: nonzero = wall), its in-plane
 //     spacing as the pixel size,
 // into
@@ -35,7 +37,8 @@ struct AnatomyOptions {
 };
 
 struct AnatomySummary {
-  int sections = 0;
+  int sections = 0;             // rows of sections.csv
+  int sections_not_imaged = 0;  // of them, cut but not imaged
   std::string radial_axis;  // the one used
   double porosity_mean = 0;
   double cell_density_mean_per_mm2 = 0;

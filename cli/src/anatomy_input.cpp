@@ -179,7 +179,7 @@ Result<Stack> mask_stack(const std::string& kind, const fs::path& dir, double pi
   const int first = n.first;
   s.name = [first, imaged = n.imaged](int k) {
     const bool gap = !imaged.empty() && !imaged[static_cast<std::size_t>(k)];
-    return gap ? stem_of(first + k) + " (cut, not imaged)" : mask_name(first + k);
+    return gap ? stem_of(first + k) + " (not imaged)" : mask_name(first + k);
   };
   s.load = [dir, first](int k) { return read_section_png(dir / "masks" / mask_name(first + k)); };
   std::error_code ec;

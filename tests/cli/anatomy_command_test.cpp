@@ -389,7 +389,8 @@ TEST(AnatomyCommand, ADaemonPipelinesCutsNotImagedAreRowsWithoutMeasuresAndRepea
   const std::vector<std::string> csv = lines(out / "sections.csv");
   ASSERT_EQ(csv.size(), 7u);
   EXPECT_EQ(csv[3].rfind("2,0002.png,", 0), 0u) << csv[3];
-  EXPECT_EQ(csv[4], "3,0003 (cut, not imaged)" + std::string(29, ',') + ",") << "29 measures and ms, all empty";
+  EXPECT_EQ(csv[4], "3,0003 (not imaged)" + std::string(29, ',') + ",") << "29 measures and ms, all empty";
+  EXPECT_EQ(std::count(csv[0].begin(), csv[0].end(), ','), std::count(csv[4].begin(), csv[4].end(), ',')) << csv[0];
   EXPECT_EQ(csv[5].rfind("4,0004.png,", 0), 0u) << csv[5];
   const json j = json::parse(*read_file(out / "anatomy.json"));
   EXPECT_EQ(j["input"]["kind"], "daemon pipeline");

@@ -4,7 +4,8 @@
 # pipeline's outputs; injected camera timeouts, a frozen frame, a dropped
 # frame and a failing disk behave as specified; bad configs are refused
 # with the key named; `wood3d anatomy` measures the session's pipeline/
-# within the coverage written beside each mask.
+# within the coverage written beside each mask, and across the cuts that
+# were not imaged (the faults session; camera timeouts at sections 0 and 2).
 # Usage: daemon_session.sh WOOD3DD CONFIG CHECKER WOOD3D
 set -u
 wood3dd=$1 config=$2 check=$3 wood3d=$4
@@ -110,6 +111,43 @@ assert len(t["sections"]) == 11, len(t["sections"])
 head = open(os.path.join(s, "pipeline/volume.nrrd"), "rb").read(1000).decode("latin-1")
 assert "sizes: 1280 1024 12" in head, head
 assert "# cut_not_imaged: 0003 " in head, head
+PY
+
+# `wood3d anatomy` on the faults session: section 3 (cut, not imaged) is a
+# row without measures, and the 3D volume repeats section 2 for it (12 slices).
+"$wood3d" anatomy --input "$s/pipeline" --output "$work/anat-faults" >"$work/anat.log" 2>&1 ||
+  fail "anatomy of the faults session: $(cat "$work/anat.log")"
+grep -q "measured 12 sections (1 cut, not imaged" "$work/anat.log" || fail "anatomy summary: $(cat "$work/anat.log")"
+python3 - "$work/anat-faults" <<'PY' || fail "anatomy of the faults session: contents"
+import csv, json, os, sys
+a = json.load(open(os.path.join(sys.argv[1], "anatomy.json")))
+assert a["input"]["not_imaged"] == ["0003"] and a["input"]["sections"] == 12, a["input"]
+assert (a["sections_measured"], a["sections_not_imaged"]) == (11, 1), (a["sections_measured"], a["sections_not_imaged"])
+assert a["volume"]["voxels"]["size"][2] == 12 and a["volume"]["voxels"]["spacing_um"][2] == 15, a["volume"]["voxels"]
+rows = list(csv.DictReader(open(os.path.join(sys.argv[1], "sections.csv"))))
+assert [r["source"] for r in rows] == ["%04d.png" % i if i != 3 else "0003 (not imaged)" for i in range(12)], rows
+assert rows[3]["porosity"] == rows[3]["ms"] == "" and float(rows[2]["porosity"]) > 0.3, (rows[2], rows[3])
+PY
+
+# Camera timeouts at sections 0 and 2: the masks begin at 0001, and the
+# stack measured starts there (0000 declared, no row; 0002 a row).
+derive "$work/first.toml" 's/^presses = .*/presses = 4/' 's/^id = .*/id = "first"/' \
+  's/^camera_timeout_sections = .*/camera_timeout_sections = [0, 2]/' 's/^interval_ms = .*/interval_ms = 8000/'
+out=$("$wood3dd" --config "$work/first.toml" --data-dir "$work/data" 2>&1) || fail "first-timeout run failed: $out"
+grep -q "2 sections stored, 2 missing" <<<"$out" || fail "first-timeout summary: $out"
+s="$work/data/sessions/first"
+"$wood3d" anatomy --input "$s/pipeline" --output "$work/anat-first" >"$work/anat.log" 2>&1 ||
+  fail "anatomy after a first section not imaged: $(cat "$work/anat.log")"
+python3 - "$work/anat-first" "$s" <<'PY' || fail "anatomy after a first section not imaged: contents"
+import csv, json, os, sys
+assert sorted(os.listdir(os.path.join(sys.argv[2], "pipeline/masks"))) == ["0001.png", "0003.png"]
+t = json.load(open(os.path.join(sys.argv[2], "pipeline/transforms.json")))
+assert [x["index"] for x in t["sections"]] == [1, 3], t["sections"]  # no record for a cut not imaged
+a = json.load(open(os.path.join(sys.argv[1], "anatomy.json")))
+assert a["input"]["not_imaged"] == ["0000", "0002"], a["input"]
+assert (a["sections_measured"], a["sections_not_imaged"]) == (2, 1) and a["volume"]["voxels"]["size"][2] == 3, a
+rows = list(csv.DictReader(open(os.path.join(sys.argv[1], "sections.csv"))))
+assert [r["source"] for r in rows] == ["0001.png", "0002 (not imaged)", "0003.png"], rows
 PY
 
 # --- bad configs ------------------------------------------------------------

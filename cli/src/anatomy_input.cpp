@@ -28,12 +28,14 @@ std::string number(double v) {
   return buf;
 }
 
-// masks/NNNN.png, as `wood3d process` names them.
-std::string mask_name(long k) {
+// NNNN, as `wood3d process` and wood3dd number the sections.
+std::string stem_of(long k) {
   char name[32];
-  std::snprintf(name, sizeof name, "%04ld.png", k);
+  std::snprintf(name, sizeof name, "%04ld", k);
   return name;
 }
+
+std::string mask_name(long k) { return stem_of(k) + ".png"; }  // masks/NNNN.png
 
 Result<double> square_pixel(double x, double y, const std::string& where) {
   for (double v : {x, y})
@@ -79,8 +81,6 @@ Result<std::vector<int>> list_masks(const fs::path& masks) {
   std::sort(numbers.begin(), numbers.end());
   return numbers;
 }
-
-std::string stem_of(int k) { return mask_name(k).substr(0, mask_name(k).size() - 4); }
 
 // Where the masks sit in the stack: section k is NNNN = first + k, not
 // imaged where imaged[k] is false.
@@ -215,7 +215,7 @@ Result<std::vector<int>> declared_not_imaged(const fs::path& volume, const pipel
 Result<Stack> open_daemon_pipeline(const fs::path& dir, const std::vector<int>& numbers) {
   const fs::path volume = dir / "volume.nrrd";
   Result<pipeline::NrrdHeader> h = pipeline::read_nrrd_header(volume);
-  if (!h.is_ok()) return h.status().with_context("the pixel size of the session's masks");
+  if (!h.is_ok()) return h.status().with_context("the header of the session's volume (pixel size, section spacing, cuts not imaged)");
   Result<double> px = square_pixel(h->spacing.x_um, h->spacing.y_um, volume.string());
   if (!px.is_ok()) return px.status();
   Result<std::vector<int>> declared = declared_not_imaged(volume, *h);

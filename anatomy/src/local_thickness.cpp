@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -37,35 +38,63 @@ void column_distance(const cv::Mat& zero, cv::Mat& g) {
   }
 }
 
+// Along one row: best[x] = min over k of k^2 + min(sq[x - k], sq[x + k]),
+// from the squared column distances `sq` (padded with kFar2 by kRowPad on
+// the left and kRowPad + kChunk on the right). Pixels whose `best`
+// starts at 0 stay 0. The row is taken kChunk pixels at a time, across the
+// chunk for each k (a loop the compiler vectorises, where one pixel at a
+// time is a chain of dependent minima), and only as far as the chunk's
+// largest best so far: further k cannot lower it (walls are thin, so the
+// search is short; one far pixel costs its chunk, not its row). Floats,
+// since SSE2 has a float minimum and no 32-bit integer one; every value is
+// an integer below 2^24, so exact. `best` has room for whole chunks.
+constexpr int kChunk = 32;
+constexpr int kRowPad = kMaxReach + 4;  // the search stops within 4 steps past kMaxReach
+// Whether a chunk's best is above t anywhere (a count, which vectorises
+// where a float maximum does not without -ffast-math).
+bool any_above(const float* b, float t) {
+  int n = 0;
+  for (int i = 0; i < kChunk; ++i) n += b[i] > t;
+  return n != 0;
+}
+void row_distance(const float* sq, int w, float* best) {
+  for (int x0 = 0; x0 < w; x0 += kChunk) {
+    float* __restrict b = best + x0;
+    const float* __restrict s = sq + x0;
+    for (int k = 1; any_above(b, static_cast<float>(k * k)); k += 4)  // checked every 4th k: it costs what a step does
+      for (int step = k; step < k + 4; ++step) {
+        const float kk = static_cast<float>(step * step);
+        for (int i = 0; i < kChunk; ++i) b[i] = std::min(b[i], kk + std::min(s[i - step], s[i + step]));
+      }
+  }
+}
+
 // Squared Euclidean distance from every pixel centre to the nearest pixel
 // where `zero` is nonzero (none outside the image), exact up to kMaxReach
-// and kFar2 beyond: the column distances first, then along each row only as
-// far as the best distance so far (walls are thin, so the search is short).
+// and kFar2 beyond: the column distances first, then along each row.
 // Only where `region` is nonzero (everywhere when it is empty); 0 elsewhere.
-// `g` and `padded` are working buffers.
-void squared_distance(const cv::Mat& zero, const cv::Mat& region, cv::Mat& g, std::vector<int>& padded, cv::Mat& d2) {
+// Into `d2` (CV_32S) and its square root into `d` (CV_32F), both of the
+// size of `zero` already. `g`, `padded` and `best` are working buffers.
+void squared_distance(const cv::Mat& zero, const cv::Mat& region, cv::Mat& g, std::vector<float>& padded,
+                      std::vector<float>& best, cv::Mat& d2, cv::Mat& d) {
   const int w = zero.cols, h = zero.rows;
   g.create(h, w, CV_16U);
   column_distance(zero, g);
-  // Along each row, on the squared column distances padded with "far" on
-  // both sides, so that the search needs no bounds.
-  d2.create(h, w, CV_32S);
-  padded.assign(static_cast<std::size_t>(w + 2 * kMaxReach + 2), kFar2);
-  int* sq = padded.data() + kMaxReach + 1;
+  padded.assign(static_cast<std::size_t>(w + 2 * kRowPad + kChunk), static_cast<float>(kFar2));
+  best.assign(static_cast<std::size_t>((w + kChunk - 1) / kChunk * kChunk), 0.0f);
+  float* sq = padded.data() + kRowPad;
   for (int y = 0; y < h; ++y) {
     const std::uint16_t* gr = g.ptr<std::uint16_t>(y);
-    for (int x = 0; x < w; ++x) sq[x] = gr[x] * gr[x];  // kFar squared is kFar2
     const std::uint8_t* in = region.empty() ? nullptr : region.ptr<std::uint8_t>(y);
+    for (int x = 0; x < w; ++x) sq[x] = static_cast<float>(gr[x] * gr[x]);  // kFar squared is kFar2
+    if (in == nullptr) std::copy(sq, sq + w, best.data());
+    else
+      for (int x = 0; x < w; ++x) best[static_cast<std::size_t>(x)] = in[x] ? sq[x] : 0.0f;
+    row_distance(sq, w, best.data());
     int* out = d2.ptr<int>(y);
-    for (int x = 0; x < w; ++x) {
-      int best = sq[x];
-      if (best == 0 || (in != nullptr && in[x] == 0)) {
-        out[x] = 0;
-        continue;
-      }
-      for (int k = 1; k * k < best; ++k) best = std::min(best, k * k + std::min(sq[x - k], sq[x + k]));
-      out[x] = best;
-    }
+    float* root = d.ptr<float>(y);
+    for (int x = 0; x < w; ++x) out[x] = static_cast<int>(best[static_cast<std::size_t>(x)]);
+    for (int x = 0; x < w; ++x) root[x] = std::sqrt(best[static_cast<std::size_t>(x)]);
   }
 }
 
@@ -104,7 +133,7 @@ class DiscTable {
 
 // For a disc of squared radius r2 < kHeld and a neighbour at offset
 // (ox, oy): the smallest squared radius of a disc there that holds every
-// pixel centre of the first. Centres, not the continuous discs: a neighbour
+// pixel centre of the first and is no smaller (so one comparison decides). Centres, not the continuous discs: a neighbour
 // whose continuous disc does not hold the other's often holds all its
 // centres (on the simulator's sections a third of the discs are left).
 class HeldTable {
@@ -120,11 +149,12 @@ class HeldTable {
             const int half = below_root(r2 - dy * dy);
             far = std::max(far, (half + std::abs(ox)) * (half + std::abs(ox)) + (dy - oy) * (dy - oy));
           }
-          min_[index(ox, oy, r2)] = far + 1;
+          min_[index(ox, oy, r2)] = std::max(far + 1, r2);
         }
     }
   }
-  int min_held(int ox, int oy, int r2) const { return min_[index(ox, oy, r2)]; }
+  // The nine entries of r2, the neighbours row by row ((-1, -1) first).
+  const int* min_held(int r2) const { return min_.data() + index(-1, -1, r2); }
 
  private:
   static std::size_t index(int ox, int oy, int r2) { return static_cast<std::size_t>(r2 * 9 + (oy + 1) * 3 + ox + 1); }
@@ -206,38 +236,61 @@ class BlockPainter {
   std::vector<Block> open_;
 };
 
-// Whether a neighbour's disc holds every pixel centre of the disc at (x, y).
-bool held_by_neighbour(const HeldTable& held, const cv::Mat& d2, int x, int y) {
-  const int r2 = d2.at<int>(y, x);
-  for (int oy = std::max(-1, -y); oy <= std::min(1, d2.rows - 1 - y); ++oy) {
-    const int* n2 = d2.ptr<int>(y + oy);
-    for (int ox = std::max(-1, -x); ox <= std::min(1, d2.cols - 1 - x); ++ox)
-      if ((ox != 0 || oy != 0) && n2[x + ox] >= r2 && n2[x + ox] >= held.min_held(ox, oy, r2)) return true;
+// Rows of a map padded by one pixel on every side (see Scratch::pad): the
+// neighbours of x are at x - 1 and x + 1, those of row y in rows y - 1 and
+// y + 1, with no test for the edges.
+template <typename T>
+struct Rows3 {
+  const T *up, *mid, *down;
+  Rows3(const cv::Mat& m, int y) : up(m.ptr<T>(y) + 1), mid(m.ptr<T>(y + 1) + 1), down(m.ptr<T>(y + 2) + 1) {}
+};
+
+// Whether a neighbour's disc holds every pixel centre of the disc at x
+// (squared radii padded with 0: no disc).
+bool held_by_neighbour(const HeldTable& held, const Rows3<int>& d2, int x) {
+  const int* m = held.min_held(d2.mid[x]);
+  return (d2.up[x - 1] >= m[0]) | (d2.up[x] >= m[1]) | (d2.up[x + 1] >= m[2]) | (d2.mid[x - 1] >= m[3]) |
+         (d2.mid[x + 1] >= m[5]) | (d2.down[x - 1] >= m[6]) | (d2.down[x] >= m[7]) | (d2.down[x + 1] >= m[8]);
+}
+
+// The continuous test over a row (a neighbour n holds q's disc when
+// d(n) >= d(q) + |n - q|): 1 where no neighbour's disc holds the pixel's
+// and it is wall, as straight-line arithmetic the compiler vectorises (the
+// distances padded with kNone: no disc). The largest neighbour minus the
+// step is the largest of the differences (rounding is monotone), exactly.
+constexpr float kNone = -static_cast<float>(kFar);
+void continuous_ridge(const Rows3<int>& d2, const Rows3<float>& d, int w, std::uint8_t* out) {
+  constexpr float kSlack = 1e-3f, kDiag = 1.41421356f;
+  const float *u = d.up, *c = d.mid, *b = d.down;
+  for (int x = 0; x < w; ++x) {
+    const float side = std::max(std::max(c[x - 1], c[x + 1]), std::max(u[x], b[x])) - 1;
+    const float diag = std::max(std::max(u[x - 1], u[x + 1]), std::max(b[x - 1], b[x + 1])) - kDiag;
+    const float limit = c[x] - kSlack;
+    out[x] = static_cast<std::uint8_t>((d2.mid[x] > 0) & (side < limit) & (diag < limit));
   }
-  return false;
 }
 
 // Ridge pixels of row y among the pixels where `keep` is nonzero (all when
-// it is null): a disc that no neighbour's disc holds. First the continuous
-// test (a neighbour n holds q's disc when d(n) >= d(q) + |n - q|), then,
-// below HeldTable::kHeld, the test on the discs' pixel centres.
-void ridge_row(const cv::Mat& d2, const cv::Mat& d, int y, const std::uint8_t* keep, std::vector<std::uint8_t>& ridge) {
+// it is null), in `ridge` in increasing x: a disc that no neighbour's disc
+// holds. First the continuous test on the whole row, then for the few that
+// pass, below HeldTable::kHeld, the test on the discs' pixel centres.
+// `pass` is a working buffer of the row's width.
+void ridge_row(const cv::Mat& d2, const cv::Mat& d, int y, const std::uint8_t* keep, std::vector<std::uint8_t>& pass,
+               std::vector<int>& ridge) {
   static const HeldTable held;
-  constexpr float kSlack = 1e-3f, kDiag = 1.41421356f;
-  const int w = d.cols;
-  const int* c2 = d2.ptr<int>(y);
-  const float* c = d.ptr<float>(y);
-  const float* u = y > 0 ? d.ptr<float>(y - 1) : nullptr;
-  const float* b = y + 1 < d.rows ? d.ptr<float>(y + 1) : nullptr;
-  for (int x = 0; x < w; ++x) {
-    ridge[static_cast<std::size_t>(x)] = 0;
-    if (c2[x] <= 0 || (keep != nullptr && keep[x] == 0)) continue;  // lumen, or not asked
-    const float limit = c[x] - kSlack;
-    const bool l = x > 0, r = x + 1 < w;
-    if ((l && c[x - 1] - 1 >= limit) || (r && c[x + 1] - 1 >= limit)) continue;
-    if (u && (u[x] - 1 >= limit || (l && u[x - 1] - kDiag >= limit) || (r && u[x + 1] - kDiag >= limit))) continue;
-    if (b && (b[x] - 1 >= limit || (l && b[x - 1] - kDiag >= limit) || (r && b[x + 1] - kDiag >= limit))) continue;
-    ridge[static_cast<std::size_t>(x)] = c2[x] >= HeldTable::kHeld || !held_by_neighbour(held, d2, x, y);
+  const int w = d.cols - 2;
+  const Rows3<int> r2(d2, y);
+  continuous_ridge(r2, Rows3<float>(d, y), w, pass.data());
+  if (keep != nullptr)
+    for (int x = 0; x < w; ++x) pass[static_cast<std::size_t>(x)] &= static_cast<std::uint8_t>(keep[x] != 0);
+  ridge.clear();
+  for (int x0 = 0; x0 < w; x0 += 8) {
+    std::uint64_t word = 0;  // eight at a time: most of a row is not ridge
+    std::memcpy(&word, pass.data() + x0, std::min(8, w - x0));
+    if (word == 0) continue;
+    for (int x = x0; x < std::min(x0 + 8, w); ++x)
+      if (pass[static_cast<std::size_t>(x)] && (r2.mid[x] >= HeldTable::kHeld || !held_by_neighbour(held, r2, x)))
+        ridge.push_back(x);
   }
 }
 
@@ -254,9 +307,24 @@ bool reaches_void(const int* void2, int x, int r2) {
 // Buffers of the size of a section, kept between calls on a thread:
 // allocating them afresh costs more than filling them (page faults).
 struct Scratch {
-  cv::Mat lumen, region, uncovered, g, gv, d2, d, untrusted;
-  std::vector<int> padded, void2;
+  cv::Mat lumen, region, uncovered, g, gv, untrusted;
+  cv::Mat d2_padded, d_padded;  // the distance maps with a border of one pixel (Rows3)
+  cv::Mat d2, d;                // their insides
+  std::vector<float> padded, best;
+  std::vector<int> void2, ridge;
+  std::vector<std::uint8_t> pass;
 };
+
+// `padded` sized for `size` and one pixel more on every side, the border
+// set to `border`; returns its inside.
+cv::Mat pad(cv::Mat& padded, cv::Size size, int type, double border) {
+  padded.create(size.height + 2, size.width + 2, type);
+  padded.row(0).setTo(border);
+  padded.row(size.height + 1).setTo(border);
+  padded.col(0).setTo(border);
+  padded.col(size.width + 1).setTo(border);
+  return padded(cv::Rect(1, 1, size.width, size.height));
+}
 
 // Discs centred outside the coverage are untrusted by definition: only
 // those of the uncovered pixels within kBand of it are painted, since a
@@ -284,9 +352,9 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
     k.lumen.setTo(0, coverage == 0);
     partial_coverage(coverage, k);
   }
-  squared_distance(k.lumen, partial ? k.region : cv::Mat(), k.g, k.padded, k.d2);
-  k.d2.convertTo(k.d, CV_32F);
-  cv::sqrt(k.d, k.d);
+  k.d2 = pad(k.d2_padded, wall.size(), CV_32S, 0);
+  k.d = pad(k.d_padded, wall.size(), CV_32F, kNone);
+  squared_distance(k.lumen, partial ? k.region : cv::Mat(), k.g, k.padded, k.best, k.d2, k.d);
   int shift = 0;
   while ((2 << shift) <= std::clamp(stride, 1, 16)) ++shift;
   stride = 1 << shift;
@@ -295,13 +363,13 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   lt.setTo(0);
   k.untrusted.create(sampled, CV_8U);  // inside a disc that leaves the coverage
   k.untrusted.setTo(0);
-  std::vector<std::uint8_t> ridge(static_cast<std::size_t>(wall.cols));
+  k.pass.resize(static_cast<std::size_t>(wall.cols));
   k.void2.assign(static_cast<std::size_t>(wall.cols + 2 * kMaxReach + 2), kFar2);
   int* void2 = k.void2.data() + kMaxReach + 1;
   BlockPainter painter(lt, k.untrusted, shift, wall.cols);
   for (int y = 0; y < wall.rows; ++y) {
     const std::uint8_t* cov = partial ? coverage.ptr<std::uint8_t>(y) : nullptr;
-    ridge_row(k.d2, k.d, y, cov, ridge);
+    ridge_row(k.d2_padded, k.d_padded, y, cov, k.pass, k.ridge);
     const int* r2 = k.d2.ptr<int>(y);
     const float* dr = k.d.ptr<float>(y);
     if (partial) {
@@ -312,15 +380,15 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
         if (band[x] && !cov[x] && r2[x] > 0) painter.add({x, x, y, y, std::min(r2[x], kFar2), 0, false}, y);
     }
     auto inside = [&](int x) { return r2[x] <= edge2(x, y, wall.size()) && !(partial && reaches_void(void2, x, r2[x])); };
-    for (int x = 0; x < wall.cols; ++x) {
-      if (!ridge[static_cast<std::size_t>(x)]) continue;
+    const std::vector<int>& ridge = k.ridge;
+    for (std::size_t i = 0; i < ridge.size();) {
+      const int x = ridge[i];
       const bool in = inside(x);
       const bool trusted = in && r2[x] < kFar2;
-      int end = x;
-      while (end + 1 < wall.cols && ridge[static_cast<std::size_t>(end) + 1] && r2[end + 1] == r2[x] && inside(end + 1) == in)
-        ++end;
-      painter.add({x, end, y, y, std::min(r2[x], kFar2), 2 * dr[x] - 1, trusted}, y);
-      x = end;
+      std::size_t j = i + 1;  // past the run of the same disc
+      while (j < ridge.size() && ridge[j] == ridge[j - 1] + 1 && r2[ridge[j]] == r2[x] && inside(ridge[j]) == in) ++j;
+      painter.add({x, ridge[j - 1], y, y, std::min(r2[x], kFar2), 2 * dr[x] - 1, trusted}, y);
+      i = j;
     }
     painter.end_row(y);
   }

@@ -2,6 +2,7 @@
 #include "wood3d/anatomy/local_thickness.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -50,22 +51,29 @@ void column_distance(const cv::Mat& zero, cv::Mat& g) {
 // an integer below 2^24, so exact. `best` has room for whole chunks.
 constexpr int kChunk = 32;
 constexpr int kRowPad = kMaxReach + 4;  // the search stops within 4 steps past kMaxReach
-// Whether a chunk's best is above t anywhere (a count, which vectorises
-// where a float maximum does not without -ffast-math).
-bool any_above(const float* b, float t) {
+// One step k across a chunk; returns whether its best is then above t
+// anywhere (a count, which vectorises where a float maximum does not
+// without -ffast-math; in the same pass, as reading the chunk again costs
+// about what a step does).
+bool step_above(float* __restrict b, const float* __restrict s, int k, float t) {
+  const float kk = static_cast<float>(k * k);
   int n = 0;
-  for (int i = 0; i < kChunk; ++i) n += b[i] > t;
+  for (int i = 0; i < kChunk; ++i) {
+    b[i] = std::min(b[i], kk + std::min(s[i - k], s[i + k]));
+    n += b[i] > t;
+  }
   return n != 0;
 }
 void row_distance(const float* sq, int w, float* best) {
   for (int x0 = 0; x0 < w; x0 += kChunk) {
-    float* __restrict b = best + x0;
-    const float* __restrict s = sq + x0;
-    for (int k = 1; any_above(b, static_cast<float>(k * k)); k += 4)  // checked every 4th k: it costs what a step does
-      for (int step = k; step < k + 4; ++step) {
-        const float kk = static_cast<float>(step * step);
-        for (int i = 0; i < kChunk; ++i) b[i] = std::min(b[i], kk + std::min(s[i - step], s[i + step]));
-      }
+    float* b = best + x0;
+    const float* s = sq + x0;
+    // After step k, k + 1 is needed where best > (k + 1)^2 (step 0 changes
+    // nothing); tested every second step.
+    for (int k = 0;; k += 2) {
+      step_above(b, s, k, 0);
+      if (!step_above(b, s, k + 1, static_cast<float>((k + 2) * (k + 2)))) break;
+    }
   }
 }
 
@@ -270,6 +278,23 @@ void continuous_ridge(const Rows3<int>& d2, const Rows3<float>& d, int w, std::u
   }
 }
 
+// Calls f(x) for each nonzero byte of row[0, w) in increasing x, eight
+// bytes at a time: most of a row is zero, and a test per pixel would be a
+// branch mispredicted at every ridge.
+template <typename F>
+void for_each_set(const std::uint8_t* row, int w, F f) {
+  static_assert(std::endian::native == std::endian::little, "the word's low byte is the first pixel");
+  for (int x0 = 0; x0 < w; x0 += 8) {
+    std::uint64_t word = 0;
+    std::memcpy(&word, row + x0, static_cast<std::size_t>(std::min(8, w - x0)));
+    while (word != 0) {
+      const int bit = std::countr_zero(word);
+      f(x0 + bit / 8);
+      word &= ~(std::uint64_t{0xff} << (bit & ~7));
+    }
+  }
+}
+
 // Ridge pixels of row y among the pixels where `keep` is nonzero (all when
 // it is null), in `ridge` in increasing x: a disc that no neighbour's disc
 // holds. First the continuous test on the whole row, then for the few that
@@ -280,18 +305,14 @@ void ridge_row(const cv::Mat& d2, const cv::Mat& d, int y, const std::uint8_t* k
   static const HeldTable held;
   const int w = d.cols - 2;
   const Rows3<int> r2(d2, y);
-  continuous_ridge(r2, Rows3<float>(d, y), w, pass.data());
+  std::uint8_t* out = pass.data();  // not pass[x] in the loop: a byte store may alias the vector's pointer
+  continuous_ridge(r2, Rows3<float>(d, y), w, out);
   if (keep != nullptr)
-    for (int x = 0; x < w; ++x) pass[static_cast<std::size_t>(x)] &= static_cast<std::uint8_t>(keep[x] != 0);
+    for (int x = 0; x < w; ++x) out[x] &= static_cast<std::uint8_t>(keep[x] != 0);
   ridge.clear();
-  for (int x0 = 0; x0 < w; x0 += 8) {
-    std::uint64_t word = 0;  // eight at a time: most of a row is not ridge
-    std::memcpy(&word, pass.data() + x0, std::min(8, w - x0));
-    if (word == 0) continue;
-    for (int x = x0; x < std::min(x0 + 8, w); ++x)
-      if (pass[static_cast<std::size_t>(x)] && (r2.mid[x] >= HeldTable::kHeld || !held_by_neighbour(held, r2, x)))
-        ridge.push_back(x);
-  }
+  for_each_set(pass.data(), w, [&](int x) {
+    if (r2.mid[x] >= HeldTable::kHeld || !held_by_neighbour(held, r2, x)) ridge.push_back(x);
+  });
 }
 
 // Whether the disc of squared radius r2 at (x, y) holds the centre of an
@@ -307,7 +328,7 @@ bool reaches_void(const int* void2, int x, int r2) {
 // Buffers of the size of a section, kept between calls on a thread:
 // allocating them afresh costs more than filling them (page faults).
 struct Scratch {
-  cv::Mat lumen, region, uncovered, g, gv, untrusted;
+  cv::Mat lumen, region, uncovered, band, g, gv, untrusted;
   cv::Mat d2_padded, d_padded;  // the distance maps with a border of one pixel (Rows3)
   cv::Mat d2, d;                // their insides
   std::vector<float> padded, best;
@@ -337,6 +358,7 @@ constexpr int kBand = 2;
 void partial_coverage(const cv::Mat& coverage, Scratch& k) {
   cv::compare(coverage, 0, k.uncovered, cv::CMP_EQ);
   cv::dilate(coverage, k.region, cv::getStructuringElement(cv::MORPH_RECT, {2 * kBand + 1, 2 * kBand + 1}));
+  cv::bitwise_and(k.region, k.uncovered, k.band);
   k.gv.create(coverage.size(), CV_16U);
   column_distance(k.uncovered, k.gv);
 }
@@ -374,10 +396,10 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
     const float* dr = k.d.ptr<float>(y);
     if (partial) {
       const std::uint16_t* gv = k.gv.ptr<std::uint16_t>(y);
-      const std::uint8_t* band = k.region.ptr<std::uint8_t>(y);
       for (int x = 0; x < wall.cols; ++x) void2[x] = gv[x] * gv[x];
-      for (int x = 0; x < wall.cols; ++x)
-        if (band[x] && !cov[x] && r2[x] > 0) painter.add({x, x, y, y, std::min(r2[x], kFar2), 0, false}, y);
+      for_each_set(k.band.ptr<std::uint8_t>(y), wall.cols, [&](int x) {
+        if (r2[x] > 0) painter.add({x, x, y, y, std::min(r2[x], kFar2), 0, false}, y);
+      });
     }
     auto inside = [&](int x) { return r2[x] <= edge2(x, y, wall.size()) && !(partial && reaches_void(void2, x, r2[x])); };
     const std::vector<int>& ridge = k.ridge;

@@ -21,22 +21,29 @@ constexpr int kMaxReach = 256;
 constexpr int kFar2 = (kMaxReach + 1) * (kMaxReach + 1);
 
 // Distance in pixels along each column to the nearest pixel where `zero` is
-// nonzero, kFar beyond kMaxReach (or with none in the column).
+// nonzero, kFar beyond kMaxReach (or with none in the column): a sweep down
+// the columns (the nearest above or at) over the whole map, then one up,
+// a row at a time (`column_up`: row y from the finished row y + 1), which
+// the distance's row pass takes in turn while the row is in cache. Raw
+// pointers that do not alias, so that the loops vectorise without a
+// run-time overlap test.
 constexpr std::uint16_t kFar = kMaxReach + 1;
+void column_down(const cv::Mat& zero, cv::Mat& g) {
+  const int w = zero.cols;
+  const auto down = [w](const std::uint8_t* __restrict z, const std::uint16_t* __restrict up, std::uint16_t* __restrict row) {
+    // A product, not `z[x] ? 0 : ...`, which GCC 12 does not vectorise.
+    for (int x = 0; x < w; ++x) row[x] = static_cast<std::uint16_t>((z[x] == 0) * std::min(up[x] + 1, int{kFar}));
+  };
+  const std::vector<std::uint16_t> far(static_cast<std::size_t>(w), kFar - 1);  // above the first row: "far"
+  down(zero.ptr<std::uint8_t>(0), far.data(), g.ptr<std::uint16_t>(0));
+  for (int y = 1; y < zero.rows; ++y) down(zero.ptr<std::uint8_t>(y), g.ptr<std::uint16_t>(y - 1), g.ptr<std::uint16_t>(y));
+}
+void column_up(const std::uint16_t* __restrict below, std::uint16_t* __restrict row, int w) {
+  for (int x = 0; x < w; ++x) row[x] = std::min<std::uint16_t>(row[x], below[x] + 1);
+}
 void column_distance(const cv::Mat& zero, cv::Mat& g) {
-  const int w = zero.cols, h = zero.rows;
-  for (int y = 0; y < h; ++y) {
-    const std::uint8_t* z = zero.ptr<std::uint8_t>(y);
-    const std::uint16_t* up = y > 0 ? g.ptr<std::uint16_t>(y - 1) : nullptr;
-    std::uint16_t* row = g.ptr<std::uint16_t>(y);
-    for (int x = 0; x < w; ++x)
-      row[x] = z[x] ? 0 : (up ? static_cast<std::uint16_t>(std::min<int>(up[x] + 1, kFar)) : kFar);
-  }
-  for (int y = h - 2; y >= 0; --y) {
-    const std::uint16_t* down = g.ptr<std::uint16_t>(y + 1);
-    std::uint16_t* row = g.ptr<std::uint16_t>(y);
-    for (int x = 0; x < w; ++x) row[x] = std::min<std::uint16_t>(row[x], static_cast<std::uint16_t>(down[x] + 1));
-  }
+  column_down(zero, g);
+  for (int y = zero.rows - 2; y >= 0; --y) column_up(g.ptr<std::uint16_t>(y + 1), g.ptr<std::uint16_t>(y), zero.cols);
 }
 
 // Along one row: best[x] = min over k of k^2 + min(sq[x - k], sq[x + k]),
@@ -49,7 +56,7 @@ void column_distance(const cv::Mat& zero, cv::Mat& g) {
 // search is short; one far pixel costs its chunk, not its row). Floats,
 // since SSE2 has a float minimum and no 32-bit integer one; every value is
 // an integer below 2^24, so exact. `best` has room for whole chunks.
-constexpr int kChunk = 32;
+constexpr int kChunk = 16;
 constexpr int kRowPad = kMaxReach + 4;  // the search stops within 4 steps past kMaxReach
 // One step k across a chunk; returns whether its best is then above t
 // anywhere (a count, which vectorises where a float maximum does not
@@ -77,6 +84,15 @@ void row_distance(const float* sq, int w, float* best) {
   }
 }
 
+// The squared column distances of a row (kFar squared is kFar2), and the
+// best distances to start from: those, 0 where `in` is 0 (when not null).
+void start_row(const std::uint16_t* g, const std::uint8_t* in, int w, float* __restrict sq, float* __restrict best) {
+  for (int x = 0; x < w; ++x) sq[x] = static_cast<float>(g[x] * g[x]);
+  if (in == nullptr) std::copy(sq, sq + w, best);
+  else
+    for (int x = 0; x < w; ++x) best[x] = sq[x] * static_cast<float>(std::min<int>(in[x], 1));  // a product vectorises, a ?: not
+}
+
 // Squared Euclidean distance from every pixel centre to the nearest pixel
 // where `zero` is nonzero (none outside the image), exact up to kMaxReach
 // and kFar2 beyond: the column distances first, then along each row.
@@ -87,17 +103,15 @@ void squared_distance(const cv::Mat& zero, const cv::Mat& region, cv::Mat& g, st
                       std::vector<float>& best, cv::Mat& d2, cv::Mat& d) {
   const int w = zero.cols, h = zero.rows;
   g.create(h, w, CV_16U);
-  column_distance(zero, g);
+  column_down(zero, g);
   padded.assign(static_cast<std::size_t>(w + 2 * kRowPad + kChunk), static_cast<float>(kFar2));
   best.assign(static_cast<std::size_t>((w + kChunk - 1) / kChunk * kChunk), 0.0f);
   float* sq = padded.data() + kRowPad;
-  for (int y = 0; y < h; ++y) {
-    const std::uint16_t* gr = g.ptr<std::uint16_t>(y);
+  for (int y = h - 1; y >= 0; --y) {  // upwards, with the column sweep up
+    std::uint16_t* gr = g.ptr<std::uint16_t>(y);
+    if (y + 1 < h) column_up(g.ptr<std::uint16_t>(y + 1), gr, w);
     const std::uint8_t* in = region.empty() ? nullptr : region.ptr<std::uint8_t>(y);
-    for (int x = 0; x < w; ++x) sq[x] = static_cast<float>(gr[x] * gr[x]);  // kFar squared is kFar2
-    if (in == nullptr) std::copy(sq, sq + w, best.data());
-    else
-      for (int x = 0; x < w; ++x) best[static_cast<std::size_t>(x)] = in[x] ? sq[x] : 0.0f;
+    start_row(gr, in, w, sq, best.data());
     row_distance(sq, w, best.data());
     int* out = d2.ptr<int>(y);
     float* root = d.ptr<float>(y);
@@ -188,8 +202,8 @@ template <typename T>
 void paint_block(cv::Mat& m, int shift, const Block& b, T value) {
   static const DiscTable table;
   const int stride = 1 << shift, up = stride - 1;
-  const int reach = below_root(b.r2);
   const int* halves = b.r2 < DiscTable::kTable ? table.halves(b.r2) : nullptr;
+  const int reach = halves ? halves[0] : below_root(b.r2);  // the table spares a double sqrt per block
   const int y0 = std::max(0, b.ya - reach), y1 = std::min((m.rows << shift) - 1, b.yb + reach);
   for (int y = (y0 + up) >> shift << shift; y <= y1; y += stride) {
     const int dy = std::max({0, b.ya - y, y - b.yb});

@@ -155,32 +155,36 @@ class DiscTable {
 
 // For a disc of squared radius r2 < kHeld and a neighbour at offset
 // (ox, oy): the smallest squared radius of a disc there that holds every
-// pixel centre of the first and is no smaller (so one comparison decides). Centres, not the continuous discs: a neighbour
-// whose continuous disc does not hold the other's often holds all its
-// centres (on the simulator's sections a third of the discs are left).
+// pixel centre of the first and is no smaller (so one comparison decides).
+// Centres, not the continuous discs: a neighbour whose continuous disc does
+// not hold the other's often holds all its centres (on the simulator's
+// sections a third of the discs are left). The disc's centres are symmetric
+// under mirroring and swapping the axes, so the four side neighbours share
+// one figure and the four diagonal ones another. At kHeld and beyond: none
+// (no disc is held by this test).
 class HeldTable {
  public:
   static constexpr int kHeld = 1024;
-  HeldTable() : min_(static_cast<std::size_t>(9 * kHeld), 0) {
-    for (int r2 = 1; r2 < kHeld; ++r2) {
-      const int reach = below_root(r2);
-      for (int oy = -1; oy <= 1; ++oy)
-        for (int ox = -1; ox <= 1; ++ox) {
-          int far = 0;  // the farthest centre of the disc from the neighbour: at its rows' ends
-          for (int dy = -reach; dy <= reach; ++dy) {
-            const int half = below_root(r2 - dy * dy);
-            far = std::max(far, (half + std::abs(ox)) * (half + std::abs(ox)) + (dy - oy) * (dy - oy));
-          }
-          min_[index(ox, oy, r2)] = std::max(far + 1, r2);
-        }
-    }
+  struct Min {
+    int side, diag;
+  };
+  HeldTable() : min_(static_cast<std::size_t>(kHeld + 1), Min{INT32_MAX, INT32_MAX}) {
+    for (int r2 = 1; r2 < kHeld; ++r2) min_[static_cast<std::size_t>(r2)] = {min_held(r2, 1, 0), min_held(r2, 1, 1)};
   }
-  // The nine entries of r2, the neighbours row by row ((-1, -1) first).
-  const int* min_held(int r2) const { return min_.data() + index(-1, -1, r2); }
+  // For any r2 >= 0.
+  const Min& at(int r2) const { return min_[static_cast<std::size_t>(std::min(r2, kHeld))]; }
 
  private:
-  static std::size_t index(int ox, int oy, int r2) { return static_cast<std::size_t>(r2 * 9 + (oy + 1) * 3 + ox + 1); }
-  std::vector<int> min_;
+  static int min_held(int r2, int ox, int oy) {
+    const int reach = below_root(r2);
+    int far = 0;  // the farthest centre of the disc from the neighbour: at its rows' ends
+    for (int dy = -reach; dy <= reach; ++dy) {
+      const int half = below_root(r2 - dy * dy);
+      far = std::max(far, (half + ox) * (half + ox) + (dy - oy) * (dy - oy));
+    }
+    return std::max(far + 1, r2);
+  }
+  std::vector<Min> min_;
 };
 
 // Ridge pixels with the same disc side by side along a row, and such runs
@@ -270,9 +274,10 @@ struct Rows3 {
 // Whether a neighbour's disc holds every pixel centre of the disc at x
 // (squared radii padded with 0: no disc).
 bool held_by_neighbour(const HeldTable& held, const Rows3<int>& d2, int x) {
-  const int* m = held.min_held(d2.mid[x]);
-  return (d2.up[x - 1] >= m[0]) | (d2.up[x] >= m[1]) | (d2.up[x + 1] >= m[2]) | (d2.mid[x - 1] >= m[3]) |
-         (d2.mid[x + 1] >= m[5]) | (d2.down[x - 1] >= m[6]) | (d2.down[x] >= m[7]) | (d2.down[x + 1] >= m[8]);
+  const HeldTable::Min& m = held.at(d2.mid[x]);
+  const int side = std::max(std::max(d2.up[x], d2.down[x]), std::max(d2.mid[x - 1], d2.mid[x + 1]));
+  const int diag = std::max(std::max(d2.up[x - 1], d2.up[x + 1]), std::max(d2.down[x - 1], d2.down[x + 1]));
+  return (side >= m.side) | (diag >= m.diag);
 }
 
 // The continuous test over a row (a neighbour n holds q's disc when
@@ -310,12 +315,13 @@ void for_each_set(const std::uint8_t* row, int w, F f) {
 }
 
 // Ridge pixels of row y among the pixels where `keep` is nonzero (all when
-// it is null), in `ridge` in increasing x: a disc that no neighbour's disc
-// holds. First the continuous test on the whole row, then for the few that
-// pass, below HeldTable::kHeld, the test on the discs' pixel centres.
-// `pass` is a working buffer of the row's width.
-void ridge_row(const cv::Mat& d2, const cv::Mat& d, int y, const std::uint8_t* keep, std::vector<std::uint8_t>& pass,
-               std::vector<int>& ridge) {
+// it is null): a disc that no neighbour's disc holds. First the continuous
+// test on the whole row, then for the few that pass, below HeldTable::kHeld,
+// the test on the discs' pixel centres. Their x in increasing order at the
+// start of `ridge` (of the row's width); returns how many. `pass` is a
+// working buffer of the row's width. `d2` and `d` are the padded maps.
+std::size_t ridge_row(const cv::Mat& d2, const cv::Mat& d, int y, const std::uint8_t* keep,
+                      std::vector<std::uint8_t>& pass, std::vector<int>& ridge) {
   static const HeldTable held;
   const int w = d.cols - 2;
   const Rows3<int> r2(d2, y);
@@ -323,10 +329,12 @@ void ridge_row(const cv::Mat& d2, const cv::Mat& d, int y, const std::uint8_t* k
   continuous_ridge(r2, Rows3<float>(d, y), w, out);
   if (keep != nullptr)
     for (int x = 0; x < w; ++x) out[x] &= static_cast<std::uint8_t>(keep[x] != 0);
-  ridge.clear();
+  std::size_t n = 0;
   for_each_set(pass.data(), w, [&](int x) {
-    if (r2.mid[x] >= HeldTable::kHeld || !held_by_neighbour(held, r2, x)) ridge.push_back(x);
+    ridge[n] = x;  // kept when no neighbour holds it (no branch)
+    n += !held_by_neighbour(held, r2, x);
   });
+  return n;
 }
 
 // Whether the disc of squared radius r2 at (x, y) holds the centre of an
@@ -400,12 +408,13 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   k.untrusted.create(sampled, CV_8U);  // inside a disc that leaves the coverage
   k.untrusted.setTo(0);
   k.pass.resize(static_cast<std::size_t>(wall.cols));
+  k.ridge.resize(static_cast<std::size_t>(wall.cols));
   k.void2.assign(static_cast<std::size_t>(wall.cols + 2 * kMaxReach + 2), kFar2);
   int* void2 = k.void2.data() + kMaxReach + 1;
   BlockPainter painter(lt, k.untrusted, shift, wall.cols);
   for (int y = 0; y < wall.rows; ++y) {
     const std::uint8_t* cov = partial ? coverage.ptr<std::uint8_t>(y) : nullptr;
-    ridge_row(k.d2_padded, k.d_padded, y, cov, k.pass, k.ridge);
+    const std::size_t ridges = ridge_row(k.d2_padded, k.d_padded, y, cov, k.pass, k.ridge);
     const int* r2 = k.d2.ptr<int>(y);
     const float* dr = k.d.ptr<float>(y);
     if (partial) {
@@ -417,12 +426,12 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
     }
     auto inside = [&](int x) { return r2[x] <= edge2(x, y, wall.size()) && !(partial && reaches_void(void2, x, r2[x])); };
     const std::vector<int>& ridge = k.ridge;
-    for (std::size_t i = 0; i < ridge.size();) {
+    for (std::size_t i = 0; i < ridges;) {
       const int x = ridge[i];
       const bool in = inside(x);
       const bool trusted = in && r2[x] < kFar2;
       std::size_t j = i + 1;  // past the run of the same disc
-      while (j < ridge.size() && ridge[j] == ridge[j - 1] + 1 && r2[ridge[j]] == r2[x] && inside(ridge[j]) == in) ++j;
+      while (j < ridges && ridge[j] == ridge[j - 1] + 1 && r2[ridge[j]] == r2[x] && inside(ridge[j]) == in) ++j;
       painter.add({x, ridge[j - 1], y, y, std::min(r2[x], kFar2), 2 * dr[x] - 1, trusted}, y);
       i = j;
     }

@@ -21,29 +21,29 @@ constexpr int kMaxReach = 256;
 constexpr int kFar2 = (kMaxReach + 1) * (kMaxReach + 1);
 
 // Distance in pixels along each column to the nearest pixel where `zero` is
-// nonzero, kFar beyond kMaxReach (or with none in the column): a sweep down
-// the columns (the nearest above or at) over the whole map, then one up,
-// a row at a time (`column_up`: row y from the finished row y + 1), which
-// the distance's row pass takes in turn while the row is in cache. Raw
-// pointers that do not alias, so that the loops vectorise without a
+// nonzero, kFar beyond kMaxReach (or with none in the column): a sweep up
+// the columns (the nearest below or at) over the whole map, then one down,
+// a row at a time (`column_down`: row y from the finished row y - 1),
+// which the distance's row pass takes in turn while the row is in cache.
+// Raw pointers that do not alias, so that the loops vectorise without a
 // run-time overlap test.
 constexpr std::uint16_t kFar = kMaxReach + 1;
-void column_down(const cv::Mat& zero, cv::Mat& g) {
-  const int w = zero.cols;
-  const auto down = [w](const std::uint8_t* __restrict z, const std::uint16_t* __restrict up, std::uint16_t* __restrict row) {
+void column_up(const cv::Mat& zero, cv::Mat& g) {
+  const int w = zero.cols, h = zero.rows;
+  const auto up = [w](const std::uint8_t* __restrict z, const std::uint16_t* __restrict below, std::uint16_t* __restrict row) {
     // A product, not `z[x] ? 0 : ...`, which GCC 12 does not vectorise.
-    for (int x = 0; x < w; ++x) row[x] = static_cast<std::uint16_t>((z[x] == 0) * std::min(up[x] + 1, int{kFar}));
+    for (int x = 0; x < w; ++x) row[x] = static_cast<std::uint16_t>((z[x] == 0) * std::min(below[x] + 1, int{kFar}));
   };
-  const std::vector<std::uint16_t> far(static_cast<std::size_t>(w), kFar - 1);  // above the first row: "far"
-  down(zero.ptr<std::uint8_t>(0), far.data(), g.ptr<std::uint16_t>(0));
-  for (int y = 1; y < zero.rows; ++y) down(zero.ptr<std::uint8_t>(y), g.ptr<std::uint16_t>(y - 1), g.ptr<std::uint16_t>(y));
+  const std::vector<std::uint16_t> far(static_cast<std::size_t>(w), kFar - 1);  // below the last row: "far"
+  up(zero.ptr<std::uint8_t>(h - 1), far.data(), g.ptr<std::uint16_t>(h - 1));
+  for (int y = h - 2; y >= 0; --y) up(zero.ptr<std::uint8_t>(y), g.ptr<std::uint16_t>(y + 1), g.ptr<std::uint16_t>(y));
 }
-void column_up(const std::uint16_t* __restrict below, std::uint16_t* __restrict row, int w) {
-  for (int x = 0; x < w; ++x) row[x] = std::min<std::uint16_t>(row[x], below[x] + 1);
+void column_down(const std::uint16_t* __restrict above, std::uint16_t* __restrict row, int w) {
+  for (int x = 0; x < w; ++x) row[x] = std::min<std::uint16_t>(row[x], above[x] + 1);
 }
 void column_distance(const cv::Mat& zero, cv::Mat& g) {
-  column_down(zero, g);
-  for (int y = zero.rows - 2; y >= 0; --y) column_up(g.ptr<std::uint16_t>(y + 1), g.ptr<std::uint16_t>(y), zero.cols);
+  column_up(zero, g);
+  for (int y = 1; y < zero.rows; ++y) column_down(g.ptr<std::uint16_t>(y - 1), g.ptr<std::uint16_t>(y), zero.cols);
 }
 
 // Along one row: best[x] = min over k of k^2 + min(sq[x - k], sq[x + k]),
@@ -98,18 +98,21 @@ void start_row(const std::uint16_t* g, const std::uint8_t* in, int w, float* __r
 // and kFar2 beyond: the column distances first, then along each row.
 // Only where `region` is nonzero (everywhere when it is empty); 0 elsewhere.
 // Into `d2` (CV_32S) and its square root into `d` (CV_32F), both of the
-// size of `zero` already. `g`, `padded` and `best` are working buffers.
+// size of `zero` already, a row at a time from the top, calling
+// `row_done(y)` after each (the ridge test of row y - 1 then reads rows
+// still in cache). `g`, `padded` and `best` are working buffers.
+template <typename F>
 void squared_distance(const cv::Mat& zero, const cv::Mat& region, cv::Mat& g, std::vector<float>& padded,
-                      std::vector<float>& best, cv::Mat& d2, cv::Mat& d) {
+                      std::vector<float>& best, cv::Mat& d2, cv::Mat& d, F row_done) {
   const int w = zero.cols, h = zero.rows;
   g.create(h, w, CV_16U);
-  column_down(zero, g);
+  column_up(zero, g);
   padded.assign(static_cast<std::size_t>(w + 2 * kRowPad + kChunk), static_cast<float>(kFar2));
   best.assign(static_cast<std::size_t>((w + kChunk - 1) / kChunk * kChunk), 0.0f);
   float* sq = padded.data() + kRowPad;
-  for (int y = h - 1; y >= 0; --y) {  // upwards, with the column sweep up
+  for (int y = 0; y < h; ++y) {
     std::uint16_t* gr = g.ptr<std::uint16_t>(y);
-    if (y + 1 < h) column_up(g.ptr<std::uint16_t>(y + 1), gr, w);
+    if (y > 0) column_down(g.ptr<std::uint16_t>(y - 1), gr, w);
     const std::uint8_t* in = region.empty() ? nullptr : region.ptr<std::uint8_t>(y);
     start_row(gr, in, w, sq, best.data());
     row_distance(sq, w, best.data());
@@ -117,6 +120,7 @@ void squared_distance(const cv::Mat& zero, const cv::Mat& region, cv::Mat& g, st
     float* root = d.ptr<float>(y);
     for (int x = 0; x < w; ++x) out[x] = static_cast<int>(best[static_cast<std::size_t>(x)]);
     for (int x = 0; x < w; ++x) root[x] = std::sqrt(best[static_cast<std::size_t>(x)]);
+    row_done(y);
   }
 }
 
@@ -385,6 +389,38 @@ void partial_coverage(const cv::Mat& coverage, Scratch& k) {
   column_distance(k.uncovered, k.gv);
 }
 
+// The discs of row y's ridge pixels (and, with a partial `coverage`, of its
+// uncovered band) to `painter`, runs of the same disc as one; the distance
+// maps in `k` known down to row y + 1.
+void paint_row(Scratch& k, const cv::Mat& coverage, int y, BlockPainter& painter) {
+  const bool partial = !coverage.empty();
+  const int w = k.d2.cols;
+  const std::uint8_t* cov = partial ? coverage.ptr<std::uint8_t>(y) : nullptr;
+  const std::size_t ridges = ridge_row(k.d2_padded, k.d_padded, y, cov, k.pass, k.ridge);
+  const int* r2 = k.d2.ptr<int>(y);
+  const float* dr = k.d.ptr<float>(y);
+  int* void2 = k.void2.data() + kMaxReach + 1;
+  if (partial) {
+    const std::uint16_t* gv = k.gv.ptr<std::uint16_t>(y);
+    for (int x = 0; x < w; ++x) void2[x] = gv[x] * gv[x];
+    for_each_set(k.band.ptr<std::uint8_t>(y), w, [&](int x) {
+      if (r2[x] > 0) painter.add({x, x, y, y, std::min(r2[x], kFar2), 0, false}, y);
+    });
+  }
+  auto inside = [&](int x) { return r2[x] <= edge2(x, y, k.d2.size()) && !(partial && reaches_void(void2, x, r2[x])); };
+  const std::vector<int>& ridge = k.ridge;
+  for (std::size_t i = 0; i < ridges;) {
+    const int x = ridge[i];
+    const bool in = inside(x);
+    const bool trusted = in && r2[x] < kFar2;
+    std::size_t j = i + 1;  // past the run of the same disc
+    while (j < ridges && ridge[j] == ridge[j - 1] + 1 && r2[ridge[j]] == r2[x] && inside(ridge[j]) == in) ++j;
+    painter.add({x, ridge[j - 1], y, y, std::min(r2[x], kFar2), 2 * dr[x] - 1, trusted}, y);
+    i = j;
+  }
+  painter.end_row(y);
+}
+
 }  // namespace
 
 void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, cv::Mat& lt) {
@@ -396,9 +432,6 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
     k.lumen.setTo(0, coverage == 0);
     partial_coverage(coverage, k);
   }
-  k.d2 = pad(k.d2_padded, wall.size(), CV_32S, 0);
-  k.d = pad(k.d_padded, wall.size(), CV_32F, kNone);
-  squared_distance(k.lumen, partial ? k.region : cv::Mat(), k.g, k.padded, k.best, k.d2, k.d);
   int shift = 0;
   while ((2 << shift) <= std::clamp(stride, 1, 16)) ++shift;
   stride = 1 << shift;
@@ -410,33 +443,14 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   k.pass.resize(static_cast<std::size_t>(wall.cols));
   k.ridge.resize(static_cast<std::size_t>(wall.cols));
   k.void2.assign(static_cast<std::size_t>(wall.cols + 2 * kMaxReach + 2), kFar2);
-  int* void2 = k.void2.data() + kMaxReach + 1;
+  k.d2 = pad(k.d2_padded, wall.size(), CV_32S, 0);
+  k.d = pad(k.d_padded, wall.size(), CV_32F, kNone);
   BlockPainter painter(lt, k.untrusted, shift, wall.cols);
-  for (int y = 0; y < wall.rows; ++y) {
-    const std::uint8_t* cov = partial ? coverage.ptr<std::uint8_t>(y) : nullptr;
-    const std::size_t ridges = ridge_row(k.d2_padded, k.d_padded, y, cov, k.pass, k.ridge);
-    const int* r2 = k.d2.ptr<int>(y);
-    const float* dr = k.d.ptr<float>(y);
-    if (partial) {
-      const std::uint16_t* gv = k.gv.ptr<std::uint16_t>(y);
-      for (int x = 0; x < wall.cols; ++x) void2[x] = gv[x] * gv[x];
-      for_each_set(k.band.ptr<std::uint8_t>(y), wall.cols, [&](int x) {
-        if (r2[x] > 0) painter.add({x, x, y, y, std::min(r2[x], kFar2), 0, false}, y);
-      });
-    }
-    auto inside = [&](int x) { return r2[x] <= edge2(x, y, wall.size()) && !(partial && reaches_void(void2, x, r2[x])); };
-    const std::vector<int>& ridge = k.ridge;
-    for (std::size_t i = 0; i < ridges;) {
-      const int x = ridge[i];
-      const bool in = inside(x);
-      const bool trusted = in && r2[x] < kFar2;
-      std::size_t j = i + 1;  // past the run of the same disc
-      while (j < ridges && ridge[j] == ridge[j - 1] + 1 && r2[ridge[j]] == r2[x] && inside(ridge[j]) == in) ++j;
-      painter.add({x, ridge[j - 1], y, y, std::min(r2[x], kFar2), 2 * dr[x] - 1, trusted}, y);
-      i = j;
-    }
-    painter.end_row(y);
-  }
+  // Each row's ridge as soon as the distances of the row below are known.
+  squared_distance(k.lumen, partial ? k.region : cv::Mat(), k.g, k.padded, k.best, k.d2, k.d, [&](int y) {
+    if (y > 0) paint_row(k, partial ? coverage : cv::Mat(), y - 1, painter);
+  });
+  paint_row(k, partial ? coverage : cv::Mat(), wall.rows - 1, painter);
   painter.finish();
   // Measured: wall pixels inside the coverage that no untrusted disc holds.
   for (int y = 0; y < sampled.height; ++y) {

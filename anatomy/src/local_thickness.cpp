@@ -20,6 +20,36 @@ namespace {
 constexpr int kMaxReach = 256;
 constexpr int kFar2 = (kMaxReach + 1) * (kMaxReach + 1);
 
+// Three consecutive rows of a distance map padded by a pixel on both sides:
+// the neighbours of x are at x - 1 and x + 1, those of row y in rows y - 1
+// and y + 1, with no test for the edges.
+template <typename T>
+struct Rows3 {
+  const T *up, *mid, *down;
+};
+
+// The rows of a distance map kept three at a time, y - 1 to y + 1 (all
+// that the ridge test reads), each padded by a pixel on both sides with
+// `border`, a row outside the image being all border: the map itself
+// (5 MB) would be written out to memory and read back.
+template <typename T>
+class RowRing {
+ public:
+  void reset(int w, T border) {
+    w_ = w, border_ = border;
+    rows_.assign(static_cast<std::size_t>(3 * (w + 2)), border);
+  }
+  // Row y >= -1 (its slot holds y - 3 until written).
+  T* row(int y) { return rows_.data() + static_cast<std::size_t>((y + 3) % 3 * (w_ + 2) + 1); }
+  void set_outside(int y) { std::fill(row(y), row(y) + w_, border_); }
+  Rows3<T> around(int y) { return {row(y - 1), row(y), row(y + 1)}; }
+
+ private:
+  int w_ = 0;
+  T border_{};
+  std::vector<T> rows_;
+};
+
 // Distance in pixels along each column to the nearest pixel where `zero` is
 // nonzero, kFar beyond kMaxReach (or with none in the column): a sweep up
 // the columns (the nearest below or at) over the whole map, then one down,
@@ -97,13 +127,12 @@ void start_row(const std::uint16_t* g, const std::uint8_t* in, int w, float* __r
 // where `zero` is nonzero (none outside the image), exact up to kMaxReach
 // and kFar2 beyond: the column distances first, then along each row.
 // Only where `region` is nonzero (everywhere when it is empty); 0 elsewhere.
-// Into `d2` (CV_32S) and its square root into `d` (CV_32F), both of the
-// size of `zero` already, a row at a time from the top, calling
-// `row_done(y)` after each (the ridge test of row y - 1 then reads rows
-// still in cache). `g`, `padded` and `best` are working buffers.
+// Into `d2` and its square root into `d`, a row at a time from the top,
+// calling `row_done(y)` after each (the ridge test of row y - 1 then has
+// its three rows). `g`, `padded` and `best` are working buffers.
 template <typename F>
 void squared_distance(const cv::Mat& zero, const cv::Mat& region, cv::Mat& g, std::vector<float>& padded,
-                      std::vector<float>& best, cv::Mat& d2, cv::Mat& d, F row_done) {
+                      std::vector<float>& best, RowRing<int>& d2, RowRing<float>& d, F row_done) {
   const int w = zero.cols, h = zero.rows;
   g.create(h, w, CV_16U);
   column_up(zero, g);
@@ -116,8 +145,8 @@ void squared_distance(const cv::Mat& zero, const cv::Mat& region, cv::Mat& g, st
     const std::uint8_t* in = region.empty() ? nullptr : region.ptr<std::uint8_t>(y);
     start_row(gr, in, w, sq, best.data());
     row_distance(sq, w, best.data());
-    int* out = d2.ptr<int>(y);
-    float* root = d.ptr<float>(y);
+    int* out = d2.row(y);
+    float* root = d.row(y);
     for (int x = 0; x < w; ++x) out[x] = static_cast<int>(best[static_cast<std::size_t>(x)]);
     for (int x = 0; x < w; ++x) root[x] = std::sqrt(best[static_cast<std::size_t>(x)]);
     row_done(y);
@@ -266,15 +295,6 @@ class BlockPainter {
   std::vector<Block> open_;
 };
 
-// Rows of a map padded by one pixel on every side (see Scratch::pad): the
-// neighbours of x are at x - 1 and x + 1, those of row y in rows y - 1 and
-// y + 1, with no test for the edges.
-template <typename T>
-struct Rows3 {
-  const T *up, *mid, *down;
-  Rows3(const cv::Mat& m, int y) : up(m.ptr<T>(y) + 1), mid(m.ptr<T>(y + 1) + 1), down(m.ptr<T>(y + 2) + 1) {}
-};
-
 // Whether a neighbour's disc holds every pixel centre of the disc at x
 // (squared radii padded with 0: no disc).
 bool held_by_neighbour(const HeldTable& held, const Rows3<int>& d2, int x) {
@@ -323,14 +343,12 @@ void for_each_set(const std::uint8_t* row, int w, F f) {
 // test on the whole row, then for the few that pass, below HeldTable::kHeld,
 // the test on the discs' pixel centres. Their x in increasing order at the
 // start of `ridge` (of the row's width); returns how many. `pass` is a
-// working buffer of the row's width. `d2` and `d` are the padded maps.
-std::size_t ridge_row(const cv::Mat& d2, const cv::Mat& d, int y, const std::uint8_t* keep,
+// working buffer of the row's width.
+std::size_t ridge_row(const Rows3<int>& r2, const Rows3<float>& d, int w, const std::uint8_t* keep,
                       std::vector<std::uint8_t>& pass, std::vector<int>& ridge) {
   static const HeldTable held;
-  const int w = d.cols - 2;
-  const Rows3<int> r2(d2, y);
   std::uint8_t* out = pass.data();  // not pass[x] in the loop: a byte store may alias the vector's pointer
-  continuous_ridge(r2, Rows3<float>(d, y), w, out);
+  continuous_ridge(r2, d, w, out);
   if (keep != nullptr)
     for (int x = 0; x < w; ++x) out[x] &= static_cast<std::uint8_t>(keep[x] != 0);
   std::size_t n = 0;
@@ -355,23 +373,12 @@ bool reaches_void(const int* void2, int x, int r2) {
 // allocating them afresh costs more than filling them (page faults).
 struct Scratch {
   cv::Mat lumen, region, uncovered, band, g, gv, untrusted;
-  cv::Mat d2_padded, d_padded;  // the distance maps with a border of one pixel (Rows3)
-  cv::Mat d2, d;                // their insides
+  RowRing<int> d2;  // the squared distance, 0 outside: no disc
+  RowRing<float> d;  // its root, kNone outside
   std::vector<float> padded, best;
   std::vector<int> void2, ridge;
   std::vector<std::uint8_t> pass;
 };
-
-// `padded` sized for `size` and one pixel more on every side, the border
-// set to `border`; returns its inside.
-cv::Mat pad(cv::Mat& padded, cv::Size size, int type, double border) {
-  padded.create(size.height + 2, size.width + 2, type);
-  padded.row(0).setTo(border);
-  padded.row(size.height + 1).setTo(border);
-  padded.col(0).setTo(border);
-  padded.col(size.width + 1).setTo(border);
-  return padded(cv::Rect(1, 1, size.width, size.height));
-}
 
 // Discs centred outside the coverage are untrusted by definition: only
 // those of the uncovered pixels within kBand of it are painted, since a
@@ -391,14 +398,14 @@ void partial_coverage(const cv::Mat& coverage, Scratch& k) {
 
 // The discs of row y's ridge pixels (and, with a partial `coverage`, of its
 // uncovered band) to `painter`, runs of the same disc as one; the distance
-// maps in `k` known down to row y + 1.
+// rows in `k` known down to row y + 1.
 void paint_row(Scratch& k, const cv::Mat& coverage, int y, BlockPainter& painter) {
   const bool partial = !coverage.empty();
-  const int w = k.d2.cols;
+  const int w = k.lumen.cols;
   const std::uint8_t* cov = partial ? coverage.ptr<std::uint8_t>(y) : nullptr;
-  const std::size_t ridges = ridge_row(k.d2_padded, k.d_padded, y, cov, k.pass, k.ridge);
-  const int* r2 = k.d2.ptr<int>(y);
-  const float* dr = k.d.ptr<float>(y);
+  const std::size_t ridges = ridge_row(k.d2.around(y), k.d.around(y), w, cov, k.pass, k.ridge);
+  const int* r2 = k.d2.row(y);
+  const float* dr = k.d.row(y);
   int* void2 = k.void2.data() + kMaxReach + 1;
   if (partial) {
     const std::uint16_t* gv = k.gv.ptr<std::uint16_t>(y);
@@ -407,7 +414,7 @@ void paint_row(Scratch& k, const cv::Mat& coverage, int y, BlockPainter& painter
       if (r2[x] > 0) painter.add({x, x, y, y, std::min(r2[x], kFar2), 0, false}, y);
     });
   }
-  auto inside = [&](int x) { return r2[x] <= edge2(x, y, k.d2.size()) && !(partial && reaches_void(void2, x, r2[x])); };
+  auto inside = [&](int x) { return r2[x] <= edge2(x, y, k.lumen.size()) && !(partial && reaches_void(void2, x, r2[x])); };
   const std::vector<int>& ridge = k.ridge;
   for (std::size_t i = 0; i < ridges;) {
     const int x = ridge[i];
@@ -443,13 +450,15 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   k.pass.resize(static_cast<std::size_t>(wall.cols));
   k.ridge.resize(static_cast<std::size_t>(wall.cols));
   k.void2.assign(static_cast<std::size_t>(wall.cols + 2 * kMaxReach + 2), kFar2);
-  k.d2 = pad(k.d2_padded, wall.size(), CV_32S, 0);
-  k.d = pad(k.d_padded, wall.size(), CV_32F, kNone);
+  k.d2.reset(wall.cols, 0);
+  k.d.reset(wall.cols, kNone);
   BlockPainter painter(lt, k.untrusted, shift, wall.cols);
   // Each row's ridge as soon as the distances of the row below are known.
   squared_distance(k.lumen, partial ? k.region : cv::Mat(), k.g, k.padded, k.best, k.d2, k.d, [&](int y) {
     if (y > 0) paint_row(k, partial ? coverage : cv::Mat(), y - 1, painter);
   });
+  k.d2.set_outside(wall.rows);
+  k.d.set_outside(wall.rows);
   paint_row(k, partial ? coverage : cv::Mat(), wall.rows - 1, painter);
   painter.finish();
   // Measured: wall pixels inside the coverage that no untrusted disc holds.

@@ -351,11 +351,24 @@ std::size_t ridge_row(const Rows3<int>& r2, const Rows3<float>& d, int w, const 
   continuous_ridge(r2, d, w, out);
   if (keep != nullptr)
     for (int x = 0; x < w; ++x) out[x] &= static_cast<std::uint8_t>(keep[x] != 0);
+  // Eight at a time, and every pixel of a word with a survivor (kept when
+  // it passed and no neighbour holds it): a loop over only the set bytes
+  // mispredicts its count at nearly every word.
   std::size_t n = 0;
-  for_each_set(pass.data(), w, [&](int x) {
-    ridge[n] = x;  // kept when no neighbour holds it (no branch)
-    n += !held_by_neighbour(held, r2, x);
-  });
+  const int whole = w / 8 * 8;
+  for (int x0 = 0; x0 < whole; x0 += 8) {
+    std::uint64_t word = 0;
+    std::memcpy(&word, out + x0, 8);
+    if (word == 0) continue;
+    for (int x = x0; x < x0 + 8; ++x) {
+      ridge[n] = x;
+      n += out[x] & !held_by_neighbour(held, r2, x);
+    }
+  }
+  for (int x = whole; x < w; ++x) {
+    ridge[n] = x;
+    n += out[x] & !held_by_neighbour(held, r2, x);
+  }
   return n;
 }
 

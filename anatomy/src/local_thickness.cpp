@@ -181,10 +181,16 @@ class DiscTable {
     first_[kTable] = static_cast<int>(half_.size());
   }
   const int* halves(int r2) const { return half_.data() + first_[static_cast<std::size_t>(r2)]; }
+  // below_root(r2) for any r2 >= 1, from the table when it can (no double sqrt).
+  int reach(int r2) const { return r2 < kTable ? halves(r2)[0] : below_root(r2); }
 
  private:
   std::vector<int> first_, half_;
 };
+const DiscTable& disc_table() {
+  static const DiscTable table;
+  return table;
+}
 
 // For a disc of squared radius r2 < kHeld and a neighbour at offset
 // (ox, oy): the smallest squared radius of a disc there that holds every
@@ -237,10 +243,10 @@ struct Block {
 // (stride X, stride Y).
 template <typename T>
 void paint_block(cv::Mat& m, int shift, const Block& b, T value) {
-  static const DiscTable table;
+  const DiscTable& table = disc_table();
   const int stride = 1 << shift, up = stride - 1;
   const int* halves = b.r2 < DiscTable::kTable ? table.halves(b.r2) : nullptr;
-  const int reach = halves ? halves[0] : below_root(b.r2);  // the table spares a double sqrt per block
+  const int reach = table.reach(b.r2);
   const int y0 = std::max(0, b.ya - reach), y1 = std::min((m.rows << shift) - 1, b.yb + reach);
   for (int y = (y0 + up) >> shift << shift; y <= y1; y += stride) {
     const int dy = std::max({0, b.ya - y, y - b.yb});
@@ -376,10 +382,10 @@ std::size_t ridge_row(const Rows3<int>& r2, const Rows3<float>& d, int w, const 
 // uncovered pixel, from the squared column distances to the uncovered
 // pixels of row y (`void2`, padded with kFar2 by kMaxReach on both sides).
 bool reaches_void(const int* void2, int x, int r2) {
-  const int reach = below_root(r2);
-  for (int dx = -reach; dx <= reach; ++dx)
-    if (dx * dx + void2[x + dx] < r2) return true;
-  return false;
+  const int reach = disc_table().reach(r2);
+  int nearest = kFar2;  // a minimum, not an early exit: most discs reach no void, and it vectorises
+  for (int dx = -reach; dx <= reach; ++dx) nearest = std::min(nearest, dx * dx + void2[x + dx]);
+  return nearest < r2;
 }
 
 // Buffers of the size of a section, kept between calls on a thread:

@@ -87,7 +87,7 @@ void column_distance(const cv::Mat& zero, cv::Mat& g) {
 // since SSE2 has a float minimum and no 32-bit integer one; every value is
 // an integer below 2^24, so exact. `best` has room for whole chunks.
 constexpr int kChunk = 16;
-constexpr int kRowPad = kMaxReach + 4;  // the search stops within 4 steps past kMaxReach
+constexpr int kRowPad = kMaxReach + 4;  // the search stops within 3 steps past kMaxReach
 // One step k across a chunk; returns whether its best is then above t
 // anywhere (a count, which vectorises where a float maximum does not
 // without -ffast-math; in the same pass, as reading the chunk again costs
@@ -105,11 +105,14 @@ void row_distance(const float* sq, int w, float* best) {
   for (int x0 = 0; x0 < w; x0 += kChunk) {
     float* b = best + x0;
     const float* s = sq + x0;
-    // After step k, k + 1 is needed where best > (k + 1)^2 (step 0 changes
-    // nothing); tested every second step.
-    for (int k = 0;; k += 2) {
+    // After step k, k + 1 is needed where best > (k + 1)^2; tested every
+    // third step (every step or every second: 2 % slower; the first three
+    // always, as testing before any costs more in mispredictions than the
+    // lumen chunks it spares).
+    for (int k = 1;; k += 3) {
       step_above(b, s, k, 0);
-      if (!step_above(b, s, k + 1, static_cast<float>((k + 2) * (k + 2)))) break;
+      step_above(b, s, k + 1, 0);
+      if (!step_above(b, s, k + 2, static_cast<float>((k + 3) * (k + 3)))) break;
     }
   }
 }
@@ -455,8 +458,8 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   cv::compare(wall, 0, k.lumen, cv::CMP_EQ);
   const bool partial = !coverage.empty() && cv::countNonZero(coverage) < static_cast<int>(coverage.total());
   if (partial) {
-    k.lumen.setTo(0, coverage == 0);
     partial_coverage(coverage, k);
+    k.lumen.setTo(0, k.uncovered);
   }
   int shift = 0;
   while ((2 << shift) <= std::clamp(stride, 1, 16)) ++shift;

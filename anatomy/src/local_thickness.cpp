@@ -250,15 +250,19 @@ void paint_block(cv::Mat& m, int shift, const Block& b, T value) {
   const int stride = 1 << shift, up = stride - 1;
   const int* halves = b.r2 < DiscTable::kTable ? table.halves(b.r2) : nullptr;
   const int reach = table.reach(b.r2);
-  const int y0 = std::max(0, b.ya - reach), y1 = std::min((m.rows << shift) - 1, b.yb + reach);
-  for (int y = (y0 + up) >> shift << shift; y <= y1; y += stride) {
-    const int dy = std::max({0, b.ya - y, y - b.yb});
-    const int half = halves ? halves[dy] : below_root(b.r2 - dy * dy);
-    const int x0 = (std::max(0, b.xa - half) + up) >> shift;
-    const int x1 = std::min(m.cols - 1, (b.xb + half) >> shift);
+  const auto half = [&](int dy) { return halves ? halves[dy] : below_root(b.r2 - dy * dy); };
+  const auto span = [&](int y, int h) {
+    const int x0 = (std::max(0, b.xa - h) + up) >> shift;
+    const int x1 = std::min(m.cols - 1, (b.xb + h) >> shift);
     T* row = m.ptr<T>(y >> shift);
     for (int x = x0; x <= x1; ++x) row[x] = std::max(row[x], value);
-  }
+  };
+  const int y0 = std::max(0, b.ya - reach), y1 = std::min((m.rows << shift) - 1, b.yb + reach);
+  // Above the centre rows, along them (the same span: one half-width), below.
+  int y = (y0 + up) >> shift << shift;
+  for (; y < b.ya && y <= y1; y += stride) span(y, half(b.ya - y));
+  for (; y <= b.yb && y <= y1; y += stride) span(y, reach);
+  for (; y <= y1; y += stride) span(y, half(y - b.yb));
 }
 
 // Paints blocks as they close; a block stays open while the next row has a

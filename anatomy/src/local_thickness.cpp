@@ -309,8 +309,9 @@ class BlockPainter {
 };
 
 // Whether a neighbour's disc holds every pixel centre of the disc at x
-// (squared radii padded with 0: no disc).
-bool held_by_neighbour(const HeldTable& held, const Rows3<int>& d2, int x) {
+// (squared radii padded with 0: no disc). Always inlined: GCC 12 left it a
+// call in ridge_row's loop (0.2 ms a section).
+[[gnu::always_inline]] inline bool held_by_neighbour(const HeldTable& held, const Rows3<int>& d2, int x) {
   const HeldTable::Min& m = held.at(d2.mid[x]);
   const int side = std::max(std::max(d2.up[x], d2.down[x]), std::max(d2.mid[x - 1], d2.mid[x + 1]));
   const int diag = std::max(std::max(d2.up[x - 1], d2.up[x + 1]), std::max(d2.down[x - 1], d2.down[x + 1]));

@@ -60,6 +60,7 @@ class RowRing {
 constexpr std::uint16_t kFar = kMaxReach + 1;
 void column_up(const cv::Mat& zero, cv::Mat& g) {
   const int w = zero.cols, h = zero.rows;
+  if (h == 0) return;
   const auto up = [w](const std::uint8_t* __restrict z, const std::uint16_t* __restrict below, std::uint16_t* __restrict row) {
     // A product, not `z[x] ? 0 : ...`, which GCC 12 does not vectorise.
     for (int x = 0; x < w; ++x) row[x] = static_cast<std::uint16_t>((z[x] == 0) * std::min(below[x] + 1, int{kFar}));
@@ -87,7 +88,7 @@ void column_distance(const cv::Mat& zero, cv::Mat& g) {
 // since SSE2 has a float minimum and no 32-bit integer one; every value is
 // an integer below 2^24, so exact. `best` has room for whole chunks.
 constexpr int kChunk = 16;
-constexpr int kRowPad = kMaxReach + 4;  // the search stops within 3 steps past kMaxReach
+constexpr int kRowPad = kMaxReach + 4;  // the last steps end at most 2 past kMaxReach
 // One step k across a chunk; returns whether its best is then above t
 // anywhere (a count, which vectorises where a float maximum does not
 // without -ffast-math; in the same pass, as reading the chunk again costs
@@ -106,7 +107,7 @@ void row_distance(const float* sq, int w, float* best) {
     float* b = best + x0;
     const float* s = sq + x0;
     // After step k, k + 1 is needed where best > (k + 1)^2; tested every
-    // third step (every step or every second: 2 % slower; the first three
+    // third step (every step or every second: 1-3 % slower; the first three
     // always, as testing before any costs more in mispredictions than the
     // lumen chunks it spares).
     for (int k = 1;; k += 3) {
@@ -484,9 +485,11 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   squared_distance(k.lumen, partial ? k.region : cv::Mat(), k.g, k.padded, k.best, k.d2, k.d, [&](int y) {
     if (y > 0) paint_row(k, partial ? coverage : cv::Mat(), y - 1, painter);
   });
-  k.d2.set_outside(wall.rows);
-  k.d.set_outside(wall.rows);
-  paint_row(k, partial ? coverage : cv::Mat(), wall.rows - 1, painter);
+  if (wall.rows > 0) {  // the last row, below it none
+    k.d2.set_outside(wall.rows);
+    k.d.set_outside(wall.rows);
+    paint_row(k, partial ? coverage : cv::Mat(), wall.rows - 1, painter);
+  }
   painter.finish();
   // Measured: wall pixels inside the coverage that no untrusted disc holds.
   for (int y = 0; y < sampled.height; ++y) {

@@ -149,10 +149,13 @@ void squared_distance(const cv::Mat& zero, const cv::Mat& region, cv::Mat& g, st
     const std::uint8_t* in = region.empty() ? nullptr : region.ptr<std::uint8_t>(y);
     start_row(gr, in, w, sq, best.data());
     row_distance(sq, w, best.data());
-    int* out = d2.row(y);
-    float* root = d.row(y);
-    for (int x = 0; x < w; ++x) out[x] = static_cast<int>(best[static_cast<std::size_t>(x)]);
-    for (int x = 0; x < w; ++x) root[x] = std::sqrt(best[static_cast<std::size_t>(x)]);
+    int* __restrict out = d2.row(y);
+    float* __restrict root = d.row(y);
+    const float* b = best.data();
+    for (int x = 0; x < w; ++x) {
+      out[x] = static_cast<int>(b[x]);
+      root[x] = std::sqrt(b[x]);
+    }
     row_done(y);
   }
 }

@@ -2,8 +2,10 @@
 #include "wood3d/anatomy/local_thickness.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -18,54 +20,143 @@ namespace {
 constexpr int kMaxReach = 256;
 constexpr int kFar2 = (kMaxReach + 1) * (kMaxReach + 1);
 
+// Three consecutive rows of a distance map padded by a pixel on both sides:
+// the neighbours of x are at x - 1 and x + 1, those of row y in rows y - 1
+// and y + 1, with no test for the edges.
+template <typename T>
+struct Rows3 {
+  const T *up, *mid, *down;
+};
+
+// The rows of a distance map kept three at a time, y - 1 to y + 1 (all
+// that the ridge test reads), each padded by a pixel on both sides with
+// `border`, a row outside the image being all border: the map itself
+// (5 MB) would be written out to memory and read back.
+template <typename T>
+class RowRing {
+ public:
+  void reset(int w, T border) {
+    w_ = w, border_ = border;
+    rows_.assign(static_cast<std::size_t>(3 * (w + 2)), border);
+  }
+  // Row y >= -1 (its slot holds y - 3 until written).
+  T* row(int y) { return rows_.data() + static_cast<std::size_t>((y + 3) % 3 * (w_ + 2) + 1); }
+  void set_outside(int y) { std::fill(row(y), row(y) + w_, border_); }
+  Rows3<T> around(int y) { return {row(y - 1), row(y), row(y + 1)}; }
+
+ private:
+  int w_ = 0;
+  T border_{};
+  std::vector<T> rows_;
+};
+
 // Distance in pixels along each column to the nearest pixel where `zero` is
-// nonzero, kFar beyond kMaxReach (or with none in the column).
+// nonzero, kFar beyond kMaxReach (or with none in the column): a sweep up
+// the columns (the nearest below or at) over the whole map, then one down,
+// a row at a time (`column_down`: row y from the finished row y - 1),
+// which the distance's row pass takes in turn while the row is in cache.
+// Raw pointers that do not alias, so that the loops vectorise without a
+// run-time overlap test.
 constexpr std::uint16_t kFar = kMaxReach + 1;
-void column_distance(const cv::Mat& zero, cv::Mat& g) {
+void column_up(const cv::Mat& zero, cv::Mat& g) {
   const int w = zero.cols, h = zero.rows;
-  for (int y = 0; y < h; ++y) {
-    const std::uint8_t* z = zero.ptr<std::uint8_t>(y);
-    const std::uint16_t* up = y > 0 ? g.ptr<std::uint16_t>(y - 1) : nullptr;
-    std::uint16_t* row = g.ptr<std::uint16_t>(y);
-    for (int x = 0; x < w; ++x)
-      row[x] = z[x] ? 0 : (up ? static_cast<std::uint16_t>(std::min<int>(up[x] + 1, kFar)) : kFar);
+  if (h == 0) return;
+  const auto up = [w](const std::uint8_t* __restrict z, const std::uint16_t* __restrict below, std::uint16_t* __restrict row) {
+    // A product, not `z[x] ? 0 : ...`, which GCC 12 does not vectorise.
+    for (int x = 0; x < w; ++x) row[x] = static_cast<std::uint16_t>((z[x] == 0) * std::min(below[x] + 1, int{kFar}));
+  };
+  const std::vector<std::uint16_t> far(static_cast<std::size_t>(w), kFar - 1);  // below the last row: "far"
+  up(zero.ptr<std::uint8_t>(h - 1), far.data(), g.ptr<std::uint16_t>(h - 1));
+  for (int y = h - 2; y >= 0; --y) up(zero.ptr<std::uint8_t>(y), g.ptr<std::uint16_t>(y + 1), g.ptr<std::uint16_t>(y));
+}
+void column_down(const std::uint16_t* __restrict above, std::uint16_t* __restrict row, int w) {
+  for (int x = 0; x < w; ++x) row[x] = std::min<std::uint16_t>(row[x], above[x] + 1);
+}
+void column_distance(const cv::Mat& zero, cv::Mat& g) {
+  column_up(zero, g);
+  for (int y = 1; y < zero.rows; ++y) column_down(g.ptr<std::uint16_t>(y - 1), g.ptr<std::uint16_t>(y), zero.cols);
+}
+
+// Along one row: best[x] = min over k of k^2 + min(sq[x - k], sq[x + k]),
+// from the squared column distances `sq` (padded with kFar2 by kRowPad on
+// the left and kRowPad + kChunk on the right). Pixels whose `best`
+// starts at 0 stay 0. The row is taken kChunk pixels at a time, across the
+// chunk for each k (a loop the compiler vectorises, where one pixel at a
+// time is a chain of dependent minima), and only as far as the chunk's
+// largest best so far: further k cannot lower it (walls are thin, so the
+// search is short; one far pixel costs its chunk, not its row). Floats,
+// since SSE2 has a float minimum and no 32-bit integer one; every value is
+// an integer below 2^24, so exact. `best` has room for whole chunks.
+constexpr int kChunk = 16;
+constexpr int kRowPad = kMaxReach + 4;  // the last steps end at most 2 past kMaxReach
+// One step k across a chunk; returns whether its best is then above t
+// anywhere (a count, which vectorises where a float maximum does not
+// without -ffast-math; in the same pass, as reading the chunk again costs
+// about what a step does).
+bool step_above(float* __restrict b, const float* __restrict s, int k, float t) {
+  const float kk = static_cast<float>(k * k);
+  int n = 0;
+  for (int i = 0; i < kChunk; ++i) {
+    b[i] = std::min(b[i], kk + std::min(s[i - k], s[i + k]));
+    n += b[i] > t;
   }
-  for (int y = h - 2; y >= 0; --y) {
-    const std::uint16_t* down = g.ptr<std::uint16_t>(y + 1);
-    std::uint16_t* row = g.ptr<std::uint16_t>(y);
-    for (int x = 0; x < w; ++x) row[x] = std::min<std::uint16_t>(row[x], static_cast<std::uint16_t>(down[x] + 1));
+  return n != 0;
+}
+void row_distance(const float* sq, int w, float* best) {
+  for (int x0 = 0; x0 < w; x0 += kChunk) {
+    float* b = best + x0;
+    const float* s = sq + x0;
+    // After step k, k + 1 is needed where best > (k + 1)^2; tested every
+    // third step (every step or every second: 1-3 % slower; the first three
+    // always, as testing before any costs more in mispredictions than the
+    // lumen chunks it spares).
+    for (int k = 1;; k += 3) {
+      step_above(b, s, k, 0);
+      step_above(b, s, k + 1, 0);
+      if (!step_above(b, s, k + 2, static_cast<float>((k + 3) * (k + 3)))) break;
+    }
   }
+}
+
+// The squared column distances of a row (kFar squared is kFar2), and the
+// best distances to start from: those, 0 where `in` is 0 (when not null).
+void start_row(const std::uint16_t* g, const std::uint8_t* in, int w, float* __restrict sq, float* __restrict best) {
+  for (int x = 0; x < w; ++x) sq[x] = static_cast<float>(g[x] * g[x]);
+  if (in == nullptr) std::copy(sq, sq + w, best);
+  else
+    for (int x = 0; x < w; ++x) best[x] = sq[x] * static_cast<float>(std::min<int>(in[x], 1));  // a product vectorises, a ?: not
 }
 
 // Squared Euclidean distance from every pixel centre to the nearest pixel
 // where `zero` is nonzero (none outside the image), exact up to kMaxReach
-// and kFar2 beyond: the column distances first, then along each row only as
-// far as the best distance so far (walls are thin, so the search is short).
+// and kFar2 beyond: the column distances first, then along each row.
 // Only where `region` is nonzero (everywhere when it is empty); 0 elsewhere.
-// `g` and `padded` are working buffers.
-void squared_distance(const cv::Mat& zero, const cv::Mat& region, cv::Mat& g, std::vector<int>& padded, cv::Mat& d2) {
+// Into `d2` and its square root into `d`, a row at a time from the top,
+// calling `row_done(y)` after each (the ridge test of row y - 1 then has
+// its three rows). `g`, `padded` and `best` are working buffers.
+template <typename F>
+void squared_distance(const cv::Mat& zero, const cv::Mat& region, cv::Mat& g, std::vector<float>& padded,
+                      std::vector<float>& best, RowRing<int>& d2, RowRing<float>& d, F row_done) {
   const int w = zero.cols, h = zero.rows;
   g.create(h, w, CV_16U);
-  column_distance(zero, g);
-  // Along each row, on the squared column distances padded with "far" on
-  // both sides, so that the search needs no bounds.
-  d2.create(h, w, CV_32S);
-  padded.assign(static_cast<std::size_t>(w + 2 * kMaxReach + 2), kFar2);
-  int* sq = padded.data() + kMaxReach + 1;
+  column_up(zero, g);
+  padded.assign(static_cast<std::size_t>(w + 2 * kRowPad + kChunk), static_cast<float>(kFar2));
+  best.assign(static_cast<std::size_t>((w + kChunk - 1) / kChunk * kChunk), 0.0f);
+  float* sq = padded.data() + kRowPad;
   for (int y = 0; y < h; ++y) {
-    const std::uint16_t* gr = g.ptr<std::uint16_t>(y);
-    for (int x = 0; x < w; ++x) sq[x] = gr[x] * gr[x];  // kFar squared is kFar2
+    std::uint16_t* gr = g.ptr<std::uint16_t>(y);
+    if (y > 0) column_down(g.ptr<std::uint16_t>(y - 1), gr, w);
     const std::uint8_t* in = region.empty() ? nullptr : region.ptr<std::uint8_t>(y);
-    int* out = d2.ptr<int>(y);
+    start_row(gr, in, w, sq, best.data());
+    row_distance(sq, w, best.data());
+    int* __restrict out = d2.row(y);
+    float* __restrict root = d.row(y);
+    const float* b = best.data();
     for (int x = 0; x < w; ++x) {
-      int best = sq[x];
-      if (best == 0 || (in != nullptr && in[x] == 0)) {
-        out[x] = 0;
-        continue;
-      }
-      for (int k = 1; k * k < best; ++k) best = std::min(best, k * k + std::min(sq[x - k], sq[x + k]));
-      out[x] = best;
+      out[x] = static_cast<int>(b[x]);
+      root[x] = std::sqrt(b[x]);
     }
+    row_done(y);
   }
 }
 
@@ -97,38 +188,49 @@ class DiscTable {
     first_[kTable] = static_cast<int>(half_.size());
   }
   const int* halves(int r2) const { return half_.data() + first_[static_cast<std::size_t>(r2)]; }
+  // below_root(r2) for any r2 >= 1, from the table when it can (no double sqrt).
+  int reach(int r2) const { return r2 < kTable ? halves(r2)[0] : below_root(r2); }
 
  private:
   std::vector<int> first_, half_;
 };
+const DiscTable& disc_table() {
+  static const DiscTable table;
+  return table;
+}
 
 // For a disc of squared radius r2 < kHeld and a neighbour at offset
 // (ox, oy): the smallest squared radius of a disc there that holds every
-// pixel centre of the first. Centres, not the continuous discs: a neighbour
-// whose continuous disc does not hold the other's often holds all its
-// centres (on the simulator's sections a third of the discs are left).
+// pixel centre of the first and is no smaller (so one comparison decides).
+// Centres, not the continuous discs: a neighbour whose continuous disc does
+// not hold the other's often holds all its centres (on the simulator's
+// sections a third of the discs are left). The disc's centres are symmetric
+// under mirroring and swapping the axes, so the four side neighbours share
+// one figure and the four diagonal ones another. At kHeld and beyond: none
+// (no disc is held by this test).
 class HeldTable {
  public:
   static constexpr int kHeld = 1024;
-  HeldTable() : min_(static_cast<std::size_t>(9 * kHeld), 0) {
-    for (int r2 = 1; r2 < kHeld; ++r2) {
-      const int reach = below_root(r2);
-      for (int oy = -1; oy <= 1; ++oy)
-        for (int ox = -1; ox <= 1; ++ox) {
-          int far = 0;  // the farthest centre of the disc from the neighbour: at its rows' ends
-          for (int dy = -reach; dy <= reach; ++dy) {
-            const int half = below_root(r2 - dy * dy);
-            far = std::max(far, (half + std::abs(ox)) * (half + std::abs(ox)) + (dy - oy) * (dy - oy));
-          }
-          min_[index(ox, oy, r2)] = far + 1;
-        }
-    }
+  struct Min {
+    int side, diag;
+  };
+  HeldTable() : min_(static_cast<std::size_t>(kHeld + 1), Min{INT32_MAX, INT32_MAX}) {
+    for (int r2 = 1; r2 < kHeld; ++r2) min_[static_cast<std::size_t>(r2)] = {min_held(r2, 1, 0), min_held(r2, 1, 1)};
   }
-  int min_held(int ox, int oy, int r2) const { return min_[index(ox, oy, r2)]; }
+  // For any r2 >= 0.
+  const Min& at(int r2) const { return min_[static_cast<std::size_t>(std::min(r2, kHeld))]; }
 
  private:
-  static std::size_t index(int ox, int oy, int r2) { return static_cast<std::size_t>(r2 * 9 + (oy + 1) * 3 + ox + 1); }
-  std::vector<int> min_;
+  static int min_held(int r2, int ox, int oy) {
+    const int reach = below_root(r2);
+    int far = 0;  // the farthest centre of the disc from the neighbour: at its rows' ends
+    for (int dy = -reach; dy <= reach; ++dy) {
+      const int half = below_root(r2 - dy * dy);
+      far = std::max(far, (half + ox) * (half + ox) + (dy - oy) * (dy - oy));
+    }
+    return std::max(far + 1, r2);
+  }
+  std::vector<Min> min_;
 };
 
 // Ridge pixels with the same disc side by side along a row, and such runs
@@ -148,19 +250,23 @@ struct Block {
 // (stride X, stride Y).
 template <typename T>
 void paint_block(cv::Mat& m, int shift, const Block& b, T value) {
-  static const DiscTable table;
+  const DiscTable& table = disc_table();
   const int stride = 1 << shift, up = stride - 1;
-  const int reach = below_root(b.r2);
   const int* halves = b.r2 < DiscTable::kTable ? table.halves(b.r2) : nullptr;
-  const int y0 = std::max(0, b.ya - reach), y1 = std::min((m.rows << shift) - 1, b.yb + reach);
-  for (int y = (y0 + up) >> shift << shift; y <= y1; y += stride) {
-    const int dy = std::max({0, b.ya - y, y - b.yb});
-    const int half = halves ? halves[dy] : below_root(b.r2 - dy * dy);
-    const int x0 = (std::max(0, b.xa - half) + up) >> shift;
-    const int x1 = std::min(m.cols - 1, (b.xb + half) >> shift);
+  const int reach = table.reach(b.r2);
+  const auto half = [&](int dy) { return halves ? halves[dy] : below_root(b.r2 - dy * dy); };
+  const auto span = [&](int y, int h) {
+    const int x0 = (std::max(0, b.xa - h) + up) >> shift;
+    const int x1 = std::min(m.cols - 1, (b.xb + h) >> shift);
     T* row = m.ptr<T>(y >> shift);
     for (int x = x0; x <= x1; ++x) row[x] = std::max(row[x], value);
-  }
+  };
+  const int y0 = std::max(0, b.ya - reach), y1 = std::min((m.rows << shift) - 1, b.yb + reach);
+  // Above the centre rows, along them (the same span: one half-width), below.
+  int y = (y0 + up) >> shift << shift;
+  for (; y < b.ya && y <= y1; y += stride) span(y, half(b.ya - y));
+  for (; y <= b.yb && y <= y1; y += stride) span(y, reach);
+  for (; y <= y1; y += stride) span(y, half(y - b.yb));
 }
 
 // Paints blocks as they close; a block stays open while the next row has a
@@ -206,56 +312,103 @@ class BlockPainter {
   std::vector<Block> open_;
 };
 
-// Whether a neighbour's disc holds every pixel centre of the disc at (x, y).
-bool held_by_neighbour(const HeldTable& held, const cv::Mat& d2, int x, int y) {
-  const int r2 = d2.at<int>(y, x);
-  for (int oy = std::max(-1, -y); oy <= std::min(1, d2.rows - 1 - y); ++oy) {
-    const int* n2 = d2.ptr<int>(y + oy);
-    for (int ox = std::max(-1, -x); ox <= std::min(1, d2.cols - 1 - x); ++ox)
-      if ((ox != 0 || oy != 0) && n2[x + ox] >= r2 && n2[x + ox] >= held.min_held(ox, oy, r2)) return true;
+// Whether a neighbour's disc holds every pixel centre of the disc at x
+// (squared radii padded with 0: no disc). Always inlined: GCC 12 left it a
+// call in ridge_row's loop (0.2 ms a section).
+[[gnu::always_inline]] inline bool held_by_neighbour(const HeldTable& held, const Rows3<int>& d2, int x) {
+  const HeldTable::Min& m = held.at(d2.mid[x]);
+  const int side = std::max(std::max(d2.up[x], d2.down[x]), std::max(d2.mid[x - 1], d2.mid[x + 1]));
+  const int diag = std::max(std::max(d2.up[x - 1], d2.up[x + 1]), std::max(d2.down[x - 1], d2.down[x + 1]));
+  return (side >= m.side) | (diag >= m.diag);
+}
+
+// The continuous test over a row (a neighbour n holds q's disc when
+// d(n) >= d(q) + |n - q|): 1 where no neighbour's disc holds the pixel's
+// and it is wall, as straight-line arithmetic the compiler vectorises (the
+// distances padded with kNone: no disc). The largest neighbour minus the
+// step is the largest of the differences (rounding is monotone), exactly.
+constexpr float kNone = -static_cast<float>(kFar);
+void continuous_ridge(const Rows3<int>& d2, const Rows3<float>& d, int w, std::uint8_t* out) {
+  constexpr float kSlack = 1e-3f, kDiag = 1.41421356f;
+  const float *u = d.up, *c = d.mid, *b = d.down;
+  for (int x = 0; x < w; ++x) {
+    const float side = std::max(std::max(c[x - 1], c[x + 1]), std::max(u[x], b[x])) - 1;
+    const float diag = std::max(std::max(u[x - 1], u[x + 1]), std::max(b[x - 1], b[x + 1])) - kDiag;
+    const float limit = c[x] - kSlack;
+    out[x] = static_cast<std::uint8_t>((d2.mid[x] > 0) & (side < limit) & (diag < limit));
   }
-  return false;
+}
+
+// Calls f(x) for each nonzero byte of row[0, w) in increasing x, eight
+// bytes at a time: most of a row is zero, and a test per pixel would be a
+// branch mispredicted at every ridge.
+template <typename F>
+void for_each_set(const std::uint8_t* row, int w, F f) {
+  static_assert(std::endian::native == std::endian::little, "the word's low byte is the first pixel");
+  for (int x0 = 0; x0 < w; x0 += 8) {
+    std::uint64_t word = 0;
+    std::memcpy(&word, row + x0, static_cast<std::size_t>(std::min(8, w - x0)));
+    while (word != 0) {
+      const int bit = std::countr_zero(word);
+      f(x0 + bit / 8);
+      word &= ~(std::uint64_t{0xff} << (bit & ~7));
+    }
+  }
 }
 
 // Ridge pixels of row y among the pixels where `keep` is nonzero (all when
 // it is null): a disc that no neighbour's disc holds. First the continuous
-// test (a neighbour n holds q's disc when d(n) >= d(q) + |n - q|), then,
-// below HeldTable::kHeld, the test on the discs' pixel centres.
-void ridge_row(const cv::Mat& d2, const cv::Mat& d, int y, const std::uint8_t* keep, std::vector<std::uint8_t>& ridge) {
+// test on the whole row, then for the few that pass, below HeldTable::kHeld,
+// the test on the discs' pixel centres. Their x in increasing order at the
+// start of `ridge` (of the row's width); returns how many. `pass` is a
+// working buffer of the row's width.
+std::size_t ridge_row(const Rows3<int>& r2, const Rows3<float>& d, int w, const std::uint8_t* keep,
+                      std::vector<std::uint8_t>& pass, std::vector<int>& ridge) {
   static const HeldTable held;
-  constexpr float kSlack = 1e-3f, kDiag = 1.41421356f;
-  const int w = d.cols;
-  const int* c2 = d2.ptr<int>(y);
-  const float* c = d.ptr<float>(y);
-  const float* u = y > 0 ? d.ptr<float>(y - 1) : nullptr;
-  const float* b = y + 1 < d.rows ? d.ptr<float>(y + 1) : nullptr;
-  for (int x = 0; x < w; ++x) {
-    ridge[static_cast<std::size_t>(x)] = 0;
-    if (c2[x] <= 0 || (keep != nullptr && keep[x] == 0)) continue;  // lumen, or not asked
-    const float limit = c[x] - kSlack;
-    const bool l = x > 0, r = x + 1 < w;
-    if ((l && c[x - 1] - 1 >= limit) || (r && c[x + 1] - 1 >= limit)) continue;
-    if (u && (u[x] - 1 >= limit || (l && u[x - 1] - kDiag >= limit) || (r && u[x + 1] - kDiag >= limit))) continue;
-    if (b && (b[x] - 1 >= limit || (l && b[x - 1] - kDiag >= limit) || (r && b[x + 1] - kDiag >= limit))) continue;
-    ridge[static_cast<std::size_t>(x)] = c2[x] >= HeldTable::kHeld || !held_by_neighbour(held, d2, x, y);
+  std::uint8_t* out = pass.data();  // not pass[x] in the loop: a byte store may alias the vector's pointer
+  continuous_ridge(r2, d, w, out);
+  if (keep != nullptr)
+    for (int x = 0; x < w; ++x) out[x] &= static_cast<std::uint8_t>(keep[x] != 0);
+  // Eight at a time, and every pixel of a word with a survivor (kept when
+  // it passed and no neighbour holds it): a loop over only the set bytes
+  // mispredicts its count at nearly every word.
+  std::size_t n = 0;
+  const int whole = w / 8 * 8;
+  for (int x0 = 0; x0 < whole; x0 += 8) {
+    std::uint64_t word = 0;
+    std::memcpy(&word, out + x0, 8);
+    if (word == 0) continue;
+    for (int x = x0; x < x0 + 8; ++x) {
+      ridge[n] = x;
+      n += out[x] & !held_by_neighbour(held, r2, x);
+    }
   }
+  for (int x = whole; x < w; ++x) {
+    ridge[n] = x;
+    n += out[x] & !held_by_neighbour(held, r2, x);
+  }
+  return n;
 }
 
 // Whether the disc of squared radius r2 at (x, y) holds the centre of an
 // uncovered pixel, from the squared column distances to the uncovered
 // pixels of row y (`void2`, padded with kFar2 by kMaxReach on both sides).
 bool reaches_void(const int* void2, int x, int r2) {
-  const int reach = below_root(r2);
-  for (int dx = -reach; dx <= reach; ++dx)
-    if (dx * dx + void2[x + dx] < r2) return true;
-  return false;
+  const int reach = disc_table().reach(r2);
+  int nearest = kFar2;  // a minimum, not an early exit: most discs reach no void, and it vectorises
+  for (int dx = -reach; dx <= reach; ++dx) nearest = std::min(nearest, dx * dx + void2[x + dx]);
+  return nearest < r2;
 }
 
 // Buffers of the size of a section, kept between calls on a thread:
 // allocating them afresh costs more than filling them (page faults).
 struct Scratch {
-  cv::Mat lumen, region, uncovered, g, gv, d2, d, untrusted;
-  std::vector<int> padded, void2;
+  cv::Mat lumen, region, uncovered, band, g, gv, untrusted;
+  RowRing<int> d2;  // the squared distance, 0 outside: no disc
+  RowRing<float> d;  // its root, kNone outside
+  std::vector<float> padded, best;
+  std::vector<int> void2, ridge;
+  std::vector<std::uint8_t> pass;
 };
 
 // Discs centred outside the coverage are untrusted by definition: only
@@ -269,8 +422,41 @@ constexpr int kBand = 2;
 void partial_coverage(const cv::Mat& coverage, Scratch& k) {
   cv::compare(coverage, 0, k.uncovered, cv::CMP_EQ);
   cv::dilate(coverage, k.region, cv::getStructuringElement(cv::MORPH_RECT, {2 * kBand + 1, 2 * kBand + 1}));
+  cv::bitwise_and(k.region, k.uncovered, k.band);
   k.gv.create(coverage.size(), CV_16U);
   column_distance(k.uncovered, k.gv);
+}
+
+// The discs of row y's ridge pixels (and, with a partial `coverage`, of its
+// uncovered band) to `painter`, runs of the same disc as one; the distance
+// rows in `k` known down to row y + 1.
+void paint_row(Scratch& k, const cv::Mat& coverage, int y, BlockPainter& painter) {
+  const bool partial = !coverage.empty();
+  const int w = k.lumen.cols;
+  const std::uint8_t* cov = partial ? coverage.ptr<std::uint8_t>(y) : nullptr;
+  const std::size_t ridges = ridge_row(k.d2.around(y), k.d.around(y), w, cov, k.pass, k.ridge);
+  const int* r2 = k.d2.row(y);
+  const float* dr = k.d.row(y);
+  int* void2 = k.void2.data() + kMaxReach + 1;
+  if (partial) {
+    const std::uint16_t* gv = k.gv.ptr<std::uint16_t>(y);
+    for (int x = 0; x < w; ++x) void2[x] = gv[x] * gv[x];
+    for_each_set(k.band.ptr<std::uint8_t>(y), w, [&](int x) {
+      if (r2[x] > 0) painter.add({x, x, y, y, std::min(r2[x], kFar2), 0, false}, y);
+    });
+  }
+  auto inside = [&](int x) { return r2[x] <= edge2(x, y, k.lumen.size()) && !(partial && reaches_void(void2, x, r2[x])); };
+  const std::vector<int>& ridge = k.ridge;
+  for (std::size_t i = 0; i < ridges;) {
+    const int x = ridge[i];
+    const bool in = inside(x);
+    const bool trusted = in && r2[x] < kFar2;
+    std::size_t j = i + 1;  // past the run of the same disc
+    while (j < ridges && ridge[j] == ridge[j - 1] + 1 && r2[ridge[j]] == r2[x] && inside(ridge[j]) == in) ++j;
+    painter.add({x, ridge[j - 1], y, y, std::min(r2[x], kFar2), 2 * dr[x] - 1, trusted}, y);
+    i = j;
+  }
+  painter.end_row(y);
 }
 
 }  // namespace
@@ -281,12 +467,9 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   cv::compare(wall, 0, k.lumen, cv::CMP_EQ);
   const bool partial = !coverage.empty() && cv::countNonZero(coverage) < static_cast<int>(coverage.total());
   if (partial) {
-    k.lumen.setTo(0, coverage == 0);
     partial_coverage(coverage, k);
+    k.lumen.setTo(0, k.uncovered);
   }
-  squared_distance(k.lumen, partial ? k.region : cv::Mat(), k.g, k.padded, k.d2);
-  k.d2.convertTo(k.d, CV_32F);
-  cv::sqrt(k.d, k.d);
   int shift = 0;
   while ((2 << shift) <= std::clamp(stride, 1, 16)) ++shift;
   stride = 1 << shift;
@@ -295,34 +478,20 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   lt.setTo(0);
   k.untrusted.create(sampled, CV_8U);  // inside a disc that leaves the coverage
   k.untrusted.setTo(0);
-  std::vector<std::uint8_t> ridge(static_cast<std::size_t>(wall.cols));
+  k.pass.resize(static_cast<std::size_t>(wall.cols));
+  k.ridge.resize(static_cast<std::size_t>(wall.cols));
   k.void2.assign(static_cast<std::size_t>(wall.cols + 2 * kMaxReach + 2), kFar2);
-  int* void2 = k.void2.data() + kMaxReach + 1;
+  k.d2.reset(wall.cols, 0);
+  k.d.reset(wall.cols, kNone);
   BlockPainter painter(lt, k.untrusted, shift, wall.cols);
-  for (int y = 0; y < wall.rows; ++y) {
-    const std::uint8_t* cov = partial ? coverage.ptr<std::uint8_t>(y) : nullptr;
-    ridge_row(k.d2, k.d, y, cov, ridge);
-    const int* r2 = k.d2.ptr<int>(y);
-    const float* dr = k.d.ptr<float>(y);
-    if (partial) {
-      const std::uint16_t* gv = k.gv.ptr<std::uint16_t>(y);
-      const std::uint8_t* band = k.region.ptr<std::uint8_t>(y);
-      for (int x = 0; x < wall.cols; ++x) void2[x] = gv[x] * gv[x];
-      for (int x = 0; x < wall.cols; ++x)
-        if (band[x] && !cov[x] && r2[x] > 0) painter.add({x, x, y, y, std::min(r2[x], kFar2), 0, false}, y);
-    }
-    auto inside = [&](int x) { return r2[x] <= edge2(x, y, wall.size()) && !(partial && reaches_void(void2, x, r2[x])); };
-    for (int x = 0; x < wall.cols; ++x) {
-      if (!ridge[static_cast<std::size_t>(x)]) continue;
-      const bool in = inside(x);
-      const bool trusted = in && r2[x] < kFar2;
-      int end = x;
-      while (end + 1 < wall.cols && ridge[static_cast<std::size_t>(end) + 1] && r2[end + 1] == r2[x] && inside(end + 1) == in)
-        ++end;
-      painter.add({x, end, y, y, std::min(r2[x], kFar2), 2 * dr[x] - 1, trusted}, y);
-      x = end;
-    }
-    painter.end_row(y);
+  // Each row's ridge as soon as the distances of the row below are known.
+  squared_distance(k.lumen, partial ? k.region : cv::Mat(), k.g, k.padded, k.best, k.d2, k.d, [&](int y) {
+    if (y > 0) paint_row(k, partial ? coverage : cv::Mat(), y - 1, painter);
+  });
+  if (wall.rows > 0) {  // the last row, below it none
+    k.d2.set_outside(wall.rows);
+    k.d.set_outside(wall.rows);
+    paint_row(k, partial ? coverage : cv::Mat(), wall.rows - 1, painter);
   }
   painter.finish();
   // Measured: wall pixels inside the coverage that no untrusted disc holds.

@@ -255,6 +255,15 @@ TEST(DistanceTransform3d, MatchesScipy) {
   report("distance transform vs SciPy distance_transform_edt, worst difference of d (um)", 0.0, worst);
 }
 
+// Half wall, the rest lumen and void (about 4 : 1).
+VoxelVolume random_volume(int w, int h, int d, unsigned seed) {
+  VoxelVolume v = filled(w, h, d, kLumenVoxel);
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> label(0, 9);
+  for (std::uint8_t& c : v.voxels) c = label(rng) < 5 ? kWallVoxel : label(rng) < 8 ? kLumenVoxel : kVoidVoxel;
+  return v;
+}
+
 // The Euler characteristics straight from their definitions: the closed
 // cubes of the wall (every vertex, edge, face a wall voxel touches) and the
 // dual complex of the lumen voxels (voxels, 6-adjacent pairs, 2 x 2 squares,
@@ -262,10 +271,7 @@ TEST(DistanceTransform3d, MatchesScipy) {
 TEST(VolumeMeasures, EulerCharacteristicMatchesItsDefinition) {
   for (unsigned seed : {1u, 2u, 3u}) {
     const int w = 12, h = 10, d = 8;
-    VoxelVolume v = filled(w, h, d, kLumenVoxel);
-    std::mt19937 rng(seed);
-    std::uniform_int_distribution<int> label(0, 9);
-    for (std::uint8_t& c : v.voxels) c = label(rng) < 5 ? kWallVoxel : label(rng) < 8 ? kLumenVoxel : kVoidVoxel;
+    VoxelVolume v = random_volume(w, h, d, seed);
     auto is = [&](int x, int y, int z, std::uint8_t l) {
       return x >= 0 && y >= 0 && z >= 0 && x < w && y < h && z < d && at(v, x, y, z) == l;
     };
@@ -306,10 +312,7 @@ TEST(VolumeMeasures, EulerCharacteristicMatchesItsDefinition) {
 TEST(VolumeMeasures, EulerContributionMatchesItsDefinition) {
   for (unsigned seed : {4u, 5u, 6u}) {
     const int w = 11, h = 9, d = 7;
-    VoxelVolume v = filled(w, h, d, kLumenVoxel);
-    std::mt19937 rng(seed);
-    std::uniform_int_distribution<int> label(0, 9);
-    for (std::uint8_t& c : v.voxels) c = label(rng) < 5 ? kWallVoxel : label(rng) < 8 ? kLumenVoxel : kVoidVoxel;
+    VoxelVolume v = random_volume(w, h, d, seed);
     auto is = [&](int x, int y, int z, std::uint8_t l) {
       return x >= 0 && y >= 0 && z >= 0 && x < w && y < h && z < d && at(v, x, y, z) == l;
     };

@@ -2,6 +2,7 @@
 #include "wood3d/anatomy/volume_measures.h"
 
 #include <algorithm>
+#include <utility>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -107,16 +108,25 @@ struct PlaneColumns {
   std::uint8_t* row(std::vector<std::uint8_t>& v, int y) { return v.data() + static_cast<std::size_t>(y) * w; }
 };
 
-void fill_columns(const VoxelVolume& v, int z0, int z1, PlaneColumns& c) {
+// Slice z's columns (all void beyond the volume's depth).
+void fill_columns(const VoxelVolume& v, int z, PlaneColumns& c) {
   std::fill(c.wall.begin(), c.wall.end(), 0);
   std::fill(c.sample.begin(), c.sample.end(), 0);
-  for (int z = std::max(z0, 0); z <= std::min(z1, v.depth - 1); ++z)
-    for (int y = 0; y < v.height; ++y) {
-      const std::uint8_t* in = v.voxels.data() + static_cast<std::size_t>(z) * v.slice_size() + static_cast<std::size_t>(y) * v.width;
-      std::uint8_t* wall = c.row(c.wall, y + 1) + 1;
-      std::uint8_t* sample = c.row(c.sample, y + 1) + 1;
-      for (int x = 0; x < v.width; ++x) wall[x] |= in[x] == kWallVoxel, sample[x] += in[x] != kVoidVoxel;
-    }
+  if (z < 0 || z >= v.depth) return;
+  for (int y = 0; y < v.height; ++y) {
+    const std::uint8_t* in = v.voxels.data() + static_cast<std::size_t>(z) * v.slice_size() + static_cast<std::size_t>(y) * v.width;
+    std::uint8_t* wall = c.row(c.wall, y + 1) + 1;
+    std::uint8_t* sample = c.row(c.sample, y + 1) + 1;
+    for (int x = 0; x < v.width; ++x) wall[x] = in[x] == kWallVoxel, sample[x] = in[x] != kVoidVoxel;
+  }
+}
+
+// The columns of two slices together: wall in either, sample voxels of both.
+void join_columns(const PlaneColumns& below, const PlaneColumns& above, PlaneColumns& both) {
+  for (std::size_t i = 0; i < both.wall.size(); ++i) {
+    both.wall[i] = below.wall[i] | above.wall[i];
+    both.sample[i] = static_cast<std::uint8_t>(below.sample[i] + above.sample[i]);
+  }
 }
 
 // 8 x the plane's share: for the cells spanning x (sx) and y (sy) or not,
@@ -199,16 +209,20 @@ std::array<CroftonDirection, 13> crofton_directions(const std::array<double, 3>&
 // chi_8 of the slice. The lumen (6) by the dual complex: sum over slices of
 // chi_4 minus sum over consecutive pairs of chi_4 of (slice z AND slice z+1).
 double euler_contribution(const VoxelVolume& v) {
-  PlaneColumns c{v.width + 2, v.height + 2, {}, {}};
-  c.wall.assign(static_cast<std::size_t>(c.w) * static_cast<std::size_t>(c.h), 0);
-  c.sample = c.wall;
+  PlaneColumns below{v.width + 2, v.height + 2, {}, {}};
+  below.wall.assign(static_cast<std::size_t>(below.w) * static_cast<std::size_t>(below.h), 0);
+  below.sample = below.wall;  // slice -1: none
+  PlaneColumns above = below, both = below;
   long long eighths = 0;
+  // Each slice read once: the lattice plane z (cells not spanning z) takes
+  // slices z - 1 and z, the cells spanning z slice z alone.
   for (int z = 0; z <= v.depth; ++z) {
-    fill_columns(v, z - 1, z, c);  // the lattice plane z: cells not spanning z, voxels z - 1 and z
-    eighths += plane_share(c, false);
+    fill_columns(v, z, above);
+    join_columns(below, above, both);
+    eighths += plane_share(both, false);
     if (z == v.depth) break;
-    fill_columns(v, z, z, c);  // cells spanning z through slice z
-    eighths += plane_share(c, true);
+    eighths += plane_share(above, true);
+    std::swap(below, above);
   }
   return static_cast<double>(eighths) / 8.0;
 }

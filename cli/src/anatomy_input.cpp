@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "wood3d/acquisition/session_store.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/text.h"
 #include "wood3d/pipeline/image_io.h"
@@ -29,13 +30,9 @@ std::string number(double v) {
 }
 
 // NNNN, as `wood3d process` and wood3dd number the sections.
-std::string stem_of(long k) {
-  char name[32];
-  std::snprintf(name, sizeof name, "%04ld", k);
-  return name;
-}
+std::string stem_of(int k) { return acquisition::SessionStore::section_stem(k); }
 
-std::string mask_name(long k) { return stem_of(k) + ".png"; }  // masks/NNNN.png
+std::string mask_name(int k) { return stem_of(k) + ".png"; }  // masks/NNNN.png
 
 Result<double> square_pixel(double x, double y, const std::string& where) {
   for (double v : {x, y})

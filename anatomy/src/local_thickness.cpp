@@ -392,11 +392,18 @@ std::size_t ridge_row(const Rows3<int>& r2, const Rows3<float>& d, int w, const 
 
 // Whether the disc of squared radius r2 at (x, y) holds the centre of an
 // uncovered pixel, from the squared column distances to the uncovered
-// pixels of row y (`void2`, padded with kFar2 by kMaxReach on both sides).
-bool reaches_void(const int* void2, int x, int r2) {
+// pixels of row y (`void2`, padded with kFar2 by kMaxReach on both sides)
+// and their minimum per kVoidBlock pixels (`block_min`, kFar2 past the
+// row): a disc whose blocks are all at least r2 away reaches none, without
+// the search (most discs, far from the coverage's edge).
+constexpr int kVoidBlock = 16;
+bool reaches_void(const int* void2, const int* block_min, int x, int r2) {
   const int reach = disc_table().reach(r2);
-  int nearest = kFar2;  // a minimum, not an early exit: most discs reach no void, and it vectorises
-  for (int dx = -reach; dx <= reach; ++dx) nearest = std::min(nearest, dx * dx + void2[x + dx]);
+  int column = kFar2;  // a lower bound of the distance: the nearest in a column
+  for (int b = std::max(0, x - reach) / kVoidBlock; b <= (x + reach) / kVoidBlock; ++b) column = std::min(column, block_min[b]);
+  if (column >= r2) return false;
+  int nearest = kFar2;
+  for (int dx = -reach; dx <= reach; ++dx) nearest = std::min(nearest, dx * dx + void2[x + dx]);  // a minimum, not an early exit: it vectorises
   return nearest < r2;
 }
 
@@ -407,7 +414,7 @@ struct Scratch {
   RowRing<int> d2;  // the squared distance, 0 outside: no disc
   RowRing<float> d;  // its root, kNone outside
   std::vector<float> padded, best;
-  std::vector<int> void2, ridge;
+  std::vector<int> void2, void_min, ridge;
   std::vector<std::uint8_t> pass;
 };
 
@@ -441,11 +448,13 @@ void paint_row(Scratch& k, const cv::Mat& coverage, int y, BlockPainter& painter
   if (partial) {
     const std::uint16_t* gv = k.gv.ptr<std::uint16_t>(y);
     for (int x = 0; x < w; ++x) void2[x] = gv[x] * gv[x];
+    for (int x0 = 0; x0 < w; x0 += kVoidBlock)
+      k.void_min[static_cast<std::size_t>(x0 / kVoidBlock)] = *std::min_element(void2 + x0, void2 + std::min(w, x0 + kVoidBlock));
     for_each_set(k.band.ptr<std::uint8_t>(y), w, [&](int x) {
       if (r2[x] > 0) painter.add({x, x, y, y, std::min(r2[x], kFar2), 0, false}, y);
     });
   }
-  auto inside = [&](int x) { return r2[x] <= edge2(x, y, k.lumen.size()) && !(partial && reaches_void(void2, x, r2[x])); };
+  auto inside = [&](int x) { return r2[x] <= edge2(x, y, k.lumen.size()) && !(partial && reaches_void(void2, k.void_min.data(), x, r2[x])); };
   const std::vector<int>& ridge = k.ridge;
   for (std::size_t i = 0; i < ridges;) {
     const int x = ridge[i];
@@ -481,6 +490,7 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   k.pass.resize(static_cast<std::size_t>(wall.cols));
   k.ridge.resize(static_cast<std::size_t>(wall.cols));
   k.void2.assign(static_cast<std::size_t>(wall.cols + 2 * kMaxReach + 2), kFar2);
+  k.void_min.assign(static_cast<std::size_t>((wall.cols + kMaxReach) / kVoidBlock + 2), kFar2);
   k.d2.reset(wall.cols, 0);
   k.d.reset(wall.cols, kNone);
   BlockPainter painter(lt, k.untrusted, shift, wall.cols);

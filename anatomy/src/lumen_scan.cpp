@@ -2,6 +2,9 @@
 #include "lumen_scan.h"
 
 #include <algorithm>
+#include <bit>
+#include <cstdint>
+#include <cstring>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -14,24 +17,45 @@ namespace {
 
 constexpr std::uint8_t kLumen = 0, kVoid = 2;  // anything else is wall
 
+// Calls f(x) for each x in [1, n) where p[x] differs from p[x - 1], in
+// increasing x, eight pixels at a time (a row changes class a few dozen
+// times in 1280 pixels; a test per pixel costs a branch at each).
+template <typename F>
+void for_each_change(const std::uint8_t* p, int n, F f) {
+  static_assert(std::endian::native == std::endian::little, "the word's low byte is the first pixel");
+  int x0 = 1;
+  for (; x0 + 8 <= n; x0 += 8) {
+    std::uint64_t here = 0, before = 0;
+    std::memcpy(&here, p + x0, 8);
+    std::memcpy(&before, p + x0 - 1, 8);
+    std::uint64_t diff = here ^ before;
+    while (diff != 0) {
+      const int bit = std::countr_zero(diff);
+      f(x0 + bit / 8);
+      diff &= ~(std::uint64_t{0xff} << (bit & ~7));
+    }
+  }
+  for (int x = x0; x < n; ++x)
+    if (p[x] != p[x - 1]) f(x);
+}
+
 // Runs of lumen (id 0 until labelled) and void (-1) along each row of `cls`.
 Lines extract(const cv::Mat& cls) {
   Lines lines;
   lines.first.reserve(static_cast<std::size_t>(cls.rows) + 1);
+  const auto is_run = [](std::uint8_t v) { return v == kLumen || v == kVoid; };
   for (int y = 0; y < cls.rows; ++y) {
     lines.first.push_back(static_cast<int>(lines.runs.size()));
     const std::uint8_t* p = cls.ptr<std::uint8_t>(y);
-    for (int x = 0; x < cls.cols;) {
-      const std::uint8_t v = p[x];
-      if (v != kLumen && v != kVoid) {
-        ++x;
-        continue;
-      }
-      int e = x + 1;
-      while (e < cls.cols && p[e] == v) ++e;
-      lines.runs.push_back({x, e, v == kLumen ? 0 : -1});
-      x = e;
-    }
+    int start = 0;  // of the current stretch of one class, which began at start
+    const auto close = [&](int end) {
+      if (is_run(p[start])) lines.runs.push_back({start, end, p[start] == kLumen ? 0 : -1});
+    };
+    for_each_change(p, cls.cols, [&](int x) {
+      close(x);
+      start = x;
+    });
+    if (cls.cols > 0) close(cls.cols);
   }
   lines.first.push_back(static_cast<int>(lines.runs.size()));
   return lines;

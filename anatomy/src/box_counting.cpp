@@ -25,6 +25,25 @@ std::uint64_t count(const Grid& g) {
   return n;
 }
 
+// dst[i] |= in(row[2i]) | in(row[2i + 1]) along a row of n; returns how
+// many are in. In pairs, not dst[x / 2] per x, so that it vectorises.
+template <typename In>
+std::uint32_t or_pairs(const std::uint8_t* __restrict row, int n, std::uint8_t* __restrict dst, In in) {
+  std::uint32_t members = 0;
+  const int pairs = n / 2;
+  for (int i = 0; i < pairs; ++i) {
+    const std::uint8_t a = in(row[2 * i]), b = in(row[2 * i + 1]);
+    members += static_cast<std::uint32_t>(a + b);
+    dst[i] |= static_cast<std::uint8_t>(a | b);
+  }
+  if (n % 2 != 0) {
+    const std::uint8_t a = in(row[n - 1]);
+    members += a;
+    dst[pairs] |= a;
+  }
+  return members;
+}
+
 // The next level: each cell the OR of its (up to) 2 x 2 x 2 children.
 Grid halve(const Grid& g) {
   Grid out;
@@ -32,9 +51,7 @@ Grid halve(const Grid& g) {
   out.cells.assign(static_cast<std::size_t>(out.w) * static_cast<std::size_t>(out.h) * static_cast<std::size_t>(out.d), 0);
   for (int z = 0; z < g.d; ++z)
     for (int y = 0; y < g.h; ++y) {
-      const std::uint8_t* row = &g.cells[g.at(0, y, z)];
-      std::uint8_t* dst = &out.cells[out.at(0, y / 2, z / 2)];
-      for (int x = 0; x < g.w; ++x) dst[x / 2] |= row[x];
+      or_pairs(&g.cells[g.at(0, y, z)], g.w, &out.cells[out.at(0, y / 2, z / 2)], [](std::uint8_t c) { return c; });
     }
   return out;
 }
@@ -85,14 +102,7 @@ BoxCounting count_set(const std::uint8_t* data, int width, int height, int depth
   for (int z = 0; z < depth; ++z)
     for (int y = 0; y < height; ++y) {
       const std::uint8_t* row = data + (static_cast<std::size_t>(z) * static_cast<std::size_t>(height) + static_cast<std::size_t>(y)) * stride;
-      std::uint8_t* dst = &g.cells[g.at(0, y / 2, z / 2)];
-      std::uint32_t n = 0;
-      for (int x = 0; x < width; ++x) {
-        const std::uint8_t m = in(row[x]);
-        n += m;
-        dst[x / 2] |= m;
-      }
-      members += n;
+      members += or_pairs(row, width, &g.cells[g.at(0, y / 2, z / 2)], in);
     }
   BoxCounting b = count_levels(std::move(g));
   for (int& s : b.sizes) s *= 2;

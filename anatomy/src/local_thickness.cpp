@@ -14,6 +14,16 @@
 namespace wood3d::anatomy {
 namespace {
 
+// The loops over whole rows that GCC vectorises, built twice on x86-64:
+// for the baseline (SSE2) and for AVX2 (x86-64-v3), the one run chosen
+// when the program loads (an ifunc). On the machine of docs/anatomy.md's
+// figures AVX2 takes ~1 ms off a section's local thickness.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define WOOD3D_ROW_LOOP __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define WOOD3D_ROW_LOOP
+#endif
+
 // Distances are searched up to this many pixels: a disc wider than twice
 // it (240 µm at 0.47 µm) is not a cell wall, and is treated as leaving the
 // image (not measured).
@@ -58,7 +68,7 @@ class RowRing {
 // Raw pointers that do not alias, so that the loops vectorise without a
 // run-time overlap test.
 constexpr std::uint16_t kFar = kMaxReach + 1;
-void column_up(const cv::Mat& zero, cv::Mat& g) {
+WOOD3D_ROW_LOOP void column_up(const cv::Mat& zero, cv::Mat& g) {
   const int w = zero.cols, h = zero.rows;
   if (h == 0) return;
   const auto up = [w](const std::uint8_t* __restrict z, const std::uint16_t* __restrict below, std::uint16_t* __restrict row) {
@@ -69,7 +79,7 @@ void column_up(const cv::Mat& zero, cv::Mat& g) {
   up(zero.ptr<std::uint8_t>(h - 1), far.data(), g.ptr<std::uint16_t>(h - 1));
   for (int y = h - 2; y >= 0; --y) up(zero.ptr<std::uint8_t>(y), g.ptr<std::uint16_t>(y + 1), g.ptr<std::uint16_t>(y));
 }
-void column_down(const std::uint16_t* __restrict above, std::uint16_t* __restrict row, int w) {
+WOOD3D_ROW_LOOP void column_down(const std::uint16_t* __restrict above, std::uint16_t* __restrict row, int w) {
   for (int x = 0; x < w; ++x) row[x] = std::min<std::uint16_t>(row[x], above[x] + 1);
 }
 void column_distance(const cv::Mat& zero, cv::Mat& g) {
@@ -102,7 +112,7 @@ bool step_above(float* __restrict b, const float* __restrict s, int k, float t) 
   }
   return n != 0;
 }
-void row_distance(const float* sq, int w, float* best) {
+WOOD3D_ROW_LOOP void row_distance(const float* sq, int w, float* best) {
   for (int x0 = 0; x0 < w; x0 += kChunk) {
     float* b = best + x0;
     const float* s = sq + x0;
@@ -120,11 +130,19 @@ void row_distance(const float* sq, int w, float* best) {
 
 // The squared column distances of a row (kFar squared is kFar2), and the
 // best distances to start from: those, 0 where `in` is 0 (when not null).
-void start_row(const std::uint16_t* g, const std::uint8_t* in, int w, float* __restrict sq, float* __restrict best) {
+WOOD3D_ROW_LOOP void start_row(const std::uint16_t* g, const std::uint8_t* in, int w, float* __restrict sq, float* __restrict best) {
   for (int x = 0; x < w; ++x) sq[x] = static_cast<float>(g[x] * g[x]);
   if (in == nullptr) std::copy(sq, sq + w, best);
   else
     for (int x = 0; x < w; ++x) best[x] = sq[x] * static_cast<float>(std::min<int>(in[x], 1));  // a product vectorises, a ?: not
+}
+
+// A row's squared distances as integers and their roots.
+WOOD3D_ROW_LOOP void store_row(const float* __restrict best, int w, int* __restrict d2, float* __restrict d) {
+  for (int x = 0; x < w; ++x) {
+    d2[x] = static_cast<int>(best[x]);
+    d[x] = std::sqrt(best[x]);
+  }
 }
 
 // Squared Euclidean distance from every pixel centre to the nearest pixel
@@ -149,13 +167,7 @@ void squared_distance(const cv::Mat& zero, const cv::Mat& region, cv::Mat& g, st
     const std::uint8_t* in = region.empty() ? nullptr : region.ptr<std::uint8_t>(y);
     start_row(gr, in, w, sq, best.data());
     row_distance(sq, w, best.data());
-    int* __restrict out = d2.row(y);
-    float* __restrict root = d.row(y);
-    const float* b = best.data();
-    for (int x = 0; x < w; ++x) {
-      out[x] = static_cast<int>(b[x]);
-      root[x] = std::sqrt(b[x]);
-    }
+    store_row(best.data(), w, d2.row(y), d.row(y));
     row_done(y);
   }
 }
@@ -328,15 +340,23 @@ class BlockPainter {
 // distances padded with kNone: no disc). The largest neighbour minus the
 // step is the largest of the differences (rounding is monotone), exactly.
 constexpr float kNone = -static_cast<float>(kFar);
-void continuous_ridge(const Rows3<int>& d2, const Rows3<float>& d, int w, std::uint8_t* out) {
+// `keep` (null: all) masks it to the pixels where it is nonzero. Raw
+// pointers that do not alias, or the loop is not vectorised.
+WOOD3D_ROW_LOOP void continuous_ridge_row(const int* __restrict d2, const float* __restrict u, const float* __restrict c,
+                                          const float* __restrict b, const std::uint8_t* __restrict keep, int w,
+                                          std::uint8_t* __restrict out) {
   constexpr float kSlack = 1e-3f, kDiag = 1.41421356f;
-  const float *u = d.up, *c = d.mid, *b = d.down;
   for (int x = 0; x < w; ++x) {
     const float side = std::max(std::max(c[x - 1], c[x + 1]), std::max(u[x], b[x])) - 1;
     const float diag = std::max(std::max(u[x - 1], u[x + 1]), std::max(b[x - 1], b[x + 1])) - kDiag;
     const float limit = c[x] - kSlack;
-    out[x] = static_cast<std::uint8_t>((d2.mid[x] > 0) & (side < limit) & (diag < limit));
+    out[x] = static_cast<std::uint8_t>((d2[x] > 0) & (side < limit) & (diag < limit));
   }
+  if (keep != nullptr)
+    for (int x = 0; x < w; ++x) out[x] &= static_cast<std::uint8_t>(keep[x] != 0);
+}
+void continuous_ridge(const Rows3<int>& d2, const Rows3<float>& d, const std::uint8_t* keep, int w, std::uint8_t* out) {
+  continuous_ridge_row(d2.mid, d.up, d.mid, d.down, keep, w, out);
 }
 
 // Calls f(x) for each nonzero byte of row[0, w) in increasing x, eight
@@ -366,9 +386,7 @@ std::size_t ridge_row(const Rows3<int>& r2, const Rows3<float>& d, int w, const 
                       std::vector<std::uint8_t>& pass, std::vector<int>& ridge) {
   static const HeldTable held;
   std::uint8_t* out = pass.data();  // not pass[x] in the loop: a byte store may alias the vector's pointer
-  continuous_ridge(r2, d, w, out);
-  if (keep != nullptr)
-    for (int x = 0; x < w; ++x) out[x] &= static_cast<std::uint8_t>(keep[x] != 0);
+  continuous_ridge(r2, d, keep, w, out);
   // Eight at a time, and every pixel of a word with a survivor (kept when
   // it passed and no neighbour holds it): a loop over only the set bytes
   // mispredicts its count at nearly every word.

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -255,13 +256,34 @@ struct Block {
   bool same_disc(const Block& o) const { return xb == o.xb && r2 == o.r2 && trusted == o.trusted; }
 };
 
+// row[x] = max(row[x], v) for x in [x0, x1], four at a time: most spans of
+// a stride-4 map are 1-5 pixels, where a loop's count mispredicts. The row
+// has room for three more; they are kept (the values are not negative: a
+// lane off the span takes the maximum with 0).
+constexpr int kSpanPad = 3;
+void raise_span(float* row, int x0, int x1, float v) {
+  using F4 = float __attribute__((vector_size(16)));
+  using I4 = std::int32_t __attribute__((vector_size(16)));
+  const I4 lane = {0, 1, 2, 3};
+  const I4 value = std::bit_cast<I4>(F4{v, v, v, v});
+  for (int x = x0; x <= x1; x += 4) {
+    F4 old;
+    std::memcpy(&old, row + x, sizeof old);
+    const I4 raised = value & (lane < (x1 - x + 1));
+    const I4 keep = old > std::bit_cast<F4>(raised);
+    const I4 out = (std::bit_cast<I4>(old) & keep) | (raised & ~keep);
+    std::memcpy(row + x, &out, sizeof out);
+  }
+}
+
 // Raises `m` to `value` at the pixel centres strictly inside some disc of
 // squared radius b.r2 centred in the block: row y is dy = its distance from
 // [ya, yb] off the nearest centre row, and reaches `half(dy)` beyond [xa, xb].
 // `m` holds every stride-th pixel of every stride-th row: m(Y, X) is pixel
-// (stride X, stride Y).
+// (stride X, stride Y); a float map has kSpanPad columns more.
 template <typename T>
 void paint_block(cv::Mat& m, int shift, const Block& b, T value) {
+  constexpr int kPad = std::is_same_v<T, float> ? kSpanPad : 0;
   const DiscTable& table = disc_table();
   const int stride = 1 << shift, up = stride - 1;
   const int* halves = b.r2 < DiscTable::kTable ? table.halves(b.r2) : nullptr;
@@ -269,9 +291,11 @@ void paint_block(cv::Mat& m, int shift, const Block& b, T value) {
   const auto half = [&](int dy) { return halves ? halves[dy] : below_root(b.r2 - dy * dy); };
   const auto span = [&](int y, int h) {
     const int x0 = (std::max(0, b.xa - h) + up) >> shift;
-    const int x1 = std::min(m.cols - 1, (b.xb + h) >> shift);
+    const int x1 = std::min(m.cols - 1 - kPad, (b.xb + h) >> shift);
     T* row = m.ptr<T>(y >> shift);
-    for (int x = x0; x <= x1; ++x) row[x] = std::max(row[x], value);
+    if constexpr (kPad > 0) raise_span(row, x0, x1, value);
+    else
+      for (int x = x0; x <= x1; ++x) row[x] = std::max(row[x], value);
   };
   const int y0 = std::max(0, b.ya - reach), y1 = std::min((m.rows << shift) - 1, b.yb + reach);
   // Above the centre rows, along them (the same span: one half-width), below.
@@ -428,7 +452,7 @@ bool reaches_void(const int* void2, const int* block_min, int x, int r2) {
 // Buffers of the size of a section, kept between calls on a thread:
 // allocating them afresh costs more than filling them (page faults).
 struct Scratch {
-  cv::Mat lumen, region, uncovered, band, g, gv, untrusted;
+  cv::Mat lumen, region, uncovered, band, g, gv, untrusted, canvas;
   RowRing<int> d2;  // the squared distance, 0 outside: no disc
   RowRing<float> d;  // its root, kNone outside
   std::vector<float> padded, best;
@@ -501,8 +525,8 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   while ((2 << shift) <= std::clamp(stride, 1, 16)) ++shift;
   stride = 1 << shift;
   const cv::Size sampled((wall.cols + stride - 1) / stride, (wall.rows + stride - 1) / stride);
-  lt.create(sampled, CV_32F);
-  lt.setTo(0);
+  k.canvas.create(sampled.height, sampled.width + kSpanPad, CV_32F);  // painted, then measured into lt
+  k.canvas.setTo(0);
   k.untrusted.create(sampled, CV_8U);  // inside a disc that leaves the coverage
   k.untrusted.setTo(0);
   k.pass.resize(static_cast<std::size_t>(wall.cols));
@@ -511,7 +535,7 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   k.void_min.assign(static_cast<std::size_t>((wall.cols + kMaxReach) / kVoidBlock + 2), kFar2);
   k.d2.reset(wall.cols, 0);
   k.d.reset(wall.cols, kNone);
-  BlockPainter painter(lt, k.untrusted, shift, wall.cols);
+  BlockPainter painter(k.canvas, k.untrusted, shift, wall.cols);
   // Each row's ridge as soon as the distances of the row below are known.
   squared_distance(k.lumen, partial ? k.region : cv::Mat(), k.g, k.padded, k.best, k.d2, k.d, [&](int y) {
     if (y > 0) paint_row(k, partial ? coverage : cv::Mat(), y - 1, painter);
@@ -523,8 +547,10 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   }
   painter.finish();
   // Measured: wall pixels inside the coverage that no untrusted disc holds.
+  lt.create(sampled, CV_32F);
   for (int y = 0; y < sampled.height; ++y) {
     float* out = lt.ptr<float>(y);
+    std::copy_n(k.canvas.ptr<float>(y), sampled.width, out);
     const std::uint8_t* u = k.untrusted.ptr<std::uint8_t>(y);
     const std::uint8_t* l = k.lumen.ptr<std::uint8_t>(y * stride);
     const std::uint8_t* c = partial ? coverage.ptr<std::uint8_t>(y * stride) : nullptr;

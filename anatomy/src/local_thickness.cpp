@@ -207,7 +207,7 @@ class DiscTable {
  private:
   std::vector<int> first_, half_;
 };
-const DiscTable& disc_table() {
+[[gnu::always_inline]] inline const DiscTable& disc_table() {
   static const DiscTable table;
   return table;
 }
@@ -439,7 +439,7 @@ std::size_t ridge_row(const Rows3<int>& r2, const Rows3<float>& d, int w, const 
 // row): a disc whose blocks are all at least r2 away reaches none, without
 // the search (most discs, far from the coverage's edge).
 constexpr int kVoidBlock = 16;
-bool reaches_void(const int* void2, const int* block_min, int x, int r2) {
+[[gnu::always_inline]] inline bool reaches_void(const int* void2, const int* block_min, int x, int r2) {
   const int reach = disc_table().reach(r2);
   int column = kFar2;  // a lower bound of the distance: the nearest in a column
   for (int b = std::max(0, x - reach) / kVoidBlock; b <= (x + reach) / kVoidBlock; ++b) column = std::min(column, block_min[b]);
@@ -457,7 +457,7 @@ struct Scratch {
   RowRing<float> d;  // its root, kNone outside
   std::vector<float> padded, best;
   std::vector<int> void2, void_min, ridge;
-  std::vector<std::uint8_t> pass;
+  std::vector<std::uint8_t> pass, inside;
 };
 
 // Discs centred outside the coverage are untrusted by definition: only
@@ -496,14 +496,19 @@ void paint_row(Scratch& k, const cv::Mat& coverage, int y, BlockPainter& painter
       if (r2[x] > 0) painter.add({x, x, y, y, std::min(r2[x], kFar2), 0, false}, y);
     });
   }
-  auto inside = [&](int x) { return r2[x] <= edge2(x, y, k.lumen.size()) && !(partial && reaches_void(void2, k.void_min.data(), x, r2[x])); };
+  // Whether each ridge disc lies inside the image and the coverage, once.
   const std::vector<int>& ridge = k.ridge;
+  std::uint8_t* in = k.inside.data();
+  const int* void_min = k.void_min.data();
+  for (std::size_t i = 0; i < ridges; ++i) {
+    const int x = ridge[i];
+    in[i] = r2[x] <= edge2(x, y, k.lumen.size()) && !(partial && reaches_void(void2, void_min, x, r2[x]));
+  }
   for (std::size_t i = 0; i < ridges;) {
     const int x = ridge[i];
-    const bool in = inside(x);
-    const bool trusted = in && r2[x] < kFar2;
+    const bool trusted = in[i] && r2[x] < kFar2;
     std::size_t j = i + 1;  // past the run of the same disc
-    while (j < ridges && ridge[j] == ridge[j - 1] + 1 && r2[ridge[j]] == r2[x] && inside(ridge[j]) == in) ++j;
+    while (j < ridges && ridge[j] == ridge[j - 1] + 1 && r2[ridge[j]] == r2[x] && in[j] == in[i]) ++j;
     painter.add({x, ridge[j - 1], y, y, std::min(r2[x], kFar2), 2 * dr[x] - 1, trusted}, y);
     i = j;
   }
@@ -531,6 +536,7 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   k.untrusted.setTo(0);
   k.pass.resize(static_cast<std::size_t>(wall.cols));
   k.ridge.resize(static_cast<std::size_t>(wall.cols));
+  k.inside.resize(static_cast<std::size_t>(wall.cols));
   k.void2.assign(static_cast<std::size_t>(wall.cols + 2 * kMaxReach + 2), kFar2);
   k.void_min.assign(static_cast<std::size_t>((wall.cols + kMaxReach) / kVoidBlock + 2), kFar2);
   k.d2.reset(wall.cols, 0);

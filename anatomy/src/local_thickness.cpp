@@ -452,7 +452,7 @@ constexpr int kVoidBlock = 16;
 // Buffers of the size of a section, kept between calls on a thread:
 // allocating them afresh costs more than filling them (page faults).
 struct Scratch {
-  cv::Mat lumen, region, uncovered, band, g, gv, untrusted, canvas;
+  cv::Mat lumen, region, uncovered, g, gv, untrusted, canvas;
   RowRing<int> d2;  // the squared distance, 0 outside: no disc
   RowRing<float> d;  // its root, kNone outside
   std::vector<float> padded, best;
@@ -461,29 +461,31 @@ struct Scratch {
 };
 
 // Discs centred outside the coverage are untrusted by definition: only
-// those of the uncovered pixels within kBand of it are painted, since a
-// deeper disc reaches no further into the coverage (the distance to the
-// nearest lumen grows no faster than the depth; up to a pixel's rounding).
+// those of the uncovered pixels within kBand of it (the band) are painted,
+// since a deeper disc reaches no further into the coverage (the distance to
+// the nearest lumen grows no faster than the depth; up to a pixel's
+// rounding).
 constexpr int kBand = 2;
 
-// The pixels whose distance is needed: the covered ones and the uncovered
-// band around them.
+// The pixels whose distance is needed: the covered ones and the band.
 void partial_coverage(const cv::Mat& coverage, Scratch& k) {
   cv::compare(coverage, 0, k.uncovered, cv::CMP_EQ);
   cv::dilate(coverage, k.region, cv::getStructuringElement(cv::MORPH_RECT, {2 * kBand + 1, 2 * kBand + 1}));
-  cv::bitwise_and(k.region, k.uncovered, k.band);
   k.gv.create(coverage.size(), CV_16U);
   column_distance(k.uncovered, k.gv);
 }
 
-// The discs of row y's ridge pixels (and, with a partial `coverage`, of its
-// uncovered band) to `painter`, runs of the same disc as one; the distance
+// The discs of row y's ridge pixels (with a partial `coverage`, those of
+// its band too) to `painter`, runs of the same disc as one; the distance
 // rows in `k` known down to row y + 1.
 void paint_row(Scratch& k, const cv::Mat& coverage, int y, BlockPainter& painter) {
   const bool partial = !coverage.empty();
   const int w = k.lumen.cols;
+  // The ridge of the covered pixels and the band: a band disc that a
+  // neighbour's holds is held by a tainted disc (one holding the band
+  // pixel's own, uncovered centre), and adds nothing.
   const std::uint8_t* cov = partial ? coverage.ptr<std::uint8_t>(y) : nullptr;
-  const std::size_t ridges = ridge_row(k.d2.around(y), k.d.around(y), w, cov, k.pass, k.ridge);
+  const std::size_t ridges = ridge_row(k.d2.around(y), k.d.around(y), w, partial ? k.region.ptr<std::uint8_t>(y) : nullptr, k.pass, k.ridge);
   const int* r2 = k.d2.row(y);
   const float* dr = k.d.row(y);
   int* void2 = k.void2.data() + kMaxReach + 1;
@@ -492,9 +494,6 @@ void paint_row(Scratch& k, const cv::Mat& coverage, int y, BlockPainter& painter
     for (int x = 0; x < w; ++x) void2[x] = gv[x] * gv[x];
     for (int x0 = 0; x0 < w; x0 += kVoidBlock)
       k.void_min[static_cast<std::size_t>(x0 / kVoidBlock)] = *std::min_element(void2 + x0, void2 + std::min(w, x0 + kVoidBlock));
-    for_each_set(k.band.ptr<std::uint8_t>(y), w, [&](int x) {
-      if (r2[x] > 0) painter.add({x, x, y, y, std::min(r2[x], kFar2), 0, false}, y);
-    });
   }
   // Whether each ridge disc lies inside the image and the coverage, once.
   const std::vector<int>& ridge = k.ridge;
@@ -502,7 +501,7 @@ void paint_row(Scratch& k, const cv::Mat& coverage, int y, BlockPainter& painter
   const int* void_min = k.void_min.data();
   for (std::size_t i = 0; i < ridges; ++i) {
     const int x = ridge[i];
-    in[i] = r2[x] <= edge2(x, y, k.lumen.size()) && !(partial && reaches_void(void2, void_min, x, r2[x]));
+    in[i] = r2[x] <= edge2(x, y, k.lumen.size()) && !(partial && (cov[x] == 0 || reaches_void(void2, void_min, x, r2[x])));
   }
   for (std::size_t i = 0; i < ridges;) {
     const int x = ridge[i];

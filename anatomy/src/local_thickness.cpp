@@ -246,6 +246,79 @@ class HeldTable {
   std::vector<Min> min_;
 };
 
+// The same on the sampled centres only (every stride-th of every
+// stride-th row): a ridge disc whose sampled centres a neighbour's disc
+// holds paints nothing the neighbour's does not (its value no larger). For
+// a disc of squared radius r2 < kHeld at phase (x mod stride, y mod
+// stride), per neighbour (in kOffsets' order) the smallest squared radius
+// that holds them; a tie only for the neighbours before it in raster
+// order, so that of two discs alike each holding the other's one is kept
+// (the holding runs one way: to larger discs, or to earlier ones).
+class SampleHeldTable {
+ public:
+  static constexpr int kHeld = 1024;
+  static constexpr int kOffsets[8][2] = {{-1, -1}, {0, -1}, {1, -1}, {-1, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}};
+  explicit SampleHeldTable(int shift) : shift_(shift) {
+    const int stride = 1 << shift;
+    min_.resize(static_cast<std::size_t>(kHeld) * static_cast<std::size_t>(stride * stride) * 8);
+    for (int r2 = 1; r2 < kHeld; ++r2)
+      for (int py = 0; py < stride; ++py)
+        for (int px = 0; px < stride; ++px) fill(r2, px, py);
+  }
+  // The 8 thresholds, or null at kHeld and beyond (none held).
+  const int* at(int r2, int x, int y) const {
+    if (r2 >= kHeld) return nullptr;
+    const int mask = (1 << shift_) - 1;
+    return &min_[index(r2, x & mask, y & mask)];
+  }
+
+ private:
+  std::size_t index(int r2, int px, int py) const {
+    return ((static_cast<std::size_t>(r2) << (2 * shift_)) + static_cast<std::size_t>((py << shift_) + px)) * 8;
+  }
+  // The disc at (px, py) against the sampled centres (stride i, stride j):
+  // per sampled row, its leftmost and rightmost sampled centres (the
+  // farthest from any neighbour are among them).
+  void fill(int r2, int px, int py) {
+    const int stride = 1 << shift_, reach = below_root(r2);
+    int far[8] = {-1, -1, -1, -1, -1, -1, -1, -1};
+    for (int cy = (py - reach + stride * 64) / stride * stride - stride * 64; cy <= py + reach; cy += stride) {
+      if (cy < py - reach) continue;
+      const int half = below_root(r2 - (cy - py) * (cy - py));
+      const int left = (px - half + stride * 64 + stride - 1) / stride * stride - stride * 64;
+      const int right = (px + half + stride * 64) / stride * stride - stride * 64;
+      if (left > right) continue;
+      for (int o = 0; o < 8; ++o) {
+        const int nx = px + kOffsets[o][0], ny = py + kOffsets[o][1];
+        const int dx = std::max(std::abs(left - nx), std::abs(right - nx));
+        far[o] = std::max(far[o], dx * dx + (cy - ny) * (cy - ny));
+      }
+    }
+    int* out = &min_[index(r2, px, py)];
+    for (int o = 0; o < 8; ++o) out[o] = std::max(far[o] + 1, o < 4 ? r2 : r2 + 1);
+  }
+  int shift_;
+  std::vector<int> min_;
+};
+// Built once per stride, 2 to 8 (16: not held by this test).
+const SampleHeldTable* sample_held_table(int shift) {
+  switch (shift) {
+    case 1: {
+      static const SampleHeldTable t(1);
+      return &t;
+    }
+    case 2: {
+      static const SampleHeldTable t(2);
+      return &t;
+    }
+    case 3: {
+      static const SampleHeldTable t(3);
+      return &t;
+    }
+    default: return nullptr;
+  }
+}
+
 // Ridge pixels with the same disc side by side along a row, and such runs
 // stacked in consecutive rows: a block of centres [xa, xb] x [ya, yb] whose
 // discs are painted as one shape (a straight wall's ridge is one block).
@@ -452,6 +525,7 @@ constexpr int kVoidBlock = 16;
 // Buffers of the size of a section, kept between calls on a thread:
 // allocating them afresh costs more than filling them (page faults).
 struct Scratch {
+  int shift = 0;  // painted pixels: every (1 << shift)-th
   cv::Mat lumen, region, uncovered, g, gv, untrusted, canvas;
   RowRing<int> d2;  // the squared distance, 0 outside: no disc
   RowRing<float> d;  // its root, kNone outside
@@ -473,6 +547,29 @@ void partial_coverage(const cv::Mat& coverage, Scratch& k) {
   cv::dilate(coverage, k.region, cv::getStructuringElement(cv::MORPH_RECT, {2 * kBand + 1, 2 * kBand + 1}));
   k.gv.create(coverage.size(), CV_16U);
   column_distance(k.uncovered, k.gv);
+}
+
+// Drops from the ridge of row y (`ridge`, `inside` of its first n) the
+// trusted discs whose sampled centres a neighbour's disc holds (a tainted
+// one is kept: its taint may reach a centre the neighbour's does not hold);
+// returns how many are left.
+std::size_t drop_sample_held(const Rows3<int>& d2, int y, int shift, std::vector<int>& ridge, std::vector<std::uint8_t>& inside,
+                             std::size_t n) {
+  const SampleHeldTable* table = sample_held_table(shift);
+  if (table == nullptr) return n;
+  const int* rows[3] = {d2.up, d2.mid, d2.down};
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const int x = ridge[i];
+    const int* min = inside[i] ? table->at(d2.mid[x], x, y) : nullptr;
+    bool held = false;
+    if (min != nullptr)
+      for (int o = 0; o < 8; ++o)
+        held |= rows[SampleHeldTable::kOffsets[o][1] + 1][x + SampleHeldTable::kOffsets[o][0]] >= min[o];
+    if (held) continue;
+    ridge[kept] = x, inside[kept] = inside[i], ++kept;
+  }
+  return kept;
 }
 
 // The discs of row y's ridge pixels (with a partial `coverage`, those of
@@ -503,11 +600,12 @@ void paint_row(Scratch& k, const cv::Mat& coverage, int y, BlockPainter& painter
     const int x = ridge[i];
     in[i] = r2[x] <= edge2(x, y, k.lumen.size()) && !(partial && (cov[x] == 0 || reaches_void(void2, void_min, x, r2[x])));
   }
-  for (std::size_t i = 0; i < ridges;) {
+  const std::size_t kept = drop_sample_held(k.d2.around(y), y, k.shift, k.ridge, k.inside, ridges);
+  for (std::size_t i = 0; i < kept;) {
     const int x = ridge[i];
     const bool trusted = in[i] && r2[x] < kFar2;
     std::size_t j = i + 1;  // past the run of the same disc
-    while (j < ridges && ridge[j] == ridge[j - 1] + 1 && r2[ridge[j]] == r2[x] && in[j] == in[i]) ++j;
+    while (j < kept && ridge[j] == ridge[j - 1] + 1 && r2[ridge[j]] == r2[x] && in[j] == in[i]) ++j;
     painter.add({x, ridge[j - 1], y, y, std::min(r2[x], kFar2), 2 * dr[x] - 1, trusted}, y);
     i = j;
   }
@@ -528,6 +626,7 @@ void local_thickness(const cv::Mat& wall, const cv::Mat& coverage, int stride, c
   int shift = 0;
   while ((2 << shift) <= std::clamp(stride, 1, 16)) ++shift;
   stride = 1 << shift;
+  k.shift = shift;
   const cv::Size sampled((wall.cols + stride - 1) / stride, (wall.rows + stride - 1) / stride);
   k.canvas.create(sampled.height, sampled.width + kSpanPad, CV_32F);  // painted, then measured into lt
   k.canvas.setTo(0);

@@ -7,6 +7,8 @@ add_library(wood3d_anatomy
   src/section_measures.cpp
   src/lumen_scan.cpp
   src/local_thickness.cpp
+  src/disc_tables.cpp
+  src/disc_painter.cpp
   src/ring_profile.cpp
   src/coverage.cpp
   src/volume_measures.cpp
@@ -19,6 +21,6 @@ target_link_libraries(wood3d_anatomy
   PUBLIC wood3d_base opencv_core
   PRIVATE opencv_imgproc wood3d_warnings)
 # Per-pixel scans and the disc painting are the section's cost (bench_anatomy).
-set_source_files_properties(src/lumen_scan.cpp src/local_thickness.cpp
+set_source_files_properties(src/lumen_scan.cpp src/local_thickness.cpp src/disc_painter.cpp
   src/volume_measures.cpp src/distance_transform_3d.cpp src/box_counting.cpp
   PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3;-fno-math-errno>")

@@ -99,7 +99,8 @@ void BM_MeasureSection(benchmark::State& state) {
                  (registered ? ", registered (partial coverage)" : ""));
 }
 // Args: species (0 spruce, 1 walnut), local thickness stride (0: off; 2: the
-// default; 4: the daemon's), 1: as a registered section (partial coverage).
+// default, `wood3d anatomy`'s; 8: the daemon's), 1: as a registered section
+// (partial coverage).
 BENCHMARK(BM_MeasureSection)->Args({0, 2, 0})->Args({1, 2, 0})->Args({0, 0, 0})->Args({1, 0, 0})->Args({0, 1, 0})
     ->Args({0, 4, 0})->Args({1, 4, 0})->Args({0, 4, 1})->Args({1, 4, 1})->Args({0, 0, 1})
     ->Args({0, 8, 0})->Args({1, 8, 0})->Args({0, 8, 1})->Args({1, 8, 1})

@@ -82,7 +82,11 @@ nlohmann::ordered_json section_anatomy(const cv::Mat& mask, const cv::Mat& cover
   const auto t0 = std::chrono::steady_clock::now();
   anatomy::MeasureOptions o;
   o.pixel_um = pixel_um;
-  o.thickness_stride = 4;  // every 4th pixel of every 4th row: ~35 000 wall pixels a section for the distribution
+  // Every 8th pixel of every 8th row: ~9 000 wall pixels a section for the
+  // distribution, whose mean is within 0.11 % of the full map's and its
+  // quantiles within a 1/16 px level on the simulator's sections
+  // (docs/anatomy.md); the whole measure within 10 ms (bench_anatomy).
+  o.thickness_stride = 8;
   const bool whole = coverage.empty() || cv::countNonZero(coverage) == static_cast<int>(coverage.total());
   Result<anatomy::SectionMeasures> m = anatomy::measure_section(mask, whole ? cv::Mat() : coverage, o);
   if (!m.is_ok()) return nullptr;

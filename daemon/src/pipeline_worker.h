@@ -51,8 +51,8 @@ struct PipelineStatus {
 // section's mask (255 wall) within its coverage (255 where the section's
 // image reaches; empty: all of it), in ROXAS's terms (docs/anatomy.md):
 // porosity, lumens, cell density, lumen area, DRAD/DTAN, double walls,
-// latewood fraction, vessels, the local wall thickness (from every 4th
-// pixel of every 4th row), the 2D box-counting dimension and its time.
+// latewood fraction, vessels, the local wall thickness (from every 8th
+// pixel of every 8th row), the 2D box-counting dimension and its time.
 // Null when the mask has no wall or cannot be measured.
 nlohmann::ordered_json section_anatomy(const cv::Mat& mask, const cv::Mat& coverage, double pixel_um);
 

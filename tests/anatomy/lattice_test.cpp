@@ -264,6 +264,43 @@ TEST(AnatomyLocalThickness, MatchesBruteForceOnIrregularWalls) {
   EXPECT_EQ(sampled_differ, 0);
 }
 
+// The sampled maps (every s-th pixel of every s-th row) against the full
+// map, which the tests above hold to brute force: on walls around random
+// ellipses, half of them with a partial coverage, at every stride. A
+// sampled map leaves out discs that hold no sampled centre another does not
+// (SampleHeldTable); the values left must be the full map's exactly.
+TEST(AnatomyLocalThickness, SampledMapsHoldTheFullMapsValues) {
+  cv::RNG rng(17);
+  int measured = 0;
+  for (int i = 0; i < 8; ++i) {
+    const int w = 200 + rng.uniform(0, 200), h = 150 + rng.uniform(0, 150);
+    cv::Mat wall(h, w, CV_8U, cv::Scalar(255));
+    for (int j = rng.uniform(20, 80); j > 0; --j)
+      cv::ellipse(wall, {rng.uniform(0, w), rng.uniform(0, h)}, {rng.uniform(2, 30), rng.uniform(2, 20)}, rng.uniform(0, 180),
+                  0, 360, cv::Scalar(0), cv::FILLED);
+    cv::Mat coverage;
+    if (i % 2 == 1) {
+      coverage = cv::Mat(h, w, CV_8U, cv::Scalar(255));
+      cv::circle(coverage, {rng.uniform(0, w), rng.uniform(0, h)}, rng.uniform(10, 60), cv::Scalar(0), cv::FILLED);
+      cv::rectangle(coverage, {0, 0}, {rng.uniform(0, 20), h}, cv::Scalar(0), cv::FILLED);
+    }
+    const cv::Mat full = local_thickness(wall, coverage);
+    for (int stride : {2, 4, 8, 16}) {
+      const cv::Mat sampled = local_thickness(wall, coverage, stride);
+      ASSERT_EQ(sampled.size(), cv::Size((w + stride - 1) / stride, (h + stride - 1) / stride));
+      int differ = 0;
+      for (int y = 0; y < sampled.rows; ++y)
+        for (int x = 0; x < sampled.cols; ++x) {
+          const float v = sampled.at<float>(y, x);
+          differ += v != full.at<float>(stride * y, stride * x);
+          measured += v > 0;
+        }
+      EXPECT_EQ(differ, 0) << "wall " << i << ", stride " << stride;
+    }
+  }
+  EXPECT_GT(measured, 20000);
+}
+
 // The same against brute force with a partial, irregular coverage (a
 // section's edge, as a registered section leaves it): the wall goes on
 // outside it, and a disc holding an uncovered or outside centre taints

@@ -10,7 +10,8 @@
 // centres p with |p - q| < d(q), a diameter of 2 d(q) - 1 pixels (a straight
 // wall of t pixels: t when t is odd, t - 1 when even). Only the discs on the
 // distance ridge are painted: a disc whose pixel centres a neighbour's disc
-// holds adds nothing (tested on the centres, not the continuous discs).
+// holds adds nothing (tested on the centres, not the continuous discs); on
+// a sampled map (stride > 1), nor does one whose sampled centres it holds.
 // Outside the coverage the wall is taken to go on; a disc that would reach
 // beyond the coverage or the image is not trusted, and no pixel it contains
 // is measured (the wall beyond is unknown). Of the discs centred outside the

@@ -2,7 +2,6 @@
 #include "wood3d/anatomy/local_thickness.h"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -215,23 +214,6 @@ void continuous_ridge(const Rows3<int>& d2, const Rows3<float>& d, const std::ui
   continuous_ridge_row(d2.mid, d.up, d.mid, d.down, keep, w, out);
 }
 
-// Calls f(x) for each nonzero byte of row[0, w) in increasing x, eight
-// bytes at a time: most of a row is zero, and a test per pixel would be a
-// branch mispredicted at every ridge.
-template <typename F>
-void for_each_set(const std::uint8_t* row, int w, F f) {
-  static_assert(std::endian::native == std::endian::little, "the word's low byte is the first pixel");
-  for (int x0 = 0; x0 < w; x0 += 8) {
-    std::uint64_t word = 0;
-    std::memcpy(&word, row + x0, static_cast<std::size_t>(std::min(8, w - x0)));
-    while (word != 0) {
-      const int bit = std::countr_zero(word);
-      f(x0 + bit / 8);
-      word &= ~(std::uint64_t{0xff} << (bit & ~7));
-    }
-  }
-}
-
 // Ridge pixels of row y among the pixels where `keep` is nonzero (all when
 // it is null): a disc that no neighbour's disc holds. First the continuous
 // test on the whole row, then for the few that pass, below HeldTable::kHeld,
@@ -294,7 +276,7 @@ struct Scratch {
 };
 
 // Discs centred outside the coverage are untrusted by definition: only
-// those of the uncovered pixels within kBand of it (the band) are painted,
+// those of the uncovered pixels within kBand of it (the band) are taken,
 // since a deeper disc reaches no further into the coverage (the distance to
 // the nearest lumen grows no faster than the depth; up to a pixel's
 // rounding).

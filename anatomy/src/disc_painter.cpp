@@ -14,7 +14,8 @@ namespace wood3d::anatomy {
 namespace {
 
 // row[x] = max(row[x], v) for x in [x0, x1], four at a time: most spans of
-// a stride-4 map are 1-5 pixels, where a loop's count mispredicts. The row
+// a sampled map (stride 4 or 8) are 1-5 pixels, where a loop's count
+// mispredicts. The row
 // has room for three more; they are kept (the values are not negative: a
 // lane off the span takes the maximum with 0).
 void raise_span(float* row, int x0, int x1, float v) {

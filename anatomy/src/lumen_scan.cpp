@@ -3,10 +3,10 @@
 
 #include <algorithm>
 #include <bit>
-#include <cstdint>
-#include <cstring>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <numeric>
 
@@ -47,7 +47,7 @@ Lines extract(const cv::Mat& cls) {
   for (int y = 0; y < cls.rows; ++y) {
     lines.first.push_back(static_cast<int>(lines.runs.size()));
     const std::uint8_t* p = cls.ptr<std::uint8_t>(y);
-    int start = 0;  // of the current stretch of one class, which began at start
+    int start = 0;  // where the current stretch of one class began
     const auto close = [&](int end) {
       if (is_run(p[start])) lines.runs.push_back({start, end, p[start] == kLumen ? 0 : -1});
     };

@@ -15,9 +15,8 @@ namespace {
 
 // row[x] = max(row[x], v) for x in [x0, x1], four at a time: most spans of
 // a sampled map (stride 4 or 8) are 1-5 pixels, where a loop's count
-// mispredicts. The row
-// has room for three more; they are kept (the values are not negative: a
-// lane off the span takes the maximum with 0).
+// mispredicts. The row has room for three more; they are kept (the values
+// are not negative: a lane off the span takes the maximum with 0).
 void raise_span(float* row, int x0, int x1, float v) {
   using F4 = float __attribute__((vector_size(16)));
   using I4 = std::int32_t __attribute__((vector_size(16)));

@@ -120,10 +120,11 @@ export WOOD3D_SYSROOT=$sysroot
 cmake -S . -B "$build" "${launcher[@]}" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWOOD3D_WERROR=ON \
   -DCMAKE_TOOLCHAIN_FILE="$PWD/cmake/toolchain-aarch64.cmake" -DWOOD3D_SYSROOT="$sysroot" \
   -DWOOD3D_BUILD_BENCH=OFF "${dirs[@]}" "$@" >/dev/null
-# The layers run under qemu-user in CI (WOOD3D_ARM64_SUITES="all" builds and
-# runs every suite: pipeline, mesh, cli, daemon and anatomy too, which take
-# tens of minutes emulated and are run by hand; docs/arm64.md).
-suites=${WOOD3D_ARM64_SUITES:-base_hal_tests sim_tests acquisition_tests conformance_tests libcamera_tests v4l2_tests gpiod_tests}
+# The layers run under qemu-user in CI, and anatomy (its vectorised loops on
+# NEON; ~20 s emulated). WOOD3D_ARM64_SUITES="all" builds and runs every
+# suite: pipeline, mesh, cli and daemon too, which take tens of minutes
+# emulated and are run by hand; docs/arm64.md.
+suites=${WOOD3D_ARM64_SUITES:-base_hal_tests sim_tests acquisition_tests conformance_tests libcamera_tests v4l2_tests gpiod_tests anatomy_tests}
 targets=(wood3d wood3dd)
 if [ "$suites" != all ]; then
   # A backend's suite exists where its library was found in the sysroot.

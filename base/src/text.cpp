@@ -3,6 +3,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 
 namespace wood3d {
 namespace {
@@ -48,6 +49,12 @@ std::optional<std::vector<double>> parse_number_list(std::string_view s, std::si
   }
   if (out.size() != count) return std::nullopt;
   return out;
+}
+
+std::string format_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
 }
 
 }  // namespace wood3d

@@ -24,6 +24,7 @@
 #include "wood3d/anatomy/volume_measures.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/staged_directory.h"
+#include "wood3d/base/text.h"
 #include "wood3d/cli/process_command.h"
 
 namespace wood3d::cli {
@@ -33,12 +34,6 @@ namespace fs = std::filesystem;
 using nlohmann::ordered_json;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr std::size_t kLumenProfiles = 12;  // drawn in lumens.png
-
-std::string number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
 
 // One column of sections.csv (and its mean in anatomy.json).
 struct Column {
@@ -165,9 +160,9 @@ std::string csv_text(const std::vector<Row>& rows, const std::vector<Column>& co
     out += std::to_string(k) + "," + rows[k].name;
     for (const Column& c : cols) {
       const double v = rows[k].measures ? c.get(*rows[k].measures) : kNaN;
-      out += "," + (std::isfinite(v) ? number(v) : std::string());
+      out += "," + csv_field(v);
     }
-    out += "," + (rows[k].imaged ? number(rows[k].ms) : std::string()) + "\n";
+    out += "," + (rows[k].imaged ? csv_field(rows[k].ms) : std::string()) + "\n";
   }
   return out;
 }
@@ -212,7 +207,7 @@ Status check_options(const AnatomyOptions& o, std::optional<pipeline::Roi>* roi,
   if (!a.is_ok()) return a.status().with_context("--radial-axis");
   *axis = *a;
   if (!std::isfinite(o.vessel_min_diameter_um) || o.vessel_min_diameter_um <= 0)
-    return invalid_argument("--vessel-min-diameter " + number(o.vessel_min_diameter_um) + ": must be a positive number of um");
+    return invalid_argument("--vessel-min-diameter " + format_number(o.vessel_min_diameter_um) + ": must be a positive number of um");
   if (!o.roi.empty()) {
     Result<pipeline::Roi> r = parse_roi(o.roi);
     if (!r.is_ok()) return r.status();

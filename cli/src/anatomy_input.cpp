@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <memory>
 #include <string_view>
 #include <nlohmann/json.hpp>
@@ -23,12 +22,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::ordered_json;
 
-std::string number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
-
 // NNNN, as `wood3d process` and wood3dd number the sections.
 std::string stem_of(int k) { return acquisition::SessionStore::section_stem(k); }
 
@@ -36,9 +29,9 @@ std::string mask_name(int k) { return stem_of(k) + ".png"; }  // masks/NNNN.png
 
 Result<double> square_pixel(double x, double y, const std::string& where) {
   for (double v : {x, y})
-    if (!std::isfinite(v) || v <= 0) return invalid_argument(where + ": pixel spacing " + number(v) + " um is not a positive number");
+    if (!std::isfinite(v) || v <= 0) return invalid_argument(where + ": pixel spacing " + format_number(v) + " um is not a positive number");
   if (std::fabs(x - y) > 1e-6 * std::max(x, y))
-    return invalid_argument(where + ": pixel spacing x " + number(x) + " um != y " + number(y) +
+    return invalid_argument(where + ": pixel spacing x " + format_number(x) + " um != y " + format_number(y) +
                             " um; the measures need square pixels");
   return x;
 }

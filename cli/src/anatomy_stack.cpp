@@ -3,10 +3,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 
 #include <opencv2/imgproc.hpp>
+
+#include "wood3d/base/text.h"
 
 namespace wood3d::cli {
 namespace {
@@ -15,12 +16,6 @@ using nlohmann::ordered_json;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kPi = 3.141592653589793;
 
-std::string field(double v) {
-  if (!std::isfinite(v)) return "";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
 ordered_json maybe(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); }
 
 double median(std::vector<double> v) {
@@ -30,6 +25,8 @@ double median(std::vector<double> v) {
 }
 
 }  // namespace
+
+std::string csv_field(double v) { return std::isfinite(v) ? format_number(v) : std::string(); }
 
 VolumeBuilder::VolumeBuilder(int bin, double pixel_um, double z_um) : bin_(std::max(1, bin)) {
   volume_.x_um = volume_.y_um = pixel_um * bin_;
@@ -119,7 +116,7 @@ std::string LumenPaths::csv(int sections) const {
            std::to_string(seen.size()) + "," + (seen.front().z > 0 ? "1" : "0") + "," +
            (seen.back().z + 1 < sections ? "1" : "0") + "," + (p.cut ? "1" : "0");
     for (double v : {p.area_mean, p.area_min, p.area_max, p.d_first, p.d_last, p.path_um, p.straight_um, p.tortuosity, p.taper})
-      out += "," + field(v);
+      out += "," + csv_field(v);
     out += "\n";
   }
   return out;

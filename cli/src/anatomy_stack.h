@@ -18,6 +18,10 @@
 
 namespace wood3d::cli {
 
+// A cell of sections.csv and lumens.csv: the number (format_number), empty
+// when it is not finite.
+std::string csv_field(double v);
+
 // Sections binned b x b into the slices of a voxel volume
 // (anatomy::append_binned_section).
 class VolumeBuilder {

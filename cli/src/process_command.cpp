@@ -14,6 +14,7 @@
 
 #include "command_line.h"
 
+#include "wood3d/acquisition/session_store.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/interrupt_guard.h"
 #include "wood3d/base/staged_directory.h"
@@ -76,11 +77,8 @@ std::vector<SectionInput> expand_pages(const std::vector<std::filesystem::path>&
 
 namespace fs = std::filesystem;
 
-std::string index_name(int index) {
-  char buf[16];
-  std::snprintf(buf, sizeof buf, "%04d", index);
-  return buf;
-}
+// NNNN, as the sections are named everywhere (acquisition::SessionStore).
+std::string index_name(int index) { return acquisition::SessionStore::section_stem(index); }
 
 std::string fixed(double v, int digits = 3) {
   char buf[32];

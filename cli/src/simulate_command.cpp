@@ -11,6 +11,7 @@
 
 #include "wood3d/acquisition/capture_cycle.h"
 #include "wood3d/acquisition/press_detector.h"
+#include "wood3d/acquisition/session_store.h"
 #include "wood3d/acquisition/settings_json.h"
 #include "wood3d/base/file_util.h"
 #include "wood3d/base/interrupt_guard.h"
@@ -33,11 +34,8 @@ using report::disturbances_json;
 namespace fs = std::filesystem;
 using nlohmann::ordered_json;
 
-std::string section_name(int index) {
-  char buf[16];
-  std::snprintf(buf, sizeof buf, "%04d", index);
-  return buf;
-}
+// NNNN, as the sections are named everywhere (acquisition::SessionStore).
+std::string section_name(int index) { return acquisition::SessionStore::section_stem(index); }
 
 bool any_set(const ImageU8& mask) {
   for (std::uint8_t v : mask.pixels)

@@ -2,10 +2,12 @@
 #pragma once
 
 // The small text tools every parser of ours uses: trimming, splitting a
-// comma list, reading numbers exactly (the whole field or nothing).
+// comma list, reading numbers exactly (the whole field or nothing), and the
+// short form a number takes in our messages and tables.
 
 #include <cstddef>
 #include <optional>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -23,5 +25,8 @@ std::optional<double> parse_double(std::string_view s);
 
 // Exactly `count` comma-separated finite numbers, or nothing.
 std::optional<std::vector<double>> parse_number_list(std::string_view s, std::size_t count);
+
+// `v` with six significant digits (printf's %.6g): "0.47", "1e-06", "nan".
+std::string format_number(double v);
 
 }  // namespace wood3d
